@@ -1,0 +1,13 @@
+"""tplfd: task-parameterised learning from demonstration for a UR5 cobot.
+
+Subpackages (the maths knows no bus):
+    tplfd.learn    TP-GMM, ring Gaussians, TP-GMR, frame grouping (Alg. 1), relevance (Alg. 2), cut-in
+    tplfd.vision   visual features, matching, hand detector, camera (pixel -> table)
+    tplfd.motion   UR5 kinematics (Pinocchio), jerk-limited trajectories (Ruckig)
+    tplfd.sim      simulated work cell: scenes, tasks, scripted demonstrator, simulated UR5
+    tplfd.bus      Zenoh key space, message types, service base
+    tplfd.record   MCAP recording and replay
+    tplfd.pipeline the teach and reproduce flows, used by the CLI and the services
+"""
+
+__version__ = "0.1.0"

@@ -1,0 +1,1 @@
+"""tplfd.learn"""
