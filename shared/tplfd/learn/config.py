@@ -1,0 +1,133 @@
+"""One configuration type per learning stage, with the paper's defaults (section 3).
+
+Every config validates itself in ``__post_init__`` and raises :class:`tplfd.errors.InputError`
+naming the field and the value.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from tplfd.errors import InputError
+
+
+def _require(ok: bool, message: str) -> None:
+    if not ok:
+        raise InputError(message)
+
+
+@dataclasses.dataclass(frozen=True)
+class GMMConfig:
+    """TP-GMM EM (section 3.5) with PbDlib's defaults.
+
+    n_components : "auto" or int
+        Number of Gaussians K; "auto" picks K in ``auto_range`` by the BIC (see tpgmm.py).
+    reg : float
+        Added to the diagonal of every covariance (initialisation, M-step, GMR).
+    min_steps, max_steps : int
+        EM runs at least ``min_steps`` + 1 and at most ``max_steps`` steps (PbDlib: 5, 100).
+    tol : float
+        Stop once the average log-likelihood grows by less than this (PbDlib: 1e-5).
+    auto_range : (int, int)
+        Smallest and largest K tried by ``n_components="auto"``.
+    """
+
+    n_components: int | str = "auto"
+    reg: float = 1e-5
+    min_steps: int = 5
+    max_steps: int = 100
+    tol: float = 1e-5
+    auto_range: tuple[int, int] = (2, 8)
+
+    def __post_init__(self) -> None:
+        k = self.n_components
+        _require(k == "auto" or (isinstance(k, int) and not isinstance(k, bool) and k >= 1),
+                 f"n_components must be 'auto' or an int >= 1, got {k!r}")
+        _require(self.reg > 0, f"reg must be > 0, got {self.reg!r}")
+        _require(0 <= self.min_steps < self.max_steps,
+                 f"need 0 <= min_steps < max_steps, got {self.min_steps!r}, {self.max_steps!r}")
+        _require(self.tol >= 0, f"tol must be >= 0, got {self.tol!r}")
+        lo, hi = self.auto_range
+        _require(1 <= lo <= hi, f"auto_range must be (lo, hi) with 1 <= lo <= hi, got {self.auto_range!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class GroupingConfig:
+    """Grouping redundant frames (section 3.4, Algorithm 1).
+
+    eps : float
+        Initial threshold of the sigma/mean test (paper: 0.05).
+    step : float
+        Increment of eps while there are more than ``maxlead`` lead frames (paper: 0.01).
+    maxlead : int
+        Largest number of lead frames (paper: 25).
+    angle_floor : float
+        Radians. The angle test divides by max(|mean relative angle|, angle_floor); it equals the
+        paper's sigma/mean wherever |mean| >= angle_floor (see grouping.py).
+    """
+
+    eps: float = 0.05
+    step: float = 0.01
+    maxlead: int = 25
+    angle_floor: float = 1.0
+
+    def __post_init__(self) -> None:
+        _require(self.eps > 0, f"eps must be > 0, got {self.eps!r}")
+        _require(self.step > 0, f"step must be > 0, got {self.step!r}")
+        _require(isinstance(self.maxlead, int) and self.maxlead >= 1,
+                 f"maxlead must be an int >= 1, got {self.maxlead!r}")
+        _require(self.angle_floor > 0, f"angle_floor must be > 0, got {self.angle_floor!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class RelevanceConfig:
+    """Removing irrelevant frames (section 3.6, Algorithm 2).
+
+    n_relevant : int
+        nbRelev, the number of relevant frames kept (paper: 2).
+    iter_period : int or None
+        iterPeriod, iterations between updates; None means P, the number of lead frames.
+    iter_tot : int or None
+        iterTot, total iterations; None means 10 * P * n_relevant.
+    seed : int or None
+        Seed of the random disturbances and demonstration choices.
+    """
+
+    n_relevant: int = 2
+    iter_period: int | None = None
+    iter_tot: int | None = None
+    seed: int | None = None
+
+    def __post_init__(self) -> None:
+        _require(isinstance(self.n_relevant, int) and self.n_relevant >= 1,
+                 f"n_relevant must be an int >= 1, got {self.n_relevant!r}")
+        for name in ("iter_period", "iter_tot"):
+            value = getattr(self, name)
+            _require(value is None or (isinstance(value, int) and value >= 1),
+                     f"{name} must be None or an int >= 1, got {value!r}")
+
+    def resolved(self, n_frames: int) -> tuple[int, int]:
+        """(iter_period, iter_tot) for ``n_frames`` lead frames, defaults filled in."""
+        period = self.iter_period if self.iter_period is not None else n_frames
+        total = self.iter_tot if self.iter_tot is not None else 10 * n_frames * self.n_relevant
+        return period, total
+
+
+@dataclasses.dataclass(frozen=True)
+class CutInConfig:
+    """B-spline cut-in (section 3.8).
+
+    n_spatial : int
+        Path columns after time that span the x-y-z space of the cut-in (3: x, y, z).
+    min_speed : float
+        Metres per second; the new segment's speed never drops below this, so a path that pauses
+        at the cut-in point still gets a finite joining segment.
+    """
+
+    n_spatial: int = 3
+    min_speed: float = 1e-3
+
+    def __post_init__(self) -> None:
+        _require(isinstance(self.n_spatial, int) and self.n_spatial >= 1,
+                 f"n_spatial must be an int >= 1, got {self.n_spatial!r}")
+        _require(self.min_speed > 0, f"min_speed must be > 0, got {self.min_speed!r}")

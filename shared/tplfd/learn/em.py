@@ -1,0 +1,149 @@
+"""EM for a task-parameterised GMM (section 3.5; Calinon's tutorial, PbDlib's EM_tensorGMM).
+
+One mixture of K components with per-frame means and covariances. The frames come in blocks of
+equal dimension (oriented frames: 1+D columns; ring frames: D columns, see tpgmm.py), each block
+vectorised over its frames and the components; a point's likelihood under component k is
+prior_k * prod_frames N(x^(p) | mu_k^(p), Sigma_k^(p)), computed in the log domain so that many frames
+do not underflow.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from scipy.special import logsumexp
+
+from tplfd.errors import InputError
+from tplfd.learn.config import GMMConfig
+from tplfd.learn.gaussian import log_density
+
+Progress = Callable[[int, int, str], None]
+
+
+@dataclasses.dataclass
+class Mixture:
+    """Parameters of a TP-GMM.
+
+    priors : array, shape (K,)
+    mu : list of arrays, one per block, shape (P_b, K, d_b)
+    sigma : list of arrays, one per block, shape (P_b, K, d_b, d_b)
+    """
+
+    priors: np.ndarray
+    mu: list[np.ndarray]
+    sigma: list[np.ndarray]
+
+
+@dataclasses.dataclass(frozen=True)
+class FitReport:
+    """What EM did: whether it converged, the number of steps, the average log-likelihood per step.
+
+    log_likelihood : array, shape (n_steps,), entry n is the average log-likelihood of the data
+    under the parameters before the n-th M-step (PbDlib's convention).
+    bic : dict K -> BIC, filled when K was chosen automatically.
+    """
+
+    converged: bool
+    n_steps: int
+    log_likelihood: np.ndarray
+    n_components: int
+    bic: dict[int, float] = dataclasses.field(default_factory=dict)
+
+
+def _regularise(sigma: np.ndarray, reg: float) -> np.ndarray:
+    d = sigma.shape[-1]
+    return sigma + reg * np.eye(d)
+
+
+def init_time_based(blocks: Sequence[np.ndarray], t: np.ndarray, n_components: int,
+                    reg: float) -> Mixture:
+    """PbDlib's time-based initialisation (init_tensorGMM_timeBased).
+
+    blocks : arrays, shape (P_b, N, d_b);  t : array, shape (N,), the time of each point.
+    K equal bins [t_i, t_i+1) between min(t) and max(t) (the very last sample falls in no bin);
+    per bin the mean and the N-1 sample covariance + reg I of every frame; priors = bin counts.
+    """
+    edges = np.linspace(t.min(), t.max(), n_components + 1)
+    members = (t[None, :] >= edges[:-1, None]) & (t[None, :] < edges[1:, None])   # (K, N)
+    counts = members.sum(1)
+    if np.any(counts < 2):
+        raise InputError(f"n_components={n_components} is too many for the time-based "
+                         f"initialisation: a time bin holds {int(counts.min())} point(s) (need >= 2)")
+    weights = members / counts[:, None]
+    mus, sigmas = [], []
+    for X in blocks:
+        mu = np.einsum("kn,pnd->pkd", weights, X)
+        diff = X[:, None] - mu[:, :, None]                               # (P, K, N, d)
+        scatter = np.einsum("kn,pkni,pknj->pkij", members.astype(float), diff, diff)
+        mus.append(mu)
+        sigmas.append(_regularise(scatter / (counts - 1)[None, :, None, None], reg))
+    return Mixture(counts / counts.sum(), mus, sigmas)
+
+
+def log_joint(blocks: Sequence[np.ndarray], mix: Mixture) -> np.ndarray:
+    """log(prior_k * prod_p N(x_n^(p) | mu_k^(p), Sigma_k^(p))), shape (K, N)."""
+    out = np.log(mix.priors)[:, None]
+    for X, mu, sigma in zip(blocks, mix.mu, mix.sigma):
+        out = out + log_density(X, mu, sigma).sum(0)
+    return out
+
+
+def e_step(blocks: Sequence[np.ndarray], mix: Mixture) -> tuple[np.ndarray, float]:
+    """Responsibilities, shape (K, N), and the average log-likelihood mean_n log sum_k L_k(n)."""
+    log_l = log_joint(blocks, mix)
+    log_norm = logsumexp(log_l, axis=0)
+    return np.exp(log_l - log_norm), float(log_norm.mean())
+
+
+def m_step(blocks: Sequence[np.ndarray], resp: np.ndarray, reg: float) -> Mixture:
+    """Priors, means and covariances weighted by the responsibilities, + reg I on every covariance."""
+    totals = resp.sum(1)
+    weights = resp / np.maximum(totals, np.finfo(float).tiny)[:, None]
+    mus, sigmas = [], []
+    for X in blocks:
+        mu = np.einsum("kn,pnd->pkd", weights, X)
+        diff = X[:, None] - mu[:, :, None]
+        sigma = np.einsum("kn,pkni,pknj->pkij", weights, diff, diff)
+        mus.append(mu)
+        sigmas.append(_regularise(sigma, reg))
+    return Mixture(totals / resp.shape[1], mus, sigmas)
+
+
+def fit_em(blocks: Sequence[np.ndarray], t: np.ndarray, n_components: int, config: GMMConfig,
+           progress: Progress | None = None) -> tuple[Mixture, FitReport]:
+    """Time-based initialisation, then EM until the log-likelihood gain is below ``config.tol``.
+
+    Stops at step n (from 1) when n > min_steps and LL(n) - LL(n-1) < tol (converged), or at
+    n = max_steps - 1 like PbDlib (not converged).
+    """
+    mix = init_time_based(blocks, t, n_components, config.reg)
+    history: list[float] = []
+    converged = False
+    last = config.max_steps - 1
+    for step in range(1, last + 1):
+        resp, ll = e_step(blocks, mix)
+        mix = m_step(blocks, resp, config.reg)
+        history.append(ll)
+        if progress is not None:
+            progress(step, last, f"EM K={n_components} step {step}: log-likelihood {ll:.6g}")
+        if step > config.min_steps and history[-1] - history[-2] < config.tol:
+            converged = True
+            break
+    return mix, FitReport(converged, len(history), np.asarray(history), n_components)
+
+
+def n_parameters(mix: Mixture) -> int:
+    """Free parameters: K-1 priors, and per frame and component a mean and a symmetric covariance."""
+    k = mix.priors.size
+    per_component = sum(m.shape[0] * (m.shape[-1] + m.shape[-1] * (m.shape[-1] + 1) // 2)
+                        for m in mix.mu)
+    return k - 1 + k * per_component
+
+
+def bic(blocks: Sequence[np.ndarray], mix: Mixture) -> float:
+    """Bayesian information criterion -2 log L + n_params log N of the fitted mixture."""
+    n = blocks[0].shape[1]
+    _, ll = e_step(blocks, mix)
+    return -2.0 * ll * n + n_parameters(mix) * np.log(n)

@@ -1,0 +1,39 @@
+"""Batched Gaussian densities and the product of Gaussians, in the log domain where it matters."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def log_density(X: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """Log of eq. 9 for every frame, component and point.
+
+    X : array, shape (P, N, d);  mu : array, shape (P, K, d);  sigma : array, shape (P, K, d, d)
+    Returns array, shape (P, K, N).
+    """
+    d = X.shape[-1]
+    L = np.linalg.cholesky(sigma)                                    # (P, K, d, d)
+    L_inv = np.linalg.inv(L)
+    diff = X[:, None, :, :] - mu[:, :, None, :]                      # (P, K, N, d)
+    z = np.einsum("pkij,pknj->pkni", L_inv, diff)
+    maha = np.einsum("pkni,pkni->pkn", z, z)
+    log_det = 2.0 * np.log(np.diagonal(L, axis1=-2, axis2=-1)).sum(-1)   # (P, K)
+    return -0.5 * (maha + log_det[..., None] + d * np.log(2.0 * np.pi))
+
+
+def log_density_1d(x: np.ndarray, mu: np.ndarray, var: np.ndarray) -> np.ndarray:
+    """Log density of scalar Gaussians.  x : (T,), mu, var : (P, K) -> array, shape (P, K, T)."""
+    diff = x[None, None, :] - mu[..., None]
+    return -0.5 * (diff**2 / var[..., None] + np.log(2.0 * np.pi * var[..., None]))
+
+
+def product(mu: np.ndarray, precision: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Product of Gaussians over the leading axis (TP-GMR's fusion of frames, section 3.7).
+
+    mu : array, shape (Q, T, D);  precision : array, shape (Q, T, D, D)
+    Returns (mu (T, D), sigma (T, D, D)) with sigma = (sum_q precision_q)^-1 and
+    mu = sigma @ sum_q precision_q mu_q.
+    """
+    sigma = np.linalg.inv(precision.sum(0))
+    weighted = np.einsum("qtij,qtj->ti", precision, mu)
+    return np.einsum("tij,tj->ti", sigma, weighted), sigma

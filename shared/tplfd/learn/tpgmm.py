@@ -1,0 +1,273 @@
+"""The task-parameterised GMM: fit by EM (section 3.5), reproduce by TP-GMR (section 3.7).
+
+Columns of every array: time first, then the D task dimensions (x, y, z, g for our paths).
+
+    model = TPGMM(n_components="auto").fit(data, A, b, oriented)   # data (M, T, 1+D)
+    mu, sigma = model.reproduce(A_new, b_new, t)                    # (T, D), (T, D, D)
+
+``n_components="auto"`` chooses K by the BIC (Bayesian information criterion) over
+``GMMConfig.auto_range``: one EM per candidate K, deterministic, cheap enough for P ~ 25 frames and
+M = 5 demonstrations of ~200 points. The BIC counts every path point as an independent sample,
+which they are not (a path is a smooth curve), so it leans towards more components than a
+held-out-demonstration test would; the range bounds that.
+
+Orientation-less frames (``oriented[p] == False``) are modelled with ring Gaussians (ring.py).
+Reproducing with a subset of the frames (the RL loop of Algorithm 2) is cheap: GMR on t is
+computed once per t for every frame (``condition``) and only the frames' mapping and the product of
+Gaussians is done per call.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+
+from tplfd.errors import InputError
+from tplfd.learn import checks, ring
+from tplfd.learn.config import GMMConfig
+from tplfd.learn.em import FitReport, Mixture, Progress, bic, e_step, fit_em
+from tplfd.learn.frames import bearing, ring_features, seen_from_frames
+from tplfd.learn.gaussian import product
+from tplfd.learn.gmr import activations, condition_on_time
+
+_FORMAT_VERSION = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class Conditionals:
+    """GMR on t of every frame, in the frames' own coordinates.
+
+    t : (T,);  mu : (P_o, T, D) and precision : (P_o, T, D, D) of the oriented frames;
+    ring_mu : (P_r, T, D-1), ring_sigma : (P_r, T, D-1, D-1), ring_bearing : (P_r, T) of the ring
+    frames (columns r, z, g, ...; the bearing is the fallback direction, see ring.py).
+    """
+
+    t: np.ndarray
+    mu: np.ndarray
+    precision: np.ndarray
+    ring_mu: np.ndarray
+    ring_sigma: np.ndarray
+    ring_bearing: np.ndarray
+
+
+class TPGMM:
+    """Task-parameterised Gaussian mixture model.
+
+    n_components : "auto" or int;  reg : float, added to every covariance;
+    seed : accepted for a stable API; EM here is deterministic (time-based initialisation), so it
+    does not use randomness.
+    After ``fit``: ``report`` (FitReport: converged, n_steps, log_likelihood), ``n_components``,
+    ``n_frames`` (P), ``n_dims`` (D), ``oriented`` (P,) bool.
+    """
+
+    def __init__(self, n_components: int | str = "auto", reg: float = 1e-5, seed: int | None = None,
+                 config: GMMConfig | None = None):
+        self.config = config if config is not None else GMMConfig(n_components=n_components, reg=reg)
+        self.seed = seed
+        self.report: FitReport | None = None
+        self._mix: Mixture | None = None
+        self._cache: Conditionals | None = None
+
+    # ---------------------------------------------------------------- fit
+    def fit(self, data, A, b, oriented=None, progress: Progress | None = None) -> "TPGMM":
+        """Fit the model to M demonstrations seen from P frames each.
+
+        data : array, shape (M, T, 1+D), time in column 0
+        A : array, shape (M, P, 1+D, 1+D);  b : array, shape (M, P, 1+D)
+        oriented : array of bool, shape (P,), False = orientation-less frame (ring Gaussian);
+            None = all oriented
+        progress : optional callable(step, total, message)
+        """
+        data = checks.finite_array("data", data, ndim=3)
+        n_demos, n_points, dim = data.shape
+        if n_demos < 2:
+            raise InputError(f"data must hold at least 2 demonstrations, got {n_demos}")
+        if n_points < 2 or dim < 2:
+            raise InputError(f"data must have shape (M, T>=2, 1+D>=2), got {data.shape}")
+        A = np.asarray(A)
+        if A.ndim != 4 or A.shape[1] < 1:
+            raise InputError(f"A must have shape (M, P>=1, 1+D, 1+D), got {A.shape}")
+        A, b = checks.frames(A, b, (n_demos, A.shape[1]), dim)
+        n_frames = A.shape[1]
+        oriented = self._check_oriented(oriented, n_frames, dim)
+
+        X = seen_from_frames(data, A, b)                                   # (P, N, 1+D)
+        blocks = [X[oriented], ring_features(X[~oriented])]
+        t = X[0, :, 0]
+        mix, report = self._fit_components(blocks, t, progress)
+        resp, _ = e_step(blocks, mix)
+
+        self.oriented, self.n_frames, self.n_dims = oriented, n_frames, dim - 1
+        self._mix, self.report = mix, report
+        self._ring_phi = ring.component_bearings(bearing(X[~oriented]), resp)
+        self._index_in_block = _index_in_block(oriented)
+        self._cache = None
+        return self
+
+    @staticmethod
+    def _check_oriented(oriented, n_frames: int, dim: int) -> np.ndarray:
+        if oriented is None:
+            return np.ones(n_frames, dtype=bool)
+        arr = np.asarray(oriented)
+        if arr.shape != (n_frames,) or arr.dtype != bool:
+            raise InputError(f"oriented must be a bool array of shape ({n_frames},), "
+                             f"got {arr.dtype} {arr.shape}")
+        if not arr.all() and dim < 3:
+            raise InputError("orientation-less frames (oriented=False) need x and y columns: D >= 2")
+        return arr
+
+    def _fit_components(self, blocks, t, progress) -> tuple[Mixture, FitReport]:
+        k = self.config.n_components
+        if k != "auto":
+            return fit_em(blocks, t, k, self.config, progress)
+        lo, hi = self.config.auto_range
+        best, scores = None, {}
+        for candidate in range(lo, hi + 1):
+            try:
+                mix, report = fit_em(blocks, t, candidate, self.config, progress)
+            except InputError:        # too few points per time bin for this K: larger K fail too
+                break
+            scores[candidate] = bic(blocks, mix)
+            if best is None or scores[candidate] < scores[best[1].n_components]:
+                best = (mix, report)
+        if best is None:
+            raise InputError(f"no K in auto_range {self.config.auto_range} can be initialised on "
+                             f"{t.size} points")
+        mix, report = best
+        return mix, dataclasses.replace(report, bic=scores)
+
+    # ---------------------------------------------------------------- reproduce
+    @property
+    def n_components(self) -> int:
+        self._require_fitted()
+        return int(self._mix.priors.size)
+
+    def _require_fitted(self) -> None:
+        if self._mix is None:
+            raise InputError("the TPGMM is not fitted: call fit() or TPGMM.from_dict() first")
+
+    def condition(self, t) -> Conditionals:
+        """GMR on t for every frame (eqs. 19-24), cached for the last t.  t : array, shape (T,)."""
+        self._require_fitted()
+        t = checks.finite_array("t", t, ndim=1)
+        if self._cache is not None and np.array_equal(self._cache.t, t):
+            return self._cache
+        mix, reg = self._mix, self.config.reg
+        mu, sigma = condition_on_time(mix.priors, mix.mu[0], mix.sigma[0], t, reg)
+        ring_mu, ring_sigma = condition_on_time(mix.priors, mix.mu[1], mix.sigma[1], t, reg)
+        h = activations(mix.priors, mix.mu[1], mix.sigma[1], t)
+        self._cache = Conditionals(t, mu, np.linalg.inv(sigma), ring_mu, ring_sigma,
+                                   ring.mixed_bearing(h, self._ring_phi))
+        return self._cache
+
+    def reproduce(self, A, b, t, frames: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """TP-GMR path for new frames (section 3.7).
+
+        A : array, shape (Q, 1+D, 1+D);  b : array, shape (Q, 1+D), the new poses of the frames
+            used: all P (frames=None) or those named by ``frames``, in that order
+        t : array, shape (T,);  frames : Q distinct frame indices or None
+        Returns mu : array, shape (T, D) and sigma : array, shape (T, D, D).
+        """
+        self._require_fitted()
+        frames = self._check_frames(frames)
+        A, b = checks.frames(A, b, (frames.size,), self.n_dims + 1)
+        cond = self.condition(t)
+        A_s, b_s = A[:, 1:, 1:], b[:, 1:]
+        A_inv = np.linalg.inv(A_s)
+        is_oriented = self.oriented[frames]
+        pos = self._index_in_block[frames]
+
+        mus, precisions = [], []
+        if is_oriented.any():
+            Ao, bo, Ao_inv = A_s[is_oriented], b_s[is_oriented], A_inv[is_oriented]
+            mus.append(np.einsum("qij,qtj->qti", Ao, cond.mu[pos[is_oriented]]) + bo[:, None])
+            precisions.append(np.einsum("qji,qtjk,qkl->qtil", Ao_inv, cond.precision[pos[is_oriented]],
+                                        Ao_inv))
+        if not is_oriented.all():
+            mu_r, prec_r = self._ring_as_normal(cond, pos[~is_oriented], A_s[~is_oriented],
+                                                b_s[~is_oriented], A_inv[~is_oriented], mus, precisions)
+            mus.append(mu_r)
+            precisions.append(prec_r)
+        return product(np.concatenate(mus), np.concatenate(precisions))
+
+    def _ring_as_normal(self, cond, pos, A_s, b_s, A_inv, mus, precisions):
+        """Ring frames' Gaussians cut where the oriented frames put the path (ring.py)."""
+        phi = cond.ring_bearing[pos]                                       # (R, T)
+        u = np.stack([np.cos(phi), np.sin(phi)], axis=-1)
+        if mus:
+            m_o, _ = product(np.concatenate(mus), np.concatenate(precisions))   # (T, D)
+            d = np.einsum("rij,rtj->rti", A_inv, m_o[None] - b_s[:, None])[..., :2]
+            norm = np.linalg.norm(d, axis=-1, keepdims=True)
+            u = np.where(norm > 1e-9, d / np.maximum(norm, 1e-300), u)
+        mu, sigma = ring.to_normal(cond.ring_mu[pos], cond.ring_sigma[pos], u)
+        mu = np.einsum("rij,rtj->rti", A_s, mu) + b_s[:, None]
+        sigma = np.einsum("rij,rtjk,rlk->rtil", A_s, sigma, A_s)
+        return mu, np.linalg.inv(sigma)
+
+    def _check_frames(self, frames) -> np.ndarray:
+        if frames is None:
+            return np.arange(self.n_frames)
+        arr = np.asarray(frames)
+        if arr.ndim != 1 or arr.size == 0 or not np.issubdtype(arr.dtype, np.integer):
+            raise InputError(f"frames must be a non-empty 1-D sequence of frame indices, got {frames!r}")
+        if np.any((arr < 0) | (arr >= self.n_frames)) or np.unique(arr).size != arr.size:
+            raise InputError(f"frames must be distinct indices in [0, {self.n_frames}), got {arr.tolist()}")
+        return arr
+
+    # ---------------------------------------------------------------- persistence
+    def to_dict(self) -> dict:
+        """JSON-serialisable parameters (plain lists); ``TPGMM.from_dict`` restores the model."""
+        self._require_fitted()
+        mix, report = self._mix, self.report
+        return {
+            "format": _FORMAT_VERSION,
+            "reg": self.config.reg,
+            "n_dims": self.n_dims,
+            "oriented": self.oriented.tolist(),
+            "priors": mix.priors.tolist(),
+            "mu": [m.tolist() for m in mix.mu],
+            "sigma": [s.tolist() for s in mix.sigma],
+            "ring_bearing": self._ring_phi.tolist(),
+            "report": {"converged": report.converged, "n_steps": report.n_steps,
+                       "log_likelihood": report.log_likelihood.tolist(),
+                       "bic": {str(k): v for k, v in report.bic.items()}},
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TPGMM":
+        """Model from ``to_dict()``'s output; InputError if a field is missing or malformed."""
+        try:
+            if d["format"] != _FORMAT_VERSION:
+                raise InputError(f"model format {d['format']!r} is not {_FORMAT_VERSION}")
+            priors = np.asarray(d["priors"], dtype=float)
+            oriented = np.asarray(d["oriented"], dtype=bool)
+            n_dims = int(d["n_dims"])
+            k = priors.size
+            shapes = [(int(oriented.sum()), k, n_dims + 1), (int((~oriented).sum()), k, n_dims)]
+            mu = [np.asarray(m, dtype=float).reshape(s) for m, s in zip(d["mu"], shapes)]
+            sigma = [np.asarray(m, dtype=float).reshape(*s, s[-1]) for m, s in zip(d["sigma"], shapes)]
+            phi = np.asarray(d["ring_bearing"], dtype=float).reshape(shapes[1][0], k)
+            rep = d["report"]
+            report = FitReport(bool(rep["converged"]), int(rep["n_steps"]),
+                               np.asarray(rep["log_likelihood"], dtype=float), k,
+                               {int(key): float(v) for key, v in rep["bic"].items()})
+            model = cls(n_components=k, reg=float(d["reg"]))
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, InputError):
+                raise
+            raise InputError(f"malformed TPGMM dict: {type(exc).__name__}: {exc}") from None
+        model._mix, model.report = Mixture(priors, mu, sigma), report
+        model.oriented, model.n_frames, model.n_dims = oriented, oriented.size, n_dims
+        model._ring_phi = phi
+        model._index_in_block = _index_in_block(oriented)
+        return model
+
+
+def _index_in_block(oriented: np.ndarray) -> np.ndarray:
+    """Position of every frame within its block (oriented or ring), shape (P,)."""
+    index = np.empty(oriented.size, dtype=int)
+    index[oriented] = np.arange(oriented.sum())
+    index[~oriented] = np.arange((~oriented).sum())
+    return index
