@@ -1,0 +1,138 @@
+"""Every Zenoh key expression of tplfd, built in one place (DESIGN.md, "Key space").
+
+    >>> keys = Keys("cell1")
+    >>> keys.demo("pick_place", 3)
+    'tplfd/cell1/demo/pick_place/3'
+    >>> keys.error("planner")
+    'tplfd/cell1/planner/error'
+
+No service builds a key string by hand: publishers, subscribers and queryables take their keys
+from a :class:`Keys`. Name segments (cell, task, service) are validated so that a name can never
+turn a key into a wildcard (``*``), a verbatim chunk (``$``) or an extra level (``/``).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from tplfd.errors import InputError
+
+ROOT = "tplfd"
+DEFAULT_CELL = "cell1"
+SERVICES = ("vision", "learner", "planner", "robot", "recorder")
+
+_SEGMENT = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]*")
+
+
+def check_segment(value: object, what: str) -> str:
+    """Return ``value`` if it is a valid single key segment, else raise InputError naming ``what``.
+
+    A segment is letters, digits, ``_``, ``-`` and ``.`` (not first); never ``/``, ``*``, ``$``,
+    ``?``, ``#``, whitespace or empty.
+    """
+    if not isinstance(value, str) or not _SEGMENT.fullmatch(value):
+        raise InputError(
+            f"{what} {value!r} is not a valid key segment: use letters, digits, '_', '-' or '.' "
+            "(no '/', '*', '$', '?', '#', spaces, not empty)")
+    return value
+
+
+@dataclass(frozen=True)
+class Keys:
+    """The key space of one work cell: ``tplfd/<cell>/...``."""
+
+    cell: str = DEFAULT_CELL
+
+    def __post_init__(self) -> None:
+        check_segment(self.cell, "cell")
+
+    def _key(self, *segments: str) -> str:
+        return "/".join((ROOT, self.cell) + segments)
+
+    # -- everything -----------------------------------------------------------------------------
+    def everything(self) -> str:
+        """``tplfd/<cell>/**``: every key of this cell (what the recorder subscribes to)."""
+        return self._key("**")
+
+    # -- publications ---------------------------------------------------------------------------
+    def camera_image(self) -> str:
+        """Image bytes (PNG/JPEG) with a :class:`~tplfd.bus.messages.CameraImage` attachment."""
+        return self._key("camera", "image")
+
+    def demo(self, task: str, index: int) -> str:
+        """One demonstration ``index`` (>= 0) of ``task``."""
+        if isinstance(index, bool) or not isinstance(index, int) or index < 0:
+            raise InputError(f"demonstration index {index!r} must be an integer >= 0")
+        return self._key("demo", check_segment(task, "task"), str(index))
+
+    def demos(self, task: str | None = None) -> str:
+        """Pattern of the demonstrations of ``task`` (all tasks if None)."""
+        return self._key("demo", "*" if task is None else check_segment(task, "task"), "*")
+
+    def vision_frames(self) -> str:
+        return self._key("vision", "frames")
+
+    def vision_features(self) -> str:
+        return self._key("vision", "features")
+
+    def learner_model(self, task: str) -> str:
+        return self._key("learner", "model", check_segment(task, "task"))
+
+    def learner_models(self) -> str:
+        """Pattern of every task's model."""
+        return self._key("learner", "model", "*")
+
+    def progress(self, service: str) -> str:
+        """Progress of a long job of ``service``, e.g. ``tplfd/cell1/learner/progress``."""
+        return self._key(check_segment(service, "service"), "progress")
+
+    def planner_path(self) -> str:
+        return self._key("planner", "path")
+
+    def planner_trajectory(self) -> str:
+        return self._key("planner", "trajectory")
+
+    def robot_state(self) -> str:
+        return self._key("robot", "state")
+
+    def robot_command(self) -> str:
+        return self._key("robot", "command")
+
+    def error(self, service: str) -> str:
+        """Rejected inputs of ``service``, each with a reason a person can read."""
+        return self._key(check_segment(service, "service"), "error")
+
+    def errors(self) -> str:
+        """Pattern of every service's error key."""
+        return self._key("*", "error")
+
+    # -- queryables (request / reply) -----------------------------------------------------------
+    def train(self) -> str:
+        """Queryable of the learner: TrainRequest -> TrainReply."""
+        return self._key("learner", "train")
+
+    def plan(self) -> str:
+        """Queryable of the planner: PlanRequest -> PlanReply."""
+        return self._key("planner", "plan")
+
+    def localise(self) -> str:
+        """Queryable of vision: LocaliseRequest -> LocaliseReply."""
+        return self._key("vision", "localise")
+
+    # -- liveliness -----------------------------------------------------------------------------
+    def alive(self, service: str) -> str:
+        """Liveliness token of a running ``service``."""
+        return self._key("alive", check_segment(service, "service"))
+
+    def alive_all(self) -> str:
+        """Pattern of every liveliness token of this cell."""
+        return self._key("alive", "*")
+
+    def service_of_alive(self, key: str) -> str:
+        """The service name of a liveliness key ``tplfd/<cell>/alive/<service>``."""
+        prefix = self._key("alive", "")
+        name = str(key)[len(prefix):] if str(key).startswith(prefix) else ""
+        if not _SEGMENT.fullmatch(name):
+            raise InputError(f"{key!r} is not a liveliness key of the form {prefix}<service>")
+        return name
