@@ -1,0 +1,143 @@
+"""A joint-space path q(s) through the IK solutions of a Cartesian path, within a tolerance.
+
+s is the arc length of the Cartesian polyline through the path points, so the tool point at
+q(s) should be the polyline's point at s. The spline q(s) is cubic (continuous q''); where the
+tool point between two knots strays more than half the tolerance from the polyline, the interval
+is split at its Cartesian midpoint (solved by IK) until it does not.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from tplfd.errors import TrajectoryError, UnreachableError
+from tplfd.motion.kinematics import UR5Kinematics
+
+MIN_KNOT_SPACING = 1e-6       # m; closer path points are merged
+CHECKS_PER_INTERVAL = 8       # samples per knot interval when measuring the deviation
+MAX_REFINEMENTS = 8
+
+
+def arc_length(points: np.ndarray) -> np.ndarray:
+    """Cumulative arc length of a polyline ``points`` (n, 3) -> s (n,), s[0] = 0."""
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+
+
+def distinct_rows(points: np.ndarray) -> np.ndarray:
+    """Indices of ``points`` (n, 3) farther than MIN_KNOT_SPACING from the previous kept one."""
+    keep = [0]
+    for i in range(1, len(points)):
+        if np.linalg.norm(points[i] - points[keep[-1]]) >= MIN_KNOT_SPACING:
+            keep.append(i)
+    return np.asarray(keep)
+
+
+@dataclasses.dataclass(frozen=True)
+class JointPath:
+    """q(s) over s in [0, length]: a cubic spline through the knots (s_k, q_k).
+
+    s : array, shape (n,), knots (arc length of the tool path, m).
+    q : array, shape (n, 6), the IK solutions at the knots.
+    points : array, shape (n, 3), the tool points of the knots.
+    """
+
+    s: np.ndarray
+    q: np.ndarray
+    points: np.ndarray
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+    @property
+    def spline(self) -> CubicSpline:
+        return CubicSpline(self.s, self.q, axis=0)
+
+    def derivatives(self, s) -> np.ndarray:
+        """q, q', q'', q''' at ``s`` : array, shape (N,) -> shape (4, N, 6).
+
+        A path of one knot stands still there.
+        """
+        if len(self.s) == 1:
+            return np.stack([np.broadcast_to(self.q[0], (len(s), 6))]
+                            + [np.zeros((len(s), 6))] * 3)
+        spline = self.spline
+        return np.stack([spline(s, nu) for nu in range(4)])
+
+    def derivative_bounds(self) -> np.ndarray:
+        """max over s of |q'|, |q''|, |q'''| per joint, shape (3, 6).
+
+        q''' is constant and q'' linear on each interval (exact from the knots); |q'| is taken on
+        a dense grid, with a 1 % margin for the quadratic's peak between grid points.
+        """
+        spline = self.spline
+        first = np.abs(spline(self.dense_s(), 1)).max(axis=0) * 1.01
+        second = np.abs(spline(self.s, 2)).max(axis=0)
+        third = np.abs(6 * spline.c[0]).max(axis=0)
+        return np.stack([first, second, third])
+
+    def dense_s(self) -> np.ndarray:
+        """CHECKS_PER_INTERVAL samples per knot interval, knots included, shape (M,)."""
+        fractions = np.linspace(0, 1, CHECKS_PER_INTERVAL + 1)[:-1]
+        inner = self.s[:-1, None] + np.diff(self.s)[:, None] * fractions
+        return np.concatenate([inner.ravel(), self.s[-1:]])
+
+    def polyline(self, s) -> np.ndarray:
+        """The Cartesian path at arc length ``s`` (N,) -> points (N, 3)."""
+        return np.stack([np.interp(s, self.s, self.points[:, d]) for d in range(3)], axis=1)
+
+
+def deviation(kinematics: UR5Kinematics, path: JointPath, s: np.ndarray) -> np.ndarray:
+    """Distance (N,) of the tool point at q(s) from the path's polyline point at s, m.
+
+    It bounds from above the distance from the polyline itself.
+    """
+    return np.linalg.norm(kinematics.fk_path(path.spline(s)) - path.polyline(s), axis=1)
+
+
+def _split(kinematics: UR5Kinematics, path: JointPath, rows: np.ndarray,
+           intervals: np.ndarray) -> tuple[JointPath, np.ndarray]:
+    """``path`` with a knot inserted at the Cartesian midpoint of each of ``intervals``."""
+    middle = (path.s[intervals] + path.s[intervals + 1]) / 2
+    new_points = path.polyline(middle)
+    new_q = np.empty((len(intervals), 6))
+    for i, (point, k) in enumerate(zip(new_points, intervals)):
+        try:
+            new_q[i] = kinematics.ik(point, path.q[k])
+        except UnreachableError as error:
+            raise UnreachableError(f"between path rows {rows[k]} and {rows[k + 1]}: "
+                                   f"{error}") from None
+    order = np.argsort(np.concatenate([path.s, middle]), kind="stable")
+    refined = JointPath(np.concatenate([path.s, middle])[order], np.vstack([path.q, new_q])[order],
+                        np.vstack([path.points, new_points])[order])
+    return refined, np.concatenate([rows, rows[intervals]])[order]
+
+
+def build_joint_path(kinematics: UR5Kinematics, points: np.ndarray, q: np.ndarray,
+                     rows: np.ndarray, tolerance: float) -> JointPath:
+    """The joint path through ``points`` (n, 3) with IK solutions ``q`` (n, 6), refined until the
+    tool stays within ``tolerance / 2`` of the polyline.
+
+    rows : array, shape (n,), the path rows of the points, to name them in errors.
+
+    Raises UnreachableError (from the IK of an inserted point) or TrajectoryError if refining
+    does not converge.
+    """
+    keep = distinct_rows(points)
+    path, rows = JointPath(arc_length(points[keep]), q[keep], points[keep]), rows[keep]
+    if len(keep) == 1:
+        return path
+    for refinement in range(MAX_REFINEMENTS + 1):
+        checks = path.dense_s()
+        error = deviation(kinematics, path, checks)
+        interval = np.clip(np.searchsorted(path.s, checks, side="right") - 1, 0, len(path.s) - 2)
+        bad = np.unique(interval[error > tolerance / 2])
+        if len(bad) == 0:
+            return path
+        if refinement < MAX_REFINEMENTS:
+            path, rows = _split(kinematics, path, rows, bad)
+    raise TrajectoryError(f"the joint path strays {error.max() * 1e3:.2f} mm from the tool path "
+                          f"after {MAX_REFINEMENTS} refinements (tolerance {tolerance * 1e3:.1f} mm)")

@@ -1,0 +1,192 @@
+"""Forward and inverse kinematics of the UR5 tool point (Pinocchio, the real UR5 model).
+
+The IK is a damped least-squares (Levenberg-Marquardt) iteration on the SE(3) error
+``log6(oMf^-1 oMdes)``, as in Pinocchio's CLIK example. Along a path each point is seeded with the
+solution of the previous one, so the solution stays on one branch (no elbow or wrist flips); a
+jump larger than ``max_joint_step`` between two points is reported as an error, not followed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from tplfd.errors import InputError, UnreachableError
+from tplfd.motion.config import LimitsConfig, MotionConfig
+from tplfd.motion.ur5_model import build_ur5_model
+
+# Elbow up, wrist down, above the middle of the work table: the tool point with the default
+# 0.15 m offset is at about (0.49, 0.11, 0.28) m pointing down.
+HOME_Q = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
+
+IK_POSITION_TOLERANCE = 1e-6   # m
+IK_ROTATION_TOLERANCE = 1e-6   # rad
+IK_MAX_ITERATIONS = 200
+IK_DAMPING = 1e-8
+IK_MAX_STEP = 0.3              # rad per iteration, keeps far seeds from overshooting
+
+
+def as_points(points, name: str = "points") -> np.ndarray:
+    """``points`` as a finite float array of shape (T, 3), or an InputError naming ``name``."""
+    array = np.asarray(points, dtype=float)
+    if array.ndim != 2 or array.shape[1] != 3 or len(array) == 0:
+        raise InputError(f"{name} must have shape (T, 3) with T >= 1, got {array.shape}")
+    bad = ~np.all(np.isfinite(array), axis=1)
+    if np.any(bad):
+        raise InputError(f"{name} row {int(np.flatnonzero(bad)[0])} is not finite: "
+                         f"{array[bad][0].tolist()}")
+    return array
+
+
+def as_configuration(q, name: str = "q") -> np.ndarray:
+    """``q`` as a finite float array of shape (6,), or an InputError naming ``name``."""
+    array = np.asarray(q, dtype=float)
+    if array.shape != (6,) or not np.all(np.isfinite(array)):
+        raise InputError(f"{name} must be 6 finite joint angles in rad, got {q!r}")
+    return array
+
+
+class UR5Kinematics:
+    """The UR5's tool point: ``fk``, ``jacobian``, ``ik`` and ``ik_path``.
+
+    Holds the model (what never changes) and one data (the workspace of a computation), so one
+    instance is not to be shared between threads.
+
+    tool_offset : (3,) m, the tool point in the flange frame ``tool0``.
+    tool_rpy : (3,) rad, the target tool orientation in the base frame (default: pointing down).
+    limits : the joint position limits the IK respects.
+    """
+
+    def __init__(self, tool_offset=(0.0, 0.0, 0.15), tool_rpy=MotionConfig.tool_rpy,
+                 limits: LimitsConfig | None = None, max_joint_step: float = 0.35,
+                 min_singular_value: float = 0.01) -> None:
+        self.model, self.tool_id = build_ur5_model(tool_offset)
+        self.data = self.model.createData()
+        rpy = np.asarray(tool_rpy, dtype=float)
+        if rpy.shape != (3,) or not np.all(np.isfinite(rpy)):
+            raise InputError(f"tool_rpy needs 3 finite angles in rad, got {tool_rpy!r}")
+        self.tool_rotation = pin.rpy.rpyToMatrix(rpy)
+        limits = limits or LimitsConfig()
+        self.lower = np.asarray(limits.position_lower, dtype=float)
+        self.upper = np.asarray(limits.position_upper, dtype=float)
+        self.max_joint_step = float(max_joint_step)
+        self.min_singular_value = float(min_singular_value)
+        self.joint_names = list(self.model.names[1:])
+        self.reach = self._chain_length()
+
+    @classmethod
+    def from_config(cls, config: MotionConfig) -> "UR5Kinematics":
+        """The kinematics of ``config``'s tool, orientation and limits."""
+        return cls(config.tool_offset, config.tool_rpy, config.limits, config.max_joint_step,
+                   config.min_singular_value)
+
+    def _chain_length(self) -> float:
+        """Sum of the link lengths from the shoulder pan joint to the tool: a bound on the reach."""
+        links = [self.model.jointPlacements[j].translation for j in range(2, self.model.njoints)]
+        links.append(self.model.frames[self.tool_id].placement.translation)
+        return float(sum(np.linalg.norm(link) for link in links))
+
+    def _placement(self, q: np.ndarray) -> pin.SE3:
+        """oMf of the tool point at q (updates ``self.data``)."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.tool_id)
+
+    def fk(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """The tool pose at ``q`` (6,): position (3,) in m and rotation (3, 3), in the base frame."""
+        oMf = self._placement(as_configuration(q))
+        return oMf.translation.copy(), oMf.rotation.copy()
+
+    def fk_path(self, Q) -> np.ndarray:
+        """The tool points of the configurations ``Q`` : array, shape (N, 6) -> array, shape (N, 3)."""
+        Q = np.asarray(Q, dtype=float)
+        if Q.ndim != 2 or Q.shape[1] != 6:
+            raise InputError(f"Q must have shape (N, 6), got {Q.shape}")
+        return np.array([self._placement(q).translation for q in Q]).reshape(len(Q), 3)
+
+    def jacobian(self, q) -> np.ndarray:
+        """The tool Jacobian at ``q``, shape (6, 6), in the frame aligned with the base at the tool."""
+        q = as_configuration(q)
+        return pin.computeFrameJacobian(self.model, self.data, q, self.tool_id,
+                                        pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+
+    def _solve(self, oMdes: pin.SE3, q: np.ndarray, n_rows: int = 6) -> tuple[np.ndarray, bool]:
+        """Damped least squares from ``q`` on the first ``n_rows`` components of the SE(3) error
+        (6: the pose, 3: the position only); returns (q, converged)."""
+        for _ in range(IK_MAX_ITERATIONS):
+            fMd = self._placement(q).actInv(oMdes)
+            error = pin.log6(fMd).vector[:n_rows]
+            if (np.linalg.norm(error[:3]) < IK_POSITION_TOLERANCE
+                    and np.linalg.norm(error[3:]) < IK_ROTATION_TOLERANCE):
+                return q, True
+            J = (pin.Jlog6(fMd.inverse())
+                 @ pin.computeFrameJacobian(self.model, self.data, q, self.tool_id))[:n_rows]
+            step = J.T @ np.linalg.solve(J @ J.T + IK_DAMPING * np.eye(len(error)), error)
+            largest = np.max(np.abs(step))
+            if largest > IK_MAX_STEP:
+                step *= IK_MAX_STEP / largest
+            q = pin.integrate(self.model, q, step)
+        return q, False
+
+    def _smallest_singular_value(self, q: np.ndarray) -> float:
+        return float(np.linalg.svd(self.jacobian(q), compute_uv=False)[-1])
+
+    def ik(self, point, q_seed=None) -> np.ndarray:
+        """The configuration (6,) that puts the tool point at ``point`` (3,) with the tool orientation.
+
+        Raises UnreachableError with the reason: out of reach, joint limit or singular.
+        """
+        point = as_points(np.reshape(point, (1, -1)), "point")[0]
+        q_seed = HOME_Q if q_seed is None else as_configuration(q_seed, "q_seed")
+        shoulder = self.model.jointPlacements[1].translation
+        distance = float(np.linalg.norm(point - shoulder))
+        if distance > self.reach:
+            raise UnreachableError(f"point {point.round(4).tolist()} is out of reach: "
+                                   f"{distance:.3f} m from the shoulder, the arm reaches "
+                                   f"at most {self.reach:.3f} m")
+        oMdes = pin.SE3(self.tool_rotation, point)
+        q, converged = self._solve(oMdes, q_seed.copy())
+        if not converged:
+            residual = np.linalg.norm(self._placement(q).actInv(oMdes).translation)
+            _, position_only = self._solve(oMdes, q_seed.copy(), n_rows=3)
+            reason = ("out of reach with the tool orientation (the tool point alone could get "
+                      "there)" if position_only else "out of reach")
+            raise UnreachableError(f"point {point.round(4).tolist()} is {reason}: the IK stops "
+                                   f"{residual * 1e3:.1f} mm away")
+        outside = np.flatnonzero((q < self.lower) | (q > self.upper))
+        if len(outside):
+            j = int(outside[0])
+            raise UnreachableError(
+                f"point {point.round(4).tolist()} breaks a joint limit: {self.joint_names[j]} "
+                f"would be {q[j]:.3f} rad, outside [{self.lower[j]:.3f}, {self.upper[j]:.3f}]")
+        sigma = self._smallest_singular_value(q)
+        if sigma < self.min_singular_value:
+            raise UnreachableError(f"point {point.round(4).tolist()} is singular: smallest "
+                                   f"singular value of the Jacobian {sigma:.4f} < "
+                                   f"{self.min_singular_value}")
+        return q
+
+    def ik_path(self, points, q_seed=None) -> np.ndarray:
+        """Configurations along a path, each seeded from the previous one.
+
+        points : array, shape (T, 3), tool points in the base frame, m.
+        q_seed : array, shape (6,), the seed of the first point (default ``HOME_Q``).
+
+        Returns q : array, shape (T, 6). Raises UnreachableError naming the row and the reason.
+        """
+        points = as_points(points)
+        Q = np.empty((len(points), 6))
+        previous = HOME_Q if q_seed is None else as_configuration(q_seed, "q_seed")
+        for row, point in enumerate(points):
+            try:
+                Q[row] = self.ik(point, previous)
+            except UnreachableError as error:
+                raise UnreachableError(f"path row {row}: {error}") from None
+            step = np.abs(Q[row] - previous)
+            if row > 0 and step.max() > self.max_joint_step:
+                j = int(np.argmax(step))
+                raise UnreachableError(
+                    f"path row {row}: point {point.round(4).tolist()} is singular or flips "
+                    f"branch: {self.joint_names[j]} jumps {step[j]:.3f} rad from row {row - 1} "
+                    f"(at most {self.max_joint_step} rad)")
+            previous = Q[row]
+        return Q

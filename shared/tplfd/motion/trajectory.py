@@ -1,0 +1,170 @@
+"""From a Cartesian path (t, x, y, z, g) to a jerk-limited UR5 trajectory at the control rate.
+
+    path --IK--> joint knots --split at gripper events--> segments
+    segment --cubic spline q(s), refined to the tolerance--> joint path
+    joint path --1-DoF Ruckig on s within limits from q', q'', q'''--> s(t) --> q(t)
+
+The robot comes to rest at every gripper event and stands still for the gripper's actuation time
+while the gripper acts. The path's own time column only orders the points: the timing is the
+fastest the limits allow along the path, not the demonstration's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from tplfd.errors import InputError, TrajectoryError
+from tplfd.motion.config import LimitsConfig, MotionConfig
+from tplfd.motion.joint_path import JointPath, build_joint_path
+from tplfd.motion.kinematics import UR5Kinematics, as_configuration
+from tplfd.motion.lower_bound import segment_lower_bound
+from tplfd.motion.path_timing import JerkProfile, parameter_limits, rest_to_rest_profile
+
+PATH_COLUMNS = ("t", "x", "y", "z", "g")
+START_TOLERANCE_Q = 1e-3  # rad: how far q_start may be from the IK solution at the path start
+
+
+@dataclasses.dataclass(frozen=True)
+class Trajectory:
+    """A joint trajectory sampled at the control rate.
+
+    t : array, shape (N,), s from 0 in steps of 1 / rate.
+    q, qd, qdd, jerk : array, shape (N, 6), joint positions (rad) and their derivatives.
+    tool : array, shape (N, 3), the tool point by forward kinematics, m.
+    g : array, shape (N,), the gripper command (0 open, 1 closed).
+    limits : the joint limits the trajectory was planned within.
+    duration : s, the exact duration (the last sample is at rest at or after it).
+    lower_bound : s, a lower bound on the duration of any trajectory within the limits.
+    max_deviation : m, the largest distance of a sampled tool point from the path.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    jerk: np.ndarray
+    tool: np.ndarray
+    g: np.ndarray
+    limits: LimitsConfig
+    duration: float
+    lower_bound: float
+    max_deviation: float
+
+    @property
+    def rate(self) -> float:
+        """Samples per second."""
+        return 1.0 / float(self.t[1] - self.t[0]) if len(self.t) > 1 else math.inf
+
+
+def as_path(path) -> np.ndarray:
+    """``path`` as a finite float array of shape (T, 5) with columns t, x, y, z, g and increasing t."""
+    array = np.asarray(path, dtype=float)
+    if array.ndim != 2 or array.shape[1] != 5 or len(array) < 2:
+        raise InputError(f"a path must have shape (T, 5) with T >= 2 (columns t, x, y, z, g), "
+                         f"got {array.shape}")
+    bad = np.flatnonzero(~np.all(np.isfinite(array), axis=1))
+    if len(bad):
+        raise InputError(f"path row {bad[0]} is not finite: {array[bad[0]].tolist()}")
+    steps = np.flatnonzero(np.diff(array[:, 0]) <= 0)
+    if len(steps):
+        raise InputError(f"path row {steps[0] + 1}: time {array[steps[0] + 1, 0]} does not "
+                         f"increase after {array[steps[0], 0]}")
+    return array
+
+
+def _segment_bounds(closed: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) rows of the pieces between gripper events; an event at row i (the first row
+    with the new gripper value) ends one piece at i and starts the next there."""
+    events = np.flatnonzero(np.diff(closed.astype(int))) + 1
+    edges = [0, *events.tolist(), len(closed) - 1]
+    return list(zip(edges[:-1], edges[1:]))
+
+
+def _time_segment(kinematics: UR5Kinematics, joint_path: JointPath, config: MotionConfig
+                  ) -> JerkProfile:
+    """The time-optimal profile of s along ``joint_path`` within the joint limits."""
+    if joint_path.length == 0:
+        return rest_to_rest_profile(0.0, 1.0, 1.0, 1.0)
+    limits = config.limits.arrays()
+    V, A, J = parameter_limits(joint_path.derivative_bounds(), limits["velocity"],
+                               limits["acceleration"], limits["jerk"], config.max_tool_speed)
+    return rest_to_rest_profile(joint_path.length, V, A, J)
+
+
+def plan_trajectory(path, config: MotionConfig | None = None, q_start=None,
+                    kinematics: UR5Kinematics | None = None) -> Trajectory:
+    """The jerk-limited trajectory that follows ``path`` with the tool pointing down.
+
+    path : array, shape (T, 5), columns t, x, y, z, g (base frame, m; g >= 0.5 means closed).
+    config : the limits, tool, rate, tolerance and gripper time (default ``MotionConfig()``).
+    q_start : array, shape (6,), the robot's configuration; it must put the tool at the path's
+        first point (cut the path in from the robot first). Default: the IK from ``HOME_Q``.
+    kinematics : reuse a ``UR5Kinematics`` of the same config (it is built otherwise).
+
+    Raises UnreachableError naming the path row and the reason, InputError for a bad path or
+    start, TrajectoryError if the path cannot be timed within the limits and the tolerance.
+    """
+    config = config or MotionConfig()
+    path = as_path(path)
+    kinematics = kinematics or UR5Kinematics.from_config(config)
+    points, closed = path[:, 1:4], path[:, 4] >= 0.5
+    Q = kinematics.ik_path(points, None if q_start is None else as_configuration(q_start, "q_start"))
+    if q_start is not None:
+        _check_start(kinematics, q_start, points[0], Q[0], config.path_tolerance)
+        Q[0] = q_start
+
+    pieces = [build_joint_path(kinematics, points[a:b + 1], Q[a:b + 1], np.arange(a, b + 1),
+                               config.path_tolerance) for a, b in _segment_bounds(closed)]
+    profiles = [_time_segment(kinematics, piece, config) for piece in pieces]
+    gripper_values = [float(closed[a]) for a, _ in _segment_bounds(closed)]
+    return _sample(kinematics, pieces, profiles, gripper_values, config)
+
+
+def _check_start(kinematics: UR5Kinematics, q_start, point: np.ndarray, q_first: np.ndarray,
+                 tolerance: float) -> None:
+    tool, _ = kinematics.fk(q_start)
+    gap = float(np.linalg.norm(tool - point))
+    if gap > tolerance:
+        raise InputError(f"the path starts {gap * 1e3:.1f} mm from the robot's tool point "
+                         f"{tool.round(4).tolist()}: cut the path in from the robot first")
+    turn = float(np.abs(q_first - q_start).max())
+    if turn > START_TOLERANCE_Q:
+        raise InputError(f"q_start holds the tool in another orientation or branch than the "
+                         f"planner's (a joint differs by {turn:.3f} rad): home the robot first")
+
+
+def _sample(kinematics: UR5Kinematics, pieces: list[JointPath], profiles: list[JerkProfile],
+            gripper_values: list[float], config: MotionConfig) -> Trajectory:
+    """Sample the pieces, each followed by a gripper dwell except the last, at the control rate."""
+    starts = np.cumsum([0.0] + [p.duration + config.gripper_time for p in profiles[:-1]])
+    duration = float(starts[-1] + profiles[-1].duration)
+    t = np.arange(int(math.ceil(duration * config.rate - 1e-9)) + 1) / config.rate
+    derivatives = np.zeros((4, len(t), 6))
+    g = np.empty(len(t))
+    sampled = []
+    for k, (piece, profile, start) in enumerate(zip(pieces, profiles, starts)):
+        stop = start + profile.duration
+        last = k + 1 == len(pieces)
+        motion = (t >= start) & (t < stop)
+        dwell = (t >= stop) & (last | (t < stop + config.gripper_time))
+        here = motion | dwell
+        s, sd, sdd, sddd = profile.sample(t[here] - start)[:, :, None]
+        q, q1, q2, q3 = piece.derivatives(s[:, 0])
+        derivatives[:, here] = [q, q1 * sd,                                   # qd = q' sd
+                                q2 * sd**2 + q1 * sdd,                        # qdd
+                                q3 * sd**3 + 3 * q2 * sd * sdd + q1 * sddd]   # qddd
+        g[motion] = gripper_values[k]
+        g[dwell] = gripper_values[k if last else k + 1]
+        sampled.append((here, piece, s[:, 0]))
+    tool = kinematics.fk_path(derivatives[0])
+    deviation = max(float(np.linalg.norm(tool[here] - piece.polyline(s), axis=1).max(initial=0.0))
+                    for here, piece, s in sampled)
+    if deviation > config.path_tolerance:
+        raise TrajectoryError(f"the trajectory strays {deviation * 1e3:.2f} mm from the path "
+                              f"(tolerance {config.path_tolerance * 1e3:.1f} mm)")
+    lower = sum(segment_lower_bound(piece.q, piece.length, config) for piece in pieces)
+    return Trajectory(t, *derivatives, tool, g, config.limits, duration,
+                      float(lower + config.gripper_time * (len(pieces) - 1)), deviation)
