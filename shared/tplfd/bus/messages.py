@@ -371,7 +371,8 @@ class RobotCommand(Message, tag="tplfd.RobotCommand/1"):
 
 
 class Error(Message, tag="tplfd.Error/1"):
-    """A rejected input: which service, on which key, why, and a summary of what came in."""
+    """A rejected input: which service, on which key (the service name for its own periodic
+    work), why, and a summary of what came in."""
 
     service: str
     key: str

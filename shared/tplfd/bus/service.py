@@ -1,0 +1,227 @@
+"""The service base: wires pure handlers to the bus and keeps the service up whatever comes in.
+
+A service's logic is a pure function ``handle(message, state) -> publications`` that a test calls
+without a bus; the base subscribes, decodes, calls it, publishes what it returns, and turns any
+exception into an :class:`~tplfd.bus.messages.Error` on ``tplfd/<cell>/<service>/error`` (and an
+error reply for a query) while the service goes on::
+
+    def on_plan(request: PlanRequest, state: PlannerState) -> Answer:
+        ...
+        return Answer(reply, publish=[Publication(keys.planner_path(), path)])
+
+    service = Service("planner", BusConfig(), state=PlannerState())
+    service.on_query(service.keys.plan(), PlanRequest, on_plan)
+    service.run_forever()        # until SIGINT / SIGTERM
+
+Handlers and periodic ticks run one at a time (a single lock around ``state``); subscriptions
+are handled in arrival order on one worker thread, so a slow handler never blocks Zenoh's threads.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import signal
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable
+
+import zenoh
+
+from tplfd.bus import messages
+from tplfd.bus.session import Bus, BusConfig, RawSample
+from tplfd.errors import InputError, TplfdError
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Publication:
+    """One output of a handler: a message (JSON) or raw bytes with their encoding.
+
+    attachment : a message (e.g. CameraImage metadata) or bytes sent as the Zenoh attachment
+    """
+
+    key: str
+    message: messages.Message | bytes
+    encoding: str | None = None
+    attachment: messages.Message | bytes | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.message, bytes) != (self.encoding is not None):
+            raise InputError(f"Publication on {self.key}: raw bytes need an encoding, messages none")
+
+
+@dataclass(frozen=True)
+class Answer:
+    """What a query handler returns: the reply, and publications to make as well."""
+
+    reply: messages.Message
+    publish: tuple[Publication, ...] | list[Publication] = field(default_factory=tuple)
+
+
+Handler = Callable[[Any, Any], Iterable[Publication] | None]
+QueryHandler = Callable[[Any, Any], "Answer | messages.Message"]
+
+
+class Service:
+    """A named service on the bus: session, liveliness token, handlers, errors, progress.
+
+    name : the service's key segment ("vision", "learner", ...)
+    state : whatever the handlers share; passed to every handler and tick
+    """
+
+    def __init__(self, name: str, config: BusConfig = BusConfig(), state: Any = None) -> None:
+        self.keys = config.keys
+        self.error_key = self.keys.error(name)  # also validates the name
+        self.name = name
+        self.state = state
+        self.bus = Bus(config)
+        self._lock = threading.Lock()
+        self._work: queue.Queue = queue.Queue()
+        self._stop = threading.Event()
+        self._entities: list = [self.bus.session.liveliness().declare_token(self.keys.alive(name))]
+        self._threads = [threading.Thread(target=self._work_loop, name=f"{name}-worker", daemon=True)]
+        self._threads[0].start()
+
+    # -- wiring ---------------------------------------------------------------------------------
+    def on_message(self, key: str, message_type: type[messages.Message] | type[RawSample],
+                   handler: Handler) -> None:
+        """Call ``handler(message, state)`` for every sample on ``key``.
+
+        message_type : the expected message class, or RawSample to get the sample undecoded
+        (images: see :func:`tplfd.bus.session.image_sample`).
+        """
+        def enqueue(sample: zenoh.Sample) -> None:
+            self._work.put((self._handle_sample, (RawSample.from_zenoh(sample), message_type, handler)))
+        self._entities.append(self.bus.session.declare_subscriber(key, enqueue))
+
+    def on_query(self, key: str, request_type: type[messages.Message], handler: QueryHandler) -> None:
+        """Answer queries on ``key``: ``handler(request, state)`` returns the reply or an Answer."""
+        def enqueue(query: zenoh.Query) -> None:
+            self._work.put((self._handle_query, (query, key, request_type, handler)))
+        self._entities.append(self.bus.session.declare_queryable(key, enqueue))
+
+    def every(self, period_s: float, tick: Callable[[Any], Iterable[Publication] | None]) -> None:
+        """Call ``tick(state)`` every ``period_s`` seconds on its own thread (e.g. robot state)."""
+        if not period_s > 0:
+            raise InputError(f"tick period must be > 0 s, got {period_s!r}")
+
+        def loop() -> None:
+            next_time = time.monotonic()
+            while not self._stop.is_set():
+                self._run("tick", self.name, "", lambda: self.publish(tick(self.state)))
+                next_time += period_s
+                self._stop.wait(max(0.0, next_time - time.monotonic()))
+        thread = threading.Thread(target=loop, name=f"{self.name}-tick", daemon=True)
+        self._threads.append(thread)
+        thread.start()
+
+    # -- publishing -----------------------------------------------------------------------------
+    def publish(self, publications: Iterable[Publication] | None) -> None:
+        for pub in publications or ():
+            if isinstance(pub.message, bytes):
+                self.bus.publish_bytes(pub.key, pub.message, pub.encoding, pub.attachment)
+            else:
+                self.bus.publish(pub.key, pub.message, pub.attachment)
+
+    def publish_error(self, key: str, reason: str, input_summary: str = "") -> messages.Error:
+        """Publish an Error about an input that came in on ``key``; returns it."""
+        error = messages.Error(service=self.name, key=key, reason=reason,
+                               input_summary=input_summary, stamp=time.time())
+        self.bus.publish(self.error_key, error)
+        return error
+
+    def progress_callback(self, task: str) -> Callable[[str, int, int, str], None]:
+        """A ``progress(stage, step, total, message="")`` callback publishing Progress messages."""
+        key = self.keys.progress(self.name)
+
+        def progress(stage: str, step: int, total: int, message: str = "") -> None:
+            self.bus.publish(key, messages.Progress(service=self.name, task=task, stage=stage,
+                                                    step=step, total=total, message=message))
+        return progress
+
+    # -- running --------------------------------------------------------------------------------
+    def run_forever(self) -> None:
+        """Serve until SIGINT or SIGTERM (or :meth:`stop`), then shut down cleanly."""
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(signum, lambda *_: self._stop.set())
+        log.info("%s service up on %s", self.name, self.bus.config.endpoint)
+        try:
+            while not self._stop.wait(0.2):
+                pass
+        finally:
+            self.close()
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def drain(self, timeout_s: float = 5.0) -> None:
+        """Wait until every sample and query received so far has been handled."""
+        done = threading.Event()
+        self._work.put((done.set, ()))
+        done.wait(timeout_s)
+
+    def close(self) -> None:
+        """Undeclare everything, stop the threads, close the session (idempotent)."""
+        self._stop.set()
+        self._work.put(None)
+        for entity in reversed(self._entities):
+            entity.undeclare()
+        self._entities.clear()
+        for thread in self._threads:
+            if thread is not threading.current_thread():
+                thread.join(timeout=2.0)
+        self.bus.close()
+
+    def __enter__(self) -> "Service":
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.close()
+
+    # -- internals ------------------------------------------------------------------------------
+    def _work_loop(self) -> None:
+        while (item := self._work.get()) is not None:
+            function, args = item
+            function(*args)
+
+    def _handle_sample(self, sample: RawSample, message_type: type, handler: Handler) -> None:
+        def call() -> None:
+            message = sample if message_type is RawSample else messages.decode(sample.payload, message_type)
+            self.publish(handler(message, self.state))
+        self._run("message", sample.key, sample.summary(), call)
+
+    def _handle_query(self, query: zenoh.Query, key: str, request_type: type, handler: QueryHandler) -> None:
+        with query:
+            payload = b"" if query.payload is None else query.payload.to_bytes()
+            summary = RawSample(key, payload, "", None, None).summary()
+
+            def call() -> None:
+                answer = handler(messages.decode(payload, request_type), self.state)
+                if isinstance(answer, messages.Message):
+                    answer = Answer(answer)
+                self.publish(answer.publish)
+                query.reply(key, messages.encode(answer.reply), encoding=messages.encoding_of(answer.reply))
+
+            error = self._run("query", key, summary, call)
+            if error is not None:
+                query.reply_err(messages.encode(error), encoding=messages.encoding_of(error))
+
+    def _run(self, what: str, key: str, summary: str, call: Callable[[], None]) -> messages.Error | None:
+        """Run ``call`` under the state lock; on any exception publish an Error and return it."""
+        try:
+            with self._lock:
+                call()
+            return None
+        except Exception as error:  # a service never dies of its input
+            if not isinstance(error, TplfdError):
+                log.exception("%s: %s handler failed on %s", self.name, what, key)
+            reason = f"{type(error).__name__}: {error}"
+            try:
+                return self.publish_error(key, reason, summary)
+            except Exception:  # the session is closing: nothing left to tell
+                log.exception("%s: could not publish the error of %s", self.name, key)
+                return messages.Error(service=self.name, key=key, reason=reason, input_summary=summary)

@@ -1,0 +1,286 @@
+"""Zenoh sessions of tplfd: configuration, opening, and typed publish / subscribe / query.
+
+    from tplfd.bus.session import Bus, BusConfig
+    with Bus(BusConfig(endpoint="tcp/127.0.0.1:7447")) as bus:
+        bus.publish(bus.keys.robot_state(), state)
+
+Embedded default: one router listening on ``tcp/127.0.0.1:7447`` (``tplfd router``), every
+process a client connected to it, multicast scouting off. A client that finds no router fails at
+once with a BusError, instead of waiting forever. Deployment specifics (TLS, user/password, access
+control) come from a Zenoh JSON5 file (``deploy/*.json5``) given as ``zenoh_config``; the fields of
+:class:`BusConfig` are applied on top of it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import threading
+import time
+from dataclasses import dataclass
+from typing import Callable, Iterable, TypeVar
+
+import zenoh
+
+from tplfd.bus import messages
+from tplfd.bus.keys import DEFAULT_CELL, Keys, check_segment
+from tplfd.errors import BusError, InputError
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+MODES = ("client", "peer", "router")
+
+log = logging.getLogger(__name__)
+M = TypeVar("M", bound=messages.Message)
+
+
+@dataclass(frozen=True)
+class BusConfig:
+    """How a process joins the bus.
+
+    endpoint : the router's endpoint; what clients and peers connect to (unless ``connect`` is
+        given) and what a router listens on (unless ``listen`` is given).
+    mode : "client" (default; needs a router), "peer" (connects, may also listen) or "router".
+    listen, connect : explicit Zenoh endpoints, e.g. ("tcp/127.0.0.1:7448",).
+    multicast_scouting : off unless asked; it does not work on machines like CI's.
+    connect_timeout_s : how long to try the router before raising BusError.
+    cell : the work cell, the second segment of every key.
+    zenoh_config : a Zenoh JSON5 file (TLS, authentication, access control); when given, an empty
+        ``listen`` / ``connect`` keeps the file's endpoints.
+    """
+
+    endpoint: str = DEFAULT_ENDPOINT
+    mode: str = "client"
+    listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = ()
+    multicast_scouting: bool = False
+    connect_timeout_s: float = 2.0
+    cell: str = DEFAULT_CELL
+    zenoh_config: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise InputError(f"bus mode {self.mode!r} is not one of {', '.join(MODES)}")
+        for endpoint in (self.endpoint, *self.listen, *self.connect):
+            if not isinstance(endpoint, str) or "/" not in endpoint:
+                raise InputError(f"Zenoh endpoint {endpoint!r} must look like 'tcp/127.0.0.1:7447'")
+        if not self.connect_timeout_s > 0:
+            raise InputError(f"connect_timeout_s must be > 0, got {self.connect_timeout_s!r}")
+        check_segment(self.cell, "cell")
+
+    @property
+    def keys(self) -> Keys:
+        return Keys(self.cell)
+
+    def zenoh(self) -> zenoh.Config:
+        """The zenoh.Config of this bus configuration."""
+        try:
+            config = zenoh.Config.from_file(self.zenoh_config) if self.zenoh_config else zenoh.Config()
+        except zenoh.ZError as error:
+            raise InputError(f"Zenoh config file {self.zenoh_config!r} cannot be read: {error}") from None
+        from_file = self.zenoh_config is not None
+        listen = self.listen or (() if from_file or self.mode != "router" else (self.endpoint,))
+        connect = self.connect or (() if from_file or self.mode == "router" else (self.endpoint,))
+        settings = {"mode": self.mode,
+                    "scouting/multicast/enabled": self.multicast_scouting,
+                    # open() returns at once instead of waiting 500 ms for scouting answers
+                    "scouting/delay": 0}
+        if listen or not from_file:
+            settings["listen/endpoints"] = list(listen)
+        if connect or not from_file:
+            settings["connect/endpoints"] = list(connect)
+        if self.mode != "router":
+            settings["connect/timeout_ms"] = int(self.connect_timeout_s * 1000)
+            settings["connect/exit_on_failure"] = True
+        for key, value in settings.items():
+            config.insert_json5(key, json.dumps(value))
+        return config
+
+
+def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
+    """The bus options every command shares: --endpoint, --mode, --cell, --zenoh-config."""
+    group = parser.add_argument_group("bus")
+    group.add_argument("--endpoint", default=DEFAULT_ENDPOINT,
+                       help=f"Zenoh router endpoint (default {DEFAULT_ENDPOINT})")
+    group.add_argument("--mode", choices=("client", "peer"), default="client",
+                       help="join as a client of the router (default) or as a peer")
+    group.add_argument("--cell", default=DEFAULT_CELL, help=f"work cell (default {DEFAULT_CELL})")
+    group.add_argument("--zenoh-config", default=None, metavar="FILE.json5",
+                       help="Zenoh config file for TLS, authentication, access control")
+
+
+def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
+    return BusConfig(endpoint=args.endpoint, mode=args.mode, cell=args.cell,
+                     zenoh_config=args.zenoh_config)
+
+
+def open_session(config: BusConfig) -> zenoh.Session:
+    """Open a Zenoh session (a context manager); BusError if no router answers or the endpoint
+    cannot be listened on."""
+    zenoh_config = config.zenoh()
+    try:
+        return zenoh.open(zenoh_config)
+    except zenoh.ZError as error:
+        if config.mode == "router":
+            raise BusError(f"cannot start a Zenoh router listening on {config.listen or config.endpoint}:"
+                           f" {error} (is another router already running there?)") from None
+        target = ", ".join(config.connect) or config.endpoint
+        raise BusError(f"no Zenoh router answers on {target} within {config.connect_timeout_s} s: "
+                       f"start one with `tplfd router --listen {config.endpoint}` ({error})") from None
+
+
+def router_answers(endpoint: str = DEFAULT_ENDPOINT, timeout_s: float = 0.5) -> bool:
+    """Whether a Zenoh router (or listening peer) answers on ``endpoint``."""
+    try:
+        open_session(BusConfig(endpoint=endpoint, connect_timeout_s=timeout_s)).close()
+    except BusError:
+        return False
+    return True
+
+
+@dataclass(frozen=True)
+class RawSample:
+    """A received sample as plain Python values (what handlers of raw keys, e.g. images, get).
+
+    publish_time_ns : the sample's Zenoh timestamp, nanoseconds since the Unix epoch, or None
+    """
+
+    key: str
+    payload: bytes
+    encoding: str
+    attachment: bytes | None
+    publish_time_ns: int | None
+
+    @classmethod
+    def from_zenoh(cls, sample: zenoh.Sample) -> "RawSample":
+        attachment = sample.attachment
+        stamp = sample.timestamp
+        return cls(key=str(sample.key_expr), payload=sample.payload.to_bytes(),
+                   encoding=str(sample.encoding),
+                   attachment=None if attachment is None else attachment.to_bytes(),
+                   publish_time_ns=None if stamp is None else ntp64_to_ns(stamp))
+
+    def summary(self, limit: int = 160) -> str:
+        """A short printable summary of the payload, for error messages and ``tplfd echo``."""
+        text = self.payload[:limit].decode("utf-8", errors="replace")
+        return text + ("..." if len(self.payload) > limit else "")
+
+
+def ntp64_to_ns(stamp: zenoh.Timestamp) -> int:
+    """Nanoseconds since the Unix epoch of a Zenoh timestamp."""
+    return stamp.get_time_as_ntp64().as_nanos()
+
+
+def image_sample(sample: RawSample) -> tuple[messages.CameraImage, bytes]:
+    """The metadata and encoded bytes of a ``camera/image`` sample; InputError if either is wrong."""
+    if sample.attachment is None:
+        raise InputError(f"image sample on {sample.key} has no CameraImage attachment")
+    meta = messages.decode(sample.attachment, messages.CameraImage)
+    if sample.encoding.split(";")[0] != meta.encoding:
+        raise InputError(f"image sample on {sample.key} has Zenoh encoding {sample.encoding!r} "
+                         f"but its metadata says {meta.encoding!r}")
+    return meta, sample.payload
+
+
+class Bus:
+    """An open session with typed helpers; a context manager.
+
+    Every put carries a timestamp of this session, so recorders log the true publish time.
+    """
+
+    def __init__(self, config: BusConfig = BusConfig()) -> None:
+        self.config = config
+        self.keys = config.keys
+        self.session = open_session(config)
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._lock = threading.Lock()
+
+    def __enter__(self) -> "Bus":
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if not self.session.is_closed():
+            self.session.close()
+
+    def _publisher(self, key: str) -> zenoh.Publisher:
+        with self._lock:
+            publisher = self._publishers.get(key)
+            if publisher is None:
+                publisher = self._publishers[key] = self.session.declare_publisher(key)
+            return publisher
+
+    def wait_for_subscribers(self, key: str, timeout_s: float = 5.0) -> None:
+        """Block until some subscriber matches ``key`` (so a first put is not lost); BusError
+        after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        while not self._publisher(key).matching_status.matching:
+            if time.monotonic() > deadline:
+                raise BusError(f"nothing subscribes to {key} after {timeout_s} s")
+            time.sleep(0.005)
+
+    def publish(self, key: str, message: messages.Message,
+                attachment: messages.Message | bytes | None = None) -> None:
+        """Publish a message as JSON with its schema in the Zenoh encoding."""
+        self.publish_bytes(key, messages.encode(message), messages.encoding_of(message), attachment)
+
+    def publish_bytes(self, key: str, payload: bytes, encoding: str,
+                      attachment: messages.Message | bytes | None = None) -> None:
+        """Publish raw bytes (e.g. an encoded image) with their encoding and attachment."""
+        if isinstance(attachment, messages.Message):
+            attachment = messages.encode(attachment)
+        self._publisher(key).put(payload, encoding=encoding, attachment=attachment,
+                                 timestamp=self.session.new_timestamp())
+
+    def publish_image(self, image: bytes, meta: messages.CameraImage) -> None:
+        """Publish an encoded camera image on ``camera/image`` with its metadata as attachment."""
+        self.publish_bytes(self.keys.camera_image(), image, meta.encoding, meta)
+
+    def subscribe(self, key: str, callback: Callable[[RawSample], None]) -> zenoh.Subscriber:
+        """Call ``callback(RawSample)`` for every sample on ``key`` (on a Zenoh thread)."""
+        return self.session.declare_subscriber(key, lambda sample: callback(RawSample.from_zenoh(sample)))
+
+    def query(self, key: str, request: messages.Message, reply_type: type[M],
+              timeout_s: float = 30.0) -> M:
+        """Send ``request`` to the queryable on ``key`` and return its reply.
+
+        Raises BusError if nothing answers within ``timeout_s`` or the service answers with an
+        error (its reason is in the message); InputError if the reply does not decode.
+        """
+        replies = self.session.get(key, payload=messages.encode(request),
+                                   encoding=messages.encoding_of(request), timeout=timeout_s)
+        for reply in replies:
+            if reply.ok is not None:
+                return messages.decode(reply.ok.payload.to_bytes(), reply_type)
+            error = reply.err.payload.to_bytes()
+            try:
+                reason = messages.decode(error, messages.Error).reason
+            except InputError:
+                reason = error.decode("utf-8", errors="replace")
+            raise BusError(f"the service behind {key} answered with an error: {reason}")
+        raise BusError(f"no answer on {key} within {timeout_s} s: is its service running? "
+                       f"(`tplfd list` shows the live services)")
+
+    def alive_services(self, timeout_s: float = 1.0) -> list[str]:
+        """Names of the services whose liveliness tokens are up in this cell, sorted."""
+        replies = self.session.liveliness().get(self.keys.alive_all(), timeout=timeout_s)
+        return sorted({self.keys.service_of_alive(str(r.ok.key_expr)) for r in replies if r.ok})
+
+
+def wait_for_services(bus: Bus, services: Iterable[str], timeout_s: float = 10.0) -> None:
+    """Block until every named service has its liveliness token up; BusError after ``timeout_s``."""
+    wanted = set(services)
+    event = threading.Event()
+    seen: set[str] = set()
+
+    def on_token(sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            seen.add(bus.keys.service_of_alive(str(sample.key_expr)))
+            if wanted <= seen:
+                event.set()
+
+    with bus.session.liveliness().declare_subscriber(bus.keys.alive_all(), on_token, history=True):
+        if not event.wait(timeout_s):
+            raise BusError(f"services {sorted(wanted - seen)} did not come up within {timeout_s} s")
