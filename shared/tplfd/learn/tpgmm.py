@@ -33,6 +33,7 @@ from tplfd.learn.gaussian import product
 from tplfd.learn.gmr import activations, condition_on_time
 
 _FORMAT_VERSION = 1
+_CACHE_SIZE = 16          # one entry per demonstration's time vector is enough for Algorithm 2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,7 +69,7 @@ class TPGMM:
         self.seed = seed
         self.report: FitReport | None = None
         self._mix: Mixture | None = None
-        self._cache: Conditionals | None = None
+        self._cache: dict[bytes, Conditionals] = {}
 
     # ---------------------------------------------------------------- fit
     def fit(self, data, A, b, oriented=None, progress: Progress | None = None) -> "TPGMM":
@@ -103,7 +104,7 @@ class TPGMM:
         self._mix, self.report = mix, report
         self._ring_phi = ring.component_bearings(bearing(X[~oriented]), resp)
         self._index_in_block = _index_in_block(oriented)
-        self._cache = None
+        self._cache = {}
         return self
 
     @staticmethod
@@ -149,18 +150,21 @@ class TPGMM:
             raise InputError("the TPGMM is not fitted: call fit() or TPGMM.from_dict() first")
 
     def condition(self, t) -> Conditionals:
-        """GMR on t for every frame (eqs. 19-24), cached for the last t.  t : array, shape (T,)."""
+        """GMR on t for every frame (eqs. 19-24), cached for the last few t.  t : array, shape (T,)."""
         self._require_fitted()
         t = checks.finite_array("t", t, ndim=1)
-        if self._cache is not None and np.array_equal(self._cache.t, t):
-            return self._cache
+        key = t.tobytes()
+        if key in self._cache:
+            return self._cache[key]
         mix, reg = self._mix, self.config.reg
         mu, sigma = condition_on_time(mix.priors, mix.mu[0], mix.sigma[0], t, reg)
         ring_mu, ring_sigma = condition_on_time(mix.priors, mix.mu[1], mix.sigma[1], t, reg)
         h = activations(mix.priors, mix.mu[1], mix.sigma[1], t)
-        self._cache = Conditionals(t, mu, np.linalg.inv(sigma), ring_mu, ring_sigma,
-                                   ring.mixed_bearing(h, self._ring_phi))
-        return self._cache
+        if len(self._cache) >= _CACHE_SIZE:
+            self._cache.pop(next(iter(self._cache)))
+        self._cache[key] = Conditionals(t, mu, np.linalg.inv(sigma), ring_mu, ring_sigma,
+                                        ring.mixed_bearing(h, self._ring_phi))
+        return self._cache[key]
 
     def reproduce(self, A, b, t, frames: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """TP-GMR path for new frames (section 3.7).

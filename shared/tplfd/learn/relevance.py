@@ -1,0 +1,117 @@
+"""Removing irrelevant frames (section 3.6, Algorithm 2), and an exact search to check it.
+
+Reading of the paper implemented here (its text and its Algorithm 2 disagree):
+
+- policy: probRelev starts at 1/P (eq. 11) and is kept normalised to sum 1;
+- disturbance: Algorithm 2's, Delta = rand * (1 - probRelev), rand ~ U(0, 1) per frame (eq. 12's
+  (rand - probRelev) * 0.05 is tiny next to the gaps that open between frames, so it stops exploring
+  after the first update); lambda = (probRelev + Delta) / sum (eq. 13);
+- action: the nbRelev frames of largest lambda reproduce a random demonstration m; the cost is
+  eq. 14, the mean x-y distance to demonstration m;
+- every iterPeriod iterations: the costs of all iterations so far are normalised to [0, 1]
+  (Algorithm 2), the reward is r = sigmoid(-5 * cost) (eq. 15), and
+      probRelev += sum_iter (r_iter - mean r) * lambda_iter * chosen_iter / iterPeriod,
+  chosen_iter the 0/1 mask of the frames used in iteration iter and mean r the period's mean
+  reward: Algorithm 2's update (probRelev + r * lambda / iterPeriod) restricted to the frames the
+  reward is about, with the mean reward as a baseline so that a worse-than-usual choice lowers
+  its frames. probRelev is then floored at 1e-6 and renormalised;
+- output: the nbRelev frames of largest probRelev.
+Why not the literal readings: on the synthetic pick-and-place (P = 25, 2 relevant) the literal
+Algorithm 2 update (r * lambda added to every frame) found the right pair in 2 of 24 runs and
+eq. 12 + eq. 16 in 0 of 24, because they add reward to frames that were not used and so drag
+probRelev back towards uniform; restricting the update gave 16 of 24, and the baseline 24 of 24.
+Seedable (``seed``); each iteration costs one reproduction of nbRelev frames, cheap because the
+model's GMR on t is computed once per demonstration (TPGMM.condition).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+from scipy.special import expit
+
+from tplfd.errors import InputError
+from tplfd.learn import checks
+from tplfd.learn.config import RelevanceConfig
+from tplfd.learn.em import Progress
+from tplfd.learn.tpgmm import TPGMM
+
+MAX_EXACT_COMBINATIONS = 5000
+_PROB_FLOOR = 1e-6
+
+
+def _check(model: TPGMM, data, A, b, n_relevant: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    data = checks.finite_array("data", data, ndim=3)
+    n_demos = data.shape[0]
+    if data.shape[2] != model.n_dims + 1:
+        raise InputError(f"data must have 1+D = {model.n_dims + 1} columns, got shape {data.shape}")
+    A, b = checks.frames(A, b, (n_demos, model.n_frames), model.n_dims + 1)
+    if n_relevant > model.n_frames:
+        raise InputError(f"n_relevant={n_relevant} is larger than the number of frames P={model.n_frames}")
+    return data, A, b
+
+
+def reproduction_cost(model: TPGMM, data: np.ndarray, A: np.ndarray, b: np.ndarray, m: int,
+                      frames) -> float:
+    """Eq. 14: mean x-y distance between demonstration m and its reproduction with ``frames``.
+
+    data : (M, T, 1+D);  A : (M, P, 1+D, 1+D);  b : (M, P, 1+D);  frames : indices into P.
+    """
+    frames = np.asarray(frames)
+    mu, _ = model.reproduce(A[m, frames], b[m, frames], data[m, :, 0], frames=frames)
+    return float(np.linalg.norm(mu[:, :2] - data[m, :, 1:3], axis=1).mean())
+
+
+def select_relevant(model: TPGMM, data, A, b, n_relevant: int = 2, seed: int | None = None,
+                    config: RelevanceConfig | None = None, progress: Progress | None = None) -> np.ndarray:
+    """Algorithm 2: the n_relevant frames whose reproductions fit the demonstrations best.
+
+    model : fitted TPGMM over P frames;  data : array, shape (M, T, 1+D)
+    A : array, shape (M, P, 1+D, 1+D);  b : array, shape (M, P, 1+D), the frames of the demonstrations
+    Returns indices : array of int, shape (n_relevant,), most relevant first.
+    """
+    config = config if config is not None else RelevanceConfig(n_relevant=n_relevant, seed=seed)
+    data, A, b = _check(model, data, A, b, config.n_relevant)
+    n_frames, n_demos = model.n_frames, data.shape[0]
+    period, total = config.resolved(n_frames)
+    rng = np.random.default_rng(config.seed)
+    prob = np.full(n_frames, 1.0 / n_frames)                             # eq. 11
+    costs = np.empty(total)
+    weighted = np.zeros((period, n_frames))                              # lambda * chosen per iteration
+    for it in range(total):
+        lam = prob + rng.uniform(0.0, 1.0, n_frames) * (1.0 - prob)       # Algorithm 2, step 1
+        lam /= lam.sum()                                                 # eq. 13
+        chosen = np.argsort(-lam, kind="stable")[:config.n_relevant]
+        m = int(rng.integers(n_demos))
+        costs[it] = reproduction_cost(model, data, A, b, m, np.sort(chosen))   # eq. 14
+        weighted[it % period] = 0.0
+        weighted[it % period, chosen] = lam[chosen]
+        if (it + 1) % period == 0:                                       # Algorithm 2, step 2
+            seen = costs[:it + 1]
+            span = seen.max() - seen.min()
+            norm = (costs[it + 1 - period:it + 1] - seen.min()) / span if span > 0 else np.zeros(period)
+            reward = expit(-5.0 * norm)                                  # eq. 15
+            prob = np.maximum(prob + (reward - reward.mean()) @ weighted / period, _PROB_FLOOR)
+            prob /= prob.sum()
+            if progress is not None:
+                progress(it + 1, total, f"relevance: best frames {np.argsort(-prob)[:config.n_relevant].tolist()}")
+    return np.argsort(-prob, kind="stable")[:config.n_relevant]
+
+
+def select_relevant_exact(model: TPGMM, data, A, b, n_relevant: int = 2) -> np.ndarray:
+    """Score every combination of n_relevant frames on every demonstration; the best, sorted.
+
+    Same inputs as ``select_relevant``; the score is eq. 14 averaged over all M demonstrations.
+    Refuses more than MAX_EXACT_COMBINATIONS combinations.
+    """
+    data, A, b = _check(model, data, A, b, n_relevant)
+    n_comb = math.comb(model.n_frames, n_relevant)
+    if n_comb > MAX_EXACT_COMBINATIONS:
+        raise InputError(f"C({model.n_frames}, {n_relevant}) = {n_comb} combinations are too many for "
+                         f"the exact search (at most {MAX_EXACT_COMBINATIONS}); use select_relevant")
+    combos = list(itertools.combinations(range(model.n_frames), n_relevant))
+    scores = [np.mean([reproduction_cost(model, data, A, b, m, c) for m in range(data.shape[0])])
+              for c in combos]
+    return np.array(combos[int(np.argmin(scores))])
