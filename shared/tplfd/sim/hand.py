@@ -29,16 +29,15 @@ def random_skin_rgb(rng: np.random.Generator) -> np.ndarray:
 def _hand_parts(rng: np.random.Generator | None) -> tuple[list, list, int]:
     """Geometry of a right hand in units of its length, fingers along +x, wrist at -x.
 
-    returns (palm ellipses [(centre (2,), half axes (2,))], fingers [(base (2,), tip (2,),
-    width)], mirror sign): the palm is an ellipse plus a wrist stub; each finger a capsule.
+    returns (palm ellipses [(centre (2,), half axes (2,))], capsules [(base (2,), tip (2,),
+    width)], mirror sign): the palm is two ellipses; the wrist, four fingers and the thumb capsules.
     """
     jitter = (lambda s: rng.normal(0.0, s)) if rng is not None else (lambda s: 0.0)
     curl = 1.0 if rng is None else float(rng.uniform(0.35, 1.0))  # 1 open, 0.35 a loose fist
     spread = 0.12 if rng is None else float(rng.uniform(0.0, 0.3))  # radians between fingers
     palm = [(np.array([0.0, 0.0]), np.array([0.24, 0.21])),
-            (np.array([0.06, 0.0]), np.array([0.17, 0.215])),
-            (np.array([-0.26, 0.0]), np.array([0.12, 0.16]))]  # palm, knuckles, wrist
-    fingers = []
+            (np.array([0.06, 0.0]), np.array([0.17, 0.215]))]  # palm, knuckles
+    fingers = [(np.array([-0.12, 0.0]), np.array([-0.22, 0.0]), 0.3)]  # the wrist, a wide capsule
     for k, (y, length, width) in enumerate([(-0.15, 0.31, 0.088), (-0.05, 0.38, 0.094),
                                             (0.05, 0.40, 0.094), (0.15, 0.34, 0.086)]):
         angle = (k - 1.5) * spread + jitter(0.04)
@@ -79,9 +78,10 @@ def _render_patch(size_px: float, angle: float, rng: np.random.Generator | None)
         cv2.ellipse(mask, to_px(centre_h), axes_px, np.degrees(angle), 0, 360, 255, -1)
     for base, tip, width in fingers:
         cv2.line(mask, to_px(base), to_px(tip), 255, max(1, int(scale * width)))
+    for base, tip, width in fingers[1:]:
         nail_at = tip - 0.45 * width * (tip - base) / np.linalg.norm(tip - base)
         cv2.circle(nails, to_px(nail_at), max(1, int(0.3 * scale * width)), 255, -1)
-    for base, tip, width in fingers[:4]:  # creases between neighbouring fingers
+    for base, tip, width in fingers[1:5]:  # creases between neighbouring fingers
         direction = (tip - base) / np.linalg.norm(tip - base)
         normal = np.array([-direction[1], direction[0]]) * 0.5 * width
         for side in (normal, -normal):
@@ -141,8 +141,11 @@ def draw_hand(canvas: np.ndarray, center_uv, size_px: float, angle: float,
     if rng is not None:
         tone = tone * (1.0 + 0.03 * rng.standard_normal(tone.shape[:2]))[:, :, None]
     region = canvas[cv0:cv1, cu0:cu1].astype(np.float32)
-    shadow = cv2.GaussianBlur(alpha, (0, 0), 0.04 * size_px + 1.0)[window]
-    shadow = np.roll(shadow, (int(0.04 * size_px), int(0.04 * size_px)), axis=(0, 1))
+    blurred = cv2.GaussianBlur(alpha, (0, 0), 0.04 * size_px + 1.0)
+    offset = max(1, int(0.04 * size_px))  # the light comes from the upper left
+    shadow = np.zeros_like(blurred)
+    shadow[offset:, offset:] = blurred[:-offset, :-offset]
+    shadow = shadow[window]
     region *= 1.0 - 0.35 * shadow[:, :, None]
     region = region * (1.0 - a[:, :, None]) + tone * a[:, :, None]
     canvas[cv0:cv1, cu0:cu1] = np.clip(region, 0, 255).astype(np.uint8)
@@ -154,11 +157,13 @@ def draw_hand(canvas: np.ndarray, center_uv, size_px: float, angle: float,
 
 
 def render_hand_sample(rng: np.random.Generator, size: tuple[int, int] = (240, 320),
-                       max_hands: int = 2) -> tuple[np.ndarray, np.ndarray]:
+                       max_hands: int = 2, size_range: tuple[float, float] = (60.0, 220.0)
+                       ) -> tuple[np.ndarray, np.ndarray]:
     """A training image for a hand detector: a random background with 0..max_hands hands.
 
     rng : numpy Generator   everything random comes from it
     size : (H, W)           image size in pixels
+    size_range : (lo, hi)   hand lengths in pixels (the simulated cell draws hands of ~205 px)
     returns : image (H, W, 3) uint8 BGR, boxes (K, 4) float (u0, v0, u1, v1) of the K hands drawn
     """
     H, W = size
@@ -168,7 +173,7 @@ def render_hand_sample(rng: np.random.Generator, size: tuple[int, int] = (240, 3
     image = np.clip(image * rng.uniform(0.7, 1.2), 0, 255).astype(np.uint8)
     boxes = []
     for _ in range(int(rng.integers(0, max_hands + 1))):
-        hand_len = float(rng.uniform(60, min(160, 0.9 * min(H, W))))
+        hand_len = float(rng.uniform(size_range[0], min(size_range[1], 0.95 * max(H, W))))
         centre = (rng.uniform(0.3 * hand_len, W - 0.3 * hand_len),
                   rng.uniform(0.3 * hand_len, H - 0.3 * hand_len))
         boxes.append(draw_hand(image, centre, hand_len, float(rng.uniform(-np.pi, np.pi)), rng=rng))

@@ -1,0 +1,263 @@
+"""The demonstration folder: the user-facing contract between recording and teaching.
+
+::
+
+    DEMO_DIR/
+      camera.json      {"image_to_table": 3x3 homography pixel (u, v, 1) -> table (x, y, 1), metres,
+                        "table_z": height of the table plane in the robot base frame}
+      demo_01.png      top-view image of the scene at demonstration time (any OpenCV-readable image)
+      demo_01.csv      the demonstrated path, header t,x,y,z,g (seconds, metres in the robot base
+                       frame, gripper 0 open / 1 closed), at least two rows, time increasing
+      demo_02.png ...  as many demonstrations as recorded (the paper's default is 5)
+    and, for evaluation (written by the simulator):
+      scene_01.png ... new scenes, truth_01.csv ... the path a perfect reproduction gives in each,
+      truth.json       {"task": name, "demos": {"demo_01": {part: [x, y, theta]}}, "scenes": {...}}
+
+Every malformed input is an :class:`~tplfd.errors.InputError` naming the file and the problem.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+import re
+
+import cv2
+import numpy as np
+
+from tplfd.errors import InputError
+from tplfd.vision.camera import Camera
+
+PATH_COLUMNS = ("t", "x", "y", "z", "g")
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+
+@dataclasses.dataclass
+class DemoSet:
+    """The demonstrations of one folder, in the order of their numbers.
+
+    camera : Camera
+    images : list of arrays, shape (H, W, 3), uint8 BGR
+    paths : list of arrays, shape (T_m, 5)      columns t, x, y, z, g
+    names : list of str                          e.g. "demo_01"
+    path_files, image_files : list of pathlib.Path
+    """
+
+    camera: Camera
+    images: list[np.ndarray]
+    paths: list[np.ndarray]
+    names: list[str]
+    path_files: list[pathlib.Path]
+    image_files: list[pathlib.Path]
+
+
+@dataclasses.dataclass
+class SceneSet:
+    """New scenes with the paths a perfect reproduction gives (the simulator's evaluation set).
+
+    camera : Camera
+    images : list of arrays, shape (H, W, 3), uint8 BGR
+    truths : list of arrays, shape (T_s, 5)
+    names : list of str                           e.g. "scene_01"
+    task : str                                    the task name from truth.json
+    poses : dict name -> {part: (3,) x, y, theta}  object poses per demo and per scene
+    """
+
+    camera: Camera
+    images: list[np.ndarray]
+    truths: list[np.ndarray]
+    names: list[str]
+    task: str
+    poses: dict[str, dict[str, np.ndarray]]
+
+
+def load_path_csv(path: str | pathlib.Path) -> np.ndarray:
+    """Read a path file with header ``t,x,y,z,g``.
+
+    returns : array, shape (T, 5), T >= 2, time strictly increasing, gripper in [0, 1]
+    """
+    path = pathlib.Path(path)
+    try:
+        lines = path.read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"{path}: cannot read the path file: {error}") from None
+    lines = [line for line in lines if line.strip()]
+    header = tuple(c.strip().lower() for c in lines[0].split(",")) if lines else ()
+    if header != PATH_COLUMNS:
+        raise InputError(f"{path}: header must be {','.join(PATH_COLUMNS)}, got "
+                         f"{lines[0].strip() if lines else 'an empty file'!r}")
+    rows = []
+    for number, line in enumerate(lines[1:], start=2):
+        cells = line.split(",")
+        if len(cells) != len(PATH_COLUMNS):
+            raise InputError(f"{path}, line {number}: expected 5 values t,x,y,z,g, got {len(cells)}")
+        try:
+            rows.append([float(c) for c in cells])
+        except ValueError:
+            raise InputError(f"{path}, line {number}: not numeric: {line.strip()!r}") from None
+    data = np.array(rows, dtype=float).reshape(-1, len(PATH_COLUMNS))
+    _check_path(data, str(path))
+    return data
+
+
+def _check_path(data: np.ndarray, source: str) -> None:
+    """Validate a path array (T, 5); errors name ``source``."""
+    if data.ndim != 2 or data.shape[1] != len(PATH_COLUMNS):
+        raise InputError(f"{source}: a path must have shape (T, 5) (t, x, y, z, g), got {data.shape}")
+    if data.shape[0] < 2:
+        raise InputError(f"{source}: a path needs at least 2 rows, got {data.shape[0]}")
+    bad = ~np.isfinite(data)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise InputError(f"{source}: value {PATH_COLUMNS[col]} of row {row + 1} is {data[row, col]} "
+                         f"(NaN or infinite)")
+    steps = np.diff(data[:, 0])
+    if (steps <= 0).any():
+        row = int(np.argmax(steps <= 0))
+        raise InputError(f"{source}: time must increase strictly, but row {row + 2} has t = "
+                         f"{data[row + 1, 0]} after t = {data[row, 0]}")
+    g = data[:, 4]
+    if ((g < 0) | (g > 1)).any():
+        raise InputError(f"{source}: gripper state g must lie in [0, 1] (0 open, 1 closed), got "
+                         f"{g[(g < 0) | (g > 1)][0]}")
+
+
+def write_path_csv(path: str | pathlib.Path, data: np.ndarray) -> None:
+    """Write a path, array (T, 5) of t, x, y, z, g, with the header ``t,x,y,z,g``."""
+    data = np.asarray(data, dtype=float)
+    _check_path(data, str(path))
+    np.savetxt(path, data, fmt=["%.4f", "%.6f", "%.6f", "%.6f", "%.3f"], delimiter=",",
+               header=",".join(PATH_COLUMNS), comments="")
+
+
+def _read_image(path: pathlib.Path) -> np.ndarray:
+    """Read an image as (H, W, 3) uint8 BGR; unreadable -> InputError naming the file."""
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None or image.size == 0:
+        raise InputError(f"{path}: not a readable image (OpenCV could not decode it)")
+    return image
+
+
+def _numbered(folder: pathlib.Path, prefix: str, suffixes: tuple[str, ...]) -> dict[str, pathlib.Path]:
+    """Files ``prefix_<n>.<suffix>`` in ``folder``: stem -> path."""
+    pattern = re.compile(rf"^{prefix}_(\d+)$")
+    found: dict[str, pathlib.Path] = {}
+    for file in folder.iterdir():
+        if file.is_file() and file.suffix.lower() in suffixes and pattern.match(file.stem):
+            if file.stem in found:
+                raise InputError(f"{folder}: two files for {file.stem}: {found[file.stem].name} and "
+                                 f"{file.name}")
+            found[file.stem] = file
+    return found
+
+
+def _by_number(stem: str) -> int:
+    return int(stem.rsplit("_", 1)[1])
+
+
+def _paired(folder: pathlib.Path, prefix: str, path_prefix: str):
+    """Pairs (stem, image file, path file) of prefix_<n> images and path_prefix_<n>.csv files."""
+    images = _numbered(folder, prefix, IMAGE_SUFFIXES)
+    paths = {prefix + "_" + stem.rsplit("_", 1)[1]: file
+             for stem, file in _numbered(folder, path_prefix, (".csv",)).items()}
+    unpaired = sorted(set(images) ^ set(paths), key=_by_number)
+    if unpaired:
+        described = [f"{images[s].name} has no {path_prefix}_{s.rsplit('_', 1)[1]}.csv" if s in images
+                     else f"{paths[s].name} has no image" for s in unpaired]
+        raise InputError(f"{folder}: {len(images)} {prefix} images but {len(paths)} paths; unpaired: "
+                         + "; ".join(described))
+    return [(stem, images[stem], paths[stem]) for stem in sorted(images, key=_by_number)]
+
+
+def _folder(path: str | pathlib.Path) -> pathlib.Path:
+    folder = pathlib.Path(path)
+    if not folder.is_dir():
+        raise InputError(f"{folder}: not a folder (a demonstration folder holds camera.json, "
+                         f"demo_01.png, demo_01.csv, ...)")
+    return folder
+
+
+def load_demo_folder(path: str | pathlib.Path) -> DemoSet:
+    """Read and validate a demonstration folder (see the module docstring)."""
+    folder = _folder(path)
+    camera = Camera.load(folder / "camera.json")
+    pairs = _paired(folder, "demo", "demo")
+    if not pairs:
+        raise InputError(f"{folder}: no demonstrations (expected demo_01.png + demo_01.csv, ...)")
+    return DemoSet(camera=camera,
+                   images=[_read_image(image) for _, image, _ in pairs],
+                   paths=[load_path_csv(csv) for _, _, csv in pairs],
+                   names=[stem for stem, _, _ in pairs],
+                   path_files=[csv for _, _, csv in pairs],
+                   image_files=[image for _, image, _ in pairs])
+
+
+def load_scenes(path: str | pathlib.Path) -> SceneSet:
+    """Read the evaluation scenes of a folder: scene_XX images, truth_XX.csv paths and truth.json."""
+    folder = _folder(path)
+    camera = Camera.load(folder / "camera.json")
+    pairs = _paired(folder, "scene", "truth")
+    if not pairs:
+        raise InputError(f"{folder}: no scenes (expected scene_01.png + truth_01.csv, ...)")
+    truth_file = folder / "truth.json"
+    try:
+        truth = json.loads(truth_file.read_text())
+        poses = {name: {part: np.asarray(pose, dtype=float) for part, pose in parts.items()}
+                 for group in ("demos", "scenes") for name, parts in truth[group].items()}
+        task = str(truth["task"])
+    except FileNotFoundError:
+        raise InputError(f"{truth_file}: missing (it holds the task name and the object poses)") from None
+    except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError) as error:
+        raise InputError(f"{truth_file}: malformed ({type(error).__name__}: {error}); expected "
+                         f'{{"task": ..., "demos": {{...}}, "scenes": {{...}}}}') from None
+    return SceneSet(camera=camera,
+                    images=[_read_image(image) for _, image, _ in pairs],
+                    truths=[load_path_csv(csv) for _, _, csv in pairs],
+                    names=[stem for stem, _, _ in pairs], task=task, poses=poses)
+
+
+def _write_image(path: pathlib.Path, image: np.ndarray) -> None:
+    if not cv2.imwrite(str(path), image):
+        raise InputError(f"{path}: could not write the image")
+
+
+def write_demo_folder(path: str | pathlib.Path, camera: Camera, images: list[np.ndarray],
+                      paths: list[np.ndarray]) -> list[str]:
+    """Write camera.json and demo_XX.png / demo_XX.csv; returns the demo names.
+
+    images : list of arrays, shape (H, W, 3) uint8;  paths : list of arrays, shape (T_m, 5)
+    """
+    if len(images) != len(paths):
+        raise InputError(f"{len(images)} images but {len(paths)} paths: one path per image")
+    folder = pathlib.Path(path)
+    folder.mkdir(parents=True, exist_ok=True)
+    camera.save(folder / "camera.json")
+    names = [f"demo_{k:02d}" for k in range(1, len(images) + 1)]
+    for name, image, data in zip(names, images, paths):
+        _write_image(folder / f"{name}.png", image)
+        write_path_csv(folder / f"{name}.csv", data)
+    return names
+
+
+def write_scenes(path: str | pathlib.Path, images: list[np.ndarray], truths: list[np.ndarray],
+                 task: str, demo_poses: list[dict], scene_poses: list[dict]) -> list[str]:
+    """Write scene_XX.png, truth_XX.csv and truth.json (poses: part -> (x, y, theta)); returns names."""
+    if len(images) != len(truths) or len(images) != len(scene_poses):
+        raise InputError(f"{len(images)} scene images, {len(truths)} truth paths and "
+                         f"{len(scene_poses)} pose sets: they must be equal in number")
+    folder = pathlib.Path(path)
+    folder.mkdir(parents=True, exist_ok=True)
+    names = [f"scene_{k:02d}" for k in range(1, len(images) + 1)]
+    for k, (image, truth) in enumerate(zip(images, truths), start=1):
+        _write_image(folder / f"scene_{k:02d}.png", image)
+        write_path_csv(folder / f"truth_{k:02d}.csv", truth)
+
+    def as_lists(poses: dict) -> dict:
+        return {part: [round(float(v), 7) for v in pose] for part, pose in poses.items()}
+
+    truth = {"task": task,
+             "demos": {f"demo_{k:02d}": as_lists(p) for k, p in enumerate(demo_poses, start=1)},
+             "scenes": {name: as_lists(p) for name, p in zip(names, scene_poses)}}
+    (folder / "truth.json").write_text(json.dumps(truth, indent=1) + "\n")
+    return names

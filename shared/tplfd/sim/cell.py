@@ -1,0 +1,93 @@
+"""The simulated work cell end to end: scenes, demonstrations and evaluation scenes of a task.
+
+    camera, images, paths, poses = simulate_demos("pick_place", n_demos=5, seed=0)
+    image, truth, poses = simulate_scene("pick_place", seed=0)
+    simulate("pick_place", "demos/pick_place", n_demos=5, n_scenes=10, seed=0)   # the folder
+
+Everything is deterministic for a seed: the demonstrations of seed s draw from generator (s, 0),
+scene k of seed s from generator (s, 1, k).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+
+import numpy as np
+
+from tplfd.errors import InputError
+from tplfd.demos import write_demo_folder, write_scenes
+from tplfd.sim.demonstrator import DemonstratorConfig, demonstrate
+from tplfd.sim.scene import CellConfig, render_scene
+from tplfd.sim.tasks import make_task
+
+
+@dataclasses.dataclass(frozen=True)
+class SimSummary:
+    """What :func:`simulate` wrote: the folder, the names, the demonstrations' durations (s)."""
+
+    task: str
+    out_dir: pathlib.Path
+    demo_names: list[str]
+    scene_names: list[str]
+    durations: list[float]
+    samples: list[int]
+    relevant: list[str]
+
+    def __str__(self) -> str:
+        return (f"{self.task}: {len(self.demo_names)} demonstrations "
+                f"({min(self.durations):.1f}-{max(self.durations):.1f} s, "
+                f"{min(self.samples)}-{max(self.samples)} samples), {len(self.scene_names)} scenes "
+                f"with truth paths, parts the path depends on: {', '.join(self.relevant)} "
+                f"-> {self.out_dir}")
+
+
+def simulate_demos(task_name: str, n_demos: int = 5, seed: int = 0,
+                   cell: CellConfig = CellConfig(),
+                   demonstrator: DemonstratorConfig = DemonstratorConfig()):
+    """Demonstrations of a task, in memory.
+
+    returns : camera (Camera), images list of (H, W, 3) uint8, paths list of (T_m, 5),
+        poses list of dict name -> (3,) x, y, theta
+    """
+    task = make_task(task_name)
+    if n_demos < 1:
+        raise InputError(f"n_demos must be at least 1, got {n_demos}")
+    rng = np.random.default_rng([seed, 0])
+    images, paths, poses = [], [], []
+    for _ in range(n_demos):
+        scene = task.sample_poses(rng, cell.table_bounds)
+        images.append(render_scene(task, scene, rng, cell))
+        paths.append(demonstrate(task, scene, rng, demonstrator))
+        poses.append(scene)
+    return cell.camera, images, paths, poses
+
+
+def simulate_scene(task_name: str, seed: int = 0, index: int = 0,
+                   cell: CellConfig = CellConfig(),
+                   demonstrator: DemonstratorConfig = DemonstratorConfig()):
+    """A new scene of a task and the path a perfect reproduction gives in it.
+
+    returns : image (H, W, 3) uint8, truth path (T, 5), poses dict name -> (3,) x, y, theta
+    """
+    task = make_task(task_name)
+    rng = np.random.default_rng([seed, 1, index])
+    poses = task.sample_poses(rng, cell.table_bounds)
+    return render_scene(task, poses, rng, cell), demonstrate(task, poses, None, demonstrator), poses
+
+
+def simulate(task_name: str, out_dir: str | pathlib.Path, n_demos: int = 5, n_scenes: int = 10,
+             seed: int = 0, cell: CellConfig = CellConfig(),
+             demonstrator: DemonstratorConfig = DemonstratorConfig()) -> SimSummary:
+    """Write the demonstration folder of a task (see :mod:`tplfd.demos`) with evaluation scenes."""
+    task = make_task(task_name)
+    camera, images, paths, demo_poses = simulate_demos(task_name, n_demos, seed, cell, demonstrator)
+    out_dir = pathlib.Path(out_dir)
+    demo_names = write_demo_folder(out_dir, camera, images, paths)
+    scenes = [simulate_scene(task_name, seed, k, cell, demonstrator) for k in range(n_scenes)]
+    scene_names = write_scenes(out_dir, [s[0] for s in scenes], [s[1] for s in scenes], task_name,
+                               demo_poses, [s[2] for s in scenes])
+    return SimSummary(task_name, out_dir, demo_names, scene_names,
+                      durations=[float(p[-1, 0]) for p in paths], samples=[len(p) for p in paths],
+                      relevant=task.relevant)
+
