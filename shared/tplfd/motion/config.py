@@ -89,6 +89,8 @@ class MotionConfig:
     path_tolerance : m, the largest allowed distance of the executed tool point from the path.
     gripper_time : s, the gripper's actuation time; the robot stands still for it at each event.
     max_tool_speed : m/s, a cap on the speed along the path.
+    stretch_length : m, the path is timed in stretches of about this length, each with limits
+        from its own curvature (shorter: tighter limits, more junctions at zero acceleration).
     max_joint_step : rad, the largest joint change between two path points before the IK calls it
         a branch flip (a solution that is not continuous along the path).
     min_singular_value : the smallest singular value of the tool Jacobian accepted at a path point.
@@ -101,6 +103,7 @@ class MotionConfig:
     path_tolerance: float = 0.002
     gripper_time: float = 0.5
     max_tool_speed: float = 0.5
+    stretch_length: float = 0.03
     max_joint_step: float = 0.35
     min_singular_value: float = 0.01
 
@@ -109,7 +112,7 @@ class MotionConfig:
             raise InputError(f"limits must be a LimitsConfig, got {type(self.limits).__name__}")
         _vector("tool_offset", self.tool_offset, 3)
         _vector("tool_rpy", self.tool_rpy, 3)
-        for name in ("rate", "path_tolerance", "max_tool_speed", "max_joint_step",
+        for name in ("rate", "path_tolerance", "max_tool_speed", "stretch_length", "max_joint_step",
                      "min_singular_value"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):

@@ -1,5 +1,6 @@
 """A joint-space path q(s) through the IK solutions of a Cartesian path, within a tolerance.
 
+Path points closer than a quarter of the tolerance to the previous knot are merged into it.
 s is the arc length of the Cartesian polyline through the path points, so the tool point at
 q(s) should be the polyline's point at s. The spline q(s) is cubic (continuous q''); where the
 tool point between two knots strays more than half the tolerance from the polyline, the interval
@@ -9,6 +10,7 @@ is split at its Cartesian midpoint (solved by IK) until it does not.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -16,7 +18,7 @@ from scipy.interpolate import CubicSpline
 from tplfd.errors import TrajectoryError, UnreachableError
 from tplfd.motion.kinematics import UR5Kinematics
 
-MIN_KNOT_SPACING = 1e-6       # m; closer path points are merged
+KNOT_SPACING_SHARE = 0.25     # points closer than this share of the tolerance are merged
 CHECKS_PER_INTERVAL = 8       # samples per knot interval when measuring the deviation
 MAX_REFINEMENTS = 8
 
@@ -26,12 +28,22 @@ def arc_length(points: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
 
 
-def distinct_rows(points: np.ndarray) -> np.ndarray:
-    """Indices of ``points`` (n, 3) farther than MIN_KNOT_SPACING from the previous kept one."""
+def spaced_rows(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Indices of the ``points`` (n, 3) kept as knots: the first, the last, and every point at
+    least ``spacing`` from the previous kept one (the last replaces a kept point closer than
+    ``spacing`` to it).
+
+    Knots closer than the IK's precision allows would turn its round-off into huge spline
+    derivatives; a dropped point lies within ``spacing`` of a kept one.
+    """
     keep = [0]
     for i in range(1, len(points)):
-        if np.linalg.norm(points[i] - points[keep[-1]]) >= MIN_KNOT_SPACING:
+        if np.linalg.norm(points[i] - points[keep[-1]]) >= spacing:
             keep.append(i)
+    if keep[-1] != len(points) - 1:
+        if len(keep) > 1 and np.linalg.norm(points[-1] - points[keep[-1]]) < spacing:
+            keep.pop()
+        keep.append(len(points) - 1)
     return np.asarray(keep)
 
 
@@ -52,7 +64,7 @@ class JointPath:
     def length(self) -> float:
         return float(self.s[-1])
 
-    @property
+    @functools.cached_property
     def spline(self) -> CubicSpline:
         return CubicSpline(self.s, self.q, axis=0)
 
@@ -67,17 +79,31 @@ class JointPath:
         spline = self.spline
         return np.stack([spline(s, nu) for nu in range(4)])
 
-    def derivative_bounds(self) -> np.ndarray:
-        """max over s of |q'|, |q''|, |q'''| per joint, shape (3, 6).
+    def interval_bounds(self) -> np.ndarray:
+        """Per knot interval the maxima of |q'|, |q''|, |q'''| per joint, shape (n - 1, 3, 6).
 
-        q''' is constant and q'' linear on each interval (exact from the knots); |q'| is taken on
-        a dense grid, with a 1 % margin for the quadratic's peak between grid points.
+        q''' is constant and q'' linear on an interval (exact from the knots); |q'| is taken on
+        CHECKS_PER_INTERVAL + 1 points, with a 1 % margin for the quadratic's peak between them.
         """
         spline = self.spline
-        first = np.abs(spline(self.dense_s(), 1)).max(axis=0) * 1.01
-        second = np.abs(spline(self.s, 2)).max(axis=0)
-        third = np.abs(6 * spline.c[0]).max(axis=0)
-        return np.stack([first, second, third])
+        fractions = np.linspace(0, 1, CHECKS_PER_INTERVAL + 1)
+        grid = self.s[:-1, None] + np.diff(self.s)[:, None] * fractions     # (n - 1, C + 1)
+        first = np.abs(spline(grid, 1)).max(axis=1) * 1.01
+        ends = np.abs(spline(self.s, 2))
+        second = np.maximum(ends[:-1], ends[1:])
+        third = np.abs(6 * spline.c[0])
+        return np.stack([first, second, third], axis=1)
+
+    def stretches(self, length: float) -> np.ndarray:
+        """Knot indices (m + 1,) that cut the path into stretches of at least ``length`` m
+        (the last one may be shorter), first and last knot included."""
+        edges = [0]
+        for k in range(1, len(self.s)):
+            if self.s[k] - self.s[edges[-1]] >= length:
+                edges.append(k)
+        if edges[-1] != len(self.s) - 1:
+            edges.append(len(self.s) - 1)
+        return np.asarray(edges)
 
     def dense_s(self) -> np.ndarray:
         """CHECKS_PER_INTERVAL samples per knot interval, knots included, shape (M,)."""
@@ -126,7 +152,7 @@ def build_joint_path(kinematics: UR5Kinematics, points: np.ndarray, q: np.ndarra
     Raises UnreachableError (from the IK of an inserted point) or TrajectoryError if refining
     does not converge.
     """
-    keep = distinct_rows(points)
+    keep = spaced_rows(points, KNOT_SPACING_SHARE * tolerance)
     path, rows = JointPath(arc_length(points[keep]), q[keep], points[keep]), rows[keep]
     if len(keep) == 1:
         return path

@@ -19,8 +19,8 @@ from tplfd.motion.ur5_model import build_ur5_model
 # 0.15 m offset is at about (0.49, 0.11, 0.28) m pointing down.
 HOME_Q = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
 
-IK_POSITION_TOLERANCE = 1e-6   # m
-IK_ROTATION_TOLERANCE = 1e-6   # rad
+IK_POSITION_TOLERANCE = 1e-9   # m
+IK_ROTATION_TOLERANCE = 1e-9   # rad
 IK_MAX_ITERATIONS = 200
 IK_DAMPING = 1e-8
 IK_MAX_STEP = 0.3              # rad per iteration, keeps far seeds from overshooting

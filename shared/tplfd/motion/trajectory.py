@@ -2,7 +2,7 @@
 
     path --IK--> joint knots --split at gripper events--> segments
     segment --cubic spline q(s), refined to the tolerance--> joint path
-    joint path --1-DoF Ruckig on s within limits from q', q'', q'''--> s(t) --> q(t)
+    joint path --stretches, limits on s from q', q'', q''' each--> chained 1-DoF Ruckig s(t) --> q(t)
 
 The robot comes to rest at every gripper event and stands still for the gripper's actuation time
 while the gripper acts. The path's own time column only orders the points: the timing is the
@@ -21,7 +21,7 @@ from tplfd.motion.config import LimitsConfig, MotionConfig
 from tplfd.motion.joint_path import JointPath, build_joint_path
 from tplfd.motion.kinematics import UR5Kinematics, as_configuration
 from tplfd.motion.lower_bound import segment_lower_bound
-from tplfd.motion.path_timing import JerkProfile, parameter_limits, rest_to_rest_profile
+from tplfd.motion.path_timing import JerkProfile, parameter_limits, time_path
 
 PATH_COLUMNS = ("t", "x", "y", "z", "g")
 START_TOLERANCE_Q = 1e-3  # rad: how far q_start may be from the IK solution at the path start
@@ -83,15 +83,18 @@ def _segment_bounds(closed: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(edges[:-1], edges[1:]))
 
 
-def _time_segment(kinematics: UR5Kinematics, joint_path: JointPath, config: MotionConfig
-                  ) -> JerkProfile:
-    """The time-optimal profile of s along ``joint_path`` within the joint limits."""
+def _time_piece(joint_path: JointPath, config: MotionConfig) -> JerkProfile:
+    """The profile of s along ``joint_path``, rest to rest, within the joint limits: stretches of
+    ``config.stretch_length`` with their own limits, chained at pass-through speeds."""
     if joint_path.length == 0:
-        return rest_to_rest_profile(0.0, 1.0, 1.0, 1.0)
+        return JerkProfile.at_rest()
+    edges = joint_path.stretches(config.stretch_length)
+    per_interval = joint_path.interval_bounds()
+    bounds = np.stack([per_interval[a:b].max(axis=0) for a, b in zip(edges[:-1], edges[1:])])
     limits = config.limits.arrays()
-    V, A, J = parameter_limits(joint_path.derivative_bounds(), limits["velocity"],
-                               limits["acceleration"], limits["jerk"], config.max_tool_speed)
-    return rest_to_rest_profile(joint_path.length, V, A, J)
+    stretch_limits = parameter_limits(bounds, limits["velocity"], limits["acceleration"],
+                                      limits["jerk"], config.max_tool_speed)
+    return time_path(joint_path.s[edges], stretch_limits)
 
 
 def plan_trajectory(path, config: MotionConfig | None = None, q_start=None,
@@ -118,7 +121,7 @@ def plan_trajectory(path, config: MotionConfig | None = None, q_start=None,
 
     pieces = [build_joint_path(kinematics, points[a:b + 1], Q[a:b + 1], np.arange(a, b + 1),
                                config.path_tolerance) for a, b in _segment_bounds(closed)]
-    profiles = [_time_segment(kinematics, piece, config) for piece in pieces]
+    profiles = [_time_piece(piece, config) for piece in pieces]
     gripper_values = [float(closed[a]) for a, _ in _segment_bounds(closed)]
     return _sample(kinematics, pieces, profiles, gripper_values, config)
 

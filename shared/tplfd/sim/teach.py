@@ -1,0 +1,89 @@
+"""Teach mode (section 3.2): move the arm, save waypoints, get the demonstrated path.
+
+The paper teaches kinaesthetically, by dragging the real arm; here the arm is jogged joint by
+joint or sent to tool points, and each saved waypoint keeps the tool point and the gripper::
+
+    teacher = Teacher(robot, robot.kinematics)   # any connected Robot and its tool's kinematics
+    teacher.move_tool_to((0.5, 0.0, 0.2)); teacher.save()
+    teacher.move_tool_to((0.5, 0.0, 0.02)); teacher.set_gripper(True); teacher.save()
+    path = teacher.path(speed=0.1)           # (T, 5): t, x, y, z, g
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from tplfd.errors import InputError, TrajectoryError
+from tplfd.motion.kinematics import UR5Kinematics, as_configuration, as_points
+from tplfd.sim.robot import MoveTo, Robot, SetGripper
+
+MOVE_TIMEOUT = 60.0   # s of robot time for one jog or move
+
+
+class Teacher:
+    """Jog a robot, save waypoints (tool point + gripper) and interpolate them into a path.
+
+    robot : a connected ``Robot``.
+    kinematics : the kinematics of its tool, for the IK of ``move_tool_to``.
+    """
+
+    def __init__(self, robot: Robot, kinematics: UR5Kinematics) -> None:
+        self.robot = robot
+        self.kinematics = kinematics
+        self.waypoints: list[tuple[np.ndarray, float]] = []
+
+    def _move(self, q: np.ndarray) -> None:
+        self.robot.send_command(MoveTo(tuple(q)))
+        state = self.robot.wait_until_idle(MOVE_TIMEOUT)
+        if state.busy:
+            raise TrajectoryError(f"the robot did not reach {np.round(q, 4).tolist()} within "
+                                  f"{MOVE_TIMEOUT} s")
+
+    def jog(self, dq) -> np.ndarray:
+        """Move the joints by ``dq`` (6,) rad; returns the new configuration (6,)."""
+        q = self.robot.get_state().q + as_configuration(dq, "dq")
+        self._move(q)
+        return self.robot.get_state().q
+
+    def move_tool_to(self, point) -> np.ndarray:
+        """Move the tool point to ``point`` (3,) m with the tool orientation; returns q (6,).
+
+        Raises UnreachableError if the IK has no solution there.
+        """
+        q = self.kinematics.ik(point, self.robot.get_state().q)
+        self._move(q)
+        return self.robot.get_state().q
+
+    def set_gripper(self, closed: bool) -> None:
+        """Close or open the gripper and wait until it has."""
+        self.robot.send_command(SetGripper(closed))
+        self.robot.wait_until_idle(MOVE_TIMEOUT)
+
+    def save(self) -> int:
+        """Save the current tool point and gripper command as a waypoint; returns its index."""
+        state = self.robot.get_state()
+        self.waypoints.append((state.tool_position.copy(), float(state.gripper_closed)))
+        return len(self.waypoints) - 1
+
+    def path(self, speed: float = 0.1, rate: float = 50.0, pause: float = 0.5) -> np.ndarray:
+        """The saved waypoints as a path (T, 5) with columns t, x, y, z, g.
+
+        The tool moves at about ``speed`` m/s between waypoints (``pause`` s between two at the
+        same point), on a shape-preserving cubic (PCHIP: no overshoot below a waypoint near the
+        table); sampled at ``rate`` Hz plus every waypoint's time. g switches at the waypoint
+        where it was saved with the new value.
+        """
+        if len(self.waypoints) < 2:
+            raise InputError(f"a path needs at least 2 saved waypoints, got {len(self.waypoints)}")
+        for name, value in (("speed", speed), ("rate", rate), ("pause", pause)):
+            if not (np.isfinite(value) and value > 0):
+                raise InputError(f"{name} must be a finite number > 0, got {value!r}")
+        points = as_points([p for p, _ in self.waypoints], "waypoints")
+        gripper = np.array([g for _, g in self.waypoints])
+        gaps = np.maximum(np.linalg.norm(np.diff(points, axis=0), axis=1) / speed, pause)
+        times = np.concatenate([[0.0], np.cumsum(gaps)])
+        t = np.union1d(np.arange(0.0, times[-1], 1.0 / rate), times)
+        xyz = PchipInterpolator(times, points, axis=0)(t)
+        g = gripper[np.searchsorted(times, t, side="right") - 1]
+        return np.column_stack([t, xyz, g])
