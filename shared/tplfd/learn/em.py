@@ -57,6 +57,13 @@ def _regularise(sigma: np.ndarray, reg: float) -> np.ndarray:
     return sigma + reg * np.eye(d)
 
 
+def _weighted_scatter(X: np.ndarray, mu: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """sum_n w_kn (x_n - mu_k)(x_n - mu_k)^T per frame.  X (P, N, d), mu (P, K, d), weights (K, N)
+    -> array, shape (P, K, d, d)."""
+    diff = X[:, None] - mu[:, :, None]                                   # (P, K, N, d)
+    return np.swapaxes(diff * weights[None, :, :, None], -1, -2) @ diff
+
+
 def init_time_based(blocks: Sequence[np.ndarray], t: np.ndarray, n_components: int,
                     reg: float) -> Mixture:
     """PbDlib's time-based initialisation (init_tensorGMM_timeBased).
@@ -75,8 +82,7 @@ def init_time_based(blocks: Sequence[np.ndarray], t: np.ndarray, n_components: i
     mus, sigmas = [], []
     for X in blocks:
         mu = np.einsum("kn,pnd->pkd", weights, X)
-        diff = X[:, None] - mu[:, :, None]                               # (P, K, N, d)
-        scatter = np.einsum("kn,pkni,pknj->pkij", members.astype(float), diff, diff)
+        scatter = _weighted_scatter(X, mu, members.astype(float))
         mus.append(mu)
         sigmas.append(_regularise(scatter / (counts - 1)[None, :, None, None], reg))
     return Mixture(counts / counts.sum(), mus, sigmas)
@@ -104,10 +110,8 @@ def m_step(blocks: Sequence[np.ndarray], resp: np.ndarray, reg: float) -> Mixtur
     mus, sigmas = [], []
     for X in blocks:
         mu = np.einsum("kn,pnd->pkd", weights, X)
-        diff = X[:, None] - mu[:, :, None]
-        sigma = np.einsum("kn,pkni,pknj->pkij", weights, diff, diff)
         mus.append(mu)
-        sigmas.append(_regularise(sigma, reg))
+        sigmas.append(_regularise(_weighted_scatter(X, mu, weights), reg))
     return Mixture(totals / resp.shape[1], mus, sigmas)
 
 

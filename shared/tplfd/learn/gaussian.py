@@ -15,8 +15,8 @@ def log_density(X: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> np.ndarray:
     L = np.linalg.cholesky(sigma)                                    # (P, K, d, d)
     L_inv = np.linalg.inv(L)
     diff = X[:, None, :, :] - mu[:, :, None, :]                      # (P, K, N, d)
-    z = np.einsum("pkij,pknj->pkni", L_inv, diff)
-    maha = np.einsum("pkni,pkni->pkn", z, z)
+    z = diff @ np.swapaxes(L_inv, -1, -2)                            # L^-1 (x - mu), batched
+    maha = (z * z).sum(-1)
     log_det = 2.0 * np.log(np.diagonal(L, axis1=-2, axis2=-1)).sum(-1)   # (P, K)
     return -0.5 * (maha + log_det[..., None] + d * np.log(2.0 * np.pi))
 
