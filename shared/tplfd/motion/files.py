@@ -60,16 +60,19 @@ def metadata_path(csv_path) -> pathlib.Path:
 
 
 def save_trajectory(trajectory: Trajectory, csv_path) -> tuple[pathlib.Path, pathlib.Path]:
-    """Write TRAJ.csv and TRAJ.json beside it; returns both paths."""
-    csv_path = pathlib.Path(csv_path)
+    """Write TRAJ.csv and TRAJ.json beside it (creating the folder); returns both paths."""
+    csv_path, json_path = pathlib.Path(csv_path), metadata_path(csv_path)
     table = np.column_stack([trajectory.t, trajectory.q, trajectory.tool, trajectory.g])
-    np.savetxt(csv_path, table, delimiter=",", header=",".join(TRAJECTORY_COLUMNS), comments="",
-               fmt="%.10g")
     meta = {"limits": trajectory.limits.to_json(), "duration": trajectory.duration,
             "lower_bound": trajectory.lower_bound,
             "max_path_deviation": trajectory.max_deviation, "rate": trajectory.rate}
-    json_path = metadata_path(csv_path)
-    json_path.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    try:
+        csv_path.parent.mkdir(parents=True, exist_ok=True)
+        np.savetxt(csv_path, table, delimiter=",", header=",".join(TRAJECTORY_COLUMNS),
+                   comments="", fmt="%.10g")
+        json_path.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    except OSError as error:
+        raise InputError(f"{csv_path}: cannot write: {error.strerror}") from error
     return csv_path, json_path
 
 
