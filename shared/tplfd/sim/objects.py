@@ -227,6 +227,18 @@ def battery_top(shape, rng):
     return top
 
 
+def cooling_plate(shape, rng):
+    """Brushed aluminium with four screws and a small type plate: few features."""
+    h, w = shape
+    plate = tx.brushed_metal(shape, rng)
+    for u, v in [(0.05, 0.07), (0.95, 0.07), (0.05, 0.93), (0.95, 0.93)]:
+        centre = (int(u * w), int(v * h))
+        cv2.circle(plate, centre, max(3, h // 28), (90, 90, 95), -1, cv2.LINE_AA)
+        cv2.line(plate, (centre[0] - h // 40, centre[1]), (centre[0] + h // 40, centre[1]), (40, 40, 40), 2)
+    tx._text(plate, "CP-260", (int(0.4 * w), int(0.9 * h)), 0.05 * h, (70, 70, 70), 1)
+    return _frame(plate, (120, 120, 125), 2)
+
+
 def sticky_note(shape, rng):
     """A yellow note with handwriting-like strokes."""
     note = np.empty((*shape, 3), np.uint8)
@@ -260,7 +272,7 @@ PARTS: dict[str, Part] = {
     "package": Part(0.08, 0.06, 0.05, "rect", printed_photo("coffee", (20, 120, 20)), 18),
     "hand": Part(0.15, 0.10, 0.10, "hand", None, 19),
     "battery_holder": Part(*HOLDER_SIZE, 0.03, "rect", battery_holder, 20),
-    "cooling_plate": Part(0.26, 0.18, 0.01, "rect", lambda shape, rng: tx.brushed_metal(shape, rng), 21),
+    "cooling_plate": Part(0.26, 0.18, 0.01, "rect", cooling_plate, 21),
     "battery": Part(0.033, 0.033, 0.06, "disc", battery_top, 22),
     "holder_lid": Part(*HOLDER_SIZE, 0.035, "rect", holder_lid, 23),
     "bolt": Part(0.06, 0.015, 0.015, "rect", bolt, 24),

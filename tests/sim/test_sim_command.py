@@ -1,0 +1,34 @@
+"""``tplfd sim`` end to end: the folder it writes passes the folder contract."""
+
+import numpy as np
+
+from tplfd import cli
+from tplfd.demos import load_demo_folder, load_scenes
+from tplfd.sim import make_task
+
+
+def test_sim_command_writes_a_loadable_deterministic_folder(tmp_path, capsys):
+    args = ["sim", "battery_in_holder", "--demos", "2", "--scenes", "2", "--seed", "5"]
+    assert cli.main(args + ["--out", str(tmp_path / "a")]) == 0
+    assert "2 demonstrations" in capsys.readouterr().out
+    demos = load_demo_folder(tmp_path / "a")
+    assert demos.names == ["demo_01", "demo_02"]
+    scenes = load_scenes(tmp_path / "a")
+    assert scenes.task == "battery_in_holder" and len(scenes.truths) == 2
+    assert set(scenes.poses) == {"demo_01", "demo_02", "scene_01", "scene_02"}
+    assert set(scenes.poses["scene_01"]) == set(make_task("battery_in_holder").part_names)
+    # the path of each demonstration starts near the usual start and picks the battery
+    for path, name in zip(demos.paths, demos.names):
+        closing = np.nonzero(path[:, 4] > 0.5)[0][0]
+        battery = scenes.poses[name]["battery"]
+        assert np.linalg.norm(path[closing, 1:3] - battery[:2]) < 1.5e-3
+    assert cli.main(args + ["--out", str(tmp_path / "b")]) == 0
+    for file in sorted((tmp_path / "a").iterdir()):
+        assert file.read_bytes() == (tmp_path / "b" / file.name).read_bytes(), file.name
+
+
+def test_sim_command_rejects_bad_arguments(tmp_path, capsys):
+    assert cli.main(["sim", "juggle", "--out", str(tmp_path)]) == 2
+    assert "unknown task 'juggle'" in capsys.readouterr().err
+    assert cli.main(["sim", "glue", "--out", str(tmp_path), "--demos", "0"]) == 2
+    assert "--demos" in capsys.readouterr().err
