@@ -120,6 +120,15 @@ class Keys:
         """Queryable of vision: LocaliseRequest -> LocaliseReply."""
         return self._key("vision", "localise")
 
+    def query_log(self, query_key: str, part: str) -> str:
+        """Where a service echoes the ``part`` ("request" or "reply") of each query it answered on
+        ``query_key``, so that recordings hold the request/reply traffic too."""
+        if part not in ("request", "reply"):
+            raise InputError(f"query log part {part!r} must be 'request' or 'reply'")
+        if not str(query_key).startswith(self._key("")):
+            raise InputError(f"{query_key!r} is not a key of cell {self.cell!r}")
+        return f"{query_key}/{part}"
+
     # -- liveliness -----------------------------------------------------------------------------
     def alive(self, service: str) -> str:
         """Liveliness token of a running ``service``."""

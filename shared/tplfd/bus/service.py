@@ -13,6 +13,9 @@ error reply for a query) while the service goes on::
     service.on_query(service.keys.plan(), PlanRequest, on_plan)
     service.run_forever()        # until SIGINT / SIGTERM
 
+Every query answered is also published: its request on ``<query key>/request`` and its reply on
+``<query key>/reply`` (errors on the error key), so a recording holds the request/reply traffic.
+
 Handlers and periodic ticks run one at a time (a single lock around ``state``); subscriptions
 are handled in arrival order on one worker thread, so a slow handler never blocks Zenoh's threads.
 """
@@ -204,8 +207,14 @@ class Service:
                 if isinstance(answer, messages.Message):
                     answer = Answer(answer)
                 self.publish(answer.publish)
-                query.reply(key, messages.encode(answer.reply), encoding=messages.encoding_of(answer.reply))
+                reply = messages.encode(answer.reply)
+                query.reply(key, reply, encoding=messages.encoding_of(answer.reply))
+                self.bus.publish_bytes(self.keys.query_log(key, "reply"), reply,
+                                       messages.encoding_of(answer.reply))
 
+            # the request is echoed first, so that a log holds the traffic of queries too
+            self.bus.publish_bytes(self.keys.query_log(key, "request"), payload,
+                                   str(query.encoding or messages.JSON_ENCODING))
             error = self._run("query", key, summary, call)
             if error is not None:
                 query.reply_err(messages.encode(error), encoding=messages.encoding_of(error))

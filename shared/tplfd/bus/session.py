@@ -143,6 +143,7 @@ class RawSample:
     """A received sample as plain Python values (what handlers of raw keys, e.g. images, get).
 
     publish_time_ns : the sample's Zenoh timestamp, nanoseconds since the Unix epoch, or None
+    received_ns : when this process received it, nanoseconds since the Unix epoch (0: unknown)
     """
 
     key: str
@@ -150,6 +151,7 @@ class RawSample:
     encoding: str
     attachment: bytes | None
     publish_time_ns: int | None
+    received_ns: int = 0
 
     @classmethod
     def from_zenoh(cls, sample: zenoh.Sample) -> "RawSample":
@@ -158,7 +160,8 @@ class RawSample:
         return cls(key=str(sample.key_expr), payload=sample.payload.to_bytes(),
                    encoding=str(sample.encoding),
                    attachment=None if attachment is None else attachment.to_bytes(),
-                   publish_time_ns=None if stamp is None else ntp64_to_ns(stamp))
+                   publish_time_ns=None if stamp is None else ntp64_to_ns(stamp),
+                   received_ns=time.time_ns())
 
     def summary(self, limit: int = 160) -> str:
         """A short printable summary of the payload, for error messages and ``tplfd echo``."""

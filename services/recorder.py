@@ -1,0 +1,29 @@
+"""The recorder service: every sample of the cell into MCAP files, rotated by size or time.
+
+    python -m tplfd_services.recorder --out recordings/cell1.mcap --rotate-mb 256
+
+Thin over :mod:`tplfd.record`; ``tplfd record`` is the same with the command-line defaults.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+
+from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
+from tplfd.record.recorder import Recorder, add_record_arguments, record_config_from_args
+from tplfd.record.writer import RecordConfig
+
+
+def main(bus_config: BusConfig, record_config: RecordConfig, keys: str | None = None) -> None:
+    """Record until SIGINT / SIGTERM."""
+    Recorder(bus_config, record_config, keys).run_forever()
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_record_arguments(parser)
+    add_bus_arguments(parser)
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.INFO)
+    main(bus_config_from_args(args), record_config_from_args(args), args.keys)

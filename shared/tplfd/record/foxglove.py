@@ -1,0 +1,86 @@
+"""Foxglove views of bus samples, so a log opens in Foxglove as pictures, 3D paths and poses.
+
+    camera/image                  -> foxglove.CompressedImage   (the PNG/JPEG bytes as they are)
+    demo/<task>/<n>, planner/path -> foxglove.SceneUpdate       (the path as a LinePrimitive)
+    robot/state                   -> foxglove.FrameTransform    (base -> tool)
+    vision/frames, localise reply -> foxglove.PosesInFrame      (frame origins and orientations)
+
+on topic ``/foxglove/<key>``; frame ids ``base`` (robot base, metres) and ``camera``. A sample
+that does not decode has no view (it is still recorded as it came).
+"""
+
+from __future__ import annotations
+
+from typing import Iterator
+
+import numpy as np
+from foxglove_schemas_protobuf.Color_pb2 import Color
+from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
+from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
+from foxglove_schemas_protobuf.Point3_pb2 import Point3
+from foxglove_schemas_protobuf.Pose_pb2 import Pose
+from foxglove_schemas_protobuf.PosesInFrame_pb2 import PosesInFrame
+from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
+from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
+from google.protobuf.timestamp_pb2 import Timestamp
+
+from tplfd.bus import messages
+from tplfd.bus.session import RawSample
+from tplfd.errors import InputError
+
+BASE_FRAME = "base"
+CAMERA_FRAME = "camera"
+TOPIC_PREFIX = "/foxglove/"
+_PATH_COLOURS = {messages.Demonstration: Color(r=0.2, g=0.5, b=1.0, a=1.0),
+                 messages.Path: Color(r=1.0, g=0.4, b=0.1, a=1.0)}
+
+
+def views(sample: RawSample) -> Iterator[tuple[str, object]]:
+    """The Foxglove messages ``(topic, protobuf message)`` of one sample (none if it has no view)."""
+    stamp = Timestamp()
+    stamp.FromNanoseconds(sample.publish_time_ns or sample.received_ns)
+    topic = TOPIC_PREFIX + sample.key
+    mime = sample.encoding.split(";")[0]
+    if mime in messages.IMAGE_ENCODINGS:
+        yield topic, CompressedImage(timestamp=stamp, frame_id=CAMERA_FRAME, data=sample.payload,
+                                     format=mime.split("/")[1])
+        return
+    if mime != messages.JSON_ENCODING:
+        return
+    try:
+        message = messages.decode(sample.payload)
+    except InputError:
+        return
+    if isinstance(message, (messages.Demonstration, messages.Path)):
+        points = message.path if isinstance(message, messages.Demonstration) else message.points
+        yield topic, _line(sample.key, stamp, np.asarray(points)[:, 1:4], _PATH_COLOURS[type(message)])
+    elif isinstance(message, messages.PlanReply):
+        yield topic, _line(sample.key, stamp, np.asarray(message.path.points)[:, 1:4],
+                           _PATH_COLOURS[messages.Path])
+    elif isinstance(message, messages.RobotState):
+        x, y, z, w = message.tool_quaternion
+        yield topic, FrameTransform(timestamp=stamp, parent_frame_id=BASE_FRAME, child_frame_id="tool",
+                                    translation=Vector3(x=message.tool_position[0], y=message.tool_position[1],
+                                                        z=message.tool_position[2]),
+                                    rotation=Quaternion(x=x, y=y, z=z, w=w))
+    elif isinstance(message, (messages.Frames, messages.LocaliseReply)):
+        yield topic, PosesInFrame(timestamp=stamp, frame_id=BASE_FRAME,
+                                  poses=[_planar_pose(f) for f in message.frames])
+
+
+def _line(entity_id: str, stamp: Timestamp, xyz: np.ndarray, colour: Color) -> SceneUpdate:
+    """A SceneUpdate with one line strip through ``xyz`` : array, shape (T, 3)."""
+    line = LinePrimitive(type=LinePrimitive.LINE_STRIP, thickness=0.005, color=colour,
+                         pose=Pose(orientation=Quaternion(w=1.0)),
+                         points=[Point3(x=x, y=y, z=z) for x, y, z in xyz])
+    return SceneUpdate(entities=[SceneEntity(timestamp=stamp, frame_id=BASE_FRAME, id=entity_id, lines=[line])])
+
+
+def _planar_pose(frame: messages.FramePose) -> Pose:
+    """A frame on the table: origin (x, y, 0), rotation ``angle`` about z."""
+    half = 0.5 * frame.angle
+    return Pose(position=Vector3(x=frame.position[0], y=frame.position[1], z=0.0),
+                orientation=Quaternion(x=0.0, y=0.0, z=float(np.sin(half)), w=float(np.cos(half))))

@@ -1,0 +1,176 @@
+"""Recording and replay over a real router, read back with the mcap package's readers."""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+from tplfd.bus import messages as m
+from tplfd.bus.examples import example_messages, robot_state
+from tplfd.bus.service import Service
+from tplfd.bus.session import Bus, wait_for_services
+from tplfd.errors import InputError
+from tplfd.record.reader import read_samples, topic_counts
+from tplfd.record.recorder import Recorder
+from tplfd.record.replay import ReplayConfig, replay
+from tplfd.record.writer import RecordConfig
+
+IMAGE = b"\x89PNG\r\n\x1a\n not really a png"
+META = m.CameraImage(image_id="img-1", width=4, height=3, encoding="image/png", stamp=1.0)
+
+
+def wait_until(condition, timeout_s=5.0):
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.005)
+
+
+def publish_session(bus: Bus) -> list[tuple[str, bytes, str, bytes | None]]:
+    """Publish one of every message type on its own key, an image, and a malformed JSON sample;
+    returns what went out as (key, payload, encoding, attachment)."""
+    sent = []
+    for message in example_messages():
+        key = f"tplfd/{bus.keys.cell}/sample/{type(message).__name__}"
+        bus.wait_for_subscribers(key)
+        bus.publish(key, message)
+        sent.append((key, m.encode(message), m.encoding_of(message), None))
+    bus.wait_for_subscribers(bus.keys.camera_image())
+    bus.publish_image(IMAGE, META)
+    sent.append((bus.keys.camera_image(), IMAGE, "image/png", m.encode(META)))
+    bus.publish_bytes(bus.keys.robot_state(), b"{not json", "application/json")
+    sent.append((bus.keys.robot_state(), b"{not json", "application/json", None))
+    return sent
+
+
+def as_tuples(samples):
+    return [(s.key, s.payload, s.encoding, s.attachment) for s in samples]
+
+
+def test_recorder_holds_every_published_sample_with_schema_and_foxglove_views(bus_config, tmp_path):
+    out = tmp_path / "session.mcap"
+    with Recorder(bus_config, RecordConfig(out=str(out))) as recorder, Bus(bus_config) as bus:
+        sent = publish_session(bus)
+        wait_until(lambda: recorder.writer.message_count == len(sent))
+    assert as_tuples(read_samples(out)) == sent
+
+    with open(out, "rb") as stream:   # the mcap package's own seeking reader and decoders
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        schemas = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values() if c.schema_id}
+        views = {channel.topic: decoded for _, channel, _, decoded in
+                 reader.iter_decoded_messages(topics=[t for t in schemas if t.startswith("/foxglove/")])}
+    assert schemas[f"tplfd/test/sample/RobotState"] == "tplfd.RobotState/1"
+    assert schemas[f"tplfd/test/camera/image#attachment"] == "tplfd.CameraImage/1"
+    image = views["/foxglove/tplfd/test/camera/image"]
+    assert image.format == "png" and image.data == IMAGE
+    path = views["/foxglove/tplfd/test/sample/Path"].entities[0].lines[0].points
+    assert [(p.x, p.y, p.z) for p in path] == [tuple(row[1:4]) for row in example_messages()[11].points]
+    tool = views["/foxglove/tplfd/test/sample/RobotState"]
+    assert (tool.translation.x, tool.rotation.x) == (0.4, 1.0)
+    assert summary.statistics.message_count == sum(topic_counts(out).values())
+
+
+def test_recorder_filters_by_key_expression(bus_config, tmp_path):
+    out = tmp_path / "images.mcap"
+    with Recorder(bus_config, RecordConfig(out=str(out)), keys="tplfd/test/camera/**") as recorder, \
+            Bus(bus_config) as bus:
+        bus.subscribe(bus.keys.everything(), lambda sample: None)   # so every key has a subscriber
+        publish_session(bus)
+        wait_until(lambda: recorder.writer.message_count == 1)
+    assert [s.key for s in read_samples(out)] == ["tplfd/test/camera/image"]
+    with pytest.raises(InputError, match="key expression"):
+        Recorder(bus_config, RecordConfig(out=str(out)), keys="tplfd//x")
+
+
+def test_recording_rotates_by_size_and_keeps_every_sample(bus_config, tmp_path):
+    config = RecordConfig(out=str(tmp_path / "rot.mcap"), chunk_size=256, rotate_bytes=2000, foxglove=False)
+    with Recorder(bus_config, config) as recorder, Bus(bus_config) as bus:
+        key = bus.keys.robot_state()
+        bus.wait_for_subscribers(key)
+        for i in range(60):
+            bus.publish(key, robot_state(t=float(i)))
+        wait_until(lambda: recorder.writer.message_count == 60)
+    files = recorder.writer.files
+    assert len(files) > 2 and files[0].name == "rot-0000.mcap"
+    times = [m.decode(s.payload).t for f in files for s in read_samples(f)]
+    assert times == [float(i) for i in range(60)]
+
+
+def test_query_traffic_is_recorded(bus_config, tmp_path):
+    out = tmp_path / "queries.mcap"
+    with Recorder(bus_config, RecordConfig(out=str(out))) as recorder, \
+            Service("learner", bus_config) as learner, Bus(bus_config) as bus:
+        learner.on_query(bus.keys.train(), m.TrainRequest,
+                         lambda r, _: m.TrainReply(task=r.task, model_key="k", n_demonstrations=2))
+        bus.query(bus.keys.train(), m.TrainRequest(task="pick"), m.TrainReply)
+        wait_until(lambda: recorder.writer.message_count == 2)
+    request, reply = [m.decode(s.payload) for s in read_samples(out)]
+    assert request == m.TrainRequest(task="pick") and reply.n_demonstrations == 2
+
+
+def test_killed_recorder_leaves_a_readable_file(bus_config, tmp_path):
+    out = tmp_path / "killed.mcap"
+    recorder = subprocess.Popen([sys.executable, "-m", "tplfd_services.recorder", "--out", str(out),
+                                 "--endpoint", bus_config.endpoint, "--cell", bus_config.cell],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        with Bus(bus_config) as bus:
+            wait_for_services(bus, ["recorder"], timeout_s=20)
+            key = bus.keys.robot_state()
+            bus.wait_for_subscribers(key)
+            for i in range(200):
+                bus.publish(key, robot_state(t=float(i)))
+            time.sleep(1.2)   # > flush period (0.5 s) + tick (0.25 s): all of it is on disk
+            os.kill(recorder.pid, signal.SIGKILL)
+            recorder.wait(10)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+    assert recorder.returncode == -signal.SIGKILL
+    times = [m.decode(s.payload).t for s in read_samples(out)]
+    assert times == [float(i) for i in range(200)]
+
+
+def test_replay_republishes_every_recorded_sample(bus_config, tmp_path):
+    first, second = tmp_path / "first.mcap", tmp_path / "second.mcap"
+    with Recorder(bus_config, RecordConfig(out=str(first))) as recorder, Bus(bus_config) as bus:
+        sent = publish_session(bus)
+        wait_until(lambda: recorder.writer.message_count == len(sent))
+    with Recorder(bus_config, RecordConfig(out=str(second))) as recorder, Bus(bus_config) as bus:
+        bus.wait_for_subscribers(bus.keys.robot_state())
+        assert replay(bus, first, ReplayConfig(rate=20.0)) == len(sent)
+        wait_until(lambda: recorder.writer.message_count == len(sent))
+    replayed = as_tuples(read_samples(second))
+    assert replayed == sent
+    assert sum(len(p) for _, p, _, _ in replayed) == sum(len(p) for _, p, _, _ in sent)
+
+
+def test_replay_filters_loops_and_stops(bus_config, tmp_path):
+    log = tmp_path / "log.mcap"
+    with Recorder(bus_config, RecordConfig(out=str(log))) as recorder, Bus(bus_config) as bus:
+        sent = publish_session(bus)
+        wait_until(lambda: recorder.writer.message_count == len(sent))
+    with Bus(bus_config) as bus:
+        stop = threading.Event()
+        seen = []
+
+        def count(sample):
+            seen.append(sample.key)
+            if len(seen) == 3:
+                stop.set()
+        n = replay(bus, log, ReplayConfig(rate=None, loop=True, keys="tplfd/*/camera/**"), stop, count)
+    assert n == 3 and seen == ["tplfd/test/camera/image"] * 3
+    with pytest.raises(InputError, match="rate must be > 0"):
+        ReplayConfig(rate=0)
+
+
+def test_missing_recording_is_named(tmp_path):
+    with pytest.raises(InputError, match="nothing.mcap' does not exist"):
+        list(read_samples(tmp_path / "nothing.mcap"))
