@@ -3,7 +3,8 @@
 The IK is a damped least-squares (Levenberg-Marquardt) iteration on the SE(3) error
 ``log6(oMf^-1 oMdes)``, as in Pinocchio's CLIK example. Along a path each point is seeded with the
 solution of the previous one, so the solution stays on one branch (no elbow or wrist flips); a
-jump larger than ``max_joint_step`` between two points is reported as an error, not followed.
+joint jump larger than ``max_joint_step`` between two points is retried over halves of the step,
+and one that does not shrink with the step is reported as an error, not followed.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ IK_ROTATION_TOLERANCE = 1e-9   # rad
 IK_MAX_ITERATIONS = 200
 IK_DAMPING = 1e-8
 IK_MAX_STEP = 0.3              # rad per iteration, keeps far seeds from overshooting
+CONTINUATION_DEPTH = 8         # a path step is halved at most this often to stay on the branch
 
 
 def as_points(points, name: str = "points") -> np.ndarray:
@@ -165,8 +167,27 @@ class UR5Kinematics:
                                    f"{self.min_singular_value}")
         return q
 
+    def _follow(self, q_from: np.ndarray, p_from: np.ndarray, p_to: np.ndarray,
+                depth: int = 0) -> np.ndarray:
+        """The IK at ``p_to`` continued from ``q_from`` at ``p_from``: a joint step larger than
+        ``max_joint_step`` is retried in two halves, so a long straight step stays on the branch;
+        a jump that persists over a step of 1/2^CONTINUATION_DEPTH is a singularity or a flip."""
+        q = self.ik(p_to, q_from)
+        step = np.abs(q - q_from)
+        if step.max() <= self.max_joint_step:
+            return q
+        if depth == CONTINUATION_DEPTH:
+            j = int(np.argmax(step))
+            raise UnreachableError(
+                f"point {p_to.round(4).tolist()} is singular or flips branch: "
+                f"{self.joint_names[j]} jumps {step[j]:.3f} rad over "
+                f"{np.linalg.norm(p_to - p_from) * 1e3:.2f} mm (at most {self.max_joint_step} rad)")
+        middle = (p_from + p_to) / 2
+        q_middle = self._follow(q_from, p_from, middle, depth + 1)
+        return self._follow(q_middle, middle, p_to, depth + 1)
+
     def ik_path(self, points, q_seed=None) -> np.ndarray:
-        """Configurations along a path, each seeded from the previous one.
+        """Configurations along a path, each continued from the previous one (no flips).
 
         points : array, shape (T, 3), tool points in the base frame, m.
         q_seed : array, shape (6,), the seed of the first point (default ``HOME_Q``).
@@ -175,18 +196,11 @@ class UR5Kinematics:
         """
         points = as_points(points)
         Q = np.empty((len(points), 6))
-        previous = HOME_Q if q_seed is None else as_configuration(q_seed, "q_seed")
+        seed = HOME_Q if q_seed is None else as_configuration(q_seed, "q_seed")
         for row, point in enumerate(points):
             try:
-                Q[row] = self.ik(point, previous)
+                Q[row] = (self.ik(point, seed) if row == 0
+                          else self._follow(Q[row - 1], points[row - 1], point))
             except UnreachableError as error:
                 raise UnreachableError(f"path row {row}: {error}") from None
-            step = np.abs(Q[row] - previous)
-            if row > 0 and step.max() > self.max_joint_step:
-                j = int(np.argmax(step))
-                raise UnreachableError(
-                    f"path row {row}: point {point.round(4).tolist()} is singular or flips "
-                    f"branch: {self.joint_names[j]} jumps {step[j]:.3f} rad from row {row - 1} "
-                    f"(at most {self.max_joint_step} rad)")
-            previous = Q[row]
         return Q
