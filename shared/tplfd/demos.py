@@ -178,28 +178,32 @@ def _folder(path: str | pathlib.Path) -> pathlib.Path:
     return folder
 
 
-def load_demo_folder(path: str | pathlib.Path) -> DemoSet:
-    """Read and validate a demonstration folder (see the module docstring)."""
+def _read_pairs(path: str | pathlib.Path, prefix: str, path_prefix: str, what: str):
+    """Folder, camera and the numbered image/path pairs of a folder, read and validated.
+
+    returns : folder, camera, stems, image files, path files, images (H, W, 3), paths (T, 5)
+    """
     folder = _folder(path)
     camera = Camera.load(folder / "camera.json")
-    pairs = _paired(folder, "demo", "demo")
+    pairs = _paired(folder, prefix, path_prefix)
     if not pairs:
-        raise InputError(f"{folder}: no demonstrations (expected demo_01.png + demo_01.csv, ...)")
-    return DemoSet(camera=camera,
-                   images=[_read_image(image) for _, image, _ in pairs],
-                   paths=[load_path_csv(csv) for _, _, csv in pairs],
-                   names=[stem for stem, _, _ in pairs],
-                   path_files=[csv for _, _, csv in pairs],
-                   image_files=[image for _, image, _ in pairs])
+        raise InputError(f"{folder}: no {what} (expected {prefix}_01.png + {path_prefix}_01.csv, ...)")
+    stems, image_files, path_files = (list(column) for column in zip(*pairs))
+    return (folder, camera, stems, image_files, path_files,
+            [_read_image(file) for file in image_files], [load_path_csv(file) for file in path_files])
+
+
+def load_demo_folder(path: str | pathlib.Path) -> DemoSet:
+    """Read and validate a demonstration folder (see the module docstring)."""
+    _, camera, names, image_files, path_files, images, paths = _read_pairs(
+        path, "demo", "demo", "demonstrations")
+    return DemoSet(camera=camera, images=images, paths=paths, names=names, path_files=path_files,
+                   image_files=image_files)
 
 
 def load_scenes(path: str | pathlib.Path) -> SceneSet:
     """Read the evaluation scenes of a folder: scene_XX images, truth_XX.csv paths and truth.json."""
-    folder = _folder(path)
-    camera = Camera.load(folder / "camera.json")
-    pairs = _paired(folder, "scene", "truth")
-    if not pairs:
-        raise InputError(f"{folder}: no scenes (expected scene_01.png + truth_01.csv, ...)")
+    folder, camera, names, _, _, images, truths = _read_pairs(path, "scene", "truth", "scenes")
     truth_file = folder / "truth.json"
     try:
         truth = json.loads(truth_file.read_text())
@@ -207,14 +211,12 @@ def load_scenes(path: str | pathlib.Path) -> SceneSet:
                  for group in ("demos", "scenes") for name, parts in truth[group].items()}
         task = str(truth["task"])
     except FileNotFoundError:
-        raise InputError(f"{truth_file}: missing (it holds the task name and the object poses)") from None
+        raise InputError(f"{truth_file}: missing (it holds the task name and the object poses)"
+                         ) from None
     except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError) as error:
         raise InputError(f"{truth_file}: malformed ({type(error).__name__}: {error}); expected "
                          f'{{"task": ..., "demos": {{...}}, "scenes": {{...}}}}') from None
-    return SceneSet(camera=camera,
-                    images=[_read_image(image) for _, image, _ in pairs],
-                    truths=[load_path_csv(csv) for _, _, csv in pairs],
-                    names=[stem for stem, _, _ in pairs], task=task, poses=poses)
+    return SceneSet(camera=camera, images=images, truths=truths, names=names, task=task, poses=poses)
 
 
 def _write_image(path: pathlib.Path, image: np.ndarray) -> None:

@@ -66,7 +66,8 @@ def test_traces_follow_their_line_within_a_millimetre(name):
         line = trace.world(scene)
         on_trace = np.abs(path[:, 3] - line[0, 2]) < 1.5e-3  # the working height
         assert on_trace.sum() > 40  # seconds of work at 20 samples/s
-        dense = line[:-1, None, :] + np.linspace(0, 1, 200)[None, :, None] * np.diff(line, axis=0)[:, None]
+        fractions = np.linspace(0, 1, 200)[None, :, None]
+        dense = line[:-1, None, :] + fractions * np.diff(line, axis=0)[:, None]
         dense = dense.reshape(-1, 3)
         gap = np.linalg.norm(path[on_trace, None, 1:4] - dense[None], axis=2).min(axis=1)
         assert gap.max() < 1.5e-3

@@ -57,9 +57,11 @@ class DemonstratorConfig:
                 raise InputError(f"DemonstratorConfig.{name} must be >= 0, got {value}")
         lo, hi = self.transfer_bump
         if not 0 <= lo <= hi:
-            raise InputError(f"DemonstratorConfig.transfer_bump must be 0 <= lo <= hi, got {self.transfer_bump}")
+            raise InputError(f"DemonstratorConfig.transfer_bump must be 0 <= lo <= hi, got "
+                             f"{self.transfer_bump}")
         if not 0 <= self.timing_spread < 0.5:
-            raise InputError(f"DemonstratorConfig.timing_spread must be in [0, 0.5), got {self.timing_spread}")
+            raise InputError(f"DemonstratorConfig.timing_spread must be in [0, 0.5), got "
+                             f"{self.timing_spread}")
 
 
 def min_jerk(tau: np.ndarray) -> np.ndarray:

@@ -85,8 +85,8 @@ def _render_patch(size_px: float, angle: float, rng: np.random.Generator | None)
         direction = (tip - base) / np.linalg.norm(tip - base)
         normal = np.array([-direction[1], direction[0]]) * 0.5 * width
         for side in (normal, -normal):
-            cv2.line(mask, to_px(base + side + 0.05 * direction), to_px(tip + side - 0.3 * width * direction),
-                     170, max(1, _SUPERSAMPLE // 2))
+            start, end = base + side + 0.05 * direction, tip + side - 0.3 * width * direction
+            cv2.line(mask, to_px(start), to_px(end), 170, max(1, _SUPERSAMPLE // 2))
     alpha = cv2.resize(mask, (2 * half, 2 * half), interpolation=cv2.INTER_AREA).astype(np.float32) / 255
     nail = cv2.resize(nails, (2 * half, 2 * half), interpolation=cv2.INTER_AREA).astype(np.float32) / 255
     return alpha, nail * (alpha > 0.9)

@@ -46,14 +46,17 @@ class Part:
 
     def __post_init__(self) -> None:
         if min(self.length, self.width) <= 0 or self.height < 0:
-            raise InputError(f"part sizes must be positive, got {self.length} x {self.width} x {self.height}")
+            raise InputError(f"part sizes must be positive, got {self.length} x {self.width} x "
+                             f"{self.height}")
         if self.shape not in ("rect", "disc", "hand"):
             raise InputError(f"part shape must be rect, disc or hand, got {self.shape!r}")
 
     @property
     def radius(self) -> float:
         """Radius of the circle around the footprint, metres."""
-        return 0.5 * float(np.hypot(self.length, self.width)) if self.shape != "disc" else 0.5 * self.length
+        if self.shape == "disc":
+            return 0.5 * self.length
+        return 0.5 * float(np.hypot(self.length, self.width))
 
     def corners(self, pose: np.ndarray) -> np.ndarray:
         """Footprint corners on the table for pose (3,) x, y, theta -> array, shape (4, 2)."""
@@ -76,10 +79,12 @@ def book_cover(shape, rng):
     cover = tx.photo("astronaut", shape, rng)
     band = (int(0.08 * h), int(0.28 * h))
     cover[band[0]:band[1], int(0.1 * w):int(0.9 * w)] = (40, 40, 150)
-    tx._text(cover, "ROBOT LEARNING", (int(0.13 * w), int(band[1] - 0.05 * h)), 0.1 * h, (230, 230, 230), 2)
+    tx.draw_text(cover, "ROBOT LEARNING", (int(0.13 * w), int(band[1] - 0.05 * h)), 0.1 * h,
+                 (230, 230, 230), 2)
     spine = int(0.12 * h)
     cover[h - spine:] = (60, 30, 30)
-    tx._text(cover, "VOL. 3  TP-LFD  PRESS", (int(0.05 * w), h - spine // 3), 0.45 * spine, (200, 220, 230))
+    tx.draw_text(cover, "VOL. 3  TP-LFD  PRESS", (int(0.05 * w), h - spine // 3), 0.45 * spine,
+                 (200, 220, 230))
     return _frame(cover, (30, 20, 20), 2)
 
 
@@ -172,7 +177,7 @@ def battery_holder(shape, rng):
                      (centre[0] - int(0.1 * cell), centre[1] - int(0.25 * cell)), (200, 200, 200), 2)
     tab = (int(0.93 * w), int(0.35 * h), w - 1, int(0.65 * h))  # connector tab: breaks the symmetry
     cv2.rectangle(holder, tab[:2], tab[2:], (40, 130, 230), -1)
-    tx._text(holder, "+", (tab[0] + 1, int(0.56 * h)), 0.12 * h, (20, 20, 20), 2)
+    tx.draw_text(holder, "+", (tab[0] + 1, int(0.56 * h)), 0.12 * h, (20, 20, 20), 2)
     sticker = tx.printed_label((int(0.2 * h), int(0.22 * w)), rng, (200, 240, 250))
     holder[2:2 + sticker.shape[0], int(0.7 * w):int(0.7 * w) + sticker.shape[1]] = sticker
     return _frame(holder, (90, 90, 90), 2)
@@ -188,10 +193,11 @@ def holder_lid(shape, rng):
         cv2.line(lid, (int(0.1 * w), v), (int(0.5 * w), v), (25, 25, 25), max(1, h // 40))
     for contact in [LID_CONTACT, (LID_CONTACT[0], -LID_CONTACT[1])]:
         centre = _texture_px(contact, shape, HOLDER_SIZE)
-        cv2.rectangle(lid, (centre[0] - h // 10, centre[1] - h // 14), (centre[0] + h // 10, centre[1] + h // 14),
-                      (180, 190, 200), -1)
+        half = (h // 10, h // 14)
+        cv2.rectangle(lid, (centre[0] - half[0], centre[1] - half[1]),
+                      (centre[0] + half[0], centre[1] + half[1]), (180, 190, 200), -1)
         cv2.circle(lid, centre, max(2, h // 30), (90, 90, 100), -1)
-    tx._text(lid, "HV 48V", (int(0.6 * w), int(0.55 * h)), 0.12 * h, (240, 240, 240), 2)
+    tx.draw_text(lid, "HV 48V", (int(0.6 * w), int(0.55 * h)), 0.12 * h, (240, 240, 240), 2)
     return _frame(lid, (110, 110, 110), 2)
 
 
@@ -220,8 +226,9 @@ def battery_top(shape, rng):
     top = np.full((h, w, 3), (40, 110, 200), np.uint8)
     centre = (w // 2, h // 2)
     cv2.circle(top, centre, int(0.42 * w), (30, 30, 30), 2, cv2.LINE_AA)
-    tx._text(top, "Li+ 3.6V", (int(0.12 * w), int(0.35 * h)), 0.13 * h, (240, 240, 240), 1)
-    cv2.rectangle(top, (int(0.2 * w), int(0.62 * h)), (int(0.45 * w), int(0.75 * h)), (240, 240, 240), -1)
+    tx.draw_text(top, "Li+ 3.6V", (int(0.12 * w), int(0.35 * h)), 0.13 * h, (240, 240, 240), 1)
+    cv2.rectangle(top, (int(0.2 * w), int(0.62 * h)), (int(0.45 * w), int(0.75 * h)),
+                  (240, 240, 240), -1)
     cv2.circle(top, centre, int(0.16 * w), (200, 200, 210), -1, cv2.LINE_AA)
     cv2.circle(top, (int(0.7 * w), int(0.65 * h)), int(0.05 * w), (20, 20, 20), -1)
     return top
@@ -234,8 +241,9 @@ def cooling_plate(shape, rng):
     for u, v in [(0.05, 0.07), (0.95, 0.07), (0.05, 0.93), (0.95, 0.93)]:
         centre = (int(u * w), int(v * h))
         cv2.circle(plate, centre, max(3, h // 28), (90, 90, 95), -1, cv2.LINE_AA)
-        cv2.line(plate, (centre[0] - h // 40, centre[1]), (centre[0] + h // 40, centre[1]), (40, 40, 40), 2)
-    tx._text(plate, "CP-260", (int(0.4 * w), int(0.9 * h)), 0.05 * h, (70, 70, 70), 1)
+        slot = h // 40
+        cv2.line(plate, (centre[0] - slot, centre[1]), (centre[0] + slot, centre[1]), (40, 40, 40), 2)
+    tx.draw_text(plate, "CP-260", (int(0.4 * w), int(0.9 * h)), 0.05 * h, (70, 70, 70), 1)
     return _frame(plate, (120, 120, 125), 2)
 
 

@@ -96,7 +96,8 @@ def trace(frame: str, points: np.ndarray, g: float) -> Waypoint:
 def pick_and_place(start: tuple[float, float, float], item: str, grasp_z: float, hover_z: float,
                    target: str, target_xy: tuple[float, float], place_z: float,
                    target_hover_z: float) -> tuple[Waypoint, ...]:
-    """Start, hover over ``item``, grasp at ``grasp_z``, lift, hover over ``target``, release, retreat."""
+    """Start, hover over ``item``, grasp at ``grasp_z``, lift, hover over ``target``, release,
+    retreat."""
     tx, ty = target_xy
     return (at(None, *start, 0),
             at(item, 0, 0, hover_z, 0),

@@ -84,7 +84,7 @@ def cardboard(shape: tuple[int, int], rng: np.random.Generator) -> np.ndarray:
     return np.clip(base * (1.0 + value[:, :, None]), 0, 255).astype(np.uint8)
 
 
-def _text(canvas: np.ndarray, text: str, org: tuple[int, int], height_px: float,
+def draw_text(canvas: np.ndarray, text: str, org: tuple[int, int], height_px: float,
           color: tuple[int, int, int], thickness: int = 1) -> None:
     """Draw ``text`` with its baseline at ``org`` and a cap height of about ``height_px``."""
     scale = max(0.2, height_px / 22.0)
@@ -119,7 +119,7 @@ def printed_label(shape: tuple[int, int], rng: np.random.Generator,
     label[:] = paper_bgr
     line = max(6, h // 7)
     for row in range(1, 6):
-        _text(label, _random_word(rng), (int(0.06 * w), row * line), 0.55 * line, (30, 30, 30))
+        draw_text(label, _random_word(rng), (int(0.06 * w), row * line), 0.55 * line, (30, 30, 30))
     barcode(label, (int(0.55 * w), int(0.65 * h), int(0.95 * w), int(0.92 * h)), rng)
     color = tuple(int(c) for c in rng.integers(0, 200, 3))
     cv2.rectangle(label, (int(0.7 * w), int(0.08 * h)), (int(0.92 * w), int(0.4 * h)), color, -1)
@@ -140,7 +140,7 @@ def pcb(shape: tuple[int, int], rng: np.random.Generator,
         for _ in range(3):
             step = rng.integers(-8 * unit, 8 * unit, 2) * (np.arange(2) == rng.integers(2))
             q = np.clip(p + step, 0, [w - 1, h - 1])
-            cv2.line(board, tuple(int(c) for c in p), tuple(int(c) for c in q), copper, max(1, unit // 2))
+            cv2.line(board, (int(p[0]), int(p[1])), (int(q[0]), int(q[1])), copper, max(1, unit // 2))
             p = q
         cv2.circle(board, tuple(int(c) for c in p), unit, gold, -1)
     for _ in range(int(rng.integers(2, 5))):  # chips with pins and a marking
@@ -150,11 +150,11 @@ def pcb(shape: tuple[int, int], rng: np.random.Generator,
             cv2.rectangle(board, (k, v0 - unit), (k + unit // 2 + 1, v0 + chh + unit), gold, -1)
         cv2.rectangle(board, (u0, v0), (u0 + cw, v0 + chh), chip, -1)
         cv2.circle(board, (u0 + unit, v0 + unit), max(1, unit // 2), (90, 90, 90), -1)
-        _text(board, _random_word(rng), (u0 + unit, v0 + chh - unit), min(chh * 0.4, cw * 0.12),
+        draw_text(board, _random_word(rng), (u0 + unit, v0 + chh - unit), min(chh * 0.4, cw * 0.12),
               (200, 200, 200))
     for _ in range(int(rng.integers(3, 7))):  # silkscreen references
         org = (int(rng.integers(0, w - 4 * unit)), int(rng.integers(2 * unit, h)))
-        _text(board, f"{'RCUJ'[int(rng.integers(4))]}{int(rng.integers(1, 99))}", org, 2.5 * unit,
+        draw_text(board, f"{'RCUJ'[int(rng.integers(4))]}{int(rng.integers(1, 99))}", org, 2.5 * unit,
               (235, 235, 235))
     return board
 
