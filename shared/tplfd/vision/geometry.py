@@ -1,0 +1,200 @@
+"""Plane motions as complex numbers and their robust fits.
+
+A similarity (or, with ``|a| = 1``, a rigid motion) of the plane maps a point ``z = x + iy`` to
+``a z + b``: rotation ``angle(a)``, scale ``|a|``, translation ``b``.  Keypoints carry their own
+orientation and size, so one match already proposes a motion: the fits below try one hypothesis
+per match, count the matches that agree with it, and refine the winner by least squares.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+REFINE_ROUNDS = 4        # weighted least-squares rounds of a refined motion
+CAUCHY_FRACTION = 0.3    # scale of the Cauchy weights, a fraction of the inlier tolerance
+
+
+def to_complex(points: np.ndarray) -> np.ndarray:
+    """points : array, shape (N, 2) -> array, shape (N,), complex."""
+    points = np.asarray(points, dtype=float)
+    return points[..., 0] + 1j * points[..., 1]
+
+
+def to_points(z: np.ndarray) -> np.ndarray:
+    """z : array, shape (N,), complex -> array, shape (N, 2)."""
+    return np.stack([z.real, z.imag], axis=-1)
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Wrap radians into [-pi, pi)."""
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def fit_motion(src: np.ndarray, dst: np.ndarray, rigid: bool,
+               weights: np.ndarray | None = None) -> tuple[complex, complex]:
+    """Weighted least-squares similarity (or rigid motion) ``dst ~ a src + b`` (2-D Umeyama).
+
+    src, dst : array, shape (N,), complex, N >= 2 (N = 1 gives a pure translation)
+    weights : array, shape (N,), non-negative, or None (all ones)
+    returns : (a, b) complex
+    """
+    w = np.ones(len(src)) if weights is None else weights
+    w = w / w.sum()
+    zs, zd = np.sum(w * src), np.sum(w * dst)
+    ds, dd = src - zs, dst - zd
+    cross = np.sum(w * dd * np.conj(ds))
+    if abs(cross) < 1e-300:
+        a = 1.0 + 0.0j
+    elif rigid:
+        a = cross / abs(cross)
+    else:
+        a = cross / np.sum(w * np.abs(ds) ** 2)
+    return complex(a), complex(zd - a * zs)
+
+
+def point_hypotheses(src: np.ndarray, dst: np.ndarray, rotation: np.ndarray,
+                     scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The motion each single match proposes from its keypoints' orientation and size change.
+
+    src, dst : array, shape (H,), complex    matched positions
+    rotation : array, shape (H,)             orientation change of each match, radians
+    scale : array, shape (H,)                size ratio of each match (ones for a rigid motion)
+    returns : a, b : arrays, shape (H,), complex
+    """
+    a = scale * np.exp(1j * rotation)
+    return a, dst - a * src
+
+
+@dataclasses.dataclass(frozen=True)
+class Tolerance:
+    """How well a match must agree with a motion to count as its inlier.
+
+    distance : residual allowed for a refined motion, units of the points
+    angle : orientation disagreement allowed, radians
+    scale : relative size disagreement allowed (ignored for rigid motions)
+    """
+
+    distance: float
+    angle: float
+    scale: float
+
+
+def inlier_matrix(a: np.ndarray, b: np.ndarray, src: np.ndarray, dst: np.ndarray, rotation: np.ndarray,
+                  scale: np.ndarray, anchor: np.ndarray | None, tol: Tolerance) -> np.ndarray:
+    """Which matches agree with which motion.
+
+    a, b : arrays, shape (H,), complex        H motions
+    src, dst : arrays, shape (N,), complex    N matches
+    rotation, scale : arrays, shape (N,)      each match's own orientation change and size ratio
+    anchor : array, shape (H,), complex, or None
+        For a one-match hypothesis, the source point it came from: its angle and scale are only
+        known to ``tol.angle`` / ``tol.scale``, so the allowed residual grows with the distance
+        from the anchor.  None for refined motions (fixed tolerance).
+    returns : array, shape (H, N), bool
+    """
+    residual = np.abs(a[:, None] * src[None, :] + b[:, None] - dst[None, :])
+    allowed = np.full(residual.shape, tol.distance)
+    if anchor is not None:
+        spread = np.abs(a)[:, None] * np.abs(src[None, :] - anchor[:, None])
+        allowed = allowed + spread * (np.sin(tol.angle) + tol.scale)
+    turn = np.abs(wrap_angle(rotation[None, :] - np.angle(a)[:, None]))
+    stretch = np.abs(np.log(scale[None, :] / np.abs(a)[:, None]))
+    return (residual <= allowed) & (turn <= tol.angle) & (stretch <= np.log1p(tol.scale))
+
+
+def count_inliers(inliers: np.ndarray, groups: np.ndarray | None = None) -> np.ndarray:
+    """Inliers per motion, counting each group once.
+
+    inliers : array, shape (H, N), bool
+    groups : array, shape (N,), int, non-decreasing, or None (every match its own group)
+        e.g. the model feature a candidate match belongs to: several candidates of one model
+        feature count once.
+    returns : array, shape (H,), int
+    """
+    if groups is None or len(groups) == 0:
+        return inliers.sum(axis=1)
+    starts = np.flatnonzero(np.r_[True, groups[1:] != groups[:-1]])
+    return np.logical_or.reduceat(inliers, starts, axis=1).sum(axis=1)
+
+
+def refine(h: int, candidates: np.ndarray, src: np.ndarray, dst: np.ndarray, rotation: np.ndarray,
+           scale: np.ndarray, rigid: bool, tol: Tolerance,
+           groups: np.ndarray | None = None) -> tuple[complex, complex, np.ndarray]:
+    """Local optimisation of the motion proposed by match ``h``.
+
+    Pairs the anchor match ``h`` with each of its ``candidates`` (its loose inliers); a pair fixes
+    rotation and scale exactly, so a few wrong candidates cannot bias it.  The pair with most
+    inliers at ``tol.distance`` wins and is refined by weighted least squares on its inliers.
+
+    h : index of the anchor match
+    candidates : array, shape (N,), bool
+    returns : (a, b, inliers (N,) bool) -- the final motion and its inliers at ``tol.distance``
+    """
+    a0, b0 = point_hypotheses(src[h:h + 1], dst[h:h + 1], rotation[h:h + 1],
+                              np.ones(1) if rigid else scale[h:h + 1])
+    partners = np.flatnonzero(candidates & (np.abs(src - src[h]) > 1e-12) & (np.abs(dst - dst[h]) > 1e-12))
+    a = (dst[partners] - dst[h]) / (src[partners] - src[h])
+    if rigid:
+        a = a / np.abs(a)
+    a = np.concatenate([a0, a])
+    b = dst[h] - a * src[h]
+    tight = inlier_matrix(a, b, src, dst, rotation, scale, None, tol)
+    best = int(np.argmax(count_inliers(tight, groups)))
+    return polish(complex(a[best]), complex(b[best]), tight[best], src, dst, rotation, scale, rigid, tol)
+
+
+def polish(a: complex, b: complex, inliers: np.ndarray, src: np.ndarray, dst: np.ndarray, rotation: np.ndarray,
+           scale: np.ndarray, rigid: bool, tol: Tolerance) -> tuple[complex, complex, np.ndarray]:
+    """Alternate weighted least squares on the inliers and inlier selection at ``tol.distance``.
+
+    inliers : array, shape (N,), bool   the starting inliers of the motion (a, b)
+    returns : (a, b, inliers (N,) bool)
+    """
+    for _ in range(REFINE_ROUNDS):
+        if inliers.sum() >= 2:
+            # Cauchy weights: a match near the tolerance barely pulls the fit.
+            residual = np.abs(a * src[inliers] + b - dst[inliers])
+            weights = 1.0 / (1.0 + (residual / (CAUCHY_FRACTION * tol.distance)) ** 2)
+            a, b = fit_motion(src[inliers], dst[inliers], rigid, weights)
+        inliers = inlier_matrix(np.array([a]), np.array([b]), src, dst, rotation, scale, None, tol)[0]
+    return a, b, inliers
+
+
+def motion_clusters(src: np.ndarray, dst: np.ndarray, rotation: np.ndarray, scale: np.ndarray,
+                    tol: Tolerance, min_size: int, rigid: bool = False) -> np.ndarray:
+    """Split matches into groups that move together (sequential one-point RANSAC).
+
+    Several objects move independently between two images; each group of matches explained by one
+    motion is one object, and matches explained by none are wrong matches.
+
+    src, dst : arrays, shape (N,), complex   matched positions in the two images
+    rotation, scale : arrays, shape (N,)     keypoint orientation change and size ratio per match
+    returns : labels : array, shape (N,), int   cluster of each match, -1 for rejected matches
+    """
+    n = len(src)
+    labels = np.full(n, -1)
+    if n == 0:
+        return labels
+    a, b = point_hypotheses(src, dst, rotation, np.ones(n) if rigid else scale)
+    loose = inlier_matrix(a, b, src, dst, rotation, scale, src, tol)
+    counts = loose.sum(axis=1)
+    open_hypothesis = np.ones(n, dtype=bool)
+    remaining = np.ones(n, dtype=bool)
+    cluster = 0
+    while True:
+        scores = np.where(open_hypothesis & remaining, counts, -1)
+        h = int(np.argmax(scores))
+        if scores[h] < min_size:
+            break
+        open_hypothesis[h] = False
+        _, _, members = refine(h, loose[h] & remaining, src, dst, rotation, scale, rigid, tol)
+        members &= remaining
+        if members.sum() < min_size:
+            continue
+        labels[members] = cluster
+        remaining &= ~members
+        counts -= loose[:, members].sum(axis=1)
+        cluster += 1
+    return labels

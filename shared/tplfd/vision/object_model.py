@@ -1,0 +1,340 @@
+"""Finding a relevant object again in a new scene (section 3.7), robustly.
+
+Few features survive matching across *all* demonstrations, so an object is not found by its
+tracked frames alone.  :func:`build_object_model` gathers every demonstration feature that moves
+rigidly with the object's group of redundant frames (seeded by the group's tracks, refined by a
+rigid fit between demonstrations, kept if seen at the same place on the object in enough
+demonstrations) and expresses them in the lead frame's coordinates.  :func:`locate` matches them
+in a new image, fits one rigid motion of the table plane (one-point hypotheses from keypoint
+orientations, local optimisation by pairs, least squares), rejects a fit that a distinct pose
+explains nearly as well (a symmetric part, the mis-localisation of the paper's section 4.2), and
+places the lead frame by the fit.
+
+Poses on the table are complex numbers: a point z in lead-frame coordinates is at ``a z + b`` on
+the table, ``|a| = 1``; the lead frame's origin is ``b`` and its orientation ``angle(a)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from tplfd.errors import FrameNotFoundError, InputError
+from tplfd.vision.camera import Camera
+from tplfd.vision.config import VisionConfig
+from tplfd.vision.features import Features
+from tplfd.vision.geometry import (Tolerance, count_inliers, fit_motion, inlier_matrix, motion_clusters,
+                                   point_hypotheses, polish, refine, to_complex, wrap_angle)
+from tplfd.vision.matching import candidate_matches, descriptor_distances, match_pair
+
+MODES_TRIED = 8            # distinct poses refined per object in a new scene
+DISTINCT_FACTOR = 5.0      # two poses differ when they place a model feature this many tolerances apart
+
+
+@dataclasses.dataclass(frozen=True)
+class ObjectModel:
+    """What is needed to find one relevant object again.
+
+    name : str                       how messages name it (e.g. "frame 12")
+    detector : str                   the detector its descriptors come from
+    xy : array, shape (K, 2)         model feature positions in the lead frame, metres
+    ang : array, shape (K,)          model feature orientations in the lead frame, radians
+    size : array, shape (K,)         keypoint sizes, pixels
+    descriptors : array, shape (K, L)
+    demo_poses : array, shape (M, 3) the lead frame (x, y, angle) on the table in each
+                                     demonstration, by the rigid fit of the whole object
+    """
+
+    name: str
+    detector: str
+    xy: np.ndarray
+    ang: np.ndarray
+    size: np.ndarray
+    descriptors: np.ndarray
+    demo_poses: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.xy)
+
+    def to_dict(self) -> dict:
+        """Plain JSON types (lists, numbers, strings)."""
+        return {"name": self.name, "detector": self.detector, "xy": self.xy.tolist(), "ang": self.ang.tolist(),
+                "size": self.size.tolist(), "descriptor_dtype": self.descriptors.dtype.name,
+                "descriptors": self.descriptors.tolist(), "demo_poses": self.demo_poses.tolist()}
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "object model") -> "ObjectModel":
+        """Inverse of :meth:`to_dict`; malformed data is an InputError naming ``source``."""
+        keys = ("name", "detector", "xy", "ang", "size", "descriptor_dtype", "descriptors", "demo_poses")
+        missing = [k for k in keys if not isinstance(data, dict) or k not in data]
+        if missing:
+            raise InputError(f"{source}: object model lacks {missing}")
+        try:
+            xy = np.asarray(data["xy"], dtype=float).reshape(-1, 2)
+            ang = np.asarray(data["ang"], dtype=float)
+            size = np.asarray(data["size"], dtype=float)
+            descriptors = np.asarray(data["descriptors"], dtype=np.dtype(data["descriptor_dtype"]))
+            demo_poses = np.asarray(data["demo_poses"], dtype=float).reshape(-1, 3)
+        except (TypeError, ValueError) as error:
+            raise InputError(f"{source}: object model arrays are malformed: {error}") from None
+        k = len(xy)
+        if k == 0 or ang.shape != (k,) or size.shape != (k,) or descriptors.ndim != 2 or len(descriptors) != k:
+            raise InputError(f"{source}: object model needs K >= 1 features with xy (K, 2), ang (K,), size (K,), "
+                             f"descriptors (K, L); got {xy.shape}, {ang.shape}, {size.shape}, {descriptors.shape}")
+        return cls(str(data["name"]), str(data["detector"]), xy, ang, size, descriptors, demo_poses)
+
+
+def build_object_model(features_list: list[Features], tracks: np.ndarray, members: np.ndarray, lead: int,
+                       camera: Camera, config: VisionConfig, name: str | None = None) -> ObjectModel:
+    """Gather every demonstration feature that moves rigidly with a group of redundant frames.
+
+    features_list : M Features, one per demonstration
+    tracks : array, shape (P, M), int     from :func:`tplfd.vision.matching.match_across`
+    members : array, shape (G,), int      the group's frames (rows of ``tracks``), lead included
+    lead : int                            the group's lead frame (a row of ``tracks``)
+    name : how messages name the object (default "frame <lead>")
+    """
+    tracks = np.asarray(tracks)
+    members = np.unique(np.asarray(members, dtype=int))
+    m_count = len(features_list)
+    if tracks.ndim != 2 or tracks.shape[1] != m_count:
+        raise InputError(f"tracks must have shape (P, M = {m_count}), got {tracks.shape}")
+    if len(members) == 0 or members.min() < 0 or members.max() >= len(tracks):
+        raise InputError(f"members {members.tolist()} must be non-empty rows of tracks (P = {len(tracks)})")
+    if lead not in members:
+        raise InputError(f"lead {lead} is not one of the group's members {members.tolist()}")
+    name = f"frame {lead}" if name is None else name
+    z = [to_complex(camera.pixel_to_table(f.uv)) for f in features_list]
+    th = [camera.angle_to_table(f.uv, f.angle) for f in features_list]
+    tol = _table_tolerance(camera, features_list[0], config)
+
+    # The object's motion from demonstration 0 to each demonstration m: seeded by the group's tracks,
+    # then refined on every feature matched between the two near the object (rigid fit on the table).
+    lead_row = int(np.searchsorted(members, lead))
+    seed = [_seed_motion(z, th, tracks[members], lead_row, m, tol) for m in range(m_count)]
+    ref_members = z[0][tracks[members, 0]]
+    region = [_near(_inverse(*seed[m][:2], z[m]), ref_members, config.object_radius_m) for m in range(m_count)]
+    motion = [(1 + 0j, 0j)] + [_refine_motion(seed[m], features_list, z, th, region, tracks[lead], m, tol, config)
+                               for m in range(1, m_count)]
+
+    # Features at the same place on the object in several demonstrations are one model feature.
+    q = [_inverse(*motion[m], z[m]) for m in range(m_count)]           # object coordinates (demo 0)
+    phi = [wrap_angle(th[m] - np.angle(motion[m][0])) for m in range(m_count)]
+    offsets = np.cumsum([0] + [len(f) for f in features_list])
+    edges = [_track_edges(tracks[members], offsets)]
+    for m in range(m_count):
+        for n in range(m + 1, m_count):
+            edges.append(_consistent_matches(features_list, q, phi, region, m, n, tol, config, offsets))
+    edges = np.concatenate(edges, axis=1)
+    total = offsets[-1]
+    graph = coo_matrix((np.ones(edges.shape[1]), (edges[0], edges[1])), shape=(total, total))
+    _, component = connected_components(graph, directed=False)
+    demo_of = np.repeat(np.arange(m_count), [len(f) for f in features_list])
+    in_region = np.concatenate(region)
+    support = _support(component, demo_of, in_region)
+    needed = max(2, math.ceil(config.support_fraction * m_count)) if m_count > 1 else 1
+    keep = in_region & (support[component] >= needed)
+
+    # The lead frame in object coordinates: its pose averaged over the demonstrations.
+    lead_q = np.array([q[m][tracks[lead, m]] for m in range(m_count)])
+    lead_phi = np.array([phi[m][tracks[lead, m]] for m in range(m_count)])
+    lead_b = lead_q.mean()
+    lead_a = np.exp(1j * np.angle(np.exp(1j * lead_phi).sum()))
+
+    all_q = np.concatenate(q)
+    all_phi = np.concatenate(phi)
+    all_size = np.concatenate([f.size for f in features_list])
+    all_desc = np.concatenate([f.descriptors for f in features_list])
+    labels = np.unique(component[keep])
+    xy, ang, size, descriptors = [], [], [], []
+    for label in labels:
+        idx = np.flatnonzero(keep & (component == label))
+        medoid = idx[np.argmin(descriptor_distances(all_desc[idx], all_desc[idx]).sum(axis=1))]
+        local = (all_q[idx].mean() - lead_b) / lead_a
+        xy.append([local.real, local.imag])
+        ang.append(np.angle(np.exp(1j * (all_phi[idx] - np.angle(lead_a))).sum()))
+        size.append(all_size[medoid])
+        descriptors.append(all_desc[medoid])
+    demo_poses = np.array([[*_as_xy(a * lead_b + b), wrap_angle(np.angle(a * lead_a))] for a, b in motion])
+    return ObjectModel(name=name, detector=features_list[0].detector, xy=np.array(xy).reshape(-1, 2),
+                       ang=np.array(ang), size=np.array(size), descriptors=np.array(descriptors),
+                       demo_poses=demo_poses)
+
+
+def locate(model: ObjectModel, features: Features, camera: Camera,
+           config: VisionConfig) -> tuple[np.ndarray, float, int]:
+    """Find the object in a new image and place its lead frame.
+
+    features : Features of the new image
+    returns : pos : array, shape (2,), table metres; ang : float, table radians; n_inliers : int
+
+    Not found (too few model features agree on one pose) or ambiguous (a distinct pose explains
+    nearly as many) is a FrameNotFoundError naming the object and the image.
+    """
+    if features.detector != model.detector:
+        raise InputError(f"{model.name}: the model holds {model.detector} descriptors, but {features.source} "
+                         f"has {features.detector} features; detect with the model's detector")
+    tol = _table_tolerance(camera, features, config)
+    z_new = to_complex(camera.pixel_to_table(features.uv))
+    th_new = camera.angle_to_table(features.uv, features.angle)
+
+    # Candidate matches: several nearest neighbours per model feature, so twins compete in the fit.
+    k_idx, j_idx, distinctiveness = candidate_matches(model.descriptors, features.descriptors,
+                                                      config.locate_candidates, config.locate_ratio)
+    src = to_complex(model.xy)[k_idx]
+    dst = z_new[j_idx]
+    rotation = wrap_angle(th_new[j_idx] - model.ang[k_idx])
+    scale = features.size[j_idx] / model.size[k_idx]
+
+    # One hypothesis per candidate (the most distinctive first), local optimisation of the best
+    # ones, each next one on the matches the poses before it leave unexplained.
+    hyp = np.argsort(distinctiveness, kind="stable")[:config.max_hypotheses]
+    a, b = point_hypotheses(src[hyp], dst[hyp], rotation[hyp], np.ones(len(hyp)))
+    loose = inlier_matrix(a, b, src, dst, rotation, scale, src[hyp], tol)
+    scores = count_inliers(loose, k_idx)
+    extent = to_complex(model.xy)
+    poses: list[tuple[complex, complex, int]] = []
+    explained = np.zeros(len(src), dtype=bool)
+    tried = np.zeros(len(hyp), dtype=bool)
+    for _ in range(MODES_TRIED):
+        h = int(np.argmax(np.where(tried, -1, scores)))
+        if tried[h] or scores[h] < 1:
+            break
+        tried[h] = True
+        if explained[hyp[h]]:
+            continue
+        # Sequential: each pose is fitted to the matches the poses before it leave unexplained ...
+        free = np.flatnonzero(~explained)
+        anchor = int(np.searchsorted(free, hyp[h]))
+        a_h, b_h, _ = refine(anchor, loose[h, free], src[free], dst[free], rotation[free], scale[free], True, tol,
+                             k_idx[free])
+        # ... and scored on all of them.
+        inliers = inlier_matrix(np.array([a_h]), np.array([b_h]), src, dst, rotation, scale, None, tol)[0]
+        poses.append((a_h, b_h, int(count_inliers(inliers[None], k_idx)[0])))
+        explained |= inliers
+        scores = count_inliers(loose & ~explained, k_idx)
+    required = min(config.min_inliers, len(model))
+    poses.sort(key=lambda p: -p[2])
+    if not poses or poses[0][2] < required:
+        best = poses[0][2] if poses else 0
+        raise FrameNotFoundError(f"{model.name} not found in {features.source}: the best fit agrees with {best} "
+                                 f"of {len(model)} model features, {required} needed")
+    a_best, b_best, n_best = poses[0]
+    rivals = [n for a_r, b_r, n in poses[1:] if not _same_pose(np.array([a_r]), np.array([b_r]), a_best, b_best,
+                                                               extent, tol)[0]]
+    if rivals and rivals[0] >= required and n_best - rivals[0] < max(config.ambiguity_margin,
+                                                                    config.ambiguity_fraction * n_best):
+        raise FrameNotFoundError(f"{model.name} is ambiguous in {features.source}: two distinct poses fit "
+                                 f"{n_best} and {rivals[0]} model features (a symmetric part?)")
+    return _as_xy(b_best), float(np.angle(a_best)), n_best
+
+
+def _table_tolerance(camera: Camera, features: Features, config: VisionConfig) -> Tolerance:
+    """The geometric tolerances in table metres, at the scale of the image."""
+    metres_per_px = camera.metres_per_pixel(np.median(features.uv, axis=0))
+    return Tolerance(distance=config.geometric_threshold_px * metres_per_px,
+                     angle=np.radians(config.angle_tolerance_deg), scale=config.scale_tolerance)
+
+
+def _seed_motion(z, th, member_tracks: np.ndarray, lead_row: int, m: int,
+                 tol: Tolerance) -> tuple[complex, complex, bool]:
+    """Rigid motion demo 0 -> demo m of the group's tracked frames that move with the lead.
+
+    member_tracks : array, shape (G, M), int;  lead_row : the lead's row in it
+    returns : (a, b, single) -- ``single`` when no other tracked frame moves with the lead and the
+        motion comes from the lead's own keypoint pose
+    """
+    src, dst = z[0][member_tracks[:, 0]], z[m][member_tracks[:, m]]
+    rotation = wrap_angle(th[m][member_tracks[:, m]] - th[0][member_tracks[:, 0]])
+    ones = np.ones(len(src))
+    labels = motion_clusters(src, dst, rotation, ones, tol, min_size=2, rigid=True)
+    with_lead = (labels == labels[lead_row]) & (labels[lead_row] >= 0)
+    if with_lead.sum() >= 2:
+        return (*fit_motion(src[with_lead], dst[with_lead], rigid=True), False)
+    a, b = point_hypotheses(src[lead_row:lead_row + 1], dst[lead_row:lead_row + 1],
+                            rotation[lead_row:lead_row + 1], np.ones(1))
+    return complex(a[0]), complex(b[0]), True
+
+
+def _refine_motion(seed: tuple[complex, complex, bool], features_list, z, th, region, lead_track: np.ndarray,
+                   m: int, tol: Tolerance, config: VisionConfig) -> tuple[complex, complex]:
+    """The seed motion demo 0 -> m refined on all matches between the object's neighbourhoods.
+
+    A seed fitted to several tracked frames is trusted to the inlier tolerance; a seed from the lead
+    frame alone (``single``) only to its keypoint orientation, so it is optimised by pairs first.
+    """
+    i0, im = (np.flatnonzero(r) for r in (region[0], region[m]))
+    ia, ib = match_pair(features_list[0].subset(i0), features_list[m].subset(im), config)
+    ia = np.r_[lead_track[0], i0[ia]]                      # the lead's own track is match 0
+    ib = np.r_[lead_track[m], im[ib]]
+    src, dst = z[0][ia], z[m][ib]
+    rotation = wrap_angle(th[m][ib] - th[0][ia])
+    scale = features_list[m].size[ib] / features_list[0].size[ia]
+    a, b, single = seed
+    start = inlier_matrix(np.array([a]), np.array([b]), src, dst, rotation, scale, src[:1] if single else None,
+                          tol)[0]
+    if single:
+        a, b, inliers = refine(0, start, src, dst, rotation, scale, True, tol)
+    else:
+        a, b, inliers = polish(a, b, start, src, dst, rotation, scale, True, tol)
+    return (a, b) if inliers.sum() >= 2 else seed[:2]
+
+
+def _consistent_matches(features_list, q, phi, region, m: int, n: int, tol: Tolerance, config: VisionConfig,
+                        offsets: np.ndarray) -> np.ndarray:
+    """Candidate matches between demos m and n that land on the same place of the object
+    (no ratio test: the position decides between a symmetric part's twins).
+
+    returns : array, shape (2, E), int -- global feature indices (``offsets[m] + i``)
+    """
+    im, in_ = (np.flatnonzero(r) for r in (region[m], region[n]))
+    ia, ib, _ = candidate_matches(features_list[m].descriptors[im], features_list[n].descriptors[in_],
+                                  config.locate_candidates, config.locate_ratio)
+    ia, ib = im[ia], in_[ib]
+    same = (np.abs(q[m][ia] - q[n][ib]) <= tol.distance) & \
+           (np.abs(wrap_angle(phi[m][ia] - phi[n][ib])) <= tol.angle)
+    return np.stack([offsets[m] + ia[same], offsets[n] + ib[same]])
+
+
+def _track_edges(member_tracks: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """The group's own tracks as graph edges from demo 0 to every demo.  returns : (2, G (M-1))."""
+    g = member_tracks + offsets[:-1][None, :]
+    return np.stack([np.repeat(g[:, 0], g.shape[1] - 1), g[:, 1:].reshape(-1)])
+
+
+def _support(component: np.ndarray, demo_of: np.ndarray, in_region: np.ndarray) -> np.ndarray:
+    """Number of distinct demonstrations in each connected component (region features only)."""
+    pairs = np.unique(np.stack([component[in_region], demo_of[in_region]], axis=1), axis=0)
+    return np.bincount(pairs[:, 0], minlength=component.max() + 1)
+
+
+def _near(points: np.ndarray, anchors: np.ndarray, radius: float) -> np.ndarray:
+    """Which points lie within ``radius`` of an anchor.  points (N,), anchors (G,) complex -> (N,) bool."""
+    near = np.zeros(len(points), dtype=bool)
+    for start in range(0, len(anchors), 256):
+        near |= (np.abs(points[:, None] - anchors[None, start:start + 256]) <= radius).any(axis=1)
+    return near
+
+
+def _inverse(a: complex, b: complex, z: np.ndarray) -> np.ndarray:
+    """Apply the inverse of the motion z -> a z + b."""
+    return (z - b) / a
+
+
+def _same_pose(a: np.ndarray, b: np.ndarray, a_ref: complex, b_ref: complex, extent: np.ndarray,
+               tol: Tolerance) -> np.ndarray:
+    """Which motions place every model feature near where (a_ref, b_ref) does.  returns (H,) bool."""
+    worst = np.zeros(len(a))
+    for start in range(0, len(extent), 256):
+        chunk = extent[start:start + 256]
+        gap = np.abs((a[:, None] - a_ref) * chunk[None, :] + (b[:, None] - b_ref))
+        worst = np.maximum(worst, gap.max(axis=1))
+    return worst <= DISTINCT_FACTOR * tol.distance
+
+
+def _as_xy(z: complex) -> np.ndarray:
+    return np.array([z.real, z.imag])

@@ -1,0 +1,148 @@
+"""New-scene localisation (section 3.7): object models, rigid fits, symmetric and small parts."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import SYMMETRIC, inside, random_placements, true_group
+from synthetic import CAMERA, Placement, lead_in_object, render
+from tplfd.errors import FrameNotFoundError, InputError
+from tplfd.vision import ObjectModel, VisionConfig, build_object_model, detect_features, locate, match_across
+
+BOOK, CUP, SMALL, SYM = range(4)
+CONFIG = VisionConfig()
+
+
+@pytest.fixture(scope="module")
+def taught(demo_set):
+    """Features, tracks and one object model per part, grouped by the true placements."""
+    features = [detect_features(image, CONFIG, f"demo_{m + 1:02d}.png") for m, image in enumerate(demo_set.images)]
+    tracks = match_across(features, CONFIG)
+    models = []
+    for part in range(4):
+        members = true_group([placements[part] for placements in demo_set.placements], features, tracks)
+        lead = int(members[np.argmax(features[0].response[tracks[members, 0]])])
+        models.append(build_object_model(features, tracks, members, lead, CAMERA, CONFIG, name=f"part {part}"))
+    return features, tracks, models
+
+
+def lead_on_part(model: ObjectModel, placements, part: int) -> np.ndarray:
+    """The model's lead frame in the part's true coordinates, averaged over the demonstrations: (x, y, angle).
+
+    placements : per demonstration, the list of placements of all parts
+    """
+    poses = [lead_in_object(placements[m][part], pose[:2], pose[2]) for m, pose in enumerate(model.demo_poses)]
+    return np.mean(poses, axis=0)
+
+
+def localisation_error(model, placements, part, new_placements, pos, ang) -> tuple[float, float]:
+    """Position (m) and angle (rad) error of a located lead frame against the part's true new pose."""
+    error = lead_in_object(new_placements[part], pos, ang) - lead_on_part(model, placements, part)
+    return float(np.hypot(*error[:2])), float(abs((error[2] + np.pi) % (2 * np.pi) - np.pi))
+
+
+def new_scenes(count: int, seed: int):
+    rng = np.random.default_rng(seed)
+    for k in range(count):
+        placements = random_placements(rng)
+        yield placements, detect_features(render(placements, seed=1000 + seed + k), CONFIG, f"scene_{k:02d}.png")
+
+
+def test_model_gathers_more_features_than_the_tracks(taught, demo_set):
+    features, tracks, models = taught
+    book_tracks = inside(demo_set.placements[0][BOOK], features[0].uv[tracks[:, 0]]).sum()
+    assert len(models[BOOK]) > 1.5 * book_tracks
+    # every model feature lies on the book, in the lead frame's coordinates
+    lead_pose = lead_on_part(models[BOOK], demo_set.placements, BOOK)
+    c, s = np.cos(lead_pose[2]), np.sin(lead_pose[2])
+    on_part = models[BOOK].xy @ np.array([[c, s], [-s, c]]) + lead_pose[:2]    # part metres
+    half = np.array(BOOK_HALF_SIZE_M)
+    assert np.all(np.abs(on_part) <= half[None, :] + 0.002)
+
+
+BOOK_HALF_SIZE_M = (150 / 2 * 0.0007, 110 / 2 * 0.0007)
+
+
+def test_demo_poses_agree_with_the_truth(taught, demo_set):
+    _, _, models = taught
+    for part, model in enumerate(models):
+        poses = np.array([lead_in_object(demo_set.placements[m][part], p[:2], p[2])
+                          for m, p in enumerate(model.demo_poses)])
+        assert np.all(poses[:, :2].std(axis=0) < 0.0005), part
+        assert poses[:, 2].std() < np.radians(0.3), part
+
+
+@pytest.mark.parametrize("part", [BOOK, CUP, SMALL, SYM])
+def test_locate_is_accurate_on_rotated_and_shifted_parts(taught, demo_set, part):
+    _, _, models = taught
+    for placements, features in new_scenes(3, seed=10 * part):
+        pos, ang, n_inliers = locate(models[part], features, CAMERA, CONFIG)
+        d_pos, d_ang = localisation_error(models[part], demo_set.placements, part, placements, pos, ang)
+        assert d_pos < 0.0005 and d_ang < np.radians(0.5), (part, d_pos, np.degrees(d_ang))
+        assert n_inliers >= CONFIG.min_inliers
+
+
+def test_small_part_has_few_features_and_is_found(taught):
+    _, _, models = taught
+    assert len(models[SMALL]) < 25
+
+
+def test_symmetric_part_is_not_flipped(taught, demo_set):
+    """A part invariant under a half turn but for a small mark: the fit over all features must not
+    put the lead frame on the twin half (the paper's section 4.2 mis-localisation)."""
+    _, _, models = taught
+    for placements, features in new_scenes(3, seed=77):
+        pos, ang, _ = locate(models[SYM], features, CAMERA, CONFIG)
+        d_pos, d_ang = localisation_error(models[SYM], demo_set.placements, SYM, placements, pos, ang)
+        assert d_pos < 0.001 and d_ang < np.radians(1.0)
+
+
+def test_symmetric_part_without_its_mark_is_ambiguous(taught):
+    _, _, models = taught
+    plain = SYMMETRIC.copy()
+    plain[:48, :48] = plain[::-1, ::-1][:48, :48]          # cover the mark by the twin corner
+    scene = [Placement(plain, (320.0, 240.0), 0.4)]
+    features = detect_features(render(scene, seed=5), CONFIG, "plain.png")
+    with pytest.raises(FrameNotFoundError, match="part 3 is ambiguous in plain.png"):
+        locate(models[SYM], features, CAMERA, CONFIG)
+
+
+def test_absent_part_is_not_found(taught):
+    _, _, models = taught
+    rng = np.random.default_rng(3)
+    others = [p for k, p in enumerate(random_placements(rng)) if k != CUP]
+    features = detect_features(render(others, seed=9), CONFIG, "no_cup.png")
+    with pytest.raises(FrameNotFoundError, match="part 1 not found in no_cup.png"):
+        locate(models[CUP], features, CAMERA, CONFIG)
+
+
+def test_model_round_trips_through_json(taught):
+    _, _, models = taught
+    restored = ObjectModel.from_dict(json.loads(json.dumps(models[BOOK].to_dict())))
+    assert restored.name == models[BOOK].name and restored.detector == "sift"
+    for field in ("xy", "ang", "size", "descriptors", "demo_poses"):
+        np.testing.assert_array_equal(getattr(restored, field), getattr(models[BOOK], field))
+    assert restored.descriptors.dtype == models[BOOK].descriptors.dtype
+
+
+def test_malformed_model_is_an_input_error():
+    with pytest.raises(InputError, match="model.json: object model lacks"):
+        ObjectModel.from_dict({"name": "x"}, source="model.json")
+
+
+def test_bad_group_is_an_input_error(taught):
+    features, tracks, _ = taught
+    with pytest.raises(InputError, match="lead 5 is not one of"):
+        build_object_model(features, tracks, np.array([0, 1]), 5, CAMERA, CONFIG)
+    with pytest.raises(InputError, match="must be non-empty rows"):
+        build_object_model(features, tracks, np.array([len(tracks)]), len(tracks), CAMERA, CONFIG)
+
+
+def test_features_of_another_detector_are_refused(taught, demo_set):
+    _, _, models = taught
+    orb = detect_features(demo_set.images[0], VisionConfig(detector="orb"), "demo_01.png")
+    with pytest.raises(InputError, match="sift descriptors"):
+        locate(models[BOOK], orb, CAMERA, CONFIG)
