@@ -16,6 +16,7 @@ import numpy as np
 from tplfd.learn.frames import frames_from_poses
 
 DURATION = 10.0                      # seconds of every demonstration
+ANGLE = 1.0                          # objects turn by up to +-ANGLE radians between demonstrations
 _OBJECT_AREA = ((0.30, 0.60), (-0.35, -0.05))
 _BOX_AREA = ((0.30, 0.60), (0.10, 0.40))
 _TABLE = ((0.10, 0.80), (-0.50, 0.50))
@@ -80,8 +81,8 @@ def _uniform(rng: np.random.Generator, area, size) -> np.ndarray:
 
 def random_poses(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
     """n object poses and n box poses, each array shape (n, 3): x, y, angle."""
-    obj = np.column_stack([_uniform(rng, _OBJECT_AREA, n), rng.uniform(-np.pi, np.pi, n)])
-    box = np.column_stack([_uniform(rng, _BOX_AREA, n), rng.uniform(-np.pi, np.pi, n)])
+    obj = np.column_stack([_uniform(rng, _OBJECT_AREA, n), rng.uniform(-ANGLE, ANGLE, n)])
+    box = np.column_stack([_uniform(rng, _BOX_AREA, n), rng.uniform(-ANGLE, ANGLE, n)])
     return obj, box
 
 

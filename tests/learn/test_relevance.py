@@ -1,0 +1,80 @@
+"""Relevant frames (Algorithm 2) on a case built like the paper's; RL against the exact search."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tplfd.errors import InputError
+from tplfd.learn import (TPGMM, RelevanceConfig, d_all, frames_from_poses, group_redundant,
+                         select_relevant, select_relevant_exact)
+from tplfd.learn.synthetic import demonstrate, feature_poses, make_task, random_poses
+
+
+@pytest.fixture(scope="module")
+def trained():
+    """Pick-and-place: 2 objects x 3 features + 6 irrelevant features -> 8 lead frames."""
+    task = make_task(n_features=3, n_irrelevant=6, noise=0.0002, seed=5)
+    _, leads = group_redundant(task.pos, task.ang, task.conf)
+    A, b = task.frames(leads)
+    model = TPGMM(8).fit(task.data, A, b)
+    truth = sorted(int(np.nonzero(leads == r)[0][0]) for r in task.relevant)
+    return task, leads, A, b, model, truth
+
+
+def test_exact_search_finds_the_object_frames(trained):
+    task, leads, A, b, model, truth = trained
+    assert select_relevant_exact(model, task.data, A, b).tolist() == truth
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_rl_finds_the_exact_best_set(trained, seed):
+    task, leads, A, b, model, truth = trained
+    best = select_relevant_exact(model, task.data, A, b)
+    found = select_relevant(model, task.data, A, b, seed=seed)
+    assert sorted(found.tolist()) == best.tolist()
+
+
+def test_rl_is_reproducible_with_a_seed(trained):
+    task, leads, A, b, model, truth = trained
+    config = RelevanceConfig(seed=7, iter_tot=40)
+    first = select_relevant(model, task.data, A, b, config=config)
+    np.testing.assert_array_equal(first, select_relevant(model, task.data, A, b, config=config))
+
+
+def test_selected_frames_generalise_and_beat_all_frames(trained):
+    """New object and box poses, new irrelevant clutter: the selected frames reproduce the path."""
+    task, leads, A, b, model, truth = trained
+    rng = np.random.default_rng(11)
+    selected = np.sort(select_relevant(model, task.data, A, b, seed=0))
+    obj, box = random_poses(rng, 3)
+    pos, ang = feature_poses(obj, box, 3, seed=5)                   # same rigid layout as training
+    errors_sel, errors_all = [], []
+    for n in range(3):
+        truth_path = demonstrate(obj[n], box[n])
+        new_pos = np.concatenate([pos[n], rng.uniform([0.1, -0.5], [0.8, 0.5], (6, 2))])
+        new_ang = np.concatenate([ang[n], rng.uniform(-np.pi, np.pi, 6)])
+        A_new, b_new = frames_from_poses(new_pos[leads], new_ang[leads])
+        t = truth_path[:, 0]
+        mu_sel, _ = model.reproduce(A_new[selected], b_new[selected], t, frames=selected)
+        mu_all, _ = model.reproduce(A_new, b_new, t)
+        errors_sel.append(d_all(mu_sel[:, :3], truth_path[:, 1:4]))
+        errors_all.append(d_all(mu_all[:, :3], truth_path[:, 1:4]))
+    assert max(errors_sel) < 0.02
+    assert np.mean(errors_sel) < 0.6 * np.mean(errors_all)
+
+
+def test_bad_input(trained):
+    task, leads, A, b, model, truth = trained
+    with pytest.raises(InputError, match="n_relevant=9 is larger than the number of frames P=8"):
+        select_relevant(model, task.data, A, b, n_relevant=9)
+    with pytest.raises(InputError, match="A must have shape"):
+        select_relevant(model, task.data, A[:, :3], b)
+
+
+def test_exact_search_refuses_too_many_combinations():
+    task = make_task(n_features=1, n_irrelevant=38, n_points=20, seed=1)   # P = 40: C(40, 4) = 91390
+    A, b = task.frames()
+    model = TPGMM(2).fit(task.data, A, b)
+    with pytest.raises(InputError, match="too many"):
+        select_relevant_exact(model, task.data, A, b, n_relevant=4)
