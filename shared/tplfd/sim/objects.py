@@ -212,8 +212,14 @@ def bolt(shape, rng):
     shaft = tx.brushed_metal((int(0.7 * h), w - head), rng)
     top = (h - shaft.shape[0]) // 2
     part[top:top + shaft.shape[0], head:] = shaft
+    rows = np.arange(shaft.shape[0]) / max(1, shaft.shape[0] - 1)
+    part[top:top + shaft.shape[0], head:] = (shaft * (0.65 + 0.5 * np.sin(np.pi * rows))[:, None, None]
+                                            ).clip(0, 255).astype(np.uint8)  # a cylinder's shading
     for u in range(head + 2, w, max(3, h // 5)):
-        cv2.line(part, (u, top), (u + 2, top + shaft.shape[0] - 1), (120, 120, 125), 1)
+        cv2.line(part, (u, top), (u + 2, top + shaft.shape[0] - 1), (80, 80, 85), 1)
+    patch = part[top:top + shaft.shape[0] - 1, int(0.7 * w):int(0.85 * w)]  # blue thread lock
+    patch[:] = (patch * [1.0, 0.5, 0.3]).astype(np.uint8)
+    tx.draw_text(part, "8.8", (2, int(0.7 * h)), 0.35 * h, (60, 60, 60), 1)  # the head's stamp
     alpha = np.full((h, w), 255, np.uint8)
     alpha[:top, head:] = 0  # the shaft is narrower than the head
     alpha[top + shaft.shape[0]:, head:] = 0
