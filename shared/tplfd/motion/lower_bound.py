@@ -15,6 +15,7 @@ import numpy as np
 import ruckig
 
 from tplfd.motion.config import MotionConfig
+from tplfd.motion.ruckig_call import calculate
 
 
 def distance_time(distance: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray
@@ -37,9 +38,7 @@ def rest_to_rest_time(q_from: np.ndarray, q_to: np.ndarray, config: MotionConfig
     inp.max_velocity = list(limits["velocity"])
     inp.max_acceleration = list(limits["acceleration"])
     inp.max_jerk = list(limits["jerk"])
-    trajectory = ruckig.Trajectory(6)
-    ruckig.Ruckig(6).calculate(inp, trajectory)
-    return float(trajectory.duration)
+    return float(calculate(inp).duration)
 
 
 def segment_lower_bound(q: np.ndarray, length: float, config: MotionConfig) -> float:

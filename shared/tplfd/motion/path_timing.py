@@ -28,6 +28,7 @@ import numpy as np
 import ruckig
 
 from tplfd.errors import TrajectoryError
+from tplfd.motion.ruckig_call import calculate
 
 # Shares of the acceleration and jerk budgets left to the path curvature terms.
 CURVATURE_SHARE_ACCELERATION = 0.5
@@ -94,13 +95,16 @@ def stretch_profile(length: float, v_start: float, v_end: float, V: float, A: fl
     inp.target_position, inp.target_velocity = [float(length)], [float(v_end)]
     inp.max_velocity, inp.max_acceleration, inp.max_jerk = [float(V)], [float(A)], [float(J)]
     inp.min_velocity = [0.0]  # never backwards along the path
-    trajectory = ruckig.Trajectory(1)
-    result = ruckig.Ruckig(1).calculate(inp, trajectory)
-    profile = trajectory.profiles[0][0] if result == ruckig.Result.Working else None
-    if profile is None or profile.brake.duration > 0:
-        raise TrajectoryError(f"Ruckig could not time a stretch of {length:.5f} from speed "
-                              f"{v_start:.4g} to {v_end:.4g} with V={V:.4g}, A={A:.4g}, "
-                              f"J={J:.4g}: {result}")
+    try:
+        trajectory = calculate(inp)
+    except TrajectoryError as error:
+        raise TrajectoryError(f"cannot time a stretch of {length:.5f} from speed {v_start:.4g} "
+                              f"to {v_end:.4g} with V={V:.4g}, A={A:.4g}, J={J:.4g}: "
+                              f"{error}") from None
+    profile = trajectory.profiles[0][0]
+    if profile.brake.duration > 0:
+        raise TrajectoryError(f"a stretch of {length:.5f} starts above its speed limit "
+                              f"({v_start:.4g} > {V:.4g})")
     durations = np.asarray(profile.t, dtype=float)
     return JerkProfile(float(trajectory.duration),
                        np.concatenate([[0.0], np.cumsum(durations)[:-1]]),

@@ -28,6 +28,7 @@ import ruckig
 from tplfd.errors import InputError, TplfdError, TrajectoryError
 from tplfd.motion.config import MotionConfig
 from tplfd.motion.kinematics import HOME_Q, UR5Kinematics, as_configuration
+from tplfd.motion.ruckig_call import calculate
 from tplfd.motion.trajectory import Trajectory
 
 ROBOT_TYPES = ("sim",)
@@ -246,6 +247,7 @@ class SimulatedUR5:
         inp.max_velocity = list(self.limits["velocity"])
         inp.max_acceleration = list(self.limits["acceleration"])
         inp.max_jerk = list(self.limits["jerk"])
+        calculate(inp)  # checks the input and moves it off Ruckig's profile-type boundaries
         self._otg, self._input, self._trajectory = ruckig.Ruckig(6, self.dt), inp, None
 
     def _step_online(self) -> None:
