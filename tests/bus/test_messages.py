@@ -108,3 +108,9 @@ def test_schemas_and_documentation_cover_every_type():
     doc = documentation()
     for cls in m.MESSAGE_TYPES:
         assert f"## `{cls.schema_name()}`" in doc
+
+
+def test_docs_messages_md_is_generated_from_the_code():
+    import pathlib
+    doc = pathlib.Path(__file__).resolve().parents[2] / "docs" / "messages.md"
+    assert doc.read_text() == documentation() + "\n", "regenerate: tplfd list --schemas --markdown > docs/messages.md"

@@ -68,6 +68,13 @@ Handler = Callable[[Any, Any], Iterable[Publication] | None]
 QueryHandler = Callable[[Any, Any], "Answer | messages.Message"]
 
 
+def stop_on_signals(stop: threading.Event) -> None:
+    """Set ``stop`` on SIGINT or SIGTERM (only the main thread may install signal handlers)."""
+    if threading.current_thread() is threading.main_thread():
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, lambda *_: stop.set())
+
+
 class Service:
     """A named service on the bus: session, liveliness token, handlers, errors, progress.
 
@@ -148,9 +155,7 @@ class Service:
     # -- running --------------------------------------------------------------------------------
     def run_forever(self) -> None:
         """Serve until SIGINT or SIGTERM (or :meth:`stop`), then shut down cleanly."""
-        if threading.current_thread() is threading.main_thread():
-            for signum in (signal.SIGINT, signal.SIGTERM):
-                signal.signal(signum, lambda *_: self._stop.set())
+        stop_on_signals(self._stop)
         log.info("%s service up on %s", self.name, self.bus.config.endpoint)
         try:
             while not self._stop.wait(0.2):
