@@ -1,0 +1,108 @@
+"""Benchmark of the learning core (``tplfd bench learn``): prints figures, asserts nothing.
+
+    tplfd bench learn [--quick]
+
+Sizes are the pipeline's: M = 5 demonstrations of T = 200 points, D = 4 (x, y, z, g), P = 25 lead
+frames. The PyPI peers do the same single-frame work: scikit-learn's GaussianMixture for EM, gmr
+for GMR on time.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from tplfd.learn.grouping import group_redundant
+from tplfd.learn.relevance import select_relevant
+from tplfd.learn.synthetic import make_task
+from tplfd.learn.tpgmm import TPGMM
+
+
+def _best_of(fn, repeats: int) -> float:
+    """Smallest wall time of ``repeats`` calls, seconds."""
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def _fresh_times(t: np.ndarray):
+    """Endless copies of t, each shifted by a few ns, so that TPGMM's GMR cache never hits."""
+    k = 0
+    while True:
+        k += 1
+        yield t + k * 1e-9
+
+
+def _row(label: str, ours: float, peer: float | None = None, peer_name: str = "") -> None:
+    line = f"  {label:<46s} {ours * 1e3:10.2f} ms"
+    if peer is not None:
+        line += f"   {peer_name} {peer * 1e3:9.2f} ms   ours/peer {ours / peer:6.2f}"
+    print(line)
+
+
+def _fit_figures(task, A, b, repeats: int) -> TPGMM:
+    import sklearn.mixture
+
+    model = TPGMM(5)
+    _row("TP-GMM EM fit, P=25, K=5", _best_of(lambda: model.fit(task.data, A, b), repeats))
+    print(f"    ({model.report.n_steps} EM steps, converged={model.report.converged})")
+    auto = TPGMM("auto")
+    _row("TP-GMM EM fit, P=25, K=auto (BIC, K=2..8)", _best_of(lambda: auto.fit(task.data, A, b), 1))
+    print(f"    (chose K={auto.n_components})")
+
+    single = TPGMM(5)
+    X = task.data.reshape(-1, task.data.shape[-1])
+    ours = _best_of(lambda: single.fit(task.data, A[:, :1], b[:, :1]), repeats)
+    steps = single.report.n_steps
+    peer = sklearn.mixture.GaussianMixture(5, covariance_type="full", reg_covar=1e-5, tol=0.0,
+                                           max_iter=steps, init_params="random_from_data",
+                                           random_state=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")                      # sklearn warns that it did not converge
+        theirs = _best_of(lambda: peer.fit(X), repeats)
+    _row(f"single-frame EM, K=5, {steps} steps", ours, theirs, "sklearn")
+    return model
+
+
+def _reproduce_figures(task, A, b, model: TPGMM, repeats: int) -> None:
+    import gmr
+
+    t = task.data[0, :, 0]
+    fresh = _fresh_times(t)
+
+    _row("TP-GMR T=200, all 25 frames (GMR on t + fuse)",
+         _best_of(lambda: model.reproduce(A[0], b[0], next(fresh)), repeats))
+    _row("TP-GMR T=200, 2 frames, GMR on t cached", _best_of(
+        lambda: model.reproduce(A[0, :2], b[0, :2], t, frames=[0, 1]), repeats))
+
+    single = TPGMM(5).fit(task.data, A[:, :1], b[:, :1])
+    params = single.to_dict()
+    peer = gmr.GMM(5, priors=np.asarray(params["priors"]), means=np.asarray(params["mu"][0][0]),
+                   covariances=np.asarray(params["sigma"][0][0]))
+
+    _row("single-frame GMR on t, T=200 (mean + cov)", _best_of(lambda: single.condition(next(fresh)), repeats),
+         _best_of(lambda: peer.predict(np.array([0]), t[:, None]), repeats), "gmr (mean only)")
+
+
+def main(quick: bool = False) -> None:
+    """Print fit, reproduce, grouping and selection times (and the peers' where they exist)."""
+    repeats = 2 if quick else 5
+    task = make_task(n_demos=5, n_features=1, n_irrelevant=23, n_points=200, seed=0)
+    A, b = task.frames()
+    print("learn: M=5 demonstrations x T=200 points, D=4, P=25 frames (best of %d)" % repeats)
+    model = _fit_figures(task, A, b, repeats)
+    _reproduce_figures(task, A, b, model, repeats)
+    for n_frames in (100, 1000):
+        grouped = make_task(n_features=n_frames // 4, n_irrelevant=n_frames - 2 * (n_frames // 4),
+                            n_points=2, noise=0.0002, seed=1)
+        _row(f"grouping Algorithm 1, P={n_frames}", _best_of(
+            lambda: group_redundant(grouped.pos, grouped.ang, grouped.conf), 1 if n_frames > 100 else repeats))
+    start = time.perf_counter()
+    chosen = select_relevant(model, task.data, A, b, seed=0)
+    _row("selection Algorithm 2, P=25 (500 reproductions)", time.perf_counter() - start)
+    print(f"    (chose frames {sorted(chosen.tolist())}; the task's are {sorted(task.relevant.tolist())})")
