@@ -1,0 +1,74 @@
+"""Configuration files and command-line overrides for the per-stage config dataclasses.
+
+A config file is TOML with one table per stage, e.g.::
+
+    [grouping]
+    eps = 0.05
+    [relevance]
+    n_relevant = 2
+    [vision]
+    detector = "orb"
+
+and every command that takes ``--config FILE`` also takes ``--set stage.field=value`` (repeatable),
+applied after the file. Values given with ``--set`` are parsed as TOML values (``3``, ``0.1``,
+``"sift"``, ``true``, ``[2, 8]``) and fall back to a plain string.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import tomllib
+import typing
+from typing import Any
+
+from tplfd.errors import InputError
+
+
+def load_toml(path: str | pathlib.Path | None) -> dict[str, Any]:
+    """Read a TOML config file (None: an empty config); InputError names a missing or bad file."""
+    if path is None:
+        return {}
+    path = pathlib.Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: config file not found") from None
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(f"{path}: not valid TOML: {error}") from None
+
+
+def apply_overrides(tables: dict[str, Any], assignments: list[str]) -> dict[str, Any]:
+    """Merge ``stage.field=value`` assignments into a nested dict (a copy is returned)."""
+    merged = {key: dict(value) if isinstance(value, dict) else value for key, value in tables.items()}
+    for assignment in assignments:
+        name, sep, raw = assignment.partition("=")
+        if not sep or "." not in name:
+            raise InputError(f"--set {assignment!r}: expected stage.field=value, e.g. grouping.eps=0.06")
+        stage, field = name.strip().split(".", 1)
+        merged.setdefault(stage, {})[field] = _parse_value(raw.strip())
+    return merged
+
+
+def build(cls: type, table: dict[str, Any] | None, section: str) -> Any:
+    """Instantiate dataclass ``cls`` from ``table``; an unknown field is an InputError naming it."""
+    table = dict(table or {})
+    names = {field.name for field in dataclasses.fields(cls)}
+    unknown = sorted(set(table) - names)
+    if unknown:
+        raise InputError(f"[{section}] has unknown field(s) {unknown}; known: {sorted(names)}")
+    hints = typing.get_type_hints(cls)
+    for key, value in table.items():
+        if isinstance(value, list) and "tuple" in str(hints.get(key, "")):
+            table[key] = tuple(value)
+    try:
+        return cls(**table)
+    except TypeError as error:
+        raise InputError(f"[{section}]: {error}") from None
+
+
+def _parse_value(raw: str) -> Any:
+    try:
+        return tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        return raw

@@ -1,0 +1,487 @@
+"""The two flows of tplfd, composed from the library: teach (Figure 4, left) and reproduce (right).
+
+    model, report = teach(demos, TeachConfig())                 # demos: tplfd.demos.DemoSet
+    model.save("model.json")
+    path, located = reproduce(model, new_image, start=(0.4, 0.0, 0.3))
+
+The CLI (``tplfd teach`` / ``tplfd reproduce``) and the services call the same steps, so each flow
+is written once. The services split them where the bus sits: the vision service runs
+:func:`image_observation` per image and :func:`localise`; the learner runs :func:`teach_from_observations`;
+the planner runs :func:`reproduce_from_poses`.
+
+Data conventions: a path is an array (T, 5) with columns t, x, y, z, g in the robot base frame
+(metres, seconds, gripper 0 open / 1 closed). Demonstrations of any lengths are resampled on their
+normalised time (phase) to ``TeachConfig.n_points`` samples and given the mean duration, so that the
+TP-GMM sees M paths of equal length (section 3.5).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import logging
+import math
+import pathlib
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from tplfd import config as config_files
+from tplfd.errors import FrameNotFoundError, InputError
+from tplfd.learn import (TPGMM, CutInConfig, GMMConfig, GroupingConfig, RelevanceConfig,
+                         frames_from_poses)
+from tplfd.learn.align import align_demonstrations
+from tplfd.learn.cutin import cut_in
+from tplfd.learn.grouping import group_redundant
+from tplfd.learn.relevance import (MAX_EXACT_COMBINATIONS, reproduction_cost, select_relevant,
+                                   select_relevant_exact)
+from tplfd.vision import (Camera, Features, VisionConfig, build_object_model, candidate_frames,
+                          detect_features, locate, match_across)
+from tplfd.vision.hands import HandDetection, best_hand, make_hand_detector
+
+log = logging.getLogger(__name__)
+
+MODEL_FORMAT = "tplfd.model/1"
+Progress = Callable[[str, int, int, str], None]      # (stage, step, total, message)
+
+
+# --------------------------------------------------------------------------- configuration
+@dataclasses.dataclass(frozen=True)
+class TeachConfig:
+    """Everything the teach flow needs, one config per stage (paper defaults, section 3).
+
+    n_points : samples per resampled demonstration (T of the TP-GMM data)
+    n_relevant : nbRelev of Algorithm 2 (paper: 2), or "auto": the smallest number of frames whose
+        reproduction cost (eq. 14, averaged over the demonstrations) is within ``auto_tolerance``
+        of the best over 1..``auto_max`` frames
+    relevance_method : "rl" (Algorithm 2), "exact" (score every combination), or "auto": exact
+        when C(P, nbRelev) * M reproductions cost no more than Algorithm 2's iterTot, else "rl"
+    hands : "auto" (a hand frame when a hand is found in every demonstration), "off", "require"
+    work_height : the tool works at the parts below this height above the table, metres: the key
+        events of the alignment (tplfd.learn.align) and the cut-in's approach rule
+    """
+
+    vision: VisionConfig = VisionConfig()
+    gmm: GMMConfig = GMMConfig()
+    grouping: GroupingConfig = GroupingConfig()
+    relevance: RelevanceConfig = RelevanceConfig()
+    cut_in: CutInConfig = CutInConfig()
+    n_points: int = 200
+    n_relevant: int | str = 2
+    auto_max: int = 4
+    auto_tolerance: float = 0.1
+    relevance_method: str = "auto"
+    hands: str = "auto"
+    work_height: float = 0.07
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.n_points, int) and self.n_points >= 10):
+            raise InputError(f"n_points must be an int >= 10, got {self.n_points!r}")
+        if not (self.n_relevant == "auto" or (isinstance(self.n_relevant, int) and self.n_relevant >= 1)):
+            raise InputError(f"n_relevant must be an int >= 1 or 'auto', got {self.n_relevant!r}")
+        if self.relevance_method not in ("auto", "rl", "exact"):
+            raise InputError(f"relevance_method must be 'auto', 'rl' or 'exact', got {self.relevance_method!r}")
+        if self.hands not in ("auto", "off", "require"):
+            raise InputError(f"hands must be 'auto', 'off' or 'require', got {self.hands!r}")
+        if not (isinstance(self.auto_max, int) and self.auto_max >= 1):
+            raise InputError(f"auto_max must be an int >= 1, got {self.auto_max!r}")
+
+    @classmethod
+    def from_tables(cls, tables: dict) -> "TeachConfig":
+        """From a TOML-like dict: tables vision, gmm, grouping, relevance, cut_in, and [teach]."""
+        stages = {"vision": VisionConfig, "gmm": GMMConfig, "grouping": GroupingConfig,
+                  "relevance": RelevanceConfig, "cut_in": CutInConfig}
+        unknown = sorted(set(tables) - set(stages) - {"teach"})
+        if unknown:
+            raise InputError(f"unknown config table(s) {unknown}; known: {sorted(stages) + ['teach']}")
+        parts = {name: config_files.build(kind, tables.get(name), name) for name, kind in stages.items()}
+        teach_table = dict(tables.get("teach", {}))
+        clash = sorted(set(teach_table) & set(stages))
+        if clash:
+            raise InputError(f"[teach] cannot set {clash}: use their own tables")
+        try:
+            return cls(**parts, **teach_table)
+        except TypeError as error:
+            raise InputError(f"[teach]: {error}") from None
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+# --------------------------------------------------------------------------- observations
+@dataclasses.dataclass
+class Observation:
+    """What vision sees in one image: features, and hands (best first)."""
+
+    features: Features
+    hands: list[HandDetection]
+
+
+def image_observation(image: np.ndarray, vision: VisionConfig, source: str,
+                      with_hands: bool = True) -> Observation:
+    """Features (section 3.3) and, when asked, hand detections of one image (H, W, 3) uint8."""
+    features = detect_features(image, vision, source=source)
+    hands = _hand_detector(vision.hand_detector).detect(image) if with_hands else []
+    return Observation(features, sorted(hands, key=lambda h: -h.confidence))
+
+
+@functools.lru_cache(maxsize=4)
+def _hand_detector(name: str):
+    """One detector per name and process: loading its weights costs more than a detection."""
+    return make_hand_detector(name)
+
+
+# --------------------------------------------------------------------------- the model
+@dataclasses.dataclass
+class FrameSpec:
+    """One relevant frame of a model: an object (found by its features) or the hand."""
+
+    name: str
+    kind: str                          # "object" | "hand"
+    object_model: object | None        # tplfd.vision.ObjectModel for kind "object"
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "kind": self.kind,
+                "object_model": None if self.object_model is None else self.object_model.to_dict()}
+
+
+@dataclasses.dataclass
+class TaskModel:
+    """A trained task: camera, relevant frames and how to find them, the TP-GMM, the settings.
+
+    duration : seconds of the reproduced path (the demonstrations' mean)
+    n_points : samples of the reproduced path
+    table_z : height of the table plane (for the cut-in's approach rule)
+    summary : what teach found (numbers for people), not needed to reproduce
+    """
+
+    task: str
+    camera: Camera
+    frames: list[FrameSpec]
+    tpgmm: TPGMM
+    duration: float
+    n_points: int
+    detector: str
+    config: dict
+    summary: dict
+
+    def to_dict(self) -> dict:
+        return {"format": MODEL_FORMAT, "task": self.task, "camera": self.camera.to_dict(),
+                "frames": [f.to_dict() for f in self.frames], "tpgmm": self.tpgmm.to_dict(),
+                "duration": self.duration, "n_points": self.n_points, "detector": self.detector,
+                "config": self.config, "summary": self.summary}
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "model") -> "TaskModel":
+        from tplfd.vision import ObjectModel
+
+        if not isinstance(data, dict) or data.get("format") != MODEL_FORMAT:
+            found = data.get("format") if isinstance(data, dict) else type(data).__name__
+            raise InputError(f"{source}: not a tplfd model (format {found!r}, expected {MODEL_FORMAT!r})")
+        try:
+            frames = [FrameSpec(f["name"], f["kind"],
+                                None if f["object_model"] is None
+                                else ObjectModel.from_dict(f["object_model"], f"{source}: {f['name']}"))
+                      for f in data["frames"]]
+            return cls(task=str(data["task"]), camera=Camera.from_dict(data["camera"], f"{source}: camera"),
+                       frames=frames, tpgmm=TPGMM.from_dict(data["tpgmm"]),
+                       duration=float(data["duration"]), n_points=int(data["n_points"]),
+                       detector=str(data["detector"]), config=data.get("config", {}),
+                       summary=data.get("summary", {}))
+        except (KeyError, TypeError) as error:
+            raise InputError(f"{source}: model field missing or malformed: {error}") from None
+
+    def save(self, path: str | pathlib.Path) -> None:
+        pathlib.Path(path).write_text(json.dumps(self.to_dict()) + "\n")
+
+    @classmethod
+    def load(cls, path: str | pathlib.Path) -> "TaskModel":
+        path = pathlib.Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise InputError(f"{path}: model file not found (train one with `tplfd teach`)") from None
+        except (OSError, json.JSONDecodeError) as error:
+            raise InputError(f"{path}: not a readable model file: {error}") from None
+        return cls.from_dict(data, str(path))
+
+
+# --------------------------------------------------------------------------- teach
+@dataclasses.dataclass
+class TeachReport:
+    """Numbers of one teach run, printed by the CLI and published by the learner."""
+
+    features: list[int]
+    tracked: int
+    groups: int
+    leads: list[int]
+    relevant: list[int]
+    hand_frame: bool
+    n_components: int
+    em_converged: bool
+    em_steps: int
+    in_sample: dict
+    timings: dict
+
+    def lines(self) -> list[str]:
+        return [
+            f"features per demonstration: {self.features}",
+            f"frames matched in all demonstrations: {self.tracked}",
+            f"groups of redundant frames: {self.groups}; lead frames: {len(self.leads)}"
+            + (" + the hand" if self.hand_frame else ""),
+            f"relevant frames: {self.relevant}",
+            f"TP-GMM: {self.n_components} Gaussians, EM converged={self.em_converged} in {self.em_steps} steps",
+            "reproduction of the demonstrations (mean over demos, mm): "
+            + ", ".join(f"{k} {v * 1000:.1f}" for k, v in self.in_sample.items()),
+            "timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in self.timings.items()),
+        ]
+
+
+def teach(demos, config: TeachConfig = TeachConfig(), task: str = "task",
+          progress: Progress | None = None) -> tuple[TaskModel, TeachReport]:
+    """The whole training flow of Figure 4 from a DemoSet (images, paths, camera)."""
+    observations = []
+    t0 = time.perf_counter()
+    for m, (image, name) in enumerate(zip(demos.images, demos.names)):
+        observations.append(image_observation(image, config.vision, name, config.hands != "off"))
+        _report(progress, "features", m + 1, len(demos.images), f"{name}: {len(observations[-1].features.uv)} features")
+    model, report = teach_from_observations(observations, demos.paths, demos.camera, config, task, progress)
+    report.timings = {"features": time.perf_counter() - t0, **report.timings}
+    return model, report
+
+
+def teach_from_observations(observations: Sequence[Observation], paths: Sequence[np.ndarray], camera: Camera,
+                            config: TeachConfig = TeachConfig(), task: str = "task",
+                            progress: Progress | None = None) -> tuple[TaskModel, TeachReport]:
+    """Teach from the vision of each demonstration image and the demonstrated paths."""
+    if len(observations) != len(paths):
+        raise InputError(f"{len(observations)} images but {len(paths)} paths: one image per demonstration")
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+    data, _ = align_demonstrations(paths, config.n_points, camera.table_z, config.work_height)
+    features = [o.features for o in observations]
+
+    tracks = match_across(features, config.vision)                                 # section 3.3
+    frames = candidate_frames(features, tracks, camera)
+    timings["matching"] = time.perf_counter() - clock
+    _report(progress, "matching", 1, 1, f"{len(frames)} frames matched in all demonstrations")
+
+    clock = time.perf_counter()
+    g = config.grouping
+    labels, leads = group_redundant(frames.pos, frames.ang, frames.conf, g.eps, g.step, g.maxlead)  # Alg. 1
+    timings["grouping"] = time.perf_counter() - clock
+    _report(progress, "grouping", 1, 1, f"{labels.max() + 1} groups, {len(leads)} lead frames")
+
+    pos, ang = frames.pos[:, leads], frames.ang[:, leads]
+    oriented = np.ones(len(leads), dtype=bool)
+    hand_pos = _hand_positions(observations, camera, config.hands)
+    if hand_pos is not None:                                                       # section 3.3, hands
+        pos = np.concatenate([pos, hand_pos[:, None]], axis=1)
+        ang = np.concatenate([ang, np.zeros((len(paths), 1))], axis=1)
+        oriented = np.r_[oriented, False]
+    A, b = frames_from_poses(pos, ang)
+
+    clock = time.perf_counter()
+    stage_progress = _stage(progress, "tpgmm")
+    all_frames = _fit(data, A, b, oriented, config.gmm, stage_progress)            # section 3.5
+    timings["tpgmm all frames"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    relevant = _relevant_frames(all_frames, data, A, b, config, _stage(progress, "relevance"))  # Alg. 2
+    timings["relevance"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    tpgmm = _fit(data, A[:, relevant], b[:, relevant], oriented[relevant], config.gmm, stage_progress)
+    specs = []
+    for q in relevant:
+        if q == len(leads):
+            specs.append(FrameSpec("hand", "hand", None))
+            continue
+        lead = int(leads[q])
+        members = np.flatnonzero(labels == labels[lead])
+        name = f"frame {lead}"
+        specs.append(FrameSpec(name, "object", build_object_model(features, tracks, members, lead, camera,
+                                                                  config.vision, name=name)))
+    timings["tpgmm relevant frames + object models"] = time.perf_counter() - clock
+
+    in_sample = {"all frames d_all": _mean_cost(all_frames, data, A, b, np.arange(A.shape[1])),
+                 "relevant frames d_all": _mean_cost(tpgmm, data, A[:, relevant], b[:, relevant],
+                                                     np.arange(len(relevant)))}
+    report = TeachReport(features=[len(f.uv) for f in features], tracked=len(frames),
+                         groups=int(labels.max() + 1), leads=[int(x) for x in leads],
+                         relevant=[s.name for s in specs], hand_frame=hand_pos is not None,
+                         n_components=tpgmm.n_components, em_converged=tpgmm.report.converged,
+                         em_steps=tpgmm.report.n_steps, in_sample=in_sample, timings=timings)
+    model = TaskModel(task=task, camera=camera, frames=specs, tpgmm=tpgmm,
+                      duration=float(data[0, -1, 0]), n_points=config.n_points,
+                      detector=config.vision.detector, config=config.to_dict(),
+                      summary=dataclasses.asdict(report))
+    return model, report
+
+
+def _fit(data, A, b, oriented, gmm: GMMConfig, progress) -> TPGMM:
+    return TPGMM(config=gmm).fit(data, A, b, oriented, progress=progress)
+
+
+def _mean_cost(model: TPGMM, data, A, b, frames) -> float:
+    return float(np.mean([reproduction_cost(model, data, A, b, m, frames) for m in range(len(data))]))
+
+
+def _relevant_frames(model: TPGMM, data, A, b, config: TeachConfig, progress) -> np.ndarray:
+    """Algorithm 2 with nbRelev fixed, or the smallest nbRelev that is nearly as good as more."""
+    n_frames = A.shape[1]
+    if config.n_relevant != "auto":
+        if config.n_relevant > n_frames:
+            raise InputError(f"n_relevant={config.n_relevant} but only {n_frames} lead frames were found")
+        return _select(model, data, A, b, config.n_relevant, config, progress)
+    best: list[tuple[float, np.ndarray]] = []
+    for n in range(1, min(config.auto_max, n_frames) + 1):
+        chosen = _select(model, data, A, b, n, config, progress)
+        best.append((_mean_cost(model, data, A, b, chosen), chosen))
+    floor = min(cost for cost, _ in best)
+    return next(chosen for cost, chosen in best if cost <= floor * (1 + config.auto_tolerance) + 1e-4)
+
+
+def _select(model: TPGMM, data, A, b, n_relevant: int, config: TeachConfig, progress) -> np.ndarray:
+    """n_relevant frames by Algorithm 2 or by the exact search (see TeachConfig.relevance_method)."""
+    relevance = dataclasses.replace(config.relevance, n_relevant=n_relevant)
+    n_frames = A.shape[1]
+    combinations = math.comb(n_frames, n_relevant)
+    _, iter_tot = relevance.resolved(n_frames)
+    exact = config.relevance_method == "exact" or (
+        config.relevance_method == "auto" and combinations <= MAX_EXACT_COMBINATIONS
+        and combinations * len(data) <= iter_tot)
+    if exact:
+        return np.sort(select_relevant_exact(model, data, A, b, n_relevant))
+    return np.sort(select_relevant(model, data, A, b, config=relevance, progress=progress))
+
+
+def _hand_positions(observations: Sequence[Observation], camera: Camera, mode: str) -> np.ndarray | None:
+    """Table position (M, 2) of the best hand in each demonstration, or None (section 3.3)."""
+    if mode == "off":
+        return None
+    best = [best_hand(o.hands) for o in observations]
+    if any(h is None for h in best):
+        if mode == "require":
+            missing = [o.features.source for o, h in zip(observations, best) if h is None]
+            raise InputError(f"hands='require' but no hand was found in {missing}")
+        return None
+    centres = np.array([[(h.box[0] + h.box[2]) / 2, (h.box[1] + h.box[3]) / 2] for h in best])
+    return camera.pixel_to_table(centres)
+
+
+def _report(progress: Progress | None, stage: str, step: int, total: int, message: str) -> None:
+    log.info("%s %d/%d: %s", stage, step, total, message)
+    if progress is not None:
+        progress(stage, step, total, message)
+
+
+def _stage(progress: Progress | None, stage: str):
+    """Adapt a pipeline progress callback to the learn callbacks (step, total, message)."""
+    if progress is None:
+        return None
+    return lambda step, total, message: progress(stage, step, total, message)
+
+
+# --------------------------------------------------------------------------- reproduce
+@dataclasses.dataclass
+class LocatedFrames:
+    """The model's relevant frames in a new scene.
+
+    names : Q names;  pos : array, shape (Q, 2) table metres;  ang : array, shape (Q,) radians
+    support : array, shape (Q,) int, model features (or hand confidence x 100) backing each pose
+    """
+
+    names: list[str]
+    pos: np.ndarray
+    ang: np.ndarray
+    support: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {"names": self.names, "pos": self.pos.tolist(), "ang": self.ang.tolist(),
+                "support": self.support.tolist()}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "LocatedFrames":
+        try:
+            return cls(list(data["names"]), np.asarray(data["pos"], float).reshape(-1, 2),
+                       np.asarray(data["ang"], float), np.asarray(data["support"], int))
+        except (KeyError, TypeError, ValueError) as error:
+            raise InputError(f"located frames malformed: {error}") from None
+
+
+def localise(model: TaskModel, observation: Observation, camera: Camera | None = None) -> LocatedFrames:
+    """Find the model's relevant frames in a new image (section 3.7); FrameNotFoundError if one is missing."""
+    camera = camera or model.camera
+    names, pos, ang, support = [], [], [], []
+    vision = VisionConfig(**{**model.config.get("vision", {}), "detector": model.detector})
+    for spec in model.frames:
+        if spec.kind == "hand":
+            hand = best_hand(observation.hands)
+            if hand is None:
+                raise FrameNotFoundError(f"the hand frame is not found in {observation.features.source}: "
+                                         "no hand detected")
+            centre = np.array([[(hand.box[0] + hand.box[2]) / 2, (hand.box[1] + hand.box[3]) / 2]])
+            p, a, n = camera.pixel_to_table(centre)[0], 0.0, int(round(100 * hand.confidence))
+        else:
+            p, a, n = locate(spec.object_model, observation.features, camera, vision)
+        names.append(spec.name)
+        pos.append(p)
+        ang.append(a)
+        support.append(n)
+    return LocatedFrames(names, np.array(pos).reshape(-1, 2), np.array(ang), np.array(support))
+
+
+def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequence[float] | None = None,
+                         approach_distance: float = 0.07) -> np.ndarray:
+    """TP-GMR path (eqs. 17-24) for the located frames, then the cut-in from ``start`` (section 3.8).
+
+    start : (3,) the robot's current tool point, or None for no cut-in
+    returns : array, shape (T', 5), columns t, x, y, z, g (g binarised at 0.5)
+    """
+    if located.names != [f.name for f in model.frames]:
+        raise InputError(f"located frames {located.names} do not match the model's {[f.name for f in model.frames]}")
+    A, b = frames_from_poses(located.pos, located.ang)
+    t = np.linspace(0.0, model.duration, model.n_points)
+    mu, _ = model.tpgmm.reproduce(A, b, t)
+    path = np.column_stack([t, mu])
+    path[:, 4] = (path[:, 4] > 0.5).astype(float)
+    if start is None:
+        return path
+    start = np.asarray(start, dtype=float)
+    if start.shape != (3,) or not np.all(np.isfinite(start)):
+        raise InputError(f"start must be a finite point (x, y, z), got {start.tolist()}")
+    latest = cut_in_limit(path, located.pos, model.camera.table_z, approach_distance)
+    return cut_in(path, start, latest=latest)
+
+
+def cut_in_limit(path: np.ndarray, frame_pos: np.ndarray, table_z: float, approach_distance: float) -> int:
+    """Last index the cut-in may take: before the first gripper event, the first point within
+    ``approach_distance`` of the table, or of a relevant frame's origin (section 3.8's rule would
+    otherwise skip the grasp)."""
+    candidates = [len(path) - 1]
+    events = np.flatnonzero(np.diff(path[:, 4]) != 0)
+    if events.size:
+        candidates.append(int(events[0]))
+    near_table = np.flatnonzero(path[:, 3] - table_z < approach_distance)
+    if near_table.size:
+        candidates.append(int(near_table[0]))
+    if len(frame_pos):
+        frame_xyz = np.column_stack([frame_pos, np.full(len(frame_pos), table_z)])
+        dist = np.linalg.norm(path[:, None, 1:4] - frame_xyz[None], axis=-1).min(axis=1)
+        near_frame = np.flatnonzero(dist < approach_distance)
+        if near_frame.size:
+            candidates.append(int(near_frame[0]))
+    return max(0, min(candidates))
+
+
+def reproduce(model: TaskModel, image: np.ndarray, start: Sequence[float] | None = None,
+              camera: Camera | None = None, source: str = "new image") -> tuple[np.ndarray, LocatedFrames]:
+    """New image -> path: features, localisation of the relevant frames, TP-GMR, cut-in."""
+    vision = VisionConfig(**{**model.config.get("vision", {}), "detector": model.detector})
+    needs_hand = any(f.kind == "hand" for f in model.frames)
+    observation = image_observation(image, vision, source, with_hands=needs_hand)
+    located = localise(model, observation, camera)
+    return reproduce_from_poses(model, located, start), located
