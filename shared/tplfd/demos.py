@@ -11,7 +11,8 @@
       demo_02.png ...  as many demonstrations as recorded (the paper's default is 5)
     and, for evaluation (written by the simulator):
       scene_01.png ... new scenes, truth_01.csv ... the path a perfect reproduction gives in each,
-      truth.json       {"task": name, "demos": {"demo_01": {part: [x, y, theta]}}, "scenes": {...}}
+      truth.json       {"task": name, "relevant": [parts the path is defined in],
+                        "demos": {"demo_01": {part: [x, y, theta]}}, "scenes": {"scene_01": ...}}
 
 Every malformed input is an :class:`~tplfd.errors.InputError` naming the file and the problem.
 """
@@ -61,6 +62,7 @@ class SceneSet:
     truths : list of arrays, shape (T_s, 5)
     names : list of str                           e.g. "scene_01"
     task : str                                    the task name from truth.json
+    relevant : list of str                        the parts the task's path is defined in
     poses : dict name -> {part: (3,) x, y, theta}  object poses per demo and per scene
     """
 
@@ -69,6 +71,7 @@ class SceneSet:
     truths: list[np.ndarray]
     names: list[str]
     task: str
+    relevant: list[str]
     poses: dict[str, dict[str, np.ndarray]]
 
 
@@ -210,13 +213,15 @@ def load_scenes(path: str | pathlib.Path) -> SceneSet:
         poses = {name: {part: np.asarray(pose, dtype=float) for part, pose in parts.items()}
                  for group in ("demos", "scenes") for name, parts in truth[group].items()}
         task = str(truth["task"])
+        relevant = [str(name) for name in truth.get("relevant", [])]
     except FileNotFoundError:
         raise InputError(f"{truth_file}: missing (it holds the task name and the object poses)"
                          ) from None
     except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError) as error:
         raise InputError(f"{truth_file}: malformed ({type(error).__name__}: {error}); expected "
                          f'{{"task": ..., "demos": {{...}}, "scenes": {{...}}}}') from None
-    return SceneSet(camera=camera, images=images, truths=truths, names=names, task=task, poses=poses)
+    return SceneSet(camera=camera, images=images, truths=truths, names=names, task=task,
+                    relevant=relevant, poses=poses)
 
 
 def _write_image(path: pathlib.Path, image: np.ndarray) -> None:
@@ -243,8 +248,12 @@ def write_demo_folder(path: str | pathlib.Path, camera: Camera, images: list[np.
 
 
 def write_scenes(path: str | pathlib.Path, images: list[np.ndarray], truths: list[np.ndarray],
-                 task: str, demo_poses: list[dict], scene_poses: list[dict]) -> list[str]:
-    """Write scene_XX.png, truth_XX.csv and truth.json (poses: part -> (x, y, theta)); returns names."""
+                 task: str, demo_poses: list[dict], scene_poses: list[dict],
+                 relevant: list[str] = ()) -> list[str]:
+    """Write scene_XX.png, truth_XX.csv and truth.json; returns the scene names.
+
+    poses : part name -> (x, y, theta);  relevant : the parts the task's path is defined in
+    """
     if len(images) != len(truths) or len(images) != len(scene_poses):
         raise InputError(f"{len(images)} scene images, {len(truths)} truth paths and "
                          f"{len(scene_poses)} pose sets: they must be equal in number")
@@ -258,8 +267,10 @@ def write_scenes(path: str | pathlib.Path, images: list[np.ndarray], truths: lis
     def as_lists(poses: dict) -> dict:
         return {part: [round(float(v), 7) for v in pose] for part, pose in poses.items()}
 
-    truth = {"task": task,
+    truth = {"task": task, "relevant": list(relevant),
              "demos": {f"demo_{k:02d}": as_lists(p) for k, p in enumerate(demo_poses, start=1)},
              "scenes": {name: as_lists(p) for name, p in zip(names, scene_poses)}}
-    (folder / "truth.json").write_text(json.dumps(truth, indent=1) + "\n")
+    text = json.dumps(truth, indent=1)
+    text = re.sub(r"\[\s+([^\[\]]*?)\s+\]", lambda m: "[" + " ".join(m.group(1).split()) + "]", text)
+    (folder / "truth.json").write_text(text + "\n")  # one pose per line
     return names

@@ -15,6 +15,7 @@ def test_sim_command_writes_a_loadable_deterministic_folder(tmp_path, capsys):
     assert demos.names == ["demo_01", "demo_02"]
     scenes = load_scenes(tmp_path / "a")
     assert scenes.task == "battery_in_holder" and len(scenes.truths) == 2
+    assert scenes.relevant == ["battery", "holder"]
     assert set(scenes.poses) == {"demo_01", "demo_02", "scene_01", "scene_02"}
     assert set(scenes.poses["scene_01"]) == set(make_task("battery_in_holder").part_names)
     # the path of each demonstration starts near the usual start and picks the battery

@@ -86,7 +86,7 @@ def simulate(task_name: str, out_dir: str | pathlib.Path, n_demos: int = 5, n_sc
     demo_names = write_demo_folder(out_dir, camera, images, paths)
     scenes = [simulate_scene(task_name, seed, k, cell, demonstrator) for k in range(n_scenes)]
     scene_names = write_scenes(out_dir, [s[0] for s in scenes], [s[1] for s in scenes], task_name,
-                               demo_poses, [s[2] for s in scenes])
+                               demo_poses, [s[2] for s in scenes], task.relevant)
     return SimSummary(task_name, out_dir, demo_names, scene_names,
                       durations=[float(p[-1, 0]) for p in paths], samples=[len(p) for p in paths],
                       relevant=task.relevant)

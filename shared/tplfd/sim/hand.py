@@ -157,13 +157,14 @@ def draw_hand(canvas: np.ndarray, center_uv, size_px: float, angle: float,
 
 
 def render_hand_sample(rng: np.random.Generator, size: tuple[int, int] = (240, 320),
-                       max_hands: int = 2, size_range: tuple[float, float] = (60.0, 220.0)
+                       max_hands: int = 2, size_range: tuple[float, float] = (60.0, 160.0)
                        ) -> tuple[np.ndarray, np.ndarray]:
     """A training image for a hand detector: a random background with 0..max_hands hands.
 
     rng : numpy Generator   everything random comes from it
     size : (H, W)           image size in pixels
-    size_range : (lo, hi)   hand lengths in pixels (the simulated cell draws hands of ~205 px)
+    size_range : (lo, hi)   hand lengths in pixels (the simulated cell draws its 0.15 m hand
+                            at ~205 px in a 960 px wide image)
     returns : image (H, W, 3) uint8 BGR, boxes (K, 4) float (u0, v0, u1, v1) of the K hands drawn
     """
     H, W = size

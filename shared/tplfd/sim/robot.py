@@ -211,7 +211,8 @@ class SimulatedUR5:
             self._step_trajectory()
         elif self.mode in ("stopping", "moving"):
             self._step_online()
-        travel = self.dt / self.config.motion.gripper_time if self.config.motion.gripper_time else 1.0
+        gripper_time = self.config.motion.gripper_time
+        travel = self.dt / gripper_time if gripper_time else 1.0
         target = 1.0 if self.gripper_closed else 0.0
         self.gripper += float(np.clip(target - self.gripper, -travel, travel))
         self.t += self.dt
