@@ -78,3 +78,11 @@ def test_exact_search_refuses_too_many_combinations():
     model = TPGMM(2).fit(task.data, A, b)
     with pytest.raises(InputError, match="too many"):
         select_relevant_exact(model, task.data, A, b, n_relevant=4)
+
+
+def test_progress_is_reported_once_per_period(trained):
+    task, leads, A, b, model, truth = trained
+    calls = []
+    select_relevant(model, task.data, A, b, config=RelevanceConfig(seed=1, iter_period=5, iter_tot=20),
+                    progress=lambda step, total, message: calls.append((step, total)))
+    assert calls == [(5, 20), (10, 20), (15, 20), (20, 20)]

@@ -151,3 +151,11 @@ def test_bad_oriented_and_unfitted_model():
         TPGMM(0)
     with pytest.raises(InputError, match="too many"):
         TPGMM(500).fit(data, A, b)
+
+
+def test_fit_reports_progress_per_em_step():
+    data = mixture_demos(n_demos=2, per_component=40)
+    A, b = identity_frames(2, 1, 3)
+    calls = []
+    model = TPGMM(3).fit(data, A, b, progress=lambda step, total, message: calls.append(step))
+    assert calls == list(range(1, model.report.n_steps + 1))

@@ -58,12 +58,13 @@ def _join(points: np.ndarray, start: np.ndarray, c: int, n: int | None) -> tuple
 
     n : index of the next point after O_c that differs from it, or None (a straight segment).
     """
+    natural = (2, np.zeros(points.shape[1]))
     if n is None:
         knots = np.stack([start, points[c]])
-        bc = ((2, np.zeros(3)), (2, np.zeros(3)))
+        bc = (natural, natural)
     else:
         knots = np.stack([start, points[c], points[n]])
-        bc = ((2, np.zeros(3)), (1, _tangent(points, n)))
+        bc = (natural, (1, _tangent(points, n)))
     chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(knots, axis=0), axis=1))]
     spline = CubicSpline(chord, knots, bc_type=bc)
     fine = spline(np.linspace(0.0, chord[1], 200))
