@@ -84,7 +84,8 @@ def test_ik_path_is_continuous_on_one_branch(kinematics):
 
 def test_a_point_out_of_reach_names_its_row(kinematics):
     points = np.array([[0.5, 0.0, 0.2], [0.6, 0.0, 0.2], [1.6, 0.0, 0.2]])
-    with pytest.raises(UnreachableError, match=r"path row 2: point \[1.6, 0.0, 0.2\] is out of reach"):
+    with pytest.raises(UnreachableError,
+                       match=r"path row 2: point \[1.6, 0.0, 0.2\] is out of reach"):
         kinematics.ik_path(points)
 
 
@@ -94,8 +95,9 @@ def test_a_point_just_beyond_the_arm_with_the_tool_down_is_out_of_reach(kinemati
 
 
 def test_a_joint_limit_names_the_joint_and_the_row():
-    limits = dataclasses.replace(LimitsConfig(), position_lower=(-0.3, *LimitsConfig().position_lower[1:]),
-                                 position_upper=(0.3, *LimitsConfig().position_upper[1:]))
+    wide = LimitsConfig()
+    limits = dataclasses.replace(wide, position_lower=(-0.3, *wide.position_lower[1:]),
+                                 position_upper=(0.3, *wide.position_upper[1:]))
     narrow = UR5Kinematics.from_config(MotionConfig(limits=limits))
     points = np.column_stack([np.full(5, 0.5), np.linspace(0.0, 0.4, 5), np.full(5, 0.1)])
     with pytest.raises(UnreachableError, match=r"path row \d: .*joint limit: shoulder_pan_joint"):

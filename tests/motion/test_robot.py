@@ -31,13 +31,18 @@ def start_path(robot, path) -> np.ndarray:
     return path
 
 
+@pytest.fixture
+def start_trajectory(robot, start_path):
+    """The trajectory of ``start_path`` planned from the robot's configuration."""
+    return plan_trajectory(start_path, q_start=robot.get_state().q, kinematics=robot.kinematics)
+
+
 def test_the_simulator_is_a_robot():
     assert isinstance(SimulatedUR5(), Robot)
 
 
-def test_executes_a_trajectory_to_the_path_end(robot, start_path):
-    trajectory = plan_trajectory(start_path, q_start=robot.get_state().q,
-                                 kinematics=robot.kinematics)
+def test_executes_a_trajectory_to_the_path_end(robot, start_path, start_trajectory):
+    trajectory = start_trajectory
     started = robot.get_state().t
     robot.send_command(Execute(trajectory))
     assert robot.get_state().mode == "executing"
@@ -49,9 +54,8 @@ def test_executes_a_trajectory_to_the_path_end(robot, start_path):
     assert state.t - started == pytest.approx((len(trajectory.t) - 1) * robot.dt, abs=1e-9)
 
 
-def test_the_gripper_follows_the_trajectory_command(robot, start_path):
-    trajectory = plan_trajectory(start_path, q_start=robot.get_state().q,
-                                 kinematics=robot.kinematics)
+def test_the_gripper_follows_the_trajectory_command(robot, start_trajectory):
+    trajectory = start_trajectory
     robot.send_command(Execute(trajectory))
     closed_at = int(np.flatnonzero(trajectory.g)[0])
     for _ in range(closed_at - 1):
@@ -70,20 +74,19 @@ def test_rejects_a_trajectory_that_starts_elsewhere(robot, start_path):
     assert robot.get_state().mode == "idle"
 
 
-def test_rejects_a_trajectory_too_fast_for_the_joints(robot, start_path):
-    trajectory = plan_trajectory(start_path, q_start=robot.get_state().q,
-                                 kinematics=robot.kinematics)
-    # The same positions five times faster: the same samples, a fifth of the time step...
-    fast = dataclasses.replace(trajectory, q=trajectory.q[::5], t=trajectory.t[:len(trajectory.t[::5])])
+def test_rejects_a_trajectory_too_fast_for_the_joints(robot, start_trajectory):
+    trajectory = start_trajectory
+    # Every fifth sample at the control rate: the same motion five times faster.
+    q = trajectory.q[::5]
+    fast = dataclasses.replace(trajectory, q=q, t=trajectory.t[:len(q)])
     peak = np.abs(np.diff(fast.q, axis=0)).max() / robot.dt
     assert peak > robot.limits["velocity"].max()
     with pytest.raises(TrajectoryError, match=r"joint \d moves at .* rad/s .* above its limit"):
         robot.send_command(Execute(fast))
 
 
-def test_rejects_another_rate_and_joint_ranges(robot, start_path):
-    trajectory = plan_trajectory(start_path, q_start=robot.get_state().q,
-                                 kinematics=robot.kinematics)
+def test_rejects_another_rate_and_joint_ranges(robot, start_trajectory):
+    trajectory = start_trajectory
     with pytest.raises(TrajectoryError, match="robot runs at 500 Hz"):
         robot.send_command(Execute(dataclasses.replace(trajectory, t=trajectory.t * 2)))
     beyond = trajectory.q.copy()
@@ -94,18 +97,16 @@ def test_rejects_another_rate_and_joint_ranges(robot, start_path):
         robot.send_command(MoveTo((0.0, 0.0, 4.0, 0.0, 0.0, 0.0)))
 
 
-def test_rejects_a_motion_while_busy(robot, start_path):
-    trajectory = plan_trajectory(start_path, q_start=robot.get_state().q,
-                                 kinematics=robot.kinematics)
+def test_rejects_a_motion_while_busy(robot, start_trajectory):
+    trajectory = start_trajectory
     robot.send_command(Execute(trajectory))
     robot.step()
     with pytest.raises(TrajectoryError, match="the robot is executing"):
         robot.send_command(Home())
 
 
-def test_stop_mid_motion_decelerates_within_the_jerk_limit(robot, start_path):
-    trajectory = plan_trajectory(start_path, q_start=robot.get_state().q,
-                                 kinematics=robot.kinematics)
+def test_stop_mid_motion_decelerates_within_the_jerk_limit(robot, start_trajectory):
+    trajectory = start_trajectory
     robot.send_command(Execute(trajectory))
     peak = int(np.argmax(np.abs(trajectory.qd).sum(axis=1)))
     positions = [robot.get_state().q]
@@ -125,7 +126,8 @@ def test_stop_mid_motion_decelerates_within_the_jerk_limit(robot, start_path):
     q = np.array(positions)
     limits = robot.limits
     for k, name in ((1, "velocity"), (2, "acceleration"), (3, "jerk")):
-        assert np.all(np.abs(np.diff(q, n=k, axis=0)) / robot.dt**k <= limits[name] * (1 + 1e-6)), name
+        derivative = np.abs(np.diff(q, n=k, axis=0)) / robot.dt**k
+        assert np.all(derivative <= limits[name] * (1 + 1e-6)), name
 
 
 def test_home_and_move_to(robot):

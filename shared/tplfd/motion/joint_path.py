@@ -166,4 +166,5 @@ def build_joint_path(kinematics: UR5Kinematics, points: np.ndarray, q: np.ndarra
         if refinement < MAX_REFINEMENTS:
             path, rows = _split(kinematics, path, rows, bad)
     raise TrajectoryError(f"the joint path strays {error.max() * 1e3:.2f} mm from the tool path "
-                          f"after {MAX_REFINEMENTS} refinements (tolerance {tolerance * 1e3:.1f} mm)")
+                          f"after {MAX_REFINEMENTS} refinements "
+                          f"(tolerance {tolerance * 1e3:.1f} mm)")

@@ -94,19 +94,19 @@ class UR5Kinematics:
         return pin.updateFramePlacement(self.model, self.data, self.tool_id)
 
     def fk(self, q) -> tuple[np.ndarray, np.ndarray]:
-        """The tool pose at ``q`` (6,): position (3,) in m and rotation (3, 3), in the base frame."""
+        """The tool pose at ``q`` (6,): position (3,) in m, rotation (3, 3), in the base frame."""
         oMf = self._placement(as_configuration(q))
         return oMf.translation.copy(), oMf.rotation.copy()
 
     def fk_path(self, Q) -> np.ndarray:
-        """The tool points of the configurations ``Q`` : array, shape (N, 6) -> array, shape (N, 3)."""
+        """The tool points of ``Q`` : array, shape (N, 6) -> array, shape (N, 3)."""
         Q = np.asarray(Q, dtype=float)
         if Q.ndim != 2 or Q.shape[1] != 6:
             raise InputError(f"Q must have shape (N, 6), got {Q.shape}")
         return np.array([self._placement(q).translation for q in Q]).reshape(len(Q), 3)
 
     def jacobian(self, q) -> np.ndarray:
-        """The tool Jacobian at ``q``, shape (6, 6), in the frame aligned with the base at the tool."""
+        """The tool Jacobian at ``q``, shape (6, 6), in the base-aligned frame at the tool."""
         q = as_configuration(q)
         return pin.computeFrameJacobian(self.model, self.data, q, self.tool_id,
                                         pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
@@ -133,7 +133,7 @@ class UR5Kinematics:
         return float(np.linalg.svd(self.jacobian(q), compute_uv=False)[-1])
 
     def ik(self, point, q_seed=None) -> np.ndarray:
-        """The configuration (6,) that puts the tool point at ``point`` (3,) with the tool orientation.
+        """The configuration (6,) putting the tool point at ``point`` (3,) in the tool orientation.
 
         Raises UnreachableError with the reason: out of reach, joint limit or singular.
         """

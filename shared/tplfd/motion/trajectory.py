@@ -2,7 +2,8 @@
 
     path --IK--> joint knots --split at gripper events--> segments
     segment --cubic spline q(s), refined to the tolerance--> joint path
-    joint path --stretches, limits on s from q', q'', q''' each--> chained 1-DoF Ruckig s(t) --> q(t)
+    joint path --stretches, each with limits on s from q', q'', q'''--> chained 1-DoF Ruckig
+               s(t) --> q(t) = q(s(t))
 
 The robot comes to rest at every gripper event and stands still for the gripper's actuation time
 while the gripper acts. The path's own time column only orders the points: the timing is the
@@ -60,7 +61,7 @@ class Trajectory:
 
 
 def as_path(path) -> np.ndarray:
-    """``path`` as a finite float array of shape (T, 5) with columns t, x, y, z, g and increasing t."""
+    """``path`` as a finite float array (T, 5), columns t, x, y, z, g, with increasing t."""
     array = np.asarray(path, dtype=float)
     if array.ndim != 2 or array.shape[1] != 5 or len(array) < 2:
         raise InputError(f"a path must have shape (T, 5) with T >= 2 (columns t, x, y, z, g), "
@@ -114,7 +115,8 @@ def plan_trajectory(path, config: MotionConfig | None = None, q_start=None,
     path = as_path(path)
     kinematics = kinematics or UR5Kinematics.from_config(config)
     points, closed = path[:, 1:4], path[:, 4] >= 0.5
-    Q = kinematics.ik_path(points, None if q_start is None else as_configuration(q_start, "q_start"))
+    seed = None if q_start is None else as_configuration(q_start, "q_start")
+    Q = kinematics.ik_path(points, seed)
     if q_start is not None:
         _check_start(kinematics, q_start, points[0], Q[0], config.path_tolerance)
         Q[0] = q_start

@@ -50,7 +50,7 @@ def build_ur5_model(tool_offset=(0.0, 0.0, 0.15)) -> tuple[pin.Model, int]:
     model = pin.buildModelFromUrdf(str(ur5_urdf_path()))
     flange_id = model.getFrameId(FLANGE_FRAME)
     flange = model.frames[flange_id]
-    # The tool frame hangs off the flange's joint: its placement is the flange's, shifted by the offset.
+    # The tool frame hangs off the flange's joint, at the flange's placement shifted by the offset.
     placement = flange.placement * pin.SE3(np.eye(3), offset)
     tool_id = model.addFrame(pin.Frame(TOOL_FRAME, flange.parentJoint, flange_id, placement,
                                        pin.FrameType.OP_FRAME))
