@@ -33,3 +33,16 @@ def test_sim_command_rejects_bad_arguments(tmp_path, capsys):
     assert "unknown task 'juggle'" in capsys.readouterr().err
     assert cli.main(["sim", "glue", "--out", str(tmp_path), "--demos", "0"]) == 2
     assert "--demos" in capsys.readouterr().err
+
+
+def test_sim_command_takes_config_overrides(tmp_path, capsys):
+    out = tmp_path / "small"
+    args = ["sim", "glue", "--out", str(out), "--demos", "1", "--scenes", "0",
+            "--set", "cell.image_size=[240, 320]", "--set", "cell.metres_per_pixel=0.0022",
+            "--set", "demonstrator.rate_hz=10"]
+    assert cli.main(args) == 0
+    demos = load_demo_folder(out)
+    assert demos.images[0].shape == (240, 320, 3)
+    assert np.median(np.diff(demos.paths[0][:, 0])) == 0.1
+    assert cli.main(["sim", "glue", "--out", str(out), "--set", "cell.colour=1"]) == 2
+    assert "unknown field" in capsys.readouterr().err

@@ -135,3 +135,27 @@ def test_missing_pose_is_named():
     del poses["box"]
     with pytest.raises(ValueError, match="box"):
         render_scene(task, poses, np.random.default_rng(0))
+
+
+def test_battery_holder_is_locally_symmetric_and_the_bolt_has_few_features():
+    import cv2
+
+    texture, _ = part_texture("battery_holder", QUIET.metres_per_pixel)
+    h, w = texture.shape[:2]
+    body = texture[:, : int(0.65 * w)].astype(int)  # the cells, away from the sticker and the tab
+    mirrored = texture[::-1, : int(0.65 * w)].astype(int)  # mirrored across the holder's x axis
+    assert np.mean(np.abs(body - mirrored).max(axis=2) < 40) > 0.85
+    whole = np.abs(texture.astype(int) - texture[::-1, ::-1]).max(axis=2)
+    assert np.mean(whole > 40) > 0.02  # the tab and the sticker tell its ends apart
+
+    sift = cv2.SIFT_create()
+    counts = {}
+    for name, item in [("bolt", "bolt"), ("glue", "book"), ("battery_in_holder", "holder")]:
+        task = make_task(name)
+        poses = _poses(task, 3)
+        image = render_scene(task, poses, np.random.default_rng(0))
+        uv = np.round([k.pt for k in sift.detect(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY))]).astype(int)
+        labels = label_image(task, poses)[uv[:, 1], uv[:, 0]]
+        counts[item] = int(np.sum(labels == task.part_names.index(item)))
+    assert 3 <= counts["bolt"] < 50
+    assert counts["book"] > 200 and counts["holder"] > 100

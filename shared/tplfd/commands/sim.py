@@ -1,10 +1,12 @@
 """Render a simulated task: a demonstration folder with new scenes and their true paths.
 
     tplfd sim pick_place --out demos/pick_place --demos 5 --scenes 10 --seed 0
+    tplfd sim glue --out demos/glue --set cell.noise_sigma=4 --set demonstrator.start_spread=0.05
     tplfd teach demos/pick_place --model pick_place.model
 
 Tasks: glue, pick_place, sort_boards, handover, battery_holder, battery_in_holder,
-battery_contact, bolt. The same seed writes the same files.
+battery_contact, bolt. The same seed writes the same files. A config file (--config) may hold
+the tables [cell] (tplfd.sim.CellConfig) and [demonstrator] (tplfd.sim.DemonstratorConfig).
 """
 
 from __future__ import annotations
@@ -21,14 +23,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenes", type=int, default=10,
                         help="number of new scenes with their true paths (default 10)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--config", help="TOML file with [cell] and [demonstrator] tables")
+    parser.add_argument("--set", action="append", default=[], metavar="STAGE.FIELD=VALUE",
+                        help="override one config value, e.g. cell.noise_sigma=3 (repeatable)")
 
 
 def run(args: argparse.Namespace) -> int:
-    from tplfd.sim import simulate
+    from tplfd.config import apply_overrides, build, load_toml
+    from tplfd.sim import CellConfig, DemonstratorConfig, simulate
 
     if args.demos < 1:
         raise InputError(f"--demos must be at least 1, got {args.demos}")
     if args.scenes < 0:
         raise InputError(f"--scenes must be >= 0, got {args.scenes}")
-    print(simulate(args.task, args.out, n_demos=args.demos, n_scenes=args.scenes, seed=args.seed))
+    tables = apply_overrides(load_toml(args.config), args.set)
+    unknown = sorted(set(tables) - {"cell", "demonstrator"})
+    if unknown:
+        raise InputError(f"tplfd sim knows the config tables [cell] and [demonstrator], not {unknown}")
+    cell = build(CellConfig, tables.get("cell"), "cell")
+    demonstrator = build(DemonstratorConfig, tables.get("demonstrator"), "demonstrator")
+    print(simulate(args.task, args.out, n_demos=args.demos, n_scenes=args.scenes, seed=args.seed,
+                   cell=cell, demonstrator=demonstrator))
     return 0

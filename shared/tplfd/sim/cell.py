@@ -81,6 +81,8 @@ def simulate(task_name: str, out_dir: str | pathlib.Path, n_demos: int = 5, n_sc
              demonstrator: DemonstratorConfig = DemonstratorConfig()) -> SimSummary:
     """Write the demonstration folder of a task (see :mod:`tplfd.demos`) with evaluation scenes."""
     task = make_task(task_name)
+    if n_scenes < 0:
+        raise InputError(f"n_scenes must be >= 0, got {n_scenes}")
     camera, images, paths, demo_poses = simulate_demos(task_name, n_demos, seed, cell, demonstrator)
     out_dir = pathlib.Path(out_dir)
     demo_names = write_demo_folder(out_dir, camera, images, paths)
