@@ -43,10 +43,10 @@ class FitReport:
     log_likelihood : array, shape (n_steps,), entry n is the average log-likelihood of the data
     under the parameters before the n-th M-step (PbDlib's convention).
     bic : dict K -> BIC, filled when K was chosen automatically.
-    EM never lowers the log-likelihood; ``reg`` on the covariances makes the M-step a slightly
-    regularised one, which can lose up to about reg at the very last step near convergence (that
-    step then stops EM: its gain is below ``tol``). With PbDlib's reg = 1e-4 on its data the loss is
-    7.6e-4 at K = 3; with reg <= 1e-5 none was seen.
+    Exact EM never lowers the log-likelihood; ``reg`` on the covariances makes the M-step a
+    slightly regularised one, which can lose a little at the very last step near convergence (that
+    step then stops EM, its gain being below ``tol``): 7.6e-4 with PbDlib's reg = 1e-4 on its data
+    at K = 3; with reg <= 1e-5 no loss was seen in the tests.
     """
 
     converged: bool
