@@ -6,10 +6,12 @@ Columns of every array: time first, then the D task dimensions (x, y, z, g for o
     mu, sigma = model.reproduce(A_new, b_new, t)                    # (T, D), (T, D, D)
 
 ``n_components="auto"`` chooses K by the BIC (Bayesian information criterion) over
-``GMMConfig.auto_range``: one EM per candidate K, deterministic, cheap enough for P ~ 25 frames and
-M = 5 demonstrations of ~200 points. The BIC counts every path point as an independent sample,
-which they are not (a path is a smooth curve), so it leans towards more components than a
-held-out-demonstration test would; the range bounds that.
+``GMMConfig.auto_range``: one EM per candidate K, from the largest K down, stopping once the BIC
+got worse for two smaller K in a row (it assumes the BIC has one minimum over K); deterministic,
+a few seconds for P ~ 25 frames and M = 5 demonstrations of ~200 points. The BIC counts every path
+point as an independent sample, which they are not (a path is a smooth curve), so it leans towards
+more components than a held-out-demonstration test would: on smooth paths it picks the top of the
+range (8 by default), which the range bounds.
 
 Orientation-less frames (``oriented[p] == False``) are modelled with ring Gaussians (ring.py).
 Reproducing with a subset of the frames (the RL loop of Algorithm 2) is cheap: GMR on t is
@@ -33,6 +35,7 @@ from tplfd.learn.gaussian import product
 from tplfd.learn.gmr import activations, condition_on_time
 
 _FORMAT_VERSION = 1
+_AUTO_PATIENCE = 2        # "auto" stops after the BIC got worse for this many smaller K in a row
 _CACHE_SIZE = 16          # one entry per demonstration's time vector is enough for Algorithm 2
 
 
@@ -124,15 +127,19 @@ class TPGMM:
         if k != "auto":
             return fit_em(blocks, t, k, self.config, progress)
         lo, hi = self.config.auto_range
-        best, scores = None, {}
-        for candidate in range(lo, hi + 1):
+        best, scores, worse = None, {}, 0
+        for candidate in range(hi, lo - 1, -1):   # from the largest K, down
             try:
                 mix, report = fit_em(blocks, t, candidate, self.config, progress)
-            except InputError:        # too few points per time bin for this K: larger K fail too
-                break
+            except InputError:        # too few points per time bin for this K
+                continue
             scores[candidate] = bic(blocks, mix)
             if best is None or scores[candidate] < scores[best[1].n_components]:
-                best = (mix, report)
+                best, worse = (mix, report), 0
+            else:
+                worse += 1
+                if worse == _AUTO_PATIENCE:
+                    break
         if best is None:
             raise InputError(f"no K in auto_range {self.config.auto_range} can be initialised on "
                              f"{t.size} points")
