@@ -94,6 +94,13 @@ def test_a_point_just_beyond_the_arm_with_the_tool_down_is_out_of_reach(kinemati
         kinematics.ik((0.85, 0.35, 0.35))
 
 
+def test_a_path_over_the_shoulder_axis_is_singular(kinematics):
+    # Across the base axis the wrist passes over the shoulder: the shoulder singularity.
+    points = np.linspace([0.3, 0.0, 0.3], [-0.3, 0.0, 0.3], 61)
+    with pytest.raises(UnreachableError, match=r"path row \d+: point .* is singular"):
+        kinematics.ik_path(points)
+
+
 def test_a_joint_limit_names_the_joint_and_the_row():
     wide = LimitsConfig()
     limits = dataclasses.replace(wide, position_lower=(-0.3, *wide.position_lower[1:]),

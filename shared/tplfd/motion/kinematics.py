@@ -25,6 +25,7 @@ IK_ROTATION_TOLERANCE = 1e-9   # rad
 IK_MAX_ITERATIONS = 200
 IK_DAMPING = 1e-8
 IK_MAX_STEP = 0.3              # rad per iteration, keeps far seeds from overshooting
+STRETCHED_ELBOW = 0.05        # |sin(elbow)| below this: the arm is stretched out (elbow singular)
 CONTINUATION_DEPTH = 8         # a path step is halved at most this often to stay on the branch
 
 
@@ -149,9 +150,14 @@ class UR5Kinematics:
         q, converged = self._solve(oMdes, q_seed.copy())
         if not converged:
             residual = np.linalg.norm(self._placement(q).actInv(oMdes).translation)
-            _, position_only = self._solve(oMdes, q_seed.copy(), n_rows=3)
-            reason = ("out of reach with the tool orientation (the tool point alone could get "
-                      "there)" if position_only else "out of reach")
+            stretched = abs(np.sin(q[2])) < STRETCHED_ELBOW
+            if not stretched and self._smallest_singular_value(q) < self.min_singular_value:
+                reason = "singular (the IK stalls at a shoulder or wrist singularity)"
+            elif self._solve(oMdes, q_seed.copy(), n_rows=3)[1]:
+                reason = ("out of reach with the tool orientation (the tool point alone could "
+                          "get there)")
+            else:
+                reason = "out of reach"
             raise UnreachableError(f"point {point.round(4).tolist()} is {reason}: the IK stops "
                                    f"{residual * 1e3:.1f} mm away")
         outside = np.flatnonzero((q < self.lower) | (q > self.upper))
