@@ -52,7 +52,7 @@ def _fit_figures(task, A, b, repeats: int) -> TPGMM:
     _row("TP-GMM EM fit, P=25, K=5", _best_of(lambda: model.fit(task.data, A, b), repeats))
     print(f"    ({model.report.n_steps} EM steps, converged={model.report.converged})")
     auto = TPGMM("auto")
-    _row("TP-GMM EM fit, P=25, K=auto (BIC, K=2..8)", _best_of(lambda: auto.fit(task.data, A, b), 1))
+    _row("TP-GMM EM fit, P=25, K=auto (BIC, from K=8 down)", _best_of(lambda: auto.fit(task.data, A, b), 1))
     print(f"    (chose K={auto.n_components})")
 
     single = TPGMM(5)

@@ -39,12 +39,16 @@ def redundancy_ratios(pos: np.ndarray, ang: np.ndarray, angle_floor: float = 1.0
     pos : array, shape (M, P, 2);  ang : array, shape (M, P) radians.
     Returns array, shape (P, P), symmetric, with 0 on the diagonal.
     """
-    delta_b = np.linalg.norm(pos[:, :, None] - pos[:, None, :], axis=-1)          # eq. 1: (M, P, P)
+    x, y = pos[..., 0], pos[..., 1]
+    delta_b = np.hypot(x[:, :, None] - x[:, None, :], y[:, :, None] - y[:, None, :])   # eq. 1: (M, P, P)
     mu_b, sigma_b = delta_b.mean(0), delta_b.std(0)                                # eqs. 3-4
     # distances are >= 0, so sigma <= sqrt(M) mu: a zero mean means coincident frames, ratio 0
     ratio_b = sigma_b / np.maximum(mu_b, 1e-12)
     delta_a = ang[:, :, None] - ang[:, None, :]                                    # eq. 2
-    mu_a = np.arctan2(np.sin(delta_a).mean(0), np.cos(delta_a).mean(0))            # circular eq. 5
+    c, s = np.cos(ang), np.sin(ang)                # mean sin/cos of a_j - a_k by the angle sums
+    mean_sin = (s.T @ c - c.T @ s) / len(ang)
+    mean_cos = (c.T @ c + s.T @ s) / len(ang)
+    mu_a = np.arctan2(mean_sin, mean_cos)                                          # circular eq. 5
     dev = np.mod(delta_a - mu_a + np.pi, 2.0 * np.pi) - np.pi                       # wrapped deviation
     sigma_a = np.sqrt((dev**2).mean(0))                                            # circular eq. 6
     ratio_a = sigma_a / np.maximum(np.abs(mu_a), angle_floor)
