@@ -16,7 +16,8 @@ Reading of the paper implemented here (its text and its Algorithm 2 disagree):
   reward is about, with the mean reward as a baseline so that a worse-than-usual choice lowers
   its frames. probRelev is then floored at 1e-6 and renormalised;
 - output: the nbRelev frames of largest probRelev.
-Why not the literal readings: on the synthetic pick-and-place (P = 25, 2 relevant) the literal
+Why not the literal readings: on the synthetic pick-and-place (P = 25, 2 relevant, K = 5; 3 tasks x
+8 seeds) the literal
 Algorithm 2 update (r * lambda added to every frame) found the right pair in 2 of 24 runs and
 eq. 12 + eq. 16 in 0 of 24, because they add reward to frames that were not used and so drag
 probRelev back towards uniform; restricting the update gave 16 of 24, and the baseline 24 of 24.
