@@ -166,6 +166,7 @@ class ImageFeatures(Message, tag="tplfd.ImageFeatures/1"):
 
     uv : NDArray (N, 2) float, angle / response / size : NDArray (N,) float,
     descriptors : NDArray (N, L) (float32 for SIFT, uint8 for ORB/AKAZE)
+    hands : hand detections, best first, each [u0, v0, u1, v1, confidence] (box in pixels)
     """
 
     image_id: str
@@ -175,6 +176,7 @@ class ImageFeatures(Message, tag="tplfd.ImageFeatures/1"):
     response: NDArray
     size: NDArray
     descriptors: NDArray
+    hands: list[list[float]] = []
 
     def __post_init__(self) -> None:
         n = self.uv.shape[0] if self.uv.shape else -1
@@ -185,6 +187,8 @@ class ImageFeatures(Message, tag="tplfd.ImageFeatures/1"):
                 or len(self.descriptors.shape) != 2 or self.descriptors.shape[0] != n):
             raise InputError(f"ImageFeatures needs uv (N, 2), angle/response/size (N,) and "
                              f"descriptors (N, L), got {shapes}")
+        if any(len(hand) != 5 for hand in self.hands):
+            raise InputError("ImageFeatures.hands: each hand is [u0, v0, u1, v1, confidence]")
 
 
 class FramePose(Message, tag="tplfd.FramePose/1"):

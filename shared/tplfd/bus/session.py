@@ -188,7 +188,8 @@ def image_sample(sample: RawSample) -> tuple[messages.CameraImage, bytes]:
 class Bus:
     """An open session with typed helpers; a context manager.
 
-    Every put carries a timestamp of this session, so recorders log the true publish time.
+    Every put carries a timestamp of this session, so recorders log the true publish time, and is
+    reliable with congestion control BLOCK: a fast publisher waits rather than drops samples.
     """
 
     def __init__(self, config: BusConfig = BusConfig()) -> None:
@@ -212,7 +213,9 @@ class Bus:
         with self._lock:
             publisher = self._publishers.get(key)
             if publisher is None:
-                publisher = self._publishers[key] = self.session.declare_publisher(key)
+                # BLOCK, not Zenoh's default DROP: a burst must not lose demonstrations or log data
+                publisher = self._publishers[key] = self.session.declare_publisher(
+                    key, congestion_control=zenoh.CongestionControl.BLOCK)
             return publisher
 
     def wait_for_subscribers(self, key: str, timeout_s: float = 5.0) -> None:
