@@ -166,3 +166,24 @@ def test_a_faster_rate_samples_the_same_motion(path, kinematics):
     slow = plan_trajectory(path, kinematics=kinematics)
     assert fast.duration == pytest.approx(slow.duration)
     np.testing.assert_allclose(fast.q[::2][:len(slow.q)], slow.q[:len(fast.q[::2])], atol=1e-9)
+
+
+def test_gripper_events_at_one_point_stand_still_in_between(kinematics, config):
+    # Down, close, open again at the same point (with sub-micrometre jitter), up.
+    s = np.linspace(0, 1, 15)[:, None]
+    down = np.array([0.5, 0.0, 0.2]) + s * [0.0, 0.0, -0.18]
+    still = down[-1] + np.random.default_rng(3).normal(scale=1e-7, size=(4, 3))
+    up = down[::-1]
+    points = np.vstack([down, still, up])
+    g = np.r_[np.zeros(15), [1, 1, 0, 0], np.zeros(15)]
+    path = np.column_stack([np.arange(len(points)) * 0.1, points, g])
+    trajectory = plan_trajectory(path, config, kinematics=kinematics)
+    limits = trajectory.limits.arrays()
+    for derivative, name in zip(finite_differences(trajectory),
+                                ("velocity", "acceleration", "jerk")):
+        assert np.all(np.abs(derivative) <= limits[name] * SLACK), name
+    assert len(np.flatnonzero(np.diff(trajectory.g))) == 2
+    np.testing.assert_allclose(trajectory.tool[-1], points[-1], atol=1e-6)
+    # Two gripper actuations while standing at the part.
+    at_part = np.linalg.norm(trajectory.tool - down[-1], axis=1) < 1e-6
+    assert at_part.sum() >= 2 * config.gripper_time * config.rate

@@ -19,6 +19,7 @@ from tplfd.errors import TrajectoryError, UnreachableError
 from tplfd.motion.kinematics import UR5Kinematics
 
 KNOT_SPACING_SHARE = 0.25     # points closer than this share of the tolerance are merged
+COINCIDENT = 1e-9             # m; an end point this close to the start makes a standing piece
 CHECKS_PER_INTERVAL = 8       # samples per knot interval when measuring the deviation
 MAX_REFINEMENTS = 8
 
@@ -29,9 +30,9 @@ def arc_length(points: np.ndarray) -> np.ndarray:
 
 
 def spaced_rows(points: np.ndarray, spacing: float) -> np.ndarray:
-    """Indices of the ``points`` (n, 3) kept as knots: the first, the last, and every point at
-    least ``spacing`` from the previous kept one (the last replaces a kept point closer than
-    ``spacing`` to it).
+    """Indices of the ``points`` (n, 3) kept as knots: the first, every point at least
+    ``spacing`` from the previous kept one, and the last, which replaces the kept points closer
+    than ``spacing`` before it (unless it coincides with the first: the path stands still).
 
     Knots closer than the IK's precision allows would turn its round-off into huge spline
     derivatives; a dropped point lies within ``spacing`` of a kept one.
@@ -40,10 +41,12 @@ def spaced_rows(points: np.ndarray, spacing: float) -> np.ndarray:
     for i in range(1, len(points)):
         if np.linalg.norm(points[i] - points[keep[-1]]) >= spacing:
             keep.append(i)
-    if keep[-1] != len(points) - 1:
-        if len(keep) > 1 and np.linalg.norm(points[-1] - points[keep[-1]]) < spacing:
+    last = len(points) - 1
+    if keep[-1] != last:
+        while len(keep) > 1 and np.linalg.norm(points[last] - points[keep[-1]]) < spacing:
             keep.pop()
-        keep.append(len(points) - 1)
+        if np.linalg.norm(points[last] - points[keep[-1]]) > COINCIDENT:
+            keep.append(last)
     return np.asarray(keep)
 
 
