@@ -118,7 +118,7 @@ def test_query_traffic_is_recorded(bus_config, tmp_path):
 def test_killed_recorder_leaves_a_readable_file(bus_config, tmp_path):
     out = tmp_path / "killed.mcap"
     recorder = subprocess.Popen([sys.executable, "-m", "tplfd_services.recorder", "--out", str(out),
-                                 "--endpoint", bus_config.endpoint, "--cell", bus_config.cell],
+                                 "--endpoint", bus_config.endpoint, "--cell", bus_config.cell, "--flush-s", "0.1"],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         with Bus(bus_config) as bus:
@@ -127,7 +127,7 @@ def test_killed_recorder_leaves_a_readable_file(bus_config, tmp_path):
             bus.wait_for_subscribers(key)
             for i in range(200):
                 bus.publish(key, robot_state(t=float(i)))
-            time.sleep(1.2)   # > flush period (0.5 s) + tick (0.25 s): all of it is on disk
+            time.sleep(0.4)   # > flush period (0.1 s) + tick (0.05 s): all of it is on disk
             os.kill(recorder.pid, signal.SIGKILL)
             recorder.wait(10)
     finally:

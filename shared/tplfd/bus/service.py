@@ -179,9 +179,9 @@ class Service:
         for entity in reversed(self._entities):
             entity.undeclare()
         self._entities.clear()
-        for thread in self._threads:
+        for thread in self._threads:   # the worker first handles what is queued (a recorder's backlog)
             if thread is not threading.current_thread():
-                thread.join(timeout=2.0)
+                thread.join(timeout=10.0)
         self.bus.close()
 
     def __enter__(self) -> "Service":

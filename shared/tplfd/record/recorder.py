@@ -70,10 +70,12 @@ def add_record_arguments(parser: argparse.ArgumentParser) -> None:
                         help="key expression to record (default: tplfd/<cell>/**)")
     parser.add_argument("--rotate-mb", type=float, default=None, help="new file after this many MB")
     parser.add_argument("--rotate-s", type=float, default=None, help="new file after this many seconds")
+    parser.add_argument("--flush-s", type=float, default=0.5, metavar="S",
+                        help="flush to disk at least every S seconds (what a crash may lose; default 0.5)")
     parser.add_argument("--no-foxglove", action="store_true", help="skip the Foxglove views")
 
 
 def record_config_from_args(args: argparse.Namespace) -> RecordConfig:
-    return RecordConfig(out=args.out, foxglove=not args.no_foxglove,
+    return RecordConfig(out=args.out, foxglove=not args.no_foxglove, flush_period_s=args.flush_s,
                         rotate_bytes=None if args.rotate_mb is None else int(args.rotate_mb * 1e6),
                         rotate_s=args.rotate_s)
