@@ -50,8 +50,10 @@ def apply_overrides(tables: dict[str, Any], assignments: list[str]) -> dict[str,
     return merged
 
 
-def build(cls: type, table: dict[str, Any] | None, section: str) -> Any:
-    """Instantiate dataclass ``cls`` from ``table``; an unknown field is an InputError naming it."""
+def build(base: Any, table: dict[str, Any] | None, section: str) -> Any:
+    """A copy of the dataclass instance ``base`` with the fields of ``table``; an unknown field is
+    an InputError naming it."""
+    cls = type(base)
     table = dict(table or {})
     names = {field.name for field in dataclasses.fields(cls)}
     unknown = sorted(set(table) - names)
@@ -62,7 +64,7 @@ def build(cls: type, table: dict[str, Any] | None, section: str) -> Any:
         if isinstance(value, list) and "tuple" in str(hints.get(key, "")):
             table[key] = tuple(value)
     try:
-        return cls(**table)
+        return dataclasses.replace(base, **table)
     except TypeError as error:
         raise InputError(f"[{section}]: {error}") from None
 

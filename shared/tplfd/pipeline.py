@@ -64,7 +64,9 @@ class TeachConfig:
     """
 
     vision: VisionConfig = VisionConfig()
-    gmm: GMMConfig = GMMConfig()
+    # Task paths with ~10 segments and pauses need many Gaussians: with at most 8 the corners at
+    # the grasp are cut by ~7 mm; K up to 40 (BIC-chosen) brings them under 2 mm (see the README).
+    gmm: GMMConfig = GMMConfig(auto_range=(4, 40))
     grouping: GroupingConfig = GroupingConfig()
     relevance: RelevanceConfig = RelevanceConfig()
     cut_in: CutInConfig = CutInConfig()
@@ -91,12 +93,12 @@ class TeachConfig:
     @classmethod
     def from_tables(cls, tables: dict) -> "TeachConfig":
         """From a TOML-like dict: tables vision, gmm, grouping, relevance, cut_in, and [teach]."""
-        stages = {"vision": VisionConfig, "gmm": GMMConfig, "grouping": GroupingConfig,
-                  "relevance": RelevanceConfig, "cut_in": CutInConfig}
+        defaults = cls()
+        stages = ("vision", "gmm", "grouping", "relevance", "cut_in")
         unknown = sorted(set(tables) - set(stages) - {"teach"})
         if unknown:
             raise InputError(f"unknown config table(s) {unknown}; known: {sorted(stages) + ['teach']}")
-        parts = {name: config_files.build(kind, tables.get(name), name) for name, kind in stages.items()}
+        parts = {name: config_files.build(getattr(defaults, name), tables.get(name), name) for name in stages}
         teach_table = dict(tables.get("teach", {}))
         clash = sorted(set(teach_table) & set(stages))
         if clash:
@@ -224,6 +226,11 @@ class TeachReport:
     em_steps: int
     in_sample: dict
     timings: dict
+    diagnostics: dict = dataclasses.field(default_factory=dict, repr=False)
+
+    def to_dict(self) -> dict:
+        """The numbers, JSON-serialisable (without the arrays of ``diagnostics``)."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if k != "diagnostics"}
 
     def lines(self) -> list[str]:
         return [
@@ -247,8 +254,9 @@ def teach(demos, config: TeachConfig = TeachConfig(), task: str = "task",
     for m, (image, name) in enumerate(zip(demos.images, demos.names)):
         observations.append(image_observation(image, config.vision, name, config.hands != "off"))
         _report(progress, "features", m + 1, len(demos.images), f"{name}: {len(observations[-1].features.uv)} features")
+    features_time = time.perf_counter() - t0
     model, report = teach_from_observations(observations, demos.paths, demos.camera, config, task, progress)
-    report.timings = {"features": time.perf_counter() - t0, **report.timings}
+    report.timings = {"features": features_time, **report.timings}
     return model, report
 
 
@@ -270,7 +278,7 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
 
     clock = time.perf_counter()
     g = config.grouping
-    labels, leads = group_redundant(frames.pos, frames.ang, frames.conf, g.eps, g.step, g.maxlead)  # Alg. 1
+    labels, leads = group_redundant(frames.pos, frames.ang, frames.conf, config=g)  # Alg. 1
     timings["grouping"] = time.perf_counter() - clock
     _report(progress, "grouping", 1, 1, f"{labels.max() + 1} groups, {len(leads)} lead frames")
 
@@ -313,11 +321,14 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
                          groups=int(labels.max() + 1), leads=[int(x) for x in leads],
                          relevant=[s.name for s in specs], hand_frame=hand_pos is not None,
                          n_components=tpgmm.n_components, em_converged=tpgmm.report.converged,
-                         em_steps=tpgmm.report.n_steps, in_sample=in_sample, timings=timings)
+                         em_steps=tpgmm.report.n_steps, in_sample=in_sample, timings=timings,
+                         diagnostics={"frame_pos": frames.pos, "labels": labels, "data": data,
+                                      "relevant_pos": pos[:, relevant], "relevant_ang": ang[:, relevant],
+                                      "features_uv": [f.uv for f in features]})
     model = TaskModel(task=task, camera=camera, frames=specs, tpgmm=tpgmm,
                       duration=float(data[0, -1, 0]), n_points=config.n_points,
                       detector=config.vision.detector, config=config.to_dict(),
-                      summary=dataclasses.asdict(report))
+                      summary=report.to_dict())
     return model, report
 
 

@@ -1,0 +1,63 @@
+"""Between the library's types and the bus messages (the only place the two meet)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from tplfd.bus import messages
+from tplfd.bus.messages import NDArray
+from tplfd.pipeline import LocatedFrames, Observation, TaskModel
+from tplfd.vision import Features
+from tplfd.vision.hands import HandDetection
+
+
+def features_message(image_id: str, observation: Observation) -> messages.ImageFeatures:
+    """Observation of one image -> ImageFeatures."""
+    f = observation.features
+    return messages.ImageFeatures(
+        image_id=image_id, detector=f.detector, uv=NDArray.from_numpy(f.uv),
+        angle=NDArray.from_numpy(f.angle), response=NDArray.from_numpy(f.response),
+        size=NDArray.from_numpy(f.size), descriptors=NDArray.from_numpy(f.descriptors),
+        hands=[[*map(float, h.box), float(h.confidence)] for h in observation.hands])
+
+
+def observation_of(message: messages.ImageFeatures) -> Observation:
+    """ImageFeatures -> Observation (features and hands) of image ``message.image_id``."""
+    features = Features(uv=message.uv.to_numpy(), angle=message.angle.to_numpy(),
+                        response=message.response.to_numpy(), size=message.size.to_numpy(),
+                        descriptors=message.descriptors.to_numpy(), detector=message.detector,
+                        source=f"image {message.image_id}")
+    hands = [HandDetection(box=np.asarray(h[:4], float), confidence=float(h[4])) for h in message.hands]
+    return Observation(features, hands)
+
+
+def frame_poses(model: TaskModel, located: LocatedFrames) -> list[messages.FramePose]:
+    """Located frames -> FramePose messages, in the model's frame order."""
+    return [messages.FramePose(frame=q, position=[float(v) for v in located.pos[q]],
+                               angle=float(located.ang[q]), confidence=float(located.support[q]),
+                               oriented=spec.kind != "hand")
+            for q, spec in enumerate(model.frames)]
+
+
+def located_of(model: TaskModel, poses: list[messages.FramePose]) -> LocatedFrames:
+    """FramePose messages -> LocatedFrames of ``model`` (sorted by frame index)."""
+    poses = sorted(poses, key=lambda p: p.frame)
+    return LocatedFrames([model.frames[p.frame].name for p in poses],
+                         np.array([p.position for p in poses], float).reshape(-1, 2),
+                         np.array([p.angle for p in poses], float),
+                         np.array([p.confidence for p in poses]).astype(int))
+
+
+def path_message(task: str, path: np.ndarray) -> messages.Path:
+    return messages.Path(task=task, points=np.asarray(path).tolist())
+
+
+def trajectory_message(trajectory) -> messages.Trajectory:
+    """tplfd.motion Trajectory -> Trajectory message (limits, duration bound and deviation kept)."""
+    return messages.Trajectory(
+        t=trajectory.t.tolist(), q=trajectory.q.tolist(), qd=trajectory.qd.tolist(),
+        g=trajectory.g.tolist(), duration=float(trajectory.duration),
+        limits={**dataclasses.asdict(trajectory.limits), "lower_bound": float(trajectory.lower_bound),
+                "max_deviation": float(trajectory.max_deviation)})

@@ -1,0 +1,122 @@
+"""The learner service: collects demonstrations, trains a task on request, publishes the model.
+
+    python -m tplfd_services.learner --models models/
+
+Subscribes ``demo/<task>/<n>`` (Demonstration: image id + path) and ``vision/features`` (what the
+vision service saw in each image). Answers ``learner/train`` (TrainRequest) by running the teach
+flow (grouping, TP-GMM, relevance; ``tplfd.pipeline.teach_from_observations``), saves the model as
+``<models>/<task>.model.json``, publishes it on ``learner/model/<task>`` (Model) and progress on
+``learner/progress``. Models already in ``--models`` are published at start.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import logging
+import pathlib
+import time
+
+import numpy as np
+
+from tplfd.bus import messages
+from tplfd.bus.service import Answer, Publication, Service
+from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
+from tplfd.errors import InputError
+from tplfd.pipeline import TaskModel, TeachConfig, teach_from_observations
+from tplfd.vision.camera import Camera
+from tplfd_services.convert import observation_of
+
+log = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass
+class LearnerState:
+    """Demonstrations by task and index, features by image id, where models are saved."""
+
+    models_dir: pathlib.Path
+    demos: dict[str, dict[int, messages.Demonstration]] = dataclasses.field(default_factory=dict)
+    features: dict[str, messages.ImageFeatures] = dataclasses.field(default_factory=dict)
+    progress: object = None          # callable(task) -> progress callback, set by main
+
+
+def on_demonstration(demo: messages.Demonstration, state: LearnerState) -> None:
+    """Keep a demonstration (a later one with the same task and index replaces it)."""
+    path = np.asarray(demo.path, dtype=float)
+    if path.ndim != 2 or path.shape[1] != 5 or len(path) < 2 or not np.all(np.isfinite(path)):
+        raise InputError(f"demonstration {demo.task}/{demo.index}: path must be a finite (T>=2, 5) array "
+                         f"of t, x, y, z, g, got shape {path.shape}")
+    if demo.camera is None:
+        raise InputError(f"demonstration {demo.task}/{demo.index} has no camera (image_to_table, table_z)")
+    state.demos.setdefault(demo.task, {})[demo.index] = demo
+
+
+def on_features(features: messages.ImageFeatures, state: LearnerState) -> None:
+    state.features[features.image_id] = features
+
+
+def on_train(request: messages.TrainRequest, state: LearnerState, keys) -> Answer:
+    """Train ``request.task`` from the demonstrations held (or those of ``request.indices``)."""
+    held = state.demos.get(request.task, {})
+    if not held:
+        known = sorted(state.demos) or "none"
+        raise InputError(f"no demonstrations of task {request.task!r} received (tasks held: {known})")
+    indices = sorted(held) if request.indices is None else list(request.indices)
+    missing = [i for i in indices if i not in held]
+    if missing:
+        raise InputError(f"task {request.task!r}: demonstrations {missing} not received (held: {sorted(held)})")
+    demos = [held[i] for i in indices]
+    unseen = [d.image_id for d in demos if d.image_id not in state.features]
+    if unseen:
+        raise InputError(f"task {request.task!r}: no features of images {unseen} from the vision service "
+                         "(is it running? did it see the images on camera/image?)")
+    config = TeachConfig.from_tables(request.config)
+    camera = Camera.from_dict(demos[0].camera, f"demonstration {request.task}/{indices[0]}: camera")
+    observations = [observation_of(state.features[d.image_id]) for d in demos]
+    progress = state.progress(request.task) if state.progress else None
+    model, report = teach_from_observations(observations, [np.asarray(d.path, float) for d in demos], camera,
+                                            config, task=request.task, progress=progress)
+    state.models_dir.mkdir(parents=True, exist_ok=True)
+    model.save(state.models_dir / f"{request.task}.model.json")
+    model_key = keys.learner_model(request.task)
+    published = messages.Model(task=request.task, model=model.to_dict(), stamp=time.time())
+    return Answer(messages.TrainReply(task=request.task, model_key=model_key, n_demonstrations=len(demos),
+                                      summary=report.to_dict()),
+                  publish=[Publication(model_key, published)])
+
+
+def saved_models(models_dir: pathlib.Path, keys) -> list[Publication]:
+    """The models already in ``models_dir``, as publications on their keys."""
+    out = []
+    for file in sorted(models_dir.glob("*.model.json")):
+        try:
+            model = TaskModel.load(file)
+        except InputError as error:
+            log.warning("skipping %s: %s", file, error)
+            continue
+        out.append(Publication(keys.learner_model(model.task),
+                               messages.Model(task=model.task, model=model.to_dict(), stamp=file.stat().st_mtime)))
+    return out
+
+
+def main(bus_config: BusConfig, models_dir: pathlib.Path) -> None:
+    """Serve until SIGINT / SIGTERM."""
+    state = LearnerState(models_dir)
+    with Service("learner", bus_config, state) as service:
+        keys = service.keys
+        state.progress = service.progress_callback
+        service.on_message(keys.demos(), messages.Demonstration, on_demonstration)
+        service.on_message(keys.vision_features(), messages.ImageFeatures, on_features)
+        service.on_query(keys.train(), messages.TrainRequest, lambda r, s: on_train(r, s, keys))
+        service.publish(saved_models(models_dir, keys))
+        service.run_forever()
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--models", type=pathlib.Path, default=pathlib.Path("models"),
+                        help="folder of the trained models (default ./models)")
+    add_bus_arguments(parser)
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.INFO)
+    main(bus_config_from_args(args), args.models)

@@ -1,0 +1,114 @@
+"""The planner service: a new scene -> TP-GMR path -> cut-in -> IK + Ruckig -> the robot moves.
+
+    python -m tplfd_services.planner --models models/
+
+Holds the models published on ``learner/model/<task>`` (and those in ``--models`` at start) and the
+robot's last state (``robot/state``). Answers ``planner/plan`` (PlanRequest: task, image id, optional
+start point): asks the vision service to localise the model's frames in the image
+(``vision/localise``), reproduces the path by TP-GMR (eqs. 17-24), cuts it in from the robot's tool
+point (section 3.8), plans the jerk-limited joint trajectory from the robot's joints, publishes
+``planner/path`` (Path) and ``planner/trajectory`` (Trajectory), and sends ``robot/command`` execute.
+A path the UR5 cannot follow is answered on the error key and nothing is sent to the robot.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import logging
+import pathlib
+
+import numpy as np
+
+from tplfd.bus import messages
+from tplfd.bus.service import Answer, Publication, Service
+from tplfd.bus.session import Bus, BusConfig, add_bus_arguments, bus_config_from_args
+from tplfd.errors import InputError
+from tplfd.motion import MotionConfig, UR5Kinematics, plan_trajectory
+from tplfd.pipeline import TaskModel, reproduce_from_poses
+from tplfd_services.convert import located_of, path_message, trajectory_message
+
+log = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass
+class PlannerState:
+    """Models by task, the robot's last state, the motion settings."""
+
+    motion: MotionConfig
+    models: dict[str, TaskModel] = dataclasses.field(default_factory=dict)
+    robot: messages.RobotState | None = None
+    execute: bool = True
+    kinematics: UR5Kinematics | None = None
+
+
+def on_model(message: messages.Model, state: PlannerState) -> None:
+    state.models[message.task] = TaskModel.from_dict(message.model, f"model of {message.task!r}")
+
+
+def on_robot_state(message: messages.RobotState, state: PlannerState) -> None:
+    state.robot = message
+
+
+def on_plan(request: messages.PlanRequest, state: PlannerState, bus: Bus, timeout_s: float) -> Answer:
+    """Plan ``request.task`` for image ``request.image_id`` and, by default, execute it."""
+    model = state.models.get(request.task)
+    if model is None:
+        raise InputError(f"unknown task {request.task!r}: no model received (known: {sorted(state.models) or 'none'});"
+                         " train it first")
+    if state.robot is None:
+        raise InputError("no robot state received on robot/state: is the robot service running?")
+    reply = bus.query(bus.keys.localise(),
+                      messages.LocaliseRequest(image_id=request.image_id, models=model.to_dict()),
+                      messages.LocaliseReply, timeout_s=timeout_s)
+    located = located_of(model, reply.frames)
+    start = state.robot.tool_position if request.start is None else request.start
+    path = reproduce_from_poses(model, located, start=np.asarray(start, float))
+    if state.kinematics is None:
+        state.kinematics = UR5Kinematics(state.motion.tool_offset)
+    trajectory = plan_trajectory(path, state.motion, q_start=np.asarray(state.robot.q, float),
+                                 kinematics=state.kinematics)
+    path_msg, trajectory_msg = path_message(request.task, path), trajectory_message(trajectory)
+    keys = bus.keys
+    publish = [Publication(keys.planner_path(), path_msg), Publication(keys.planner_trajectory(), trajectory_msg)]
+    if state.execute:
+        publish.append(Publication(keys.robot_command(),
+                                   messages.RobotCommand(command="execute", trajectory=trajectory_msg)))
+    return Answer(messages.PlanReply(task=request.task, image_id=request.image_id, path=path_msg,
+                                     trajectory=trajectory_msg, frames=reply.frames), publish=publish)
+
+
+def load_models(models_dir: pathlib.Path) -> dict[str, TaskModel]:
+    models = {}
+    for file in sorted(models_dir.glob("*.model.json")) if models_dir.is_dir() else []:
+        try:
+            model = TaskModel.load(file)
+        except InputError as error:
+            log.warning("skipping %s: %s", file, error)
+            continue
+        models[model.task] = model
+    return models
+
+
+def main(bus_config: BusConfig, models_dir: pathlib.Path, motion: MotionConfig, execute: bool = True,
+         localise_timeout_s: float = 30.0) -> None:
+    """Serve until SIGINT / SIGTERM."""
+    state = PlannerState(motion, load_models(models_dir), execute=execute)
+    with Service("planner", bus_config, state) as service:
+        keys = service.keys
+        service.on_message(keys.learner_models(), messages.Model, on_model)
+        service.on_message(keys.robot_state(), messages.RobotState, on_robot_state)
+        service.on_query(keys.plan(), messages.PlanRequest,
+                         lambda r, s: on_plan(r, s, service.bus, localise_timeout_s))
+        service.run_forever()
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--models", type=pathlib.Path, default=pathlib.Path("models"),
+                        help="folder of trained models loaded at start (default ./models)")
+    parser.add_argument("--no-execute", action="store_true", help="plan only; send nothing to the robot")
+    add_bus_arguments(parser)
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.INFO)
+    main(bus_config_from_args(args), args.models, MotionConfig(), execute=not args.no_execute)

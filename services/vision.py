@@ -1,0 +1,102 @@
+"""The vision service: features of every camera image, localisation of a model's frames.
+
+    python -m tplfd_services.vision --endpoint tcp/127.0.0.1:7447 --detector sift
+
+Subscribes ``camera/image`` (PNG/JPEG bytes with a CameraImage attachment): detects the features
+and hands of the image (section 3.3) and publishes them on ``vision/features`` (ImageFeatures);
+keeps the last images in a cache. Answers ``vision/localise`` (LocaliseRequest: an image id or an
+inline image, and the model's frames) with the frames' poses in that image (section 3.7).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import dataclasses
+import logging
+
+import cv2
+import numpy as np
+
+from tplfd.bus import messages
+from tplfd.bus.service import Answer, Publication, Service
+from tplfd.bus.session import BusConfig, RawSample, add_bus_arguments, bus_config_from_args, image_sample
+from tplfd.errors import InputError
+from tplfd.pipeline import Observation, TaskModel, image_observation, localise
+from tplfd.vision import VisionConfig
+from tplfd.vision.camera import Camera
+from tplfd_services.convert import features_message, frame_poses
+
+log = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass
+class VisionState:
+    """The service's memory: the last ``capacity`` images and what was seen in them."""
+
+    config: VisionConfig
+    capacity: int = 64
+    images: collections.OrderedDict = dataclasses.field(default_factory=collections.OrderedDict)
+
+    def remember(self, image_id: str, image: np.ndarray, camera: Camera | None,
+                 observation: Observation) -> None:
+        self.images[image_id] = (image, camera, observation)
+        while len(self.images) > self.capacity:
+            self.images.popitem(last=False)
+
+
+def decode_image(data: bytes, source: str) -> np.ndarray:
+    """PNG/JPEG bytes -> (H, W, 3) uint8 BGR; InputError naming ``source`` if they do not decode."""
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR) if data else None
+    if image is None:
+        raise InputError(f"{source}: the image bytes do not decode as PNG or JPEG ({len(data)} bytes)")
+    return image
+
+
+def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:
+    """A camera image: features + hands, remembered, published on vision/features."""
+    meta, data = image_sample(sample)
+    image = decode_image(data, f"image {meta.image_id}")
+    camera = Camera.from_dict(meta.camera, f"image {meta.image_id}: camera") if meta.camera else None
+    observation = image_observation(image, state.config, f"image {meta.image_id}")
+    state.remember(meta.image_id, image, camera, observation)
+    return [Publication(keys.vision_features(), features_message(meta.image_id, observation))]
+
+
+def on_localise(request: messages.LocaliseRequest, state: VisionState) -> Answer:
+    """Find the frames of ``request.models`` (a TaskModel dict) in the requested image."""
+    model = TaskModel.from_dict(request.models, "LocaliseRequest.models")
+    if request.image is not None:
+        image = decode_image(request.image, f"image {request.image_id}")
+        observation = image_observation(image, dataclasses.replace(state.config, detector=model.detector),
+                                        f"image {request.image_id}")
+        camera = Camera.from_dict(request.camera, "LocaliseRequest.camera") if request.camera else None
+        state.remember(request.image_id, image, camera, observation)
+    elif request.image_id in state.images:
+        _, camera, observation = state.images[request.image_id]
+    else:
+        raise InputError(f"image {request.image_id!r} is not among the last {state.capacity} images "
+                         "seen on camera/image; send it inline in the request")
+    if request.camera:
+        camera = Camera.from_dict(request.camera, "LocaliseRequest.camera")
+    located = localise(model, observation, camera)
+    return Answer(messages.LocaliseReply(image_id=request.image_id, frames=frame_poses(model, located)))
+
+
+def main(bus_config: BusConfig, vision: VisionConfig) -> None:
+    """Serve until SIGINT / SIGTERM."""
+    state = VisionState(vision)
+    with Service("vision", bus_config, state) as service:
+        keys = service.keys
+        service.on_message(keys.camera_image(), RawSample, lambda s, st: on_image(s, st, keys))
+        service.on_query(keys.localise(), messages.LocaliseRequest, on_localise)
+        service.run_forever()
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--detector", default="sift", help="sift (default), orb or akaze")
+    add_bus_arguments(parser)
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.INFO)
+    main(bus_config_from_args(args), VisionConfig(detector=args.detector))
