@@ -1,0 +1,194 @@
+"""The robot service: its pure handlers on a simulated UR5, then the real process over a real
+router on loopback (execute to the path end, bad commands answered on the error key, stop)."""
+
+import subprocess
+import sys
+import threading
+
+import numpy as np
+import pytest
+
+from tplfd.bus import messages as m
+from tplfd.bus.keys import Keys
+from tplfd.bus.session import Bus, BusConfig, RawSample, open_session, wait_for_services
+from tplfd.errors import InputError, TrajectoryError
+from tplfd.motion import HOME_Q, plan_trajectory
+from tplfd.sim.robot import SimulatedUR5
+from tplfd_services.robot import (RobotServiceState, handle_command, state_message, tick,
+                                  trajectory_from_message, trajectory_message)
+
+
+def straight_path(robot: SimulatedUR5, offset) -> np.ndarray:
+    """A path (2, 5) from the robot's tool point to that point + ``offset`` (3,), gripper open."""
+    start = robot.get_state().tool_position
+    return np.array([[0.0, *start, 0.0], [1.0, *(start + np.asarray(offset)), 0.0]])
+
+
+def execute(robot: SimulatedUR5, offset) -> m.RobotCommand:
+    trajectory = plan_trajectory(straight_path(robot, offset), q_start=robot.get_state().q)
+    return m.RobotCommand(command="execute", trajectory=trajectory_message(trajectory))
+
+
+def too_fast(robot: SimulatedUR5) -> m.RobotCommand:
+    """A trajectory at the control rate that moves joint 1 by 0.1 rad in one cycle (50 rad/s)."""
+    t = np.arange(3) * robot.dt
+    q = np.repeat(robot.get_state().q[None], 3, axis=0)
+    q[1:, 0] += 0.1
+    return m.RobotCommand(command="execute", trajectory=m.Trajectory(
+        t=t, q=q, qd=np.zeros((3, 6)), g=np.zeros(3), duration=float(t[-1])))
+
+
+@pytest.fixture
+def state() -> RobotServiceState:
+    robot = SimulatedUR5()
+    robot.connect()
+    return RobotServiceState(robot, Keys("test"))
+
+
+# -- pure handlers, no bus -------------------------------------------------------------------------
+def test_execute_runs_the_trajectory_to_the_path_end(state):
+    command = m.decode(m.encode(execute(state.robot, [0.05, 0.0, -0.05])), m.RobotCommand)
+    end = straight_path(state.robot, [0.05, 0.0, -0.05])[-1, 1:4]
+    [published] = handle_command(command, state)
+    assert published.key == "tplfd/test/robot/state" and published.message.status == "moving"
+    final = state.robot.wait_until_idle(timeout=5.0)
+    assert np.linalg.norm(final.tool_position - end) < 1e-3
+    assert state_message(final).status == "idle"
+
+
+def test_state_message_quaternion_is_the_tool_rotation(state):
+    message = state_message(state.robot.get_state())
+    x, y, z, w = message.tool_quaternion
+    # the tool points down at home: its z axis is the base's -z, i.e. a half turn about a
+    # horizontal axis, so w = 0 and z = 0
+    assert abs(w) < 1e-9 and abs(z) < 1e-9 and np.isclose(x * x + y * y, 1.0)
+    assert message.q == pytest.approx(list(HOME_Q))
+
+
+def test_a_trajectory_breaking_the_velocity_limit_is_rejected(state):
+    with pytest.raises(TrajectoryError, match="above its limit"):
+        handle_command(too_fast(state.robot), state)
+    assert state.robot.get_state().mode == "idle"
+
+
+def test_a_gripper_outside_0_1_is_rejected(state):
+    with pytest.raises(InputError, match=r"gripper must lie in \[0, 1\].*1.5"):
+        handle_command(m.RobotCommand(command="set_gripper", gripper=1.5), state)
+
+
+def test_stop_comes_to_rest_and_reports_stopped(state):
+    handle_command(execute(state.robot, [0.2, 0.1, -0.1]), state)
+    for _ in range(200):
+        state.robot.step()
+    [published] = handle_command(m.RobotCommand(command="stop"), state)
+    assert published.message.status == "moving"  # still decelerating
+    final = state.robot.wait_until_idle(timeout=5.0)
+    assert state_message(final, state.stopped).status == "stopped"
+    assert np.all(final.qd == 0.0)
+
+
+def test_wire_round_trip_keeps_the_samples(state):
+    planned = plan_trajectory(straight_path(state.robot, [0.0, 0.05, 0.0]), q_start=HOME_Q)
+    back = trajectory_from_message(m.decode(m.encode(trajectory_message(planned)), m.Trajectory),
+                                   state.robot)
+    np.testing.assert_allclose(back.q, planned.q)
+    np.testing.assert_allclose(back.tool, planned.tool, atol=1e-9)
+    np.testing.assert_allclose(back.g, planned.g)
+
+
+def test_tick_steps_the_simulator_up_to_the_clock(state):
+    state.started -= 0.1           # the clock says 0.1 s have passed
+    [published] = tick(state)
+    assert published.message.t == pytest.approx(0.1, abs=2 * state.robot.dt)
+
+
+# -- the service process over a real router --------------------------------------------------------
+class Collector:
+    """The decoded messages of one key, in arrival order; ``wait_for(predicate)``."""
+
+    def __init__(self, bus: Bus, key: str):
+        self.items: list = []
+        self._cond = threading.Condition()
+        self._subscriber = bus.subscribe(key, self._add)
+
+    def _add(self, sample: RawSample) -> None:
+        with self._cond:
+            self.items.append(m.decode(sample.payload))
+            self._cond.notify_all()
+
+    def wait_for(self, predicate, timeout_s: float = 10.0):
+        """The first item for which ``predicate`` holds (waiting for it); fails after the timeout."""
+        def first():
+            return next((item for item in self.items if predicate(item)), None)
+        with self._cond:
+            assert self._cond.wait_for(lambda: first() is not None, timeout_s), self.items[-3:]
+            return first()
+
+
+@pytest.fixture
+def bus(loopback_endpoint):
+    """A client of a fresh router with the robot service running as its own process."""
+    with open_session(BusConfig(endpoint=loopback_endpoint, mode="router")):
+        config = BusConfig(endpoint=loopback_endpoint, cell="test")
+        process = subprocess.Popen([sys.executable, "-m", "tplfd_services.robot", "--endpoint",
+                                    loopback_endpoint, "--cell", "test", "--state-rate", "100"])
+        try:
+            with Bus(config) as bus:
+                wait_for_services(bus, ["robot"], timeout_s=20.0)
+                yield bus
+        finally:
+            process.terminate()
+            assert process.wait(timeout=10) == 0  # SIGTERM stops it cleanly
+
+
+def robot_at_home(states: Collector) -> SimulatedUR5:
+    """The planner's model of the robot, after checking that the streamed state is at home."""
+    robot = SimulatedUR5()
+    np.testing.assert_allclose(states.wait_for(lambda s: True).q, robot.get_state().q, atol=1e-9)
+    return robot
+
+
+def test_service_executes_a_trajectory_to_the_path_end(bus):
+    states = Collector(bus, bus.keys.robot_state())
+    robot = robot_at_home(states)
+    offset = [0.05, -0.03, -0.05]
+    end = straight_path(robot, offset)[-1, 1:4]
+    bus.publish(bus.keys.robot_command(), execute(robot, offset))
+    moving = states.wait_for(lambda s: s.status == "moving")
+    done = states.wait_for(lambda s: s.t > moving.t and s.status == "idle")
+    assert np.linalg.norm(np.asarray(done.tool_position) - end) < 1e-3
+
+
+def test_bad_commands_are_answered_on_the_error_key_and_the_service_goes_on(bus):
+    errors = Collector(bus, bus.keys.error("robot"))
+    states = Collector(bus, bus.keys.robot_state())
+    robot = robot_at_home(states)
+
+    bus.publish_bytes(bus.keys.robot_command(), b'{"schema": "tplfd.RobotCommand/1", "command": ',
+                      "application/json")
+    assert "malformed JSON" in errors.wait_for(lambda e: True).reason
+    bus.publish(bus.keys.robot_command(), too_fast(robot))
+    rejected = errors.wait_for(lambda e: "above its limit" in e.reason)
+    assert rejected.service == "robot" and rejected.key == bus.keys.robot_command()
+
+    bus.publish(bus.keys.robot_command(), m.RobotCommand(command="set_gripper", gripper=1.0))
+    assert states.wait_for(lambda s: s.gripper == 1.0).status == "idle"
+
+
+def test_stop_mid_motion_decelerates_within_the_limits(bus):
+    states = Collector(bus, bus.keys.robot_state())
+    robot = robot_at_home(states)
+    offset = [0.2, 0.15, -0.1]
+    end = straight_path(robot, offset)[-1, 1:4]
+    bus.publish(bus.keys.robot_command(), execute(robot, offset))
+    moving = states.wait_for(lambda s: s.status == "moving")
+    states.wait_for(lambda s: s.t > moving.t + 0.3)
+    bus.publish(bus.keys.robot_command(), m.RobotCommand(command="stop"))
+    stopped = states.wait_for(lambda s: s.status == "stopped")
+    assert np.all(np.asarray(stopped.qd) == 0.0)
+    assert np.linalg.norm(np.asarray(stopped.tool_position) - end) > 0.01  # it did stop short
+
+    stream = {s.t: s.qd for s in states.items if moving.t <= s.t <= stopped.t}  # one per instant
+    t, qd = np.array(list(stream)), np.array(list(stream.values()))
+    mean_acceleration = np.abs(np.diff(qd, axis=0)) / np.diff(t)[:, None]
+    assert mean_acceleration.max() <= robot.limits["acceleration"].max() * (1 + 1e-6)
