@@ -1,0 +1,401 @@
+"""The supervisor of a deployment: router (unless one answers), every service as its own process.
+
+    from tplfd.launch import Launcher, load_cell_config
+    cell = load_cell_config("deploy/cell.toml")
+    with Launcher(cell, services=["robot", "recorder"]) as launcher:
+        print(launcher.wait_until_up(timeout_s=20.0))     # ['recorder', 'robot']
+        ...                                               # stopped on exit
+
+``deploy/cell.toml`` is the whole dataflow of a deployment (:func:`load_cell_config`): the bus, the
+supervisor's limits, and per service its module, what it publishes and subscribes (documentation)
+and its command-line options. Each service runs as ``sys.executable -m MODULE --endpoint E --cell C
+[--zenoh-config F] OPTIONS`` in its own process group, its output (stdout and stderr) prefixed with
+``[name]``. A service that exits while the launcher runs is reported (a line on the output and a
+:class:`~tplfd.bus.messages.Error` on ``tplfd/<cell>/launch/error``) and restarted after a backoff
+that doubles with each recent restart, at most ``max_restarts_per_minute`` times in any 60 s;
+after that it is reported as failed and left down. Stopping sends SIGTERM to every child, waits
+``stop_timeout_s`` and sends SIGKILL to what is left; the router it started goes last.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import logging
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import threading
+import time
+import tomllib
+from typing import Any, Iterable, TextIO
+
+import zenoh
+
+from tplfd.bus import messages
+from tplfd.bus.keys import check_segment
+from tplfd.bus.session import Bus, BusConfig, router_answers
+from tplfd.errors import BusError, InputError
+
+log = logging.getLogger(__name__)
+ROUTER = "router"
+LAUNCH = "launch"
+POLL_S = 0.05
+RESTART_WINDOW_S = 60.0
+MAX_BACKOFF_S = 5.0
+
+
+@dataclasses.dataclass(frozen=True)
+class SupervisorConfig:
+    """How the launcher supervises.
+
+    restart_backoff_s : wait before the first restart; doubled for each restart in the last minute
+        (at most 5 s)
+    max_restarts_per_minute : restarts of one service allowed in any 60 s before it is left down
+    stop_timeout_s : how long SIGTERM may take before SIGKILL
+    startup_timeout_s : how long the router it starts may take to answer
+    """
+
+    restart_backoff_s: float = 0.5
+    max_restarts_per_minute: int = 5
+    stop_timeout_s: float = 5.0
+    startup_timeout_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name in ("restart_backoff_s", "stop_timeout_s", "startup_timeout_s"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or isinstance(value, bool) or not value >= 0:
+                raise InputError(f"supervisor.{name} must be a number >= 0, got {value!r}")
+        restarts = self.max_restarts_per_minute
+        if not isinstance(restarts, int) or isinstance(restarts, bool) or restarts < 0:
+            raise InputError(f"supervisor.max_restarts_per_minute must be an integer >= 0, got {restarts!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class ServiceSpec:
+    """One service of the cell.
+
+    module : what ``python -m`` runs, e.g. "tplfd_services.robot"
+    options : command-line options, ``{"state-rate": 100}`` -> ``--state-rate 100``; ``true`` is a
+        bare flag, ``false`` leaves it out, a list repeats the option
+    publishes, subscribes : key suffixes under ``tplfd/<cell>/`` (documentation only)
+    """
+
+    name: str
+    module: str
+    options: dict[str, Any] = dataclasses.field(default_factory=dict)
+    publishes: tuple[str, ...] = ()
+    subscribes: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        check_segment(self.name, "service name")
+        if not isinstance(self.module, str) or not all(p.isidentifier() for p in self.module.split(".")):
+            raise InputError(f"service {self.name}: module {self.module!r} is not a dotted module name")
+
+    def arguments(self) -> list[str]:
+        """The options as command-line arguments."""
+        arguments: list[str] = []
+        for option, value in self.options.items():
+            for item in value if isinstance(value, list) else [value]:
+                if item is True:
+                    arguments.append(f"--{option}")
+                elif item is not False:
+                    arguments += [f"--{option}", str(item)]
+        return arguments
+
+    def command(self, bus: BusConfig) -> list[str]:
+        """The full command line of the service on ``bus``."""
+        command = [sys.executable, "-m", self.module, "--endpoint", bus.endpoint, "--cell", bus.cell]
+        if bus.mode != "client":
+            command += ["--mode", bus.mode]
+        if bus.zenoh_config:
+            command += ["--zenoh-config", bus.zenoh_config]
+        return command + self.arguments()
+
+
+@dataclasses.dataclass(frozen=True)
+class CellConfig:
+    """A deployment: the bus, the supervisor, the services in start order."""
+
+    bus: BusConfig = dataclasses.field(default_factory=BusConfig)
+    services: tuple[ServiceSpec, ...] = ()
+    supervisor: SupervisorConfig = dataclasses.field(default_factory=SupervisorConfig)
+
+    def __post_init__(self) -> None:
+        names = [spec.name for spec in self.services]
+        repeated = sorted({name for name in names if names.count(name) > 1})
+        if repeated:
+            raise InputError(f"services {repeated} are listed more than once")
+
+    def service(self, name: str) -> ServiceSpec:
+        for spec in self.services:
+            if spec.name == name:
+                return spec
+        raise InputError(f"service {name!r} is not in the cell; it has {[s.name for s in self.services]}")
+
+
+def _table(section: Any, where: str, known: set[str]) -> dict[str, Any]:
+    if not isinstance(section, dict):
+        raise InputError(f"{where} must be a table, got {section!r}")
+    unknown = sorted(set(section) - known)
+    if unknown:
+        raise InputError(f"{where}: unknown key(s) {unknown}; known: {sorted(known)}")
+    return section
+
+
+def _service_spec(name: str, section: Any) -> ServiceSpec:
+    section = _table(section, f"[services.{name}]", {"module", "options", "publishes", "subscribes"})
+    if "module" not in section:
+        raise InputError(f"[services.{name}] has no module (e.g. module = \"tplfd_services.{name}\")")
+    return ServiceSpec(name=name, module=section["module"],
+                       options=_table(section.get("options", {}), f"[services.{name}.options]",
+                                      set(section.get("options", {}))),
+                       publishes=tuple(section.get("publishes", ())),
+                       subscribes=tuple(section.get("subscribes", ())))
+
+
+def load_cell_config(path) -> CellConfig:
+    """Read a cell file (TOML: ``[bus]``, ``[supervisor]``, ``[services.NAME]``).
+
+    Raises InputError naming the file and the problem (unreadable, not TOML, unknown keys,
+    invalid values).
+    """
+    path = pathlib.Path(path)
+    try:
+        document = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as error:
+        raise InputError(f"cell file {path}: cannot read: {error.strerror}") from None
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(f"cell file {path}: not valid TOML: {error}") from None
+    try:
+        _table(document, "the file", {"bus", "supervisor", "services"})
+        bus_fields = {"endpoint", "mode", "cell", "zenoh_config", "connect_timeout_s"}
+        bus = BusConfig(**_table(document.get("bus", {}), "[bus]", bus_fields))
+        supervisor_fields = {f.name for f in dataclasses.fields(SupervisorConfig)}
+        supervisor = SupervisorConfig(**_table(document.get("supervisor", {}), "[supervisor]",
+                                               supervisor_fields))
+        sections = _table(document.get("services", {}), "[services]", set(document.get("services", {})))
+        services = tuple(_service_spec(name, section) for name, section in sections.items())
+        return CellConfig(bus, services, supervisor)
+    except (InputError, TypeError) as error:
+        raise InputError(f"cell file {path}: {error}") from None
+
+
+class _Child:
+    """One supervised process: its command, the running Popen, its restart history."""
+
+    def __init__(self, name: str, command: list[str]) -> None:
+        self.name = name
+        self.command = command
+        self.process: subprocess.Popen | None = None
+        self.pump: threading.Thread | None = None
+        self.restarts: list[float] = []   # time.monotonic() of each restart
+        self.restart_at: float | None = None
+        self.failed = False
+
+
+class Launcher:
+    """Starts and supervises the router (unless one answers) and the chosen services.
+
+    config : the cell
+    services : names of the services to run, in the cell's order (default: all of them)
+    output : where the children's prefixed output and the launcher's reports go
+    """
+
+    def __init__(self, config: CellConfig, services: Iterable[str] | None = None,
+                 output: TextIO | None = None) -> None:
+        chosen = set(services) if services is not None else None
+        for name in sorted(chosen or ()):
+            config.service(name)  # InputError for a name the cell lacks
+        self.config = config
+        self.specs = [s for s in config.services if chosen is None or s.name in chosen]
+        for spec in self.specs:
+            if importlib.util.find_spec(spec.module.split(".")[0]) is None or \
+                    importlib.util.find_spec(spec.module) is None:
+                raise InputError(f"service {spec.name}: module {spec.module} is not installed")
+        self.output = output or sys.stderr
+        self.started_router = False
+        self._children: dict[str, _Child] = {}
+        self._up: set[str] = set()
+        self._up_changed = threading.Condition()
+        self._write_lock = threading.Lock()
+        self._stopping = threading.Event()
+        self._bus: Bus | None = None
+        self._liveliness = None
+        self._monitor: threading.Thread | None = None
+
+    # -- public ---------------------------------------------------------------------------------
+    def start(self) -> "Launcher":
+        """Start the router if none answers, then every service; returns self."""
+        bus = self.config.bus
+        if not router_answers(bus.endpoint):
+            self._spawn(_Child(ROUTER, [sys.executable, "-m", "tplfd.cli", "router", "--listen",
+                                        bus.endpoint]))
+            self.started_router = True
+            self._wait_for_router()
+        self._bus = Bus(bus)
+        self._liveliness = self._bus.session.liveliness().declare_subscriber(
+            bus.keys.alive_all(), self._on_token, history=True)
+        for spec in self.specs:
+            self._spawn(_Child(spec.name, spec.command(bus)))
+        self._monitor = threading.Thread(target=self._supervise, name="launch-monitor", daemon=True)
+        self._monitor.start()
+        return self
+
+    def up(self) -> list[str]:
+        """The launched services whose liveliness tokens are up, sorted."""
+        with self._up_changed:
+            return sorted(self._up & {spec.name for spec in self.specs})
+
+    def wait_until_up(self, timeout_s: float = 20.0, services: Iterable[str] | None = None) -> list[str]:
+        """Wait until ``services`` (default: all launched) are up or ``timeout_s`` passed; returns
+        which launched services are up."""
+        wanted = set(services) if services is not None else {spec.name for spec in self.specs}
+        with self._up_changed:
+            self._up_changed.wait_for(lambda: wanted <= self._up, timeout_s)
+        return self.up()
+
+    def pid(self, name: str) -> int | None:
+        """The process id of the running ``name`` (a service or "router"), None if it is down."""
+        child = self._children.get(name)
+        process = child.process if child else None
+        return process.pid if process is not None and process.poll() is None else None
+
+    def restarts(self, name: str) -> int:
+        """How many times ``name`` was restarted."""
+        return len(self._children[name].restarts)
+
+    def failed(self) -> list[str]:
+        """Services given up on after too many restarts, sorted."""
+        return sorted(name for name, child in self._children.items() if child.failed)
+
+    def stop(self) -> None:
+        """SIGTERM every child (services first, the router last), SIGKILL after the timeout."""
+        self._stopping.set()
+        if self._monitor is not None:
+            self._monitor.join()
+        if self._liveliness is not None:
+            self._liveliness.undeclare()
+            self._liveliness = None
+        services = [c for name, c in self._children.items() if name != ROUTER]
+        self._terminate(services)
+        if self._bus is not None:
+            self._bus.close()
+            self._bus = None
+        self._terminate([c for name, c in self._children.items() if name == ROUTER])
+
+    def __enter__(self) -> "Launcher":
+        try:
+            return self.start()
+        except BaseException:
+            self.stop()
+            raise
+
+    def __exit__(self, *_exc) -> None:
+        self.stop()
+
+    # -- internals ------------------------------------------------------------------------------
+    def report(self, line: str) -> None:
+        """A line of the launcher's own on the output."""
+        self._write(f"[{LAUNCH}] {line}\n")
+
+    def _write(self, text: str) -> None:
+        with self._write_lock:
+            self.output.write(text)
+            self.output.flush()
+
+    def _spawn(self, child: _Child) -> None:
+        environment = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        child.process = subprocess.Popen(child.command, stdout=subprocess.PIPE,
+                                         stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                         env=environment, start_new_session=True)
+        child.pump = threading.Thread(target=self._pump, args=(child.name, child.process),
+                                      name=f"launch-{child.name}-output", daemon=True)
+        child.pump.start()
+        self._children[child.name] = child
+
+    def _pump(self, name: str, process: subprocess.Popen) -> None:
+        for line in process.stdout:
+            self._write(f"[{name}] {line.decode('utf-8', errors='replace').rstrip()}\n")
+        process.stdout.close()
+
+    def _wait_for_router(self) -> None:
+        deadline = time.monotonic() + self.config.supervisor.startup_timeout_s
+        router = self._children[ROUTER].process
+        while not router_answers(self.config.bus.endpoint, timeout_s=0.2):
+            if router.poll() is not None:
+                raise BusError(f"the router on {self.config.bus.endpoint} exited with code "
+                               f"{router.returncode} at start (see its [router] output)")
+            if time.monotonic() > deadline:
+                raise BusError(f"the router on {self.config.bus.endpoint} does not answer after "
+                               f"{self.config.supervisor.startup_timeout_s} s")
+            time.sleep(POLL_S)
+
+    def _on_token(self, sample) -> None:
+        name = self.config.bus.keys.service_of_alive(str(sample.key_expr))
+        with self._up_changed:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self._up.add(name)
+            else:
+                self._up.discard(name)
+            self._up_changed.notify_all()
+
+    def _supervise(self) -> None:
+        while not self._stopping.wait(POLL_S):
+            now = time.monotonic()
+            for child in list(self._children.values()):
+                if child.failed:
+                    continue
+                if child.restart_at is not None:
+                    if now >= child.restart_at:
+                        child.restart_at = None
+                        child.restarts.append(now)
+                        self._spawn(child)
+                elif child.process.poll() is not None:
+                    self._on_exit(child, now)
+
+    def _on_exit(self, child: _Child, now: float) -> None:
+        """Report the exit of ``child`` and schedule its restart, or give up on it."""
+        code = child.process.returncode
+        how = f"was killed by {signal.Signals(-code).name}" if code < 0 else f"exited with code {code}"
+        recent = [t for t in child.restarts if now - t < RESTART_WINDOW_S]
+        limit = self.config.supervisor.max_restarts_per_minute
+        if len(recent) >= limit:
+            child.failed = True
+            reason = (f"{child.name} {how}; it was restarted {len(recent)} times in the last "
+                      f"minute (limit {limit}): left down")
+        else:
+            backoff = min(MAX_BACKOFF_S, self.config.supervisor.restart_backoff_s * 2 ** len(recent))
+            child.restart_at = now + backoff
+            reason = f"{child.name} {how}; restarting in {backoff:.2f} s ({len(recent) + 1} of {limit} per minute)"
+        self.report(reason)
+        self._publish_error(child, reason)
+
+    def _publish_error(self, child: _Child, reason: str) -> None:
+        if self._bus is None:
+            return
+        error = messages.Error(service=LAUNCH, key=child.name, reason=reason,
+                               input_summary=" ".join(child.command[1:]), stamp=time.time())
+        try:
+            self._bus.publish(self.config.bus.keys.error(LAUNCH), error)
+        except Exception:  # the router is gone too: the output line is all there is
+            log.exception("could not publish the crash of %s", child.name)
+
+    def _terminate(self, children: list[_Child]) -> None:
+        running = [c for c in children if c.process is not None and c.process.poll() is None]
+        for child in running:
+            child.process.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + self.config.supervisor.stop_timeout_s
+        for child in running:
+            try:
+                child.process.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                self.report(f"{child.name} did not stop within {self.config.supervisor.stop_timeout_s} s "
+                            f"of SIGTERM: SIGKILL")
+                child.process.kill()
+                child.process.wait()
+        for child in children:
+            if child.pump is not None:
+                child.pump.join(timeout=2.0)

@@ -1,0 +1,127 @@
+"""The launcher: the cell file, then real processes on a loopback router (restart of a killed
+service with its liveliness token back and the crash reported, giving up on a crash loop, a
+clean stop of everything it started)."""
+
+import dataclasses
+import io
+import os
+import pathlib
+import signal
+import threading
+import time
+
+import pytest
+from mcap.reader import make_reader
+
+from tplfd.bus import messages as m
+from tplfd.bus.session import Bus, BusConfig, open_session, router_answers
+from tplfd.errors import InputError
+from tplfd.launch import CellConfig, Launcher, ServiceSpec, SupervisorConfig, load_cell_config
+
+CELL_FILE = pathlib.Path(__file__).resolve().parents[2] / "deploy" / "cell.toml"
+
+
+def test_the_deployment_file_lists_every_service():
+    cell = load_cell_config(CELL_FILE)
+    assert [s.name for s in cell.services] == ["recorder", "robot", "vision", "learner", "planner"]
+    assert all(s.module == f"tplfd_services.{s.name}" for s in cell.services)
+    assert cell.bus.endpoint == "tcp/127.0.0.1:7447" and cell.bus.cell == "cell1"
+    assert cell.service("robot").subscribes == ("robot/command",)
+
+
+def test_options_become_command_line_arguments():
+    spec = ServiceSpec("recorder", "tplfd_services.recorder",
+                       options={"out": "a.mcap", "rotate-mb": 2, "no-foxglove": True, "x": False,
+                                "keys": ["k1", "k2"]})
+    assert spec.arguments() == ["--out", "a.mcap", "--rotate-mb", "2", "--no-foxglove",
+                                "--keys", "k1", "--keys", "k2"]
+    command = spec.command(BusConfig(endpoint="tcp/127.0.0.1:9", cell="c2"))
+    assert command[1:7] == ["-m", "tplfd_services.recorder", "--endpoint", "tcp/127.0.0.1:9",
+                            "--cell", "c2"]
+
+
+@pytest.mark.parametrize("text, problem", [
+    ("[bus]\nendpiont = 'tcp/127.0.0.1:7447'\n", r"\[bus\]: unknown key\(s\) \['endpiont'\]"),
+    ("[services.robot]\noptions = {}\n", r"\[services.robot\] has no module"),
+    ("[services.robot]\nmodule = 'tplfd services'\n", "not a dotted module name"),
+    ("[supervisor]\nmax_restarts_per_minute = -1\n", "max_restarts_per_minute must be an integer >= 0"),
+    ("[bus\n", "not valid TOML"),
+])
+def test_a_bad_cell_file_names_the_file_and_the_problem(tmp_path, text, problem):
+    path = tmp_path / "cell.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=problem) as raised:
+        load_cell_config(path)
+    assert str(path) in str(raised.value)
+
+
+def test_unknown_or_missing_services_are_refused_before_anything_starts():
+    cell = CellConfig(services=(ServiceSpec("ghost", "tplfd_services.no_such_service"),))
+    with pytest.raises(InputError, match="tplfd_services.no_such_service is not installed"):
+        Launcher(cell)
+    with pytest.raises(InputError, match="'robot' is not in the cell"):
+        Launcher(cell, services=["robot"])
+
+
+class Output(io.StringIO):
+    """The launcher's output, readable while it runs."""
+
+    def wait_for(self, text: str, timeout_s: float = 10.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        while text not in self.getvalue():
+            assert time.monotonic() < deadline, self.getvalue()[-2000:]
+            time.sleep(0.05)
+
+
+def test_a_killed_service_is_restarted_and_reported_and_stop_ends_everything(loopback_endpoint, tmp_path):
+    recording = tmp_path / "cell.mcap"
+    cell = dataclasses.replace(load_cell_config(CELL_FILE),
+                               bus=BusConfig(endpoint=loopback_endpoint, cell="test"))
+    recorder = dataclasses.replace(cell.service("recorder"), options={"out": str(recording)})
+    cell = dataclasses.replace(cell, services=(recorder, cell.service("robot")))
+    output = Output()
+    errors: list[m.Error] = []
+    arrived = threading.Event()
+
+    with Launcher(cell, output=output) as launcher:
+        assert launcher.started_router  # nothing answered on the fresh endpoint
+        assert launcher.wait_until_up(timeout_s=30.0) == ["recorder", "robot"]
+        with Bus(cell.bus) as bus:
+            bus.subscribe(bus.keys.error("launch"),
+                          lambda sample: (errors.append(m.decode(sample.payload)), arrived.set()))
+            first = launcher.pid("robot")
+            os.kill(first, signal.SIGKILL)
+            assert arrived.wait(10.0)
+            assert launcher.wait_until_up(timeout_s=30.0) == ["recorder", "robot"]
+            assert launcher.pid("robot") not in (None, first)
+            assert launcher.restarts("robot") == 1
+        assert errors[0].service == "launch" and errors[0].key == "robot"
+        assert "killed by SIGKILL" in errors[0].reason
+        output.wait_for("[robot] INFO")
+        pids = [launcher.pid(name) for name in ("router", "recorder", "robot")]
+
+    assert "[launch] robot was killed by SIGKILL; restarting" in output.getvalue()
+    assert "[router] tplfd router" in output.getvalue()
+    assert "did not stop within" not in output.getvalue()  # SIGTERM was enough for everyone
+    assert [launcher.pid(name) for name in ("router", "recorder", "robot")] == [None] * 3
+    assert all(pid is not None for pid in pids)
+    assert not router_answers(loopback_endpoint)
+    # the recorder was stopped cleanly: its file is complete and holds the robot's state
+    with open(recording, "rb") as stream:
+        topics = {channel.topic for channel in make_reader(stream).get_summary().channels.values()}
+    assert "tplfd/test/robot/state" in topics and "tplfd/test/launch/error" in topics
+
+
+def test_a_crash_loop_is_given_up_after_the_restart_limit(loopback_endpoint):
+    # json.tool rejects the bus options at once (exit 2): a child that crashes on every start
+    crasher = ServiceSpec("crasher", "json.tool")
+    cell = CellConfig(bus=BusConfig(endpoint=loopback_endpoint, cell="test"), services=(crasher,),
+                      supervisor=SupervisorConfig(restart_backoff_s=0.01, max_restarts_per_minute=2))
+    output = Output()
+    with open_session(BusConfig(endpoint=loopback_endpoint, mode="router")):
+        with Launcher(cell, output=output) as launcher:
+            assert not launcher.started_router  # the router that answers is used
+            output.wait_for("left down", timeout_s=20.0)
+            assert launcher.failed() == ["crasher"] and launcher.restarts("crasher") == 2
+            assert launcher.up() == []
+    assert output.getvalue().count("crasher exited with code 2") == 3
