@@ -252,11 +252,17 @@ class Bus:
               timeout_s: float = 30.0) -> M:
         """Send ``request`` to the queryable on ``key`` and return its reply.
 
-        Raises BusError if nothing answers within ``timeout_s`` or the service answers with an
-        error (its reason is in the message); InputError if the reply does not decode.
+        Waits (within ``timeout_s``) for a queryable on ``key`` to be known, so a service that has
+        just started is not missed. Raises BusError if nothing answers within ``timeout_s`` or the
+        service answers with an error (its reason is in the message); InputError if the reply does
+        not decode.
         """
-        replies = self.session.get(key, payload=messages.encode(request),
-                                   encoding=messages.encoding_of(request), timeout=timeout_s)
+        deadline = time.monotonic() + timeout_s
+        with self.session.declare_querier(key, timeout=timeout_s) as querier:
+            while not querier.matching_status.matching and time.monotonic() < deadline:
+                time.sleep(0.005)
+            replies = list(querier.get(payload=messages.encode(request),
+                                       encoding=messages.encoding_of(request)))
         for reply in replies:
             if reply.ok is not None:
                 return messages.decode(reply.ok.payload.to_bytes(), reply_type)
