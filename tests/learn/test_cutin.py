@@ -142,6 +142,9 @@ def test_configs_have_the_papers_defaults_and_validate():
     assert GMMConfig().n_components == "auto"
     for make, match in ((lambda: GroupingConfig(eps=0), "eps"), (lambda: RelevanceConfig(n_relevant=0), "n_relevant"),
                         (lambda: GMMConfig(reg=-1), "reg"), (lambda: CutInConfig(min_speed=0), "min_speed"),
-                        (lambda: RelevanceConfig(iter_tot=0), "iter_tot")):
+                        (lambda: RelevanceConfig(iter_tot=0), "iter_tot"),
+                        (lambda: GMMConfig(auto_range=(8, 4)), "auto_range"),
+                        (lambda: GMMConfig(auto_range=(4.0, 40)), "auto_range"),
+                        (lambda: GMMConfig(auto_range=40), "auto_range")):
         with pytest.raises(InputError, match=match):
             make()

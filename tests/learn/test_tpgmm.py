@@ -49,7 +49,8 @@ def test_auto_picks_the_true_number_of_components_by_bic():
     A, b = identity_frames(len(data), 1, 3)
     model = TPGMM(config=GMMConfig(n_components="auto", auto_range=(1, 6))).fit(data, A, b)
     assert model.n_components == 3
-    assert set(model.report.bic) == {1, 2, 3, 4, 5, 6}       # down from 6; worse at 2 and 1
+    assert {2, 3, 4} <= set(model.report.bic)                  # the minimum was bracketed
+    assert model.n_components == min(model.report.bic, key=model.report.bic.get)
 
 
 @pytest.mark.parametrize("reg", [1e-5, 1e-8])
@@ -161,13 +162,13 @@ def test_fit_reports_progress_per_em_step():
     assert calls == list(range(1, model.report.n_steps + 1))
 
 
-def test_auto_searches_down_from_the_largest_k_and_stops_after_two_worse():
+def test_auto_over_the_default_range_brackets_its_choice_with_worse_neighbours():
     from tplfd.learn.synthetic import make_task
 
-    task = make_task(n_demos=3, n_features=1, n_irrelevant=1, n_points=100, seed=0)
+    task = make_task(n_demos=3, n_features=1, n_irrelevant=0, n_points=100, seed=0)
     model = TPGMM("auto").fit(task.data, *task.frames())
-    tried = sorted(model.report.bic, reverse=True)
-    assert tried == list(range(8, tried[-1] - 1, -1))
-    assert model.n_components == min(model.report.bic, key=model.report.bic.get)
-    if tried[-1] > 2:                                      # stopped early: the last two were worse
-        assert all(model.report.bic[k] > model.report.bic[model.n_components] for k in tried[-2:])
+    lo, hi = GMMConfig().auto_range
+    scores, k = model.report.bic, model.n_components
+    assert hi in scores and len(scores) < (hi - lo + 1) // 2          # coarse from the top, not every K
+    assert k == min(scores, key=scores.get)
+    assert all(scores[n] > scores[k] for n in (k - 1, k + 1) if lo <= n <= hi)

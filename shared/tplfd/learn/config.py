@@ -29,7 +29,9 @@ class GMMConfig:
     tol : float
         Stop once the average log-likelihood grows by less than this (PbDlib: 1e-5).
     auto_range : (int, int)
-        Smallest and largest K tried by ``n_components="auto"``.
+        Smallest and largest K tried by ``n_components="auto"``. (4, 40): the sim's pick-and-place
+        paths of ~10 segments with dwells need K ~ 30-40 (at K <= 8 the grasp corner is cut by
+        ~7 mm); PbDlib's examples use K of 3 to 8.
     """
 
     n_components: int | str = "auto"
@@ -37,7 +39,7 @@ class GMMConfig:
     min_steps: int = 5
     max_steps: int = 100
     tol: float = 1e-5
-    auto_range: tuple[int, int] = (2, 8)
+    auto_range: tuple[int, int] = (4, 40)
 
     def __post_init__(self) -> None:
         k = self.n_components
@@ -47,8 +49,11 @@ class GMMConfig:
         _require(0 <= self.min_steps < self.max_steps,
                  f"need 0 <= min_steps < max_steps, got {self.min_steps!r}, {self.max_steps!r}")
         _require(self.tol >= 0, f"tol must be >= 0, got {self.tol!r}")
-        lo, hi = self.auto_range
-        _require(1 <= lo <= hi, f"auto_range must be (lo, hi) with 1 <= lo <= hi, got {self.auto_range!r}")
+        bounds = self.auto_range
+        _require(isinstance(bounds, (tuple, list)) and len(bounds) == 2
+                 and all(isinstance(k, int) and not isinstance(k, bool) for k in bounds)
+                 and 1 <= bounds[0] <= bounds[1],
+                 f"auto_range must be two ints (lo, hi) with 1 <= lo <= hi, got {self.auto_range!r}")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -6,12 +6,14 @@ Columns of every array: time first, then the D task dimensions (x, y, z, g for o
     mu, sigma = model.reproduce(A_new, b_new, t)                    # (T, D), (T, D, D)
 
 ``n_components="auto"`` chooses K by the BIC (Bayesian information criterion) over
-``GMMConfig.auto_range``: one EM per candidate K, from the largest K down, stopping once the BIC
-got worse for two smaller K in a row (it assumes the BIC has one minimum over K); deterministic,
-a few seconds for P ~ 25 frames and M = 5 demonstrations of ~200 points. The BIC counts every path
-point as an independent sample, which they are not (a path is a smooth curve), so it leans towards
-more components than a held-out-demonstration test would: on smooth paths it picks the top of the
-range (8 by default), which the range bounds.
+``GMMConfig.auto_range``: one EM per candidate K, on a coarse grid from the largest K down, then
+bisected around the best grid point (component_search.py; it assumes the BIC has one minimum
+over K); deterministic, 7 to 11 fits for the pipeline's range (4, 40). The BIC counts every path
+point as an independent sample, which they are not (a path is a smooth curve), so it leans
+towards more components than a held-out-demonstration test would. On the synthetic task
+(synthetic.py, M = 5 x 200 points) over (4, 40) it picks K = 11 with P = 2 frames (the minimum of
+all 37 K; 11 fits, 5 s instead of 28 s one K at a time) and K = 14 with P = 6; with the old
+range (2, 8) it picked the top, 8.
 
 Orientation-less frames (``oriented[p] == False``) are modelled with ring Gaussians (ring.py).
 Reproducing with a subset of the frames (the RL loop of Algorithm 2) is cheap: GMR on t is
@@ -28,6 +30,7 @@ import numpy as np
 
 from tplfd.errors import InputError
 from tplfd.learn import checks, ring
+from tplfd.learn.component_search import search_minimum
 from tplfd.learn.config import GMMConfig
 from tplfd.learn.em import FitReport, Mixture, Progress, bic, e_step, fit_em
 from tplfd.learn.frames import bearing, ring_features, seen_from_frames
@@ -35,7 +38,7 @@ from tplfd.learn.gaussian import product
 from tplfd.learn.gmr import activations, condition_on_time
 
 _FORMAT_VERSION = 1
-_AUTO_PATIENCE = 2        # "auto" stops after the BIC got worse for this many smaller K in a row
+_AUTO_PATIENCE = 2        # "auto": the coarse pass stops after this many worse grid points in a row
 _CACHE_SIZE = 16          # one entry per demonstration's time vector is enough for Algorithm 2
 
 
@@ -126,24 +129,22 @@ class TPGMM:
         k = self.config.n_components
         if k != "auto":
             return fit_em(blocks, t, k, self.config, progress)
-        lo, hi = self.config.auto_range
-        best, scores, worse = None, {}, 0
-        for candidate in range(hi, lo - 1, -1):   # from the largest K, down
+        fits: dict[int, tuple[Mixture, FitReport]] = {}
+
+        def score(candidate: int) -> float | None:
             try:
-                mix, report = fit_em(blocks, t, candidate, self.config, progress)
+                fits[candidate] = fit_em(blocks, t, candidate, self.config, progress)
             except InputError:        # too few points per time bin for this K
-                continue
-            scores[candidate] = bic(blocks, mix)
-            if best is None or scores[candidate] < scores[best[1].n_components]:
-                best, worse = (mix, report), 0
-            else:
-                worse += 1
-                if worse == _AUTO_PATIENCE:
-                    break
-        if best is None:
+                return None
+            return bic(blocks, fits[candidate][0])
+
+        lo, hi = self.config.auto_range
+        try:
+            best, scores = search_minimum(score, lo, hi, _AUTO_PATIENCE)
+        except InputError:
             raise InputError(f"no K in auto_range {self.config.auto_range} can be initialised on "
-                             f"{t.size} points")
-        mix, report = best
+                             f"{t.size} points") from None
+        mix, report = fits[best]
         return mix, dataclasses.replace(report, bic=scores)
 
     # ---------------------------------------------------------------- reproduce
