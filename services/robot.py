@@ -12,8 +12,10 @@ answered on ``robot/error`` with the reason, and the service goes on.
 
 Timing: the simulator is stepped at its control rate (500 Hz, ``MotionConfig.rate``) in real
 time: every tick advances it by as many control cycles as wall-clock time has passed. The state is
-published once per tick, at ``--state-rate`` Hz (default 100; up to the control rate), which keeps
-the JSON stream light for the recorder on a small machine.
+published once per tick, at ``--state-rate`` Hz (default 100; up to the control rate). Measured on
+the 2-core machine with the recorder and router, 5 s: at 100 Hz the robot takes 6 % of a core,
+the recorder 3 %, the router 2 %; at 500 Hz 20 %, 11 % and 4 % (387 B per state, none lost). 500 Hz
+works, 100 Hz leaves the cores to vision and the learner.
 """
 
 from __future__ import annotations
