@@ -66,8 +66,8 @@ def test_recorder_holds_every_published_sample_with_schema_and_foxglove_views(bu
         schemas = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values() if c.schema_id}
         views = {channel.topic: decoded for _, channel, _, decoded in
                  reader.iter_decoded_messages(topics=[t for t in schemas if t.startswith("/foxglove/")])}
-    assert schemas[f"tplfd/test/sample/RobotState"] == "tplfd.RobotState/1"
-    assert schemas[f"tplfd/test/camera/image#attachment"] == "tplfd.CameraImage/1"
+    assert schemas["tplfd/test/sample/RobotState"] == "tplfd.RobotState/1"
+    assert schemas["tplfd/test/camera/image#attachment"] == "tplfd.CameraImage/1"
     image = views["/foxglove/tplfd/test/camera/image"]
     assert image.format == "png" and image.data == IMAGE
     path = views["/foxglove/tplfd/test/sample/Path"].entities[0].lines[0].points

@@ -27,7 +27,6 @@ name, a wrong version and invalid fields as an InputError that names the problem
 
 from __future__ import annotations
 
-import base64
 import re
 from typing import Any, Literal, TypeVar, Union
 

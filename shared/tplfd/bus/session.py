@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import threading
 import time
 from dataclasses import dataclass
@@ -30,7 +29,6 @@ from tplfd.errors import BusError, InputError
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 MODES = ("client", "peer", "router")
 
-log = logging.getLogger(__name__)
 M = TypeVar("M", bound=messages.Message)
 
 
