@@ -19,6 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("tplfd.commands.sim", "render a simulated task: demonstrations and new scenes"),
     "teach": ("tplfd.commands.teach", "train a model from a folder of demonstrations"),
     "reproduce": ("tplfd.commands.reproduce", "reproduce a path for a new scene image"),
+    "evaluate": ("tplfd.commands.evaluate", "accuracy on simulated tasks: teach, reproduce, compare"),
     "plan": ("tplfd.commands.plan", "turn a path into a jerk-limited UR5 trajectory"),
     "bench": ("tplfd.commands.bench", "print benchmark figures (learn, vision, motion, bus)"),
     "router": ("tplfd.commands.router", "run the Zenoh router of the embedded default"),

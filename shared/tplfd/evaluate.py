@@ -7,14 +7,32 @@ canonical time by their key events (:mod:`tplfd.learn.align`), then compared poi
     parts                     mean error over the instants the true tool is within ``work_height``
                               of the table (grasp, place, glue line), metres
     grasp_release             largest error at the true gripper switches, metres (nan: none)
+
+Which part a learned frame rides on is read from the object poses of the demonstrations
+(:func:`frame_parts`): a frame belongs to a part when its position is fixed in that part's
+coordinates, to the "table" when it does not move at all. The whole evaluation of a simulated
+task (teach on demonstrations, reproduce new scenes, compare) is :func:`evaluate_task`.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import time
+from collections.abc import Callable, Sequence
+
 import numpy as np
 
+from tplfd.demos import DemoSet
+from tplfd.errors import InputError, TplfdError
 from tplfd.learn.align import align_demonstrations
 from tplfd.learn.metrics import d_all, d_end, d_start
+from tplfd.pipeline import TaskModel, TeachConfig, TeachReport, reproduce, teach, tpgmr_path
+from tplfd.sim import make_task, simulate_demos, simulate_scene
+from tplfd.sim.objects import part
+
+METRICS = ("d_all", "d_start", "d_end", "parts", "grasp_release")
+TABLE = "table"        # a frame that does not move: the world frame
+UNKNOWN = "?"          # a frame fixed in no part and not still either
 
 
 def compare_to_truth(reproduced: np.ndarray, truth: np.ndarray, table_z: float = 0.0,
@@ -37,8 +55,229 @@ def compare_to_truth(reproduced: np.ndarray, truth: np.ndarray, table_z: float =
 
 def summarise(rows: list[dict[str, float]]) -> dict[str, float]:
     """Mean of every metric over scenes (nan-aware), and the worst 'parts' and 'grasp_release'."""
+    if not rows:
+        raise InputError("summarise needs at least one row of errors")
     keys = rows[0].keys()
-    out = {k: float(np.nanmean([r[k] for r in rows])) for k in keys}
-    out["parts_max"] = float(np.nanmax([r["parts"] for r in rows]))
-    out["grasp_release_max"] = float(np.nanmax([r["grasp_release"] for r in rows]))
+    out = {k: _nan_stat(np.nanmean, [r[k] for r in rows]) for k in keys}
+    out["parts_max"] = _nan_stat(np.nanmax, [r["parts"] for r in rows])
+    out["grasp_release_max"] = _nan_stat(np.nanmax, [r["grasp_release"] for r in rows])
     return out
+
+
+def _nan_stat(stat, values) -> float:
+    values = np.asarray(values, dtype=float)
+    return float(stat(values)) if np.isfinite(values).any() else float("nan")
+
+
+# --------------------------------------------------------------------------- frames and parts
+def _local(frame_pos: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """Frame positions in part coordinates.  frame_pos : (M, Q, 2), poses : (M, N, 3) -> (M, N, Q, 2)."""
+    d = frame_pos[:, None, :, :] - poses[:, :, None, :2]
+    c, s = np.cos(poses[..., 2])[..., None], np.sin(poses[..., 2])[..., None]
+    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+
+
+def frame_parts(frame_pos: np.ndarray, demo_poses: Sequence[dict], footprints: dict[str, tuple[float, float]],
+                tolerance: float = 0.004) -> list[str]:
+    """The part each frame rides on, from the object poses of the demonstrations.
+
+    frame_pos : array, shape (M, Q, 2), table positions of Q frames in M demonstrations
+    demo_poses : M dicts part name -> (3,) x, y, theta (every part, also clutter)
+    footprints : part name -> (length, width), metres
+    tolerance : largest movement (m) of a frame in the coordinates of its part across demonstrations
+    returns : Q names: the part whose footprint holds the frame and in which it is fixed, else
+        ``TABLE`` if the frame does not move, else the part in which it is fixed (a shadow beside
+        it), else ``UNKNOWN``
+    """
+    frame_pos = np.asarray(frame_pos, dtype=float)
+    if frame_pos.ndim != 3 or frame_pos.shape[2] != 2 or len(frame_pos) != len(demo_poses):
+        raise InputError(f"frame_pos must have shape (M={len(demo_poses)}, Q, 2), got {frame_pos.shape}")
+    names = [n for n in demo_poses[0] if n in footprints]
+    poses = np.array([[d[n] for n in names] for d in demo_poses], dtype=float).reshape(len(frame_pos), -1, 3)
+    local = _local(frame_pos, poses)                                               # (M, N, Q, 2)
+    spread = np.linalg.norm(local - local.mean(axis=0), axis=-1).max(axis=0)       # (N, Q)
+    half = 0.5 * np.array([footprints[n] for n in names]).reshape(-1, 1, 2)
+    inside = np.all(np.abs(local.mean(axis=0)) <= half + tolerance, axis=-1)       # (N, Q)
+    still = np.linalg.norm(frame_pos - frame_pos.mean(axis=0), axis=-1).max(axis=0) < tolerance
+    fixed = spread < tolerance
+    out = []
+    for q in range(frame_pos.shape[1]):
+        order = np.argsort(spread[:, q])
+        on = [k for k in order if fixed[k, q] and inside[k, q]]
+        beside = [k for k in order if fixed[k, q]]
+        out.append(names[on[0]] if on else TABLE if still[q] else names[beside[0]] if beside else UNKNOWN)
+    return out
+
+
+def expected_positions(frame_pos: np.ndarray, demo_poses: Sequence[dict], parts: Sequence[str],
+                       scene_poses: dict) -> np.ndarray:
+    """Where the frames should be found in a new scene: their mean place on their part, moved with it.
+
+    frame_pos : (M, Q, 2) in the demonstrations;  parts : Q names from :func:`frame_parts`
+    returns : array, shape (Q, 2), nan for a frame of ``UNKNOWN`` part
+    """
+    out = np.full((len(parts), 2), np.nan)
+    for q, name in enumerate(parts):
+        if name == TABLE:
+            out[q] = frame_pos[:, q].mean(axis=0)
+        elif name != UNKNOWN:
+            poses = np.array([d[name] for d in demo_poses], dtype=float)[:, None]
+            offset = _local(frame_pos[:, q:q + 1], poses)[:, 0, 0].mean(axis=0)
+            x, y, theta = scene_poses[name]
+            c, s = np.cos(theta), np.sin(theta)
+            out[q] = (x + c * offset[0] - s * offset[1], y + s * offset[0] + c * offset[1])
+    return out
+
+
+# --------------------------------------------------------------------------- in-sample (Table 2)
+def in_sample(model: TaskModel, report: TeachReport, paths: Sequence[np.ndarray], table_z: float,
+              work_height: float) -> dict[str, dict[str, float]]:
+    """Table 2 on the demonstrations: each reproduced from its own frame poses, with ALL the lead
+    frames (the TP-GMM on all of them) and with the RELEVANT ones (the model), errors averaged.
+
+    paths : the M demonstrated paths (T_m, 5) the model was taught from
+    returns : {"all": {metric: mean over demos}, "relevant": {...}}, metres
+    """
+    diag = report.diagnostics
+    A, b, chosen = diag["A"], diag["b"], diag["relevant_index"]
+    out = {}
+    for label, tpgmm, frames in (("all", diag["all_frames_model"], slice(None)),
+                                 ("relevant", model.tpgmm, chosen)):
+        rows = [compare_to_truth(tpgmr_path(tpgmm, A[m, frames], b[m, frames], model.duration, model.n_points),
+                                 path, table_z, work_height) for m, path in enumerate(paths)]
+        out[label] = {k: _nan_stat(np.nanmean, [r[k] for r in rows]) for k in METRICS}
+    return out
+
+
+# --------------------------------------------------------------------------- a task, end to end
+@dataclasses.dataclass
+class SeedResult:
+    """One seed of one task: teach on its demonstrations, reproduce its new scenes.
+
+    relevant : names of the chosen frames;  relevant_parts / lead_parts : the part each rides on
+    covers_task : every part the task's path is defined in carries a chosen frame
+    in_sample : :func:`in_sample`;  scenes : per scene the :func:`compare_to_truth` errors plus
+        "localisation" (largest distance of a located frame to where it should be, m), or
+        {"error": message} when the scene could not be reproduced
+    timings : seconds: "teach", "reproduce" (mean per scene)
+    """
+
+    task: str
+    seed: int
+    relevant: list[str]
+    relevant_parts: list[str]
+    lead_parts: list[str]
+    covers_task: bool
+    n_components: int
+    in_sample: dict
+    scenes: list[dict]
+    timings: dict
+
+    @property
+    def reproduced(self) -> list[dict]:
+        return [s for s in self.scenes if "error" not in s]
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+Progress = Callable[[str], None]
+
+
+def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5,
+                  config: TeachConfig = TeachConfig(), progress: Progress | None = None) -> SeedResult:
+    """Simulate seed ``seed`` of a task in memory, teach with ``config``, reproduce and compare."""
+    if n_scenes < 1:
+        raise InputError(f"n_scenes must be at least 1, got {n_scenes}")
+    task = make_task(task_name)
+    camera, images, paths, demo_poses = simulate_demos(task_name, n_demos, seed)
+    demos = DemoSet(camera, images, paths, [f"demo_{m + 1:02d}" for m in range(n_demos)], [], [])
+    clock = time.perf_counter()
+    model, report = teach(demos, config, task=task_name)
+    teach_time = time.perf_counter() - clock
+    footprints = {name: (part(kind).length, part(kind).width) for name, kind in task.kinds.items()}
+    diag = report.diagnostics
+    relevant_parts = frame_parts(diag["relevant_pos"], demo_poses, footprints)
+    lead_parts = frame_parts(diag["lead_pos"], demo_poses, footprints)
+    _tell(progress, f"{task_name} seed {seed}: taught in {teach_time:.1f} s, frames {report.relevant} "
+                    f"on {relevant_parts}")
+    scenes, reproduce_time = [], 0.0
+    for k in range(n_scenes):
+        image, truth, scene_poses = simulate_scene(task_name, seed, k)
+        clock = time.perf_counter()
+        try:
+            path, located = reproduce(model, image, camera=camera, source=f"scene {k + 1}")
+        except TplfdError as error:
+            scenes.append({"error": str(error)})
+            _tell(progress, f"  scene {k + 1}: not reproduced: {error}")
+            continue
+        reproduce_time += time.perf_counter() - clock
+        row = compare_to_truth(path, truth, camera.table_z, config.work_height)
+        expected = expected_positions(diag["relevant_pos"], demo_poses, relevant_parts, scene_poses)
+        row["localisation"] = _nan_stat(np.nanmax, np.linalg.norm(located.pos - expected, axis=1))
+        scenes.append(row)
+        _tell(progress, f"  scene {k + 1}: parts {row['parts'] * 1e3:.2f} mm, "
+                        f"grasp/release {row['grasp_release'] * 1e3:.2f} mm")
+    n_ok = sum("error" not in s for s in scenes)
+    return SeedResult(task=task_name, seed=seed, relevant=list(report.relevant),
+                      relevant_parts=relevant_parts, lead_parts=lead_parts,
+                      covers_task=set(task.relevant) <= set(relevant_parts),
+                      n_components=report.n_components,
+                      in_sample=in_sample(model, report, paths, camera.table_z, config.work_height),
+                      scenes=scenes,
+                      timings={"teach": teach_time, "reproduce": reproduce_time / max(n_ok, 1)})
+
+
+def summarise_task(results: Sequence[SeedResult]) -> dict:
+    """One row of the accuracy table: a task over its seeds (errors in metres, mean and worst)."""
+    if not results:
+        raise InputError("summarise_task needs the results of at least one seed")
+    rows = [s for r in results for s in r.reproduced]
+    scene_count = sum(len(r.scenes) for r in results)
+    row = {"task": results[0].task, "seeds": len(results), "scenes": scene_count,
+           "reproduced": len(rows), "frames found": sum(r.covers_task for r in results),
+           "relevant parts": sorted({"+".join(r.relevant_parts) for r in results})}
+    for key in ("parts", "grasp_release", "d_all", "d_end", "d_start", "localisation"):
+        values = [s[key] for s in rows]
+        row[key] = _nan_stat(np.nanmean, values) if rows else float("nan")
+        row[key + "_max"] = _nan_stat(np.nanmax, values) if rows else float("nan")
+    for label in ("all", "relevant"):
+        for key in ("d_all", "parts", "grasp_release"):
+            row[f"in-sample {label} {key}"] = _nan_stat(np.nanmean, [r.in_sample[label][key] for r in results])
+    row["teach_s"] = float(np.mean([r.timings["teach"] for r in results]))
+    row["reproduce_s"] = float(np.mean([r.timings["reproduce"] for r in results]))
+    return row
+
+
+def table_lines(rows: Sequence[dict]) -> list[str]:
+    """Markdown tables of :func:`summarise_task` rows: new scenes, then the demonstrations (mm)."""
+    def mm(value: float) -> str:
+        return "-" if not np.isfinite(value) else f"{value * 1e3:.2f}"
+
+    def mean_max(row: dict, key: str) -> str:
+        return f"{mm(row[key])} / {mm(row[key + '_max'])}"
+
+    lines = ["New scenes (mm, mean / worst over scenes and seeds):", "",
+             "| task | seeds | reproduced | relevant parts found | chosen frames ride on | parts | "
+             "grasp/release | d_all | d_end | d_start | frame localisation | teach s | reproduce s |",
+             "|---" * 13 + "|"]
+    for r in rows:
+        lines.append(f"| {r['task']} | {r['seeds']} | {r['reproduced']}/{r['scenes']} | "
+                     f"{r['frames found']}/{r['seeds']} | {', '.join(r['relevant parts'])} | "
+                     + " | ".join(mean_max(r, k) for k in ("parts", "grasp_release", "d_all", "d_end",
+                                                           "d_start", "localisation"))
+                     + f" | {r['teach_s']:.1f} | {r['reproduce_s']:.2f} |")
+    lines += ["", "Demonstrations reproduced from their own frames (mm, mean over demos and seeds), "
+              "all lead frames vs the relevant frames:", "",
+              "| task | d_all all | d_all relevant | parts all | parts relevant | "
+              "grasp/release all | grasp/release relevant |", "|---" * 7 + "|"]
+    for r in rows:
+        lines.append(f"| {r['task']} | " + " | ".join(
+            mm(r[f"in-sample {label} {key}"]) for key in ("d_all", "parts", "grasp_release")
+            for label in ("all", "relevant")) + " |")
+    return lines
+
+
+def _tell(progress: Progress | None, message: str) -> None:
+    if progress is not None:
+        progress(message)

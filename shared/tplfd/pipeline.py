@@ -213,7 +213,14 @@ class TaskModel:
 # --------------------------------------------------------------------------- teach
 @dataclasses.dataclass
 class TeachReport:
-    """Numbers of one teach run, printed by the CLI and published by the learner."""
+    """Numbers of one teach run, printed by the CLI and published by the learner.
+
+    diagnostics (arrays, not serialised): data (M, T, 5) the aligned demonstrations; frame_pos
+    (M, F, 2) every tracked frame, labels (F,) their groups; lead_pos (M, P, 2), lead_ang (M, P) the
+    lead frames (+ the hand last), A (M, P, 5, 5), b (M, P, 5) their TP-GMM frames,
+    all_frames_model the TP-GMM on all P; relevant_index (Q,) the chosen ones among P,
+    relevant_pos (M, Q, 2), relevant_ang (M, Q); features_uv per demonstration
+    """
 
     features: list[int]
     tracked: int
@@ -323,6 +330,8 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
                          n_components=tpgmm.n_components, em_converged=tpgmm.report.converged,
                          em_steps=tpgmm.report.n_steps, in_sample=in_sample, timings=timings,
                          diagnostics={"frame_pos": frames.pos, "labels": labels, "data": data,
+                                      "lead_pos": pos, "lead_ang": ang, "relevant_index": relevant,
+                                      "A": A, "b": b, "all_frames_model": all_frames,
                                       "relevant_pos": pos[:, relevant], "relevant_ang": ang[:, relevant],
                                       "features_uv": [f.uv for f in features]})
     model = TaskModel(task=task, camera=camera, frames=specs, tpgmm=tpgmm,
@@ -455,10 +464,7 @@ def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequen
     if located.names != [f.name for f in model.frames]:
         raise InputError(f"located frames {located.names} do not match the model's {[f.name for f in model.frames]}")
     A, b = frames_from_poses(located.pos, located.ang)
-    t = np.linspace(0.0, model.duration, model.n_points)
-    mu, _ = model.tpgmm.reproduce(A, b, t)
-    path = np.column_stack([t, mu])
-    path[:, 4] = (path[:, 4] > 0.5).astype(float)
+    path = tpgmr_path(model.tpgmm, A, b, model.duration, model.n_points)
     if start is None:
         return path
     start = np.asarray(start, dtype=float)
@@ -466,6 +472,19 @@ def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequen
         raise InputError(f"start must be a finite point (x, y, z), got {start.tolist()}")
     latest = cut_in_limit(path, located.pos, model.camera.table_z, approach_distance)
     return cut_in(path, start, latest=latest)
+
+
+def tpgmr_path(tpgmm: TPGMM, A: np.ndarray, b: np.ndarray, duration: float, n_points: int) -> np.ndarray:
+    """The TP-GMR path (eqs. 17-24) of all the model's frames, sampled on ``n_points`` over ``duration``.
+
+    A : array, shape (Q, 5, 5);  b : array, shape (Q, 5)
+    returns : array, shape (n_points, 5), columns t, x, y, z, g (g binarised at 0.5)
+    """
+    t = np.linspace(0.0, duration, n_points)
+    mu, _ = tpgmm.reproduce(A, b, t)
+    path = np.column_stack([t, mu])
+    path[:, 4] = (path[:, 4] > 0.5).astype(float)
+    return path
 
 
 def cut_in_limit(path: np.ndarray, frame_pos: np.ndarray, table_z: float, approach_distance: float) -> int:

@@ -16,6 +16,7 @@ AREAS = {
     "vision": "tplfd.vision.benchmark",
     "motion": "tplfd.motion.benchmark",
     "bus": "tplfd.bus.benchmark",
+    "sim": "tplfd.sim.benchmark",
 }
 
 

@@ -1,0 +1,74 @@
+"""Accuracy of the whole pipeline on simulated tasks (issue 3): teach, reproduce new scenes, compare.
+
+    tplfd evaluate pick_place
+    tplfd evaluate all --seeds 0,1,2 --demos 5 --scenes 5 --markdown accuracy.md
+    tplfd evaluate glue bolt --relevant auto --detector orb --set gmm.auto_range=[4,20]
+
+For each task and seed the demonstrations and the new scenes are simulated in memory (the seeds of
+``tplfd sim``), a model is taught with the default TeachConfig (changed only by the options given),
+each new scene is reproduced without cut-in and compared with its true path on their key events.
+Prints, per task, how many scenes were reproduced, whether the chosen frames ride on the task's
+parts, the errors at the parts and at grasp/release (mean / worst), and the same errors on the
+demonstrations with all lead frames vs the relevant ones (the paper's Table 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+
+from tplfd.commands.teach import add_config_arguments, teach_config
+from tplfd.errors import InputError
+
+
+def _seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        seeds = []
+    if not seeds:
+        raise argparse.ArgumentTypeError(f"needs comma-separated whole numbers, got {text!r}")
+    return seeds
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("task", nargs="+", help="task name(s), or 'all' (see `tplfd sim --help`)")
+    parser.add_argument("--seeds", type=_seeds, default=[0, 1, 2], help="seeds, e.g. 0,1,2 (default)")
+    parser.add_argument("--demos", type=int, default=5, help="demonstrations per seed (default 5)")
+    parser.add_argument("--scenes", type=int, default=5, help="new scenes per seed (default 5)")
+    parser.add_argument("--relevant", metavar="N|auto", help="nbRelev (default: the TeachConfig's)")
+    parser.add_argument("--detector", help="feature detector: sift (default), orb, akaze")
+    parser.add_argument("--markdown", metavar="FILE", help="write the tables to this Markdown file")
+    parser.add_argument("--json", metavar="FILE", help="write every seed's numbers to this JSON file")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    add_config_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    from tplfd.evaluate import evaluate_seed, summarise_task, table_lines
+    from tplfd.sim import TASKS
+
+    tasks = list(TASKS) if args.task == ["all"] else args.task
+    unknown = [t for t in tasks if t not in TASKS]
+    if unknown:
+        raise InputError(f"unknown task(s) {unknown}; known: {', '.join(TASKS)} (or 'all')")
+    if args.demos < 2:
+        raise InputError(f"--demos must be at least 2, got {args.demos}")
+    if args.scenes < 1:
+        raise InputError(f"--scenes must be at least 1, got {args.scenes}")
+    config = teach_config(args)
+    progress = None if args.quiet else (lambda message: print(message, file=sys.stderr, flush=True))
+    results = {task: [evaluate_seed(task, seed, args.demos, args.scenes, config, progress) for seed in args.seeds]
+               for task in tasks}
+    lines = table_lines([summarise_task(r) for r in results.values()])
+    print("\n".join(lines))
+    if args.markdown:
+        pathlib.Path(args.markdown).write_text("\n".join(lines) + "\n")
+        print(f"tables written to {args.markdown}")
+    if args.json:
+        data = {task: [r.to_dict() for r in seeds] for task, seeds in results.items()}
+        pathlib.Path(args.json).write_text(json.dumps(data, indent=1, default=float) + "\n")
+        print(f"numbers written to {args.json}")
+    return 0
