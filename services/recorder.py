@@ -21,7 +21,8 @@ def main(bus_config: BusConfig, record_config: RecordConfig, keys: str | None = 
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     add_record_arguments(parser)
     add_bus_arguments(parser)
     args = parser.parse_args()

@@ -59,7 +59,8 @@ def _array(value: Any, shape: tuple[int | None, ...], what: str) -> list:
 
 
 def _shape_text(shape: tuple[int | None, ...]) -> str:
-    return "(" + ", ".join("N" if n is None else str(n) for n in shape) + ("," if len(shape) == 1 else "") + ")"
+    lengths = ["N" if n is None else str(n) for n in shape]
+    return "(" + ", ".join(lengths) + ("," if len(shape) == 1 else "") + ")"
 
 
 def _same_length(what: str, **columns: list) -> None:

@@ -24,9 +24,9 @@ class RateStats:
     mean_bytes: float
 
     def __str__(self) -> str:
-        return (f"{self.count} msgs  rate {self.rate_hz:.2f} Hz  interval mean {self.interval_mean * 1e3:.2f} ms "
-                f"min {self.interval_min * 1e3:.2f} max {self.interval_max * 1e3:.2f} "
-                f"std {self.interval_std * 1e3:.2f}  {self.mean_bytes:.0f} B/msg")
+        return (f"{self.count} msgs  rate {self.rate_hz:.2f} Hz  "
+                f"interval mean {self.interval_mean * 1e3:.2f} ms min {self.interval_min * 1e3:.2f} "
+                f"max {self.interval_max * 1e3:.2f} std {self.interval_std * 1e3:.2f}  {self.mean_bytes:.0f} B/msg")
 
 
 class RateMeter:

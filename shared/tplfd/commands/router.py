@@ -29,7 +29,8 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     stop_on_signals(stop)
     with open_session(config) as session:
-        listening = args.listen or ([DEFAULT_ENDPOINT] if args.zenoh_config is None else ["(from the config file)"])
+        from_file = [f"(the endpoints of {args.zenoh_config})"]
+        listening = args.listen or ([DEFAULT_ENDPOINT] if args.zenoh_config is None else from_file)
         print(f"tplfd router {session.zid()} listening on {', '.join(listening)}", flush=True)
         while not stop.wait(0.2):
             pass

@@ -61,11 +61,10 @@ def views(sample: RawSample) -> Iterator[tuple[str, object]]:
         yield topic, _line(sample.key, stamp, np.asarray(message.path.points)[:, 1:4],
                            _PATH_COLOURS[messages.Path])
     elif isinstance(message, messages.RobotState):
-        x, y, z, w = message.tool_quaternion
+        (x, y, z), (qx, qy, qz, qw) = message.tool_position, message.tool_quaternion
         yield topic, FrameTransform(timestamp=stamp, parent_frame_id=BASE_FRAME, child_frame_id="tool",
-                                    translation=Vector3(x=message.tool_position[0], y=message.tool_position[1],
-                                                        z=message.tool_position[2]),
-                                    rotation=Quaternion(x=x, y=y, z=z, w=w))
+                                    translation=Vector3(x=x, y=y, z=z),
+                                    rotation=Quaternion(x=qx, y=qy, z=qz, w=qw))
     elif isinstance(message, (messages.Frames, messages.LocaliseReply)):
         yield topic, PosesInFrame(timestamp=stamp, frame_id=BASE_FRAME,
                                   poses=[_planar_pose(f) for f in message.frames])
@@ -76,7 +75,8 @@ def _line(entity_id: str, stamp: Timestamp, xyz: np.ndarray, colour: Color) -> S
     line = LinePrimitive(type=LinePrimitive.LINE_STRIP, thickness=0.005, color=colour,
                          pose=Pose(orientation=Quaternion(w=1.0)),
                          points=[Point3(x=x, y=y, z=z) for x, y, z in xyz])
-    return SceneUpdate(entities=[SceneEntity(timestamp=stamp, frame_id=BASE_FRAME, id=entity_id, lines=[line])])
+    entity = SceneEntity(timestamp=stamp, frame_id=BASE_FRAME, id=entity_id, lines=[line])
+    return SceneUpdate(entities=[entity])
 
 
 def _planar_pose(frame: messages.FramePose) -> Pose:

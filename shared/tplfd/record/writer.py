@@ -136,7 +136,8 @@ class McapSampleWriter:
         if channel is None:
             mime, _, schema_name = encoding.partition(";")
             schema_type = messages.BY_NAME.get(schema_name.split("/")[0])
-            if mime == messages.JSON_ENCODING and schema_type is not None and schema_type.schema_name() == schema_name:
+            known = schema_type is not None and schema_type.schema_name() == schema_name
+            if mime == messages.JSON_ENCODING and known:
                 schema_id = self._json_schema(schema_type)
                 message_encoding = "json"
             else:
@@ -160,7 +161,8 @@ class McapSampleWriter:
             name = proto.DESCRIPTOR.full_name
             if name not in self._schemas:
                 self._schemas[name] = register_schema(self._writer, type(proto))
-            channel = self._channels[key] = self._writer.register_channel(topic, "protobuf", self._schemas[name])
+            channel = self._writer.register_channel(topic, "protobuf", self._schemas[name])
+            self._channels[key] = channel
         return channel
 
 
