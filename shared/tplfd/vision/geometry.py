@@ -12,8 +12,9 @@ import dataclasses
 
 import numpy as np
 
-REFINE_ROUNDS = 4        # weighted least-squares rounds of a refined motion
-CAUCHY_FRACTION = 0.3    # scale of the Cauchy weights, a fraction of the inlier tolerance
+# Scale of the Cauchy weights in the rounds of weighted least squares, as fractions of the inlier
+# tolerance (a large scale is plain least squares).
+CAUCHY_SCHEDULE = (100.0, 100.0, 1.0, 0.5, 0.3, 0.3)
 
 
 def to_complex(points: np.ndarray) -> np.ndarray:
@@ -120,13 +121,12 @@ def count_inliers(inliers: np.ndarray, groups: np.ndarray | None = None) -> np.n
 
 
 def refine(h: int, candidates: np.ndarray, src: np.ndarray, dst: np.ndarray, rotation: np.ndarray,
-           scale: np.ndarray, rigid: bool, tol: Tolerance,
-           groups: np.ndarray | None = None) -> tuple[complex, complex, np.ndarray]:
+           scale: np.ndarray, rigid: bool, tol: Tolerance) -> tuple[complex, complex, np.ndarray]:
     """Local optimisation of the motion proposed by match ``h``.
 
     Pairs the anchor match ``h`` with each of its ``candidates`` (its loose inliers); a pair fixes
-    rotation and scale exactly, so a few wrong candidates cannot bias it.  The pair with most
-    inliers at ``tol.distance`` wins and is refined by weighted least squares on its inliers.
+    rotation and scale exactly, so a few wrong candidates cannot bias it.  The pair of least MSAC
+    cost at ``tol.distance`` wins and is refined by weighted least squares on its inliers.
 
     h : index of the anchor match
     candidates : array, shape (N,), bool
@@ -141,7 +141,11 @@ def refine(h: int, candidates: np.ndarray, src: np.ndarray, dst: np.ndarray, rot
     a = np.concatenate([a0, a])
     b = dst[h] - a * src[h]
     tight = inlier_matrix(a, b, src, dst, rotation, scale, None, tol)
-    best = int(np.argmax(count_inliers(tight, groups)))
+    # MSAC: an inlier costs its squared residual, an outlier the squared tolerance, so among motions
+    # with as many inliers the most precise one wins.
+    residual = np.abs(a[:, None] * src[None, :] + b[:, None] - dst[None, :]) / tol.distance
+    cost = np.where(tight, residual ** 2, 1.0).sum(axis=1)
+    best = int(np.argmin(cost))
     return polish(complex(a[best]), complex(b[best]), tight[best], src, dst, rotation, scale, rigid, tol)
 
 
@@ -152,11 +156,12 @@ def polish(a: complex, b: complex, inliers: np.ndarray, src: np.ndarray, dst: np
     inliers : array, shape (N,), bool   the starting inliers of the motion (a, b)
     returns : (a, b, inliers (N,) bool)
     """
-    for _ in range(REFINE_ROUNDS):
+    for fraction in CAUCHY_SCHEDULE:
         if inliers.sum() >= 2:
-            # Cauchy weights: a match near the tolerance barely pulls the fit.
+            # Cauchy weights, annealed: first every inlier pulls (away from a rough start), at the
+            # end a match near the tolerance barely does.
             residual = np.abs(a * src[inliers] + b - dst[inliers])
-            weights = 1.0 / (1.0 + (residual / (CAUCHY_FRACTION * tol.distance)) ** 2)
+            weights = 1.0 / (1.0 + (residual / (fraction * tol.distance)) ** 2)
             a, b = fit_motion(src[inliers], dst[inliers], rigid, weights)
         inliers = inlier_matrix(np.array([a]), np.array([b]), src, dst, rotation, scale, None, tol)[0]
     return a, b, inliers

@@ -210,8 +210,7 @@ def locate(model: ObjectModel, features: Features, camera: Camera,
         # Sequential: each pose is fitted to the matches the poses before it leave unexplained ...
         free = np.flatnonzero(~explained)
         anchor = int(np.searchsorted(free, hyp[h]))
-        a_h, b_h, _ = refine(anchor, loose[h, free], src[free], dst[free], rotation[free], scale[free], True, tol,
-                             k_idx[free])
+        a_h, b_h, _ = refine(anchor, loose[h, free], src[free], dst[free], rotation[free], scale[free], True, tol)
         # ... and scored on all of them.
         inliers = inlier_matrix(np.array([a_h]), np.array([b_h]), src, dst, rotation, scale, None, tol)[0]
         poses.append((a_h, b_h, int(count_inliers(inliers[None], k_idx)[0])))
