@@ -3,7 +3,8 @@
     tplfd bench learn [--quick]
 
 Sizes are the pipeline's: M = 5 demonstrations of T = 200 points, D = 4 (x, y, z, g), P = 25 lead
-frames. The PyPI peers do the same single-frame work: scikit-learn's GaussianMixture for EM, gmr
+frames; K=auto over GMMConfig's auto_range (and, without --quick, against fitting every K at
+P = 6). The PyPI peers do the same single-frame work: scikit-learn's GaussianMixture for EM, gmr
 for GMR on time.
 """
 
@@ -14,6 +15,7 @@ import warnings
 
 import numpy as np
 
+from tplfd.learn.config import GMMConfig
 from tplfd.learn.grouping import group_redundant
 from tplfd.learn.relevance import select_relevant
 from tplfd.learn.synthetic import make_task
@@ -52,8 +54,10 @@ def _fit_figures(task, A, b, repeats: int) -> TPGMM:
     _row("TP-GMM EM fit, P=25, K=5", _best_of(lambda: model.fit(task.data, A, b), repeats))
     print(f"    ({model.report.n_steps} EM steps, converged={model.report.converged})")
     auto = TPGMM("auto")
-    _row("TP-GMM EM fit, P=25, K=auto (BIC, from K=8 down)", _best_of(lambda: auto.fit(task.data, A, b), 1))
-    print(f"    (chose K={auto.n_components})")
+    lo, hi = auto.config.auto_range
+    _row(f"TP-GMM K=auto in ({lo}, {hi}) by BIC, P=25", _best_of(lambda: auto.fit(task.data, A, b), 1))
+    print(f"    (chose K={auto.n_components} after {len(auto.report.bic)} fits: "
+          f"{sorted(auto.report.bic, reverse=True)})")
 
     single = TPGMM(5)
     X = task.data.reshape(-1, task.data.shape[-1])
@@ -67,6 +71,21 @@ def _fit_figures(task, A, b, repeats: int) -> TPGMM:
         theirs = _best_of(lambda: peer.fit(X), repeats)
     _row(f"single-frame EM, K=5, {steps} steps", ours, theirs, "sklearn")
     return model
+
+
+def _auto_against_every_k(n_frames: int) -> None:
+    """K=auto against an EM fit at every K of the range, on the task seen from ``n_frames`` frames."""
+    task = make_task(n_demos=5, n_features=1, n_irrelevant=n_frames - 2, n_points=200, seed=0)
+    A, b = task.frames()
+    auto = TPGMM("auto")
+    _row(f"TP-GMM K=auto, P={n_frames}", _best_of(lambda: auto.fit(task.data, A, b), 1))
+    lo, hi = auto.config.auto_range
+    start, scores = time.perf_counter(), {}
+    for k in range(hi, lo - 1, -1):
+        scores.update(TPGMM(config=GMMConfig(auto_range=(k, k))).fit(task.data, A, b).report.bic)
+    _row(f"TP-GMM every K in ({lo}, {hi}), P={n_frames}", time.perf_counter() - start)
+    print(f"    (auto chose K={auto.n_components} after {len(auto.report.bic)} fits; "
+          f"the smallest BIC of all {len(scores)} is at K={min(scores, key=scores.get)})")
 
 
 def _reproduce_figures(task, A, b, model: TPGMM, repeats: int) -> None:
@@ -96,6 +115,8 @@ def main(quick: bool = False) -> None:
     A, b = task.frames()
     print("learn: M=5 demonstrations x T=200 points, D=4, P=25 frames (best of %d)" % repeats)
     model = _fit_figures(task, A, b, repeats)
+    if not quick:
+        _auto_against_every_k(6)
     _reproduce_figures(task, A, b, model, repeats)
     for n_frames in (100, 1000):
         grouped = make_task(n_features=n_frames // 4, n_irrelevant=n_frames - 2 * (n_frames // 4),
