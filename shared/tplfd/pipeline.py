@@ -296,6 +296,8 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
         pos = np.concatenate([pos, hand_pos[:, None]], axis=1)
         ang = np.concatenate([ang, np.zeros((len(paths), 1))], axis=1)
         oriented = np.r_[oriented, False]
+    if isinstance(config.n_relevant, int) and config.n_relevant > pos.shape[1]:
+        raise InputError(f"n_relevant={config.n_relevant} but only {pos.shape[1]} lead frames were found")
     A, b = frames_from_poses(pos, ang)
 
     clock = time.perf_counter()
@@ -353,8 +355,6 @@ def _relevant_frames(model: TPGMM, data, A, b, config: TeachConfig, progress) ->
     """Algorithm 2 with nbRelev fixed, or the smallest nbRelev that is nearly as good as more."""
     n_frames = A.shape[1]
     if config.n_relevant != "auto":
-        if config.n_relevant > n_frames:
-            raise InputError(f"n_relevant={config.n_relevant} but only {n_frames} lead frames were found")
         return _select(model, data, A, b, config.n_relevant, config, progress)
     best: list[tuple[float, np.ndarray]] = []
     for n in range(1, min(config.auto_max, n_frames) + 1):

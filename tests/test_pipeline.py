@@ -1,0 +1,199 @@
+"""The teach and reproduce flows end to end on a simulated task (tplfd.pipeline, tplfd teach/reproduce)."""
+
+import dataclasses
+
+import cv2
+import numpy as np
+import pytest
+
+from tplfd import cli
+from tplfd.demos import DemoSet, load_path_csv
+from tplfd.errors import FrameNotFoundError, InputError
+from tplfd.evaluate import compare_to_truth, frame_parts
+from tplfd.learn import GMMConfig
+from tplfd.pipeline import (Observation, TaskModel, TeachConfig, image_observation, localise, reproduce,
+                            reproduce_from_poses, teach, teach_from_observations)
+from tplfd.sim import make_task, simulate, simulate_demos, simulate_scene
+from tplfd.sim.objects import part
+
+TASK, SEED = "pick_place", 1
+# A fixed K near the one the BIC picks for this task: one EM fit instead of the search (fast)
+CONFIG = TeachConfig(gmm=GMMConfig(n_components=30), hands="off")
+
+
+@pytest.fixture(scope="module")
+def demos():
+    camera, images, paths, poses = simulate_demos(TASK, 5, SEED)
+    return DemoSet(camera, images, paths, [f"demo_{m + 1:02d}" for m in range(5)], [], []), poses
+
+
+@pytest.fixture(scope="module")
+def taught(demos):
+    demo_set, _ = demos
+    return teach(demo_set, CONFIG, task=TASK)
+
+
+@pytest.fixture(scope="module")
+def observations(demos):
+    demo_set, _ = demos
+    return [image_observation(im, CONFIG.vision, name, with_hands=False)
+            for im, name in zip(demo_set.images, demo_set.names)]
+
+
+def footprints():
+    return {name: (part(kind).length, part(kind).width) for name, kind in make_task(TASK).kinds.items()}
+
+
+def test_teach_finds_frames_on_the_cube_and_the_box(demos, taught):
+    _, poses = demos
+    model, report = taught
+    parts = frame_parts(report.diagnostics["relevant_pos"], poses, footprints())
+    assert sorted(parts) == ["box", "cube"]
+    assert [f.kind for f in model.frames] == ["object", "object"]
+    assert report.n_components == 30
+    assert report.relevant == [f.name for f in model.frames]
+
+
+def test_a_new_scene_is_reproduced_within_a_few_mm_at_the_parts(taught):
+    model, _ = taught
+    image, truth, _ = simulate_scene(TASK, SEED, 0)
+    path, located = reproduce(model, image)
+    assert path.shape == (model.n_points, 5)
+    assert set(np.unique(path[:, 4])) == {0.0, 1.0}
+    errors = compare_to_truth(path, truth, model.camera.table_z)
+    assert errors["parts"] < 0.004
+    assert errors["grasp_release"] < 0.004
+
+
+def test_the_cut_in_starts_at_the_robot_and_keeps_the_grasp(taught):
+    model, _ = taught
+    image, truth, _ = simulate_scene(TASK, SEED, 0)
+    plain, located = reproduce(model, image)
+    start = (0.45, 0.1, 0.3)
+    cut = reproduce_from_poses(model, located, start=start)
+    np.testing.assert_allclose(cut[0, 1:4], start, atol=1e-9)
+    grasp = lambda p: p[np.argmax(p[:, 4] > 0.5), 1:4]          # noqa: E731
+    np.testing.assert_allclose(grasp(cut), grasp(plain), atol=1e-3)
+
+
+def test_model_save_and_load_reproduce_the_same_path(taught, tmp_path):
+    model, _ = taught
+    model.save(tmp_path / "model.json")
+    loaded = TaskModel.load(tmp_path / "model.json")
+    image, _, _ = simulate_scene(TASK, SEED, 1)
+    before, located = reproduce(model, image)
+    after, located_after = reproduce(loaded, image)
+    np.testing.assert_allclose(after, before, atol=1e-9)
+    np.testing.assert_allclose(located_after.pos, located.pos)
+    assert loaded.summary["relevant"] == model.summary["relevant"]
+
+
+def test_a_covered_part_is_a_frame_not_found_naming_it(demos, taught):
+    _, poses = demos
+    model, report = taught
+    parts = frame_parts(report.diagnostics["relevant_pos"], poses, footprints())
+    cube_frame = model.frames[parts.index("cube")].name
+    image, _, scene_poses = simulate_scene(TASK, SEED, 2)
+    corners = part("cube").corners(scene_poses["cube"])
+    centre = scene_poses["cube"][:2]
+    cover = centre + 1.8 * (corners - centre)                     # cube and its shadow
+    pixels = model.camera.table_to_pixel(cover).round().astype(np.int32)
+    covered = cv2.fillPoly(image.copy(), [pixels], (128, 128, 128))
+    with pytest.raises(FrameNotFoundError, match=cube_frame):
+        reproduce(model, covered)
+
+
+def test_a_model_file_that_is_not_one_is_refused(tmp_path):
+    (tmp_path / "bad.json").write_text('{"format": "other"}')
+    with pytest.raises(InputError, match="not a tplfd model"):
+        TaskModel.load(tmp_path / "bad.json")
+    with pytest.raises(InputError, match="model file not found"):
+        TaskModel.load(tmp_path / "missing.json")
+
+
+def test_bad_demonstration_sets_are_refused(demos, observations):
+    demo_set, _ = demos
+    camera, paths = demo_set.camera, demo_set.paths
+    with pytest.raises(InputError, match="at least 2 demonstrations"):
+        teach_from_observations(observations[:1], paths[:1], camera, CONFIG)
+    with pytest.raises(InputError, match="5 images but 4 paths"):
+        teach_from_observations(observations, paths[:4], camera, CONFIG)
+    nan = [p.copy() for p in paths]
+    nan[2][7, 1] = np.nan
+    with pytest.raises(InputError, match="demonstration 3: path holds NaN"):
+        teach_from_observations(observations, nan, camera, CONFIG)
+    with pytest.raises(InputError, match="n_relevant=40 but only"):
+        teach_from_observations(observations, paths, camera, dataclasses.replace(CONFIG, n_relevant=40))
+
+
+@pytest.mark.parametrize("fields, message", [
+    ({"n_points": 5}, "n_points must be an int >= 10"),
+    ({"n_relevant": 0}, "n_relevant must be an int >= 1 or 'auto'"),
+    ({"n_relevant": "some"}, "n_relevant must be an int >= 1 or 'auto'"),
+    ({"relevance_method": "guess"}, "relevance_method must be"),
+    ({"hands": "maybe"}, "hands must be"),
+    ({"auto_max": 0}, "auto_max must be an int >= 1"),
+])
+def test_teach_config_errors_name_the_field(fields, message):
+    with pytest.raises(InputError, match=message):
+        TeachConfig(**fields)
+
+
+def test_config_tables_refuse_unknown_tables_and_fields():
+    with pytest.raises(InputError, match="unknown config table"):
+        TeachConfig.from_tables({"planner": {}})
+    with pytest.raises(InputError, match="nope"):
+        TeachConfig.from_tables({"gmm": {"nope": 1}})
+    with pytest.raises(InputError, match="nope"):
+        TeachConfig.from_tables({"teach": {"nope": 1}})
+    assert TeachConfig.from_tables({"teach": {"n_relevant": "auto"}}).n_relevant == "auto"
+
+
+def test_a_missing_hand_frame_is_named(taught):
+    model, _ = taught
+    with_hand = dataclasses.replace(model, frames=model.frames[:1] + [dataclasses.replace(model.frames[0],
+                                                                                         name="hand", kind="hand")])
+    image, _, _ = simulate_scene(TASK, SEED, 0)
+    observation = Observation(image_observation(image, CONFIG.vision, "scene", with_hands=False).features, [])
+    with pytest.raises(FrameNotFoundError, match="hand frame is not found in scene"):
+        localise(with_hand, observation)
+
+
+# --------------------------------------------------------------------------- the commands
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pick_place")
+    simulate(TASK, out, n_demos=4, n_scenes=1, seed=SEED)
+    return out
+
+
+def test_teach_and_reproduce_commands_end_to_end(folder, tmp_path, capsys):
+    model = tmp_path / "model.json"
+    assert cli.main(["teach", str(folder), "--model", str(model), "--quiet", "--set", "gmm.n_components=20",
+                     "--set", 'teach.hands="off"']) == 0
+    out = capsys.readouterr().out
+    assert "relevant frames: ['frame" in out and model.exists()
+    path_csv = tmp_path / "path.csv"
+    assert cli.main(["reproduce", str(model), str(folder / "scene_01.png"), "--out", str(path_csv),
+                     "--start", "0.4,0.0,0.3", "--truth", str(folder / "truth_01.csv"),
+                     "--frames-out", str(tmp_path / "frames.json")]) == 0
+    out = capsys.readouterr().out
+    assert "errors against the truth (mm): d_all" in out
+    path = load_path_csv(path_csv)
+    np.testing.assert_allclose(path[0, 1:4], [0.4, 0.0, 0.3], atol=1e-6)
+    assert (tmp_path / "frames.json").exists()
+
+
+def test_teach_command_refuses_an_unknown_field_and_a_missing_folder(folder, tmp_path, capsys):
+    model = str(tmp_path / "model.json")
+    assert cli.main(["teach", str(folder), "--model", model, "--set", "gmm.nope=1"]) == 2
+    assert "nope" in capsys.readouterr().err
+    assert cli.main(["teach", str(tmp_path / "none"), "--model", model]) == 2
+    assert cli.main(["teach", str(folder), "--model", model, "--relevant", "two"]) == 2
+    assert "--relevant takes a whole number" in capsys.readouterr().err
+
+
+def test_reproduce_command_names_a_missing_model(folder, tmp_path, capsys):
+    assert cli.main(["reproduce", str(tmp_path / "none.json"), str(folder / "scene_01.png"),
+                     "--out", str(tmp_path / "p.csv")]) == 2
+    assert "model file not found" in capsys.readouterr().err
