@@ -18,6 +18,14 @@ def arc_path(n=101, duration=5.0):
     return np.column_stack([t, s, 0.3 * np.sin(np.pi * s), np.full(n, 0.2), (s > 0.7).astype(float)])
 
 
+def cut_arc_from_above():
+    """The arc cut in from a point above it: (path, start, joined path, cut-in index, index of the join)."""
+    path, a = arc_path(), np.array([0.35, -0.15, 0.25])
+    out = cut_in(path, a)
+    c = cut_in_index(path[:, 1:4], a, len(path) - 1)
+    return path, a, out, c, len(out) - (len(path) - c)
+
+
 def turning_angles(xyz):
     d = np.diff(xyz, axis=0)
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
@@ -44,10 +52,7 @@ def test_cut_in_distance_is_measured_after_projection_on_the_plane():
 
 
 def test_joined_path_is_smooth_keeps_timing_and_ends_at_the_end():
-    path = arc_path()
-    a = np.array([0.35, -0.15, 0.25])
-    out = cut_in(path, a)
-    c = cut_in_index(path[:, 1:4], a, len(path) - 1)
+    path, a, out, c, joint = cut_arc_from_above()
     np.testing.assert_allclose(out[0, 1:4], a)
     assert out[0, 0] == path[0, 0]
     np.testing.assert_allclose(out[-1, 1:], path[-1, 1:])
@@ -55,7 +60,6 @@ def test_joined_path_is_smooth_keeps_timing_and_ends_at_the_end():
     np.testing.assert_allclose(kept[:, 1:], path[c:, 1:])
     np.testing.assert_allclose(np.diff(kept[:, 0]), np.diff(path[c:, 0]))      # durations unchanged
     assert np.all(np.diff(out[:, 0]) > 0)
-    joint = len(out) - (len(path) - c)
     angles = turning_angles(out[:, 1:4])
     assert angles[joint - 1] < 10.0                                              # tangent-continuous
     assert angles.max() < 15.0                                                   # no sharp turn
@@ -64,11 +68,7 @@ def test_joined_path_is_smooth_keeps_timing_and_ends_at_the_end():
 
 
 def test_new_segment_moves_at_the_local_speed():
-    path = arc_path()
-    a = np.array([0.35, -0.15, 0.25])
-    out = cut_in(path, a)
-    c = cut_in_index(path[:, 1:4], a, len(path) - 1)
-    joint = len(out) - (len(path) - c)
+    path, _, out, c, joint = cut_arc_from_above()
     seg = out[:joint + 1]
     speed_new = np.linalg.norm(np.diff(seg[:, 1:4], axis=0), axis=1).sum() / (seg[-1, 0] - seg[0, 0])
     speed_path = np.linalg.norm(path[c + 1, 1:4] - path[c, 1:4]) / (path[c + 1, 0] - path[c, 0])
