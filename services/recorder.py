@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import argparse
 import logging
+import threading
 
+from tplfd.bus.service import stop_on_signals
 from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
 from tplfd.record.recorder import Recorder, add_record_arguments, record_config_from_args
 from tplfd.record.writer import RecordConfig
@@ -17,7 +19,9 @@ from tplfd.record.writer import RecordConfig
 
 def main(bus_config: BusConfig, record_config: RecordConfig, keys: str | None = None) -> None:
     """Record until SIGINT / SIGTERM."""
-    Recorder(bus_config, record_config, keys).run_forever()
+    stop = threading.Event()
+    stop_on_signals(stop)
+    Recorder(bus_config, record_config, keys).run_forever(stop)
 
 
 if __name__ == "__main__":

@@ -174,3 +174,27 @@ def test_replay_filters_loops_and_stops(bus_config, tmp_path):
 def test_missing_recording_is_named(tmp_path):
     with pytest.raises(InputError, match="nothing.mcap' does not exist"):
         list(read_samples(tmp_path / "nothing.mcap"))
+
+
+def test_sigterm_stops_the_recorder_cleanly_with_a_complete_file(bus_config, tmp_path):
+    out = tmp_path / "term.mcap"
+    recorder = subprocess.Popen([sys.executable, "-m", "tplfd_services.recorder", "--out", str(out),
+                                 "--endpoint", bus_config.endpoint, "--cell", bus_config.cell],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        with Bus(bus_config) as bus:
+            wait_for_services(bus, ["recorder"], timeout_s=20)
+            bus.wait_for_subscribers(bus.keys.robot_state())
+            bus.publish(bus.keys.robot_state(), robot_state())
+            time.sleep(0.2)   # in flight when the recorder stops would be lost: let it arrive
+            recorder.send_signal(signal.SIGTERM)
+            assert recorder.wait(10) == 0
+            assert bus.alive_services(timeout_s=0.3) == []
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+    with open(out, "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None   # finished: the summary section is written
+    assert summary.statistics.message_count == 2   # the sample and its Foxglove view
+    assert [s.key for s in read_samples(out)] == ["tplfd/test/robot/state"]

@@ -9,9 +9,11 @@ error reply for a query) while the service goes on::
         ...
         return Answer(reply, publish=[Publication(keys.planner_path(), path)])
 
+    stop = threading.Event()
+    stop_on_signals(stop)        # first, so that SIGTERM during start-up is a clean stop too
     service = Service("planner", BusConfig(), state=PlannerState())
     service.on_query(service.keys.plan(), PlanRequest, on_plan)
-    service.run_forever()        # until SIGINT / SIGTERM
+    service.run_forever(stop)    # until SIGINT / SIGTERM
 
 Every query answered is also published: its request on ``<query key>/request`` and its reply on
 ``<query key>/reply`` (errors on the error key), so a recording holds the request/reply traffic.
@@ -153,12 +155,18 @@ class Service:
         return progress
 
     # -- running --------------------------------------------------------------------------------
-    def run_forever(self) -> None:
-        """Serve until SIGINT or SIGTERM (or :meth:`stop`), then shut down cleanly."""
-        stop_on_signals(self._stop)
+    def run_forever(self, stop: threading.Event | None = None) -> None:
+        """Serve until ``stop`` is set (or :meth:`stop`), then shut down cleanly.
+
+        stop : an event set by :func:`stop_on_signals` before the service was built, so that a
+            signal during start-up stops it cleanly too; None: install the signal handlers now.
+        """
+        if stop is None:
+            stop = threading.Event()
+            stop_on_signals(stop)
         log.info("%s service up on %s", self.name, self.bus.config.endpoint)
         try:
-            while not self._stop.wait(0.2):
+            while not (stop.is_set() or self._stop.wait(0.1)):
                 pass
         finally:
             self.close()

@@ -8,7 +8,9 @@
 from __future__ import annotations
 
 import argparse
+import threading
 
+from tplfd.bus.service import stop_on_signals
 from tplfd.bus.session import add_bus_arguments, bus_config_from_args
 from tplfd.record.recorder import Recorder, add_record_arguments, record_config_from_args
 
@@ -19,9 +21,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    stop = threading.Event()
+    stop_on_signals(stop)
     recorder = Recorder(bus_config_from_args(args), record_config_from_args(args), args.keys)
     print(f"recording {args.keys or recorder.service.keys.everything()} to {args.out} (Ctrl-C stops)",
           flush=True)
-    recorder.run_forever()
+    recorder.run_forever(stop)
     print(f"{recorder.writer.message_count} samples in {', '.join(map(str, recorder.writer.files))}")
     return 0

@@ -11,6 +11,7 @@ reported on ``tplfd/<cell>/recorder/error`` and recording goes on.
 from __future__ import annotations
 
 import argparse
+import threading
 
 from tplfd.bus.service import Service
 from tplfd.bus.session import BusConfig, RawSample
@@ -44,10 +45,11 @@ class Recorder:
         self.service.on_message(keys, RawSample, write_sample)
         self.service.every(record_config.flush_period_s / 2, flush_tick)
 
-    def run_forever(self) -> None:
-        """Record until SIGINT / SIGTERM, then close the file with its summary."""
+    def run_forever(self, stop: threading.Event | None = None) -> None:
+        """Record until ``stop`` is set (None: until SIGINT / SIGTERM), then close the file with
+        its summary."""
         try:
-            self.service.run_forever()
+            self.service.run_forever(stop)
         finally:
             self.writer.close()
 
