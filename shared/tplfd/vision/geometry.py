@@ -15,6 +15,7 @@ import numpy as np
 # Scale of the Cauchy weights in the rounds of weighted least squares, as fractions of the inlier
 # tolerance (a large scale is plain least squares).
 CAUCHY_SCHEDULE = (100.0, 100.0, 1.0, 0.5, 0.3, 0.3)
+BLOCK = 256      # hypotheses per block of an inlier matrix
 
 
 def to_complex(points: np.ndarray) -> np.ndarray:
@@ -93,16 +94,21 @@ def inlier_matrix(a: np.ndarray, b: np.ndarray, src: np.ndarray, dst: np.ndarray
         For a one-match hypothesis, the source point it came from: its angle and scale are only
         known to ``tol.angle`` / ``tol.scale``, so the allowed residual grows with the distance
         from the anchor.  None for refined motions (fixed tolerance).
-    returns : array, shape (H, N), bool
+    returns : array, shape (H, N), bool  (computed in blocks of hypotheses to bound the memory)
     """
-    residual = np.abs(a[:, None] * src[None, :] + b[:, None] - dst[None, :])
-    allowed = np.full(residual.shape, tol.distance)
-    if anchor is not None:
-        spread = np.abs(a)[:, None] * np.abs(src[None, :] - anchor[:, None])
-        allowed = allowed + spread * (np.sin(tol.angle) + tol.scale)
-    turn = np.abs(wrap_angle(rotation[None, :] - np.angle(a)[:, None]))
-    stretch = np.abs(np.log(scale[None, :] / np.abs(a)[:, None]))
-    return (residual <= allowed) & (turn <= tol.angle) & (stretch <= np.log1p(tol.scale))
+    out = np.empty((len(a), len(src)), dtype=bool)
+    for start in range(0, len(a), BLOCK):
+        rows = slice(start, start + BLOCK)
+        ab, bb = a[rows, None], b[rows, None]
+        allowed = tol.distance
+        if anchor is not None:
+            spread = np.abs(ab) * np.abs(src[None, :] - anchor[rows, None])
+            allowed = allowed + spread * (np.sin(tol.angle) + tol.scale)
+        close = np.abs(ab * src[None, :] + bb - dst[None, :]) <= allowed
+        turn = np.abs(wrap_angle(rotation[None, :] - np.angle(ab))) <= tol.angle
+        stretch = np.abs(np.log(scale[None, :] / np.abs(ab))) <= np.log1p(tol.scale)
+        out[rows] = close & turn & stretch
+    return out
 
 
 def count_inliers(inliers: np.ndarray, groups: np.ndarray | None = None) -> np.ndarray:

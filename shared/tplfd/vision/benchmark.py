@@ -1,0 +1,116 @@
+"""Vision figures on the simulated cell, by detector: ``tplfd bench vision [--quick]``.
+
+Per image: feature detection, matching across the demonstrations (per image), and for a new
+scene the localisation of every object (model building once per object), with the localisation
+error against the simulator's true poses; and the hand detector's time per image.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from tplfd.errors import FrameNotFoundError
+from tplfd.learn import group_redundant
+from tplfd.sim.cell import simulate_demos, simulate_scene
+from tplfd.sim.tasks import make_task
+from tplfd.vision.config import VisionConfig
+from tplfd.vision.features import detect_features
+from tplfd.vision.frames import candidate_frames
+from tplfd.vision.hands import make_hand_detector
+from tplfd.vision.matching import match_across
+from tplfd.vision.object_model import build_object_model, locate
+
+TASKS = ("glue", "pick_place", "sort_boards", "battery_in_holder", "bolt")
+DETECTORS = ("sift", "orb", "akaze")
+
+
+def _in_part(pose: np.ndarray, pos: np.ndarray, ang: float) -> np.ndarray:
+    """A table frame in a part's coordinates: (x, y, angle)."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    local = np.array([[c, s], [-s, c]]) @ (pos - pose[:2])
+    return np.array([*local, np.angle(np.exp(1j * (ang - pose[2])))])
+
+
+def _part_groups(frames, labels, leads, poses, parts):
+    """For each task part, the largest group whose lead stays at one place on the part (or None)."""
+    found = {}
+    for part in parts:
+        best = None
+        for g, lead in enumerate(leads):
+            local = np.array([_in_part(p[part], frames.pos[m, lead], frames.ang[m, lead]) for m, p in enumerate(poses)])
+            if local[:, :2].std(axis=0).max() < 0.003 and (best is None or (labels == g).sum() > (labels == best).sum()):
+                best = g
+        found[part] = best
+    return found
+
+
+def bench_task(task: str, detector: str, n_scenes: int) -> dict:
+    config = VisionConfig(detector=detector)
+    camera, images, _, poses = simulate_demos(task, 5, seed=0)
+    clock = time.perf_counter()
+    features = [detect_features(image, config, f"demo_{m + 1:02d}") for m, image in enumerate(images)]
+    t_detect = (time.perf_counter() - clock) / len(images)
+    clock = time.perf_counter()
+    tracks = match_across(features, config)
+    t_match = (time.perf_counter() - clock) / len(images)
+    frames = candidate_frames(features, tracks, camera)
+    labels, leads = group_redundant(frames.pos, frames.ang, frames.conf)
+    parts = [p for p in make_task(task).relevant if p != "hand"]
+    groups = _part_groups(frames, labels, leads, poses, parts)
+    t_build, t_locate, errors, failures = [], [], [], 0
+    for part, g in groups.items():
+        if g is None:
+            failures += n_scenes
+            continue
+        clock = time.perf_counter()
+        model = build_object_model(features, tracks, np.flatnonzero(labels == g), int(leads[g]), camera, config,
+                                   name=part)
+        t_build.append(time.perf_counter() - clock)
+        lead_on_part = np.mean([_in_part(p[part], d[:2], d[2]) for p, d in zip(poses, model.demo_poses)], axis=0)
+        for k in range(n_scenes):
+            image, _, truth = simulate_scene(task, seed=0, index=k)
+            new = detect_features(image, config, f"scene_{k + 1:02d}")
+            clock = time.perf_counter()
+            try:
+                pos, ang, _ = locate(model, new, camera, config)
+            except FrameNotFoundError:
+                failures += 1
+                continue
+            t_locate.append(time.perf_counter() - clock)
+            error = _in_part(truth[part], pos, ang) - lead_on_part
+            errors.append([np.hypot(*error[:2]), abs(error[2])])
+    errors = np.array(errors).reshape(-1, 2)
+    return {"features": np.mean([len(f) for f in features]), "tracks": len(tracks), "detect": t_detect,
+            "match": t_match, "build": np.mean(t_build) if t_build else np.nan,
+            "locate": np.mean(t_locate) if t_locate else np.nan,
+            "err_mm": 1000 * errors[:, 0].max() if len(errors) else np.nan,
+            "err_deg": np.degrees(errors[:, 1].max()) if len(errors) else np.nan, "failures": failures}
+
+
+def bench_hands(repeats: int) -> float:
+    """Seconds per image of the shipped hand detector on a 720 x 960 scene."""
+    detector = make_hand_detector("cnn")
+    image, _, _ = simulate_scene("handover", seed=0, index=0)
+    detector.detect(image)
+    clock = time.perf_counter()
+    for _ in range(repeats):
+        detector.detect(image)
+    return (time.perf_counter() - clock) / repeats
+
+
+def main(quick: bool = False) -> None:
+    tasks = TASKS[:2] if quick else TASKS
+    n_scenes = 1 if quick else 3
+    print(f"{'task':18s} {'detector':8s} {'features':>8s} {'tracks':>6s} {'detect s':>9s} {'match s':>8s} "
+          f"{'model s':>8s} {'locate s':>8s} {'max err mm':>10s} {'max err deg':>11s} {'not found':>9s}")
+    for task in tasks:
+        for detector in DETECTORS:
+            r = bench_task(task, detector, n_scenes)
+            print(f"{task:18s} {detector:8s} {r['features']:8.0f} {r['tracks']:6d} {r['detect']:9.3f} "
+                  f"{r['match']:8.3f} {r['build']:8.3f} {r['locate']:8.3f} {r['err_mm']:10.2f} "
+                  f"{r['err_deg']:11.2f} {r['failures']:9d}")
+    print("detect: per image; match: matching across 5 demonstrations, per image; model: one object model; "
+          "locate: one object in a new scene; errors: lead frame vs the true part pose")
+    print(f"hand detector (cnn): {bench_hands(3 if quick else 20):.3f} s per 720 x 960 image")
