@@ -289,7 +289,15 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     timings["grouping"] = time.perf_counter() - clock
     _report(progress, "grouping", 1, 1, f"{labels.max() + 1} groups, {len(leads)} lead frames")
 
-    pos, ang = frames.pos[:, leads], frames.ang[:, leads]
+    # Each lead frame's pose in each demonstration by the rigid fit of its whole object, the same fit
+    # that localises it in a new scene (section 3.7): a single keypoint's orientation is ~10 deg off,
+    # which moves a grasp 5 cm from the frame's origin by ~9 mm.
+    clock = time.perf_counter()
+    objects = [build_object_model(features, tracks, np.flatnonzero(labels == labels[lead]), int(lead), camera,
+                                  config.vision, name=f"frame {lead}") for lead in leads]
+    timings["object models"] = time.perf_counter() - clock
+    pos = np.stack([o.demo_poses[:, :2] for o in objects], axis=1)                  # (M, P, 2)
+    ang = np.stack([o.demo_poses[:, 2] for o in objects], axis=1)                   # (M, P)
     oriented = np.ones(len(leads), dtype=bool)
     hand_pos = _hand_positions(observations, camera, config.hands)
     if hand_pos is not None:                                                       # section 3.3, hands
@@ -311,17 +319,9 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
 
     clock = time.perf_counter()
     tpgmm = _fit(data, A[:, relevant], b[:, relevant], oriented[relevant], config.gmm, stage_progress)
-    specs = []
-    for q in relevant:
-        if q == len(leads):
-            specs.append(FrameSpec("hand", "hand", None))
-            continue
-        lead = int(leads[q])
-        members = np.flatnonzero(labels == labels[lead])
-        name = f"frame {lead}"
-        specs.append(FrameSpec(name, "object", build_object_model(features, tracks, members, lead, camera,
-                                                                  config.vision, name=name)))
-    timings["tpgmm relevant frames + object models"] = time.perf_counter() - clock
+    specs = [FrameSpec("hand", "hand", None) if q == len(leads) else FrameSpec(objects[q].name, "object", objects[q])
+             for q in relevant]
+    timings["tpgmm relevant frames"] = time.perf_counter() - clock
 
     in_sample = {"all frames d_all": _mean_cost(all_frames, data, A, b, np.arange(A.shape[1])),
                  "relevant frames d_all": _mean_cost(tpgmm, data, A[:, relevant], b[:, relevant],
