@@ -146,3 +146,27 @@ def test_features_of_another_detector_are_refused(taught, demo_set):
     orb = detect_features(demo_set.images[0], VisionConfig(detector="orb"), "demo_01.png")
     with pytest.raises(InputError, match="sift descriptors"):
         locate(models[BOOK], orb, CAMERA, CONFIG)
+
+
+def test_fitted_lead_poses_are_steadier_than_the_lead_keypoints(taught, demo_set):
+    """The whole object's fit places each lead frame consistently; the lead keypoint's own orientation
+    scatters more between demonstrations (what TP-GMM would otherwise learn from)."""
+    from tplfd.vision import build_object_models, candidate_frames, fitted_lead_poses
+
+    features, tracks, _ = taught
+    groups = [true_group([p[part] for p in demo_set.placements], features, tracks) for part in (BOOK, CUP)]
+    labels = np.full(len(tracks), -1)
+    leads = []
+    for g, members in enumerate(groups):
+        labels[members] = g
+        leads.append(int(members[np.argmax(features[0].response[tracks[members, 0]])]))
+    models = build_object_models(features, tracks, labels, np.array(leads), CAMERA, CONFIG)
+    pos, ang = fitted_lead_poses(models)
+    assert pos.shape == (5, 2, 2) and ang.shape == (5, 2) and models[0].name == f"frame {leads[0]}"
+    raw = candidate_frames(features, tracks, CAMERA)
+    for g, part in enumerate((BOOK, CUP)):
+        fitted = np.array([lead_in_object(demo_set.placements[m][part], pos[m, g], ang[m, g]) for m in range(5)])
+        keypoint = np.array([lead_in_object(demo_set.placements[m][part], raw.pos[m, leads[g]], raw.ang[m, leads[g]])
+                             for m in range(5)])
+        assert fitted[:, 2].std() < np.radians(0.2)
+        assert fitted[:, 2].std() <= keypoint[:, 2].std()

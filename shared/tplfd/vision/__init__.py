@@ -16,11 +16,12 @@ from tplfd.vision.frames import CandidateFrames, candidate_frames
 from tplfd.vision.hands import (HAND_DETECTORS, HandDetection, HandDetector, best_hand, best_hand_frame,
                                 make_hand_detector, register_hand_detector)
 from tplfd.vision.matching import match_across, match_pair
-from tplfd.vision.object_model import ObjectModel, build_object_model, locate
+from tplfd.vision.object_model import (ObjectModel, build_object_model, build_object_models, fitted_lead_poses,
+                                       locate)
 
 __all__ = [
     "Camera", "top_view_camera", "VisionConfig", "DETECTORS", "Features", "detect_features",
     "register_detector", "CandidateFrames", "candidate_frames", "match_across", "match_pair",
-    "ObjectModel", "build_object_model", "locate", "HAND_DETECTORS", "HandDetection", "HandDetector",
+    "ObjectModel", "build_object_model", "build_object_models", "fitted_lead_poses", "locate", "HAND_DETECTORS", "HandDetection", "HandDetector",
     "best_hand", "best_hand_frame", "make_hand_detector", "register_hand_detector",
 ]

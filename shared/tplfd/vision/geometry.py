@@ -24,11 +24,6 @@ def to_complex(points: np.ndarray) -> np.ndarray:
     return points[..., 0] + 1j * points[..., 1]
 
 
-def to_points(z: np.ndarray) -> np.ndarray:
-    """z : array, shape (N,), complex -> array, shape (N, 2)."""
-    return np.stack([z.real, z.imag], axis=-1)
-
-
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
     """Wrap radians into [-pi, pi)."""
     return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi

@@ -165,6 +165,30 @@ def build_object_model(features_list: list[Features], tracks: np.ndarray, member
                        demo_poses=demo_poses)
 
 
+def build_object_models(features_list: list[Features], tracks: np.ndarray, labels: np.ndarray, leads: np.ndarray,
+                        camera: Camera, config: VisionConfig) -> list[ObjectModel]:
+    """One object model per group of redundant frames (section 3.4's groups and lead frames).
+
+    labels : array, shape (P,), int   group of each track;  leads : array, shape (G,), int  lead of each group
+    returns : G models, named "frame <lead>"
+    """
+    labels = np.asarray(labels)
+    return [build_object_model(features_list, tracks, np.flatnonzero(labels == labels[lead]), int(lead), camera,
+                               config) for lead in leads]
+
+
+def fitted_lead_poses(models: list[ObjectModel]) -> tuple[np.ndarray, np.ndarray]:
+    """The lead frames as the rigid fits of their whole objects place them in each demonstration.
+
+    A lead keypoint's own orientation scatters by degrees between demonstrations; the fit over all
+    of an object's features is consistent to a fraction of a degree, and it is where :func:`locate`
+    puts the lead frame in a new scene.
+    returns : pos : array, shape (M, G, 2); ang : array, shape (M, G)
+    """
+    poses = np.stack([model.demo_poses for model in models], axis=1)
+    return poses[:, :, :2], poses[:, :, 2]
+
+
 def locate(model: ObjectModel, features: Features, camera: Camera,
            config: VisionConfig) -> tuple[np.ndarray, float, int]:
     """Find the object in a new image and place its lead frame.
@@ -179,26 +203,60 @@ def locate(model: ObjectModel, features: Features, camera: Camera,
         raise InputError(f"{model.name}: the model holds {model.detector} descriptors, but {features.source} "
                          f"has {features.detector} features; detect with the model's detector")
     tol = _table_tolerance(camera, features, config)
-    z_new = to_complex(camera.pixel_to_table(features.uv))
-    th_new = camera.angle_to_table(features.uv, features.angle)
-
-    # Candidate matches: several nearest neighbours per model feature, so twins compete in the fit.
+    # Section 3.7: match the model's features in the new image, then fit the object's pose.
     k_idx, j_idx, distinctiveness = candidate_matches(model.descriptors, features.descriptors,
                                                       config.locate_candidates, config.locate_ratio)
-    src = to_complex(model.xy)[k_idx]
-    dst = z_new[j_idx]
-    rotation = wrap_angle(th_new[j_idx] - model.ang[k_idx])
-    scale = features.size[j_idx] / model.size[k_idx]
-
-    # One hypothesis per candidate (the most distinctive first), local optimisation of the best
-    # ones, each next one on the matches the poses before it leave unexplained.
-    hyp = np.argsort(distinctiveness, kind="stable")[:config.max_hypotheses]
-    a, b = point_hypotheses(src[hyp], dst[hyp], rotation[hyp], np.ones(len(hyp)))
-    loose = inlier_matrix(a, b, src, dst, rotation, scale, src[hyp], tol)
-    scores = count_inliers(loose, k_idx)
+    z_new = to_complex(camera.pixel_to_table(features.uv))
+    th_new = camera.angle_to_table(features.uv, features.angle)
+    matches = _Matches(k_idx, to_complex(model.xy)[k_idx], z_new[j_idx], wrap_angle(th_new[j_idx] - model.ang[k_idx]),
+                       features.size[j_idx] / model.size[k_idx])
+    poses = _pose_modes(matches, np.argsort(distinctiveness, kind="stable")[:config.max_hypotheses], tol)
+    required = min(config.min_inliers, len(model))
+    if not poses or poses[0][2] < required:
+        best = poses[0][2] if poses else 0
+        raise FrameNotFoundError(f"{model.name} not found in {features.source}: the best fit agrees with {best} "
+                                 f"of {len(model)} model features, {required} needed")
+    a_best, b_best, n_best = poses[0]
     extent = to_complex(model.xy)
+    rivals = [n for a_r, b_r, n in poses[1:]
+              if not _same_pose(np.array([a_r]), np.array([b_r]), a_best, b_best, extent, tol)[0]]
+    if rivals and rivals[0] >= required and n_best - rivals[0] < max(config.ambiguity_margin,
+                                                                    config.ambiguity_fraction * n_best):
+        raise FrameNotFoundError(f"{model.name} is ambiguous in {features.source}: two distinct poses fit "
+                                 f"{n_best} and {rivals[0]} model features (a symmetric part?)")
+    return _as_xy(b_best), float(np.angle(a_best)), n_best
+
+
+@dataclasses.dataclass(frozen=True)
+class _Matches:
+    """Candidate matches model feature -> new feature, sorted by model feature.
+
+    k : (C,) int model feature; src : (C,) complex its lead-frame position; dst : (C,) complex the
+    new feature's table position; rotation : (C,) orientation change; scale : (C,) size ratio
+    """
+
+    k: np.ndarray
+    src: np.ndarray
+    dst: np.ndarray
+    rotation: np.ndarray
+    scale: np.ndarray
+
+
+def _pose_modes(matches: _Matches, hyp: np.ndarray, tol: Tolerance) -> list[tuple[complex, complex, int]]:
+    """Distinct rigid poses the matches support, most supported first: [(a, b, model features)].
+
+    One hypothesis per candidate in ``hyp`` (the most distinctive ones); the best is optimised
+    locally, then the next best on the matches the poses before it leave unexplained (sequential
+    RANSAC), so a symmetric part's twin pose is found as the runner-up.
+    """
+    m = matches
+    if len(hyp) == 0:
+        return []
+    a, b = point_hypotheses(m.src[hyp], m.dst[hyp], m.rotation[hyp], np.ones(len(hyp)))
+    loose = inlier_matrix(a, b, m.src, m.dst, m.rotation, m.scale, m.src[hyp], tol)
+    scores = count_inliers(loose, m.k)
     poses: list[tuple[complex, complex, int]] = []
-    explained = np.zeros(len(src), dtype=bool)
+    explained = np.zeros(len(m.src), dtype=bool)
     tried = np.zeros(len(hyp), dtype=bool)
     for _ in range(MODES_TRIED):
         h = int(np.argmax(np.where(tried, -1, scores)))
@@ -207,29 +265,15 @@ def locate(model: ObjectModel, features: Features, camera: Camera,
         tried[h] = True
         if explained[hyp[h]]:
             continue
-        # Sequential: each pose is fitted to the matches the poses before it leave unexplained ...
-        free = np.flatnonzero(~explained)
+        free = np.flatnonzero(~explained)                 # fitted on the unexplained matches ...
         anchor = int(np.searchsorted(free, hyp[h]))
-        a_h, b_h, _ = refine(anchor, loose[h, free], src[free], dst[free], rotation[free], scale[free], True, tol)
-        # ... and scored on all of them.
-        inliers = inlier_matrix(np.array([a_h]), np.array([b_h]), src, dst, rotation, scale, None, tol)[0]
-        poses.append((a_h, b_h, int(count_inliers(inliers[None], k_idx)[0])))
+        a_h, b_h, _ = refine(anchor, loose[h, free], m.src[free], m.dst[free], m.rotation[free], m.scale[free],
+                             True, tol)
+        inliers = inlier_matrix(np.array([a_h]), np.array([b_h]), m.src, m.dst, m.rotation, m.scale, None, tol)[0]
+        poses.append((a_h, b_h, int(count_inliers(inliers[None], m.k)[0])))   # ... scored on all
         explained |= inliers
-        scores = count_inliers(loose & ~explained, k_idx)
-    required = min(config.min_inliers, len(model))
-    poses.sort(key=lambda p: -p[2])
-    if not poses or poses[0][2] < required:
-        best = poses[0][2] if poses else 0
-        raise FrameNotFoundError(f"{model.name} not found in {features.source}: the best fit agrees with {best} "
-                                 f"of {len(model)} model features, {required} needed")
-    a_best, b_best, n_best = poses[0]
-    rivals = [n for a_r, b_r, n in poses[1:] if not _same_pose(np.array([a_r]), np.array([b_r]), a_best, b_best,
-                                                               extent, tol)[0]]
-    if rivals and rivals[0] >= required and n_best - rivals[0] < max(config.ambiguity_margin,
-                                                                    config.ambiguity_fraction * n_best):
-        raise FrameNotFoundError(f"{model.name} is ambiguous in {features.source}: two distinct poses fit "
-                                 f"{n_best} and {rivals[0]} model features (a symmetric part?)")
-    return _as_xy(b_best), float(np.angle(a_best)), n_best
+        scores = count_inliers(loose & ~explained, m.k)
+    return sorted(poses, key=lambda p: -p[2])
 
 
 def _table_tolerance(camera: Camera, features: Features, config: VisionConfig) -> Tolerance:
