@@ -81,6 +81,8 @@ def test_config_is_validated():
         VisionConfig(ratio=1.5)
     with pytest.raises(InputError, match="min_inliers"):
         VisionConfig(min_inliers=1)
+    with pytest.raises(InputError, match="hand_detector 'yolo' is unknown"):
+        VisionConfig(hand_detector="yolo")
 
 
 def test_a_user_detector_can_be_registered():

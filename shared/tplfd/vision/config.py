@@ -57,10 +57,14 @@ class VisionConfig:
     hand_threshold: float = 0.5
 
     def __post_init__(self) -> None:
-        from tplfd.vision.features import DETECTORS  # the registry imports this module
+        from tplfd.vision.features import DETECTORS  # the registries import this module
+        from tplfd.vision.hands import HAND_DETECTORS
 
         if self.detector not in DETECTORS:
             raise InputError(f"detector {self.detector!r} is unknown; choose one of {sorted(DETECTORS)}")
+        if self.hand_detector not in HAND_DETECTORS:
+            raise InputError(f"hand_detector {self.hand_detector!r} is unknown; choose one of "
+                             f"{sorted(HAND_DETECTORS)}")
         _check(self.max_features >= 1, "max_features", self.max_features, "must be at least 1")
         _check(0.0 < self.ratio <= 1.0, "ratio", self.ratio, "must lie in (0, 1]")
         _check(self.geometric_threshold_px > 0, "geometric_threshold_px", self.geometric_threshold_px,
