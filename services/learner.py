@@ -14,13 +14,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import logging
+import threading
 import pathlib
 import time
 
 import numpy as np
 
 from tplfd.bus import messages
-from tplfd.bus.service import Answer, Publication, Service
+from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
 from tplfd.errors import InputError
 from tplfd.pipeline import TaskModel, TeachConfig, teach_from_observations
@@ -101,6 +102,8 @@ def saved_models(models_dir: pathlib.Path, keys) -> list[Publication]:
 
 def main(bus_config: BusConfig, models_dir: pathlib.Path) -> None:
     """Serve until SIGINT / SIGTERM."""
+    stop = threading.Event()
+    stop_on_signals(stop)
     state = LearnerState(models_dir)
     with Service("learner", bus_config, state) as service:
         keys = service.keys
@@ -109,7 +112,7 @@ def main(bus_config: BusConfig, models_dir: pathlib.Path) -> None:
         service.on_message(keys.vision_features(), messages.ImageFeatures, on_features)
         service.on_query(keys.train(), messages.TrainRequest, lambda r, s: on_train(r, s, keys))
         service.publish(saved_models(models_dir, keys))
-        service.run_forever()
+        service.run_forever(stop)
 
 
 if __name__ == "__main__":

@@ -16,12 +16,13 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import logging
+import threading
 import pathlib
 
 import numpy as np
 
 from tplfd.bus import messages
-from tplfd.bus.service import Answer, Publication, Service
+from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import Bus, BusConfig, add_bus_arguments, bus_config_from_args
 from tplfd.errors import InputError
 from tplfd.motion import MotionConfig, UR5Kinematics, plan_trajectory
@@ -93,6 +94,8 @@ def load_models(models_dir: pathlib.Path) -> dict[str, TaskModel]:
 def main(bus_config: BusConfig, models_dir: pathlib.Path, motion: MotionConfig, execute: bool = True,
          localise_timeout_s: float = 30.0) -> None:
     """Serve until SIGINT / SIGTERM."""
+    stop = threading.Event()
+    stop_on_signals(stop)
     state = PlannerState(motion, load_models(models_dir), execute=execute)
     with Service("planner", bus_config, state) as service:
         keys = service.keys
@@ -100,7 +103,7 @@ def main(bus_config: BusConfig, models_dir: pathlib.Path, motion: MotionConfig, 
         service.on_message(keys.robot_state(), messages.RobotState, on_robot_state)
         service.on_query(keys.plan(), messages.PlanRequest,
                          lambda r, s: on_plan(r, s, service.bus, localise_timeout_s))
-        service.run_forever()
+        service.run_forever(stop)
 
 
 if __name__ == "__main__":

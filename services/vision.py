@@ -14,17 +14,19 @@ import argparse
 import collections
 import dataclasses
 import logging
+import threading
 
 import cv2
 import numpy as np
 
 from tplfd.bus import messages
-from tplfd.bus.service import Answer, Publication, Service
+from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, RawSample, add_bus_arguments, bus_config_from_args, image_sample
 from tplfd.errors import InputError
 from tplfd.pipeline import Observation, TaskModel, image_observation, localise
 from tplfd.vision import VisionConfig
 from tplfd.vision.camera import Camera
+from tplfd.vision.hands import make_hand_detector
 from tplfd_services.convert import features_message, frame_poses
 
 log = logging.getLogger(__name__)
@@ -35,6 +37,7 @@ class VisionState:
     """The service's memory: the last ``capacity`` images and what was seen in them."""
 
     config: VisionConfig
+    hands: bool = True
     capacity: int = 64
     images: collections.OrderedDict = dataclasses.field(default_factory=collections.OrderedDict)
 
@@ -58,7 +61,7 @@ def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:
     meta, data = image_sample(sample)
     image = decode_image(data, f"image {meta.image_id}")
     camera = Camera.from_dict(meta.camera, f"image {meta.image_id}: camera") if meta.camera else None
-    observation = image_observation(image, state.config, f"image {meta.image_id}")
+    observation = image_observation(image, state.config, f"image {meta.image_id}", with_hands=state.hands)
     state.remember(meta.image_id, image, camera, observation)
     return [Publication(keys.vision_features(), features_message(meta.image_id, observation))]
 
@@ -83,20 +86,25 @@ def on_localise(request: messages.LocaliseRequest, state: VisionState) -> Answer
     return Answer(messages.LocaliseReply(image_id=request.image_id, frames=frame_poses(model, located)))
 
 
-def main(bus_config: BusConfig, vision: VisionConfig) -> None:
+def main(bus_config: BusConfig, vision: VisionConfig, hands: bool = True) -> None:
     """Serve until SIGINT / SIGTERM."""
-    state = VisionState(vision)
+    stop = threading.Event()
+    stop_on_signals(stop)
+    if hands:
+        make_hand_detector(vision.hand_detector, vision)   # a missing model fails here, not per image
+    state = VisionState(vision, hands)
     with Service("vision", bus_config, state) as service:
         keys = service.keys
         service.on_message(keys.camera_image(), RawSample, lambda s, st: on_image(s, st, keys))
         service.on_query(keys.localise(), messages.LocaliseRequest, on_localise)
-        service.run_forever()
+        service.run_forever(stop)
 
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--detector", default="sift", help="sift (default), orb or akaze")
+    parser.add_argument("--no-hands", action="store_true", help="do not run the hand detector")
     add_bus_arguments(parser)
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO)
-    main(bus_config_from_args(args), VisionConfig(detector=args.detector))
+    main(bus_config_from_args(args), VisionConfig(detector=args.detector), hands=not args.no_hands)

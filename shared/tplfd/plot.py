@@ -55,9 +55,10 @@ def plot_teach(path: str | pathlib.Path, image: np.ndarray, camera: Camera, feat
 
 def plot_reproduction(path: str | pathlib.Path, image: np.ndarray, camera: Camera, frame_xy: np.ndarray,
                       frame_names: Sequence[str], reproduced: np.ndarray,
-                      truth: np.ndarray | None = None) -> None:
+                      truth: np.ndarray | None = None, executed: np.ndarray | None = None) -> None:
     """The new scene with the localised frames (yellow), the reproduced path (white) and, when
-    known, the true path (green dashed).  frame_xy : (Q, 2) table metres."""
+    known, the true path (green dashed) and the path the robot executed (cyan dotted).
+    frame_xy : (Q, 2) table metres; reproduced, truth, executed : (T, 5) paths."""
     fig, ax, plt = _figure(image, "new scene: localised frames (yellow), reproduced path (white)")
     uv = camera.table_to_pixel(frame_xy)
     ax.scatter(uv[:, 0], uv[:, 1], s=80, c="yellow", edgecolors="black")
@@ -66,6 +67,8 @@ def plot_reproduction(path: str | pathlib.Path, image: np.ndarray, camera: Camer
     if truth is not None:
         _draw_path(ax, camera, truth, color="lime", linewidth=1.5, linestyle="--")
     _draw_path(ax, camera, reproduced, color="white", linewidth=2)
+    if executed is not None and len(executed):
+        _draw_path(ax, camera, executed, color="cyan", linewidth=1, linestyle=":")
     grip = np.flatnonzero(np.diff(reproduced[:, 4]) != 0)
     guv = camera.table_to_pixel(reproduced[grip, 1:3])
     ax.scatter(guv[:, 0], guv[:, 1], s=40, marker="x", c="red")
