@@ -66,7 +66,7 @@ def on_plan(request: messages.PlanRequest, state: PlannerState, bus: Bus, timeou
     start = state.robot.tool_position if request.start is None else request.start
     path = reproduce_from_poses(model, located, start=np.asarray(start, float))
     if state.kinematics is None:
-        state.kinematics = UR5Kinematics(state.motion.tool_offset)
+        state.kinematics = UR5Kinematics.from_config(state.motion)
     trajectory = plan_trajectory(path, state.motion, q_start=np.asarray(state.robot.q, float),
                                  kinematics=state.kinematics)
     path_msg, trajectory_msg = path_message(request.task, path), trajectory_message(trajectory)

@@ -40,8 +40,8 @@ def run(args: argparse.Namespace) -> int:
     unknown = sorted(set(tables) - {"cell", "demonstrator"})
     if unknown:
         raise InputError(f"tplfd sim knows the config tables [cell] and [demonstrator], not {unknown}")
-    cell = build(CellConfig, tables.get("cell"), "cell")
-    demonstrator = build(DemonstratorConfig, tables.get("demonstrator"), "demonstrator")
+    cell = build(CellConfig(), tables.get("cell"), "cell")
+    demonstrator = build(DemonstratorConfig(), tables.get("demonstrator"), "demonstrator")
     print(simulate(args.task, args.out, n_demos=args.demos, n_scenes=args.scenes, seed=args.seed,
                    cell=cell, demonstrator=demonstrator))
     return 0
