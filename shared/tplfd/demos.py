@@ -134,7 +134,7 @@ def write_path_csv(path: str | pathlib.Path, data: np.ndarray) -> None:
                header=",".join(PATH_COLUMNS), comments="")
 
 
-def _read_image(path: pathlib.Path) -> np.ndarray:
+def read_image(path: pathlib.Path) -> np.ndarray:
     """Read an image as (H, W, 3) uint8 BGR; unreadable -> InputError naming the file."""
     image = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if image is None or image.size == 0:
@@ -193,7 +193,7 @@ def _read_pairs(path: str | pathlib.Path, prefix: str, path_prefix: str, what: s
         raise InputError(f"{folder}: no {what} (expected {prefix}_01.png + {path_prefix}_01.csv, ...)")
     stems, image_files, path_files = (list(column) for column in zip(*pairs))
     return (folder, camera, stems, image_files, path_files,
-            [_read_image(file) for file in image_files], [load_path_csv(file) for file in path_files])
+            [read_image(file) for file in image_files], [load_path_csv(file) for file in path_files])
 
 
 def load_demo_folder(path: str | pathlib.Path) -> DemoSet:

@@ -9,7 +9,8 @@ import pytest
 
 from tplfd.cli import main
 from tplfd.errors import InputError
-from tplfd.motion.files import load_path_csv, load_trajectory, save_path_csv, save_trajectory
+from tplfd.demos import load_path_csv, write_path_csv as save_path_csv
+from tplfd.motion.files import load_trajectory, save_trajectory
 
 TRAJECTORY_HEADER = "t,q1,q2,q3,q4,q5,q6,x,y,z,g"
 
@@ -33,7 +34,7 @@ def test_trajectory_files_round_trip(trajectory, tmp_path):
 def test_path_csv_errors_name_the_file(tmp_path):
     bad = tmp_path / "PATH.csv"
     bad.write_text("t,x,y,z\n0,0.5,0,0.1\n")
-    with pytest.raises(InputError, match="PATH.csv: the header must be t,x,y,z,g"):
+    with pytest.raises(InputError, match="PATH.csv: header must be t,x,y,z,g"):
         load_path_csv(bad)
     with pytest.raises(InputError, match="cannot read"):
         load_path_csv(tmp_path / "absent.csv")

@@ -16,7 +16,8 @@ import dataclasses
 
 from tplfd.errors import InputError
 from tplfd.motion.config import MotionConfig
-from tplfd.motion.files import load_path_csv, save_trajectory
+from tplfd.demos import load_path_csv
+from tplfd.motion.files import save_trajectory
 from tplfd.motion.trajectory import plan_trajectory
 
 

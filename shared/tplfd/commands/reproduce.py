@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tplfd.demos import _read_image as read_image, load_path_csv, write_path_csv
+    from tplfd.demos import load_path_csv, read_image, write_path_csv
     from tplfd.pipeline import TaskModel, reproduce
     from tplfd.vision.camera import Camera
 

@@ -15,21 +15,13 @@ import warnings
 
 import numpy as np
 
+from tplfd.benchtools import best_time
 from tplfd.learn.config import GMMConfig
 from tplfd.learn.grouping import group_redundant
 from tplfd.learn.relevance import select_relevant
 from tplfd.learn.synthetic import make_task
 from tplfd.learn.tpgmm import TPGMM
 
-
-def _best_of(fn, repeats: int) -> float:
-    """Smallest wall time of ``repeats`` calls, seconds."""
-    best = np.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def _fresh_times(t: np.ndarray):
@@ -51,24 +43,24 @@ def _fit_figures(task, A, b, repeats: int) -> TPGMM:
     import sklearn.mixture
 
     model = TPGMM(5)
-    _row("TP-GMM EM fit, P=25, K=5", _best_of(lambda: model.fit(task.data, A, b), repeats))
+    _row("TP-GMM EM fit, P=25, K=5", best_time(lambda: model.fit(task.data, A, b), repeats))
     print(f"    ({model.report.n_steps} EM steps, converged={model.report.converged})")
     auto = TPGMM("auto")
     lo, hi = auto.config.auto_range
-    _row(f"TP-GMM K=auto in ({lo}, {hi}) by BIC, P=25", _best_of(lambda: auto.fit(task.data, A, b), 1))
+    _row(f"TP-GMM K=auto in ({lo}, {hi}) by BIC, P=25", best_time(lambda: auto.fit(task.data, A, b), 1))
     print(f"    (chose K={auto.n_components} after {len(auto.report.bic)} fits: "
           f"{sorted(auto.report.bic, reverse=True)})")
 
     single = TPGMM(5)
     X = task.data.reshape(-1, task.data.shape[-1])
-    ours = _best_of(lambda: single.fit(task.data, A[:, :1], b[:, :1]), repeats)
+    ours = best_time(lambda: single.fit(task.data, A[:, :1], b[:, :1]), repeats)
     steps = single.report.n_steps
     peer = sklearn.mixture.GaussianMixture(5, covariance_type="full", reg_covar=1e-5, tol=0.0,
                                            max_iter=steps, init_params="random_from_data",
                                            random_state=0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")                      # sklearn warns that it did not converge
-        theirs = _best_of(lambda: peer.fit(X), repeats)
+        theirs = best_time(lambda: peer.fit(X), repeats)
     _row(f"single-frame EM, K=5, {steps} steps", ours, theirs, "sklearn")
     return model
 
@@ -78,7 +70,7 @@ def _auto_against_every_k(n_frames: int) -> None:
     task = make_task(n_demos=5, n_features=1, n_irrelevant=n_frames - 2, n_points=200, seed=0)
     A, b = task.frames()
     auto = TPGMM("auto")
-    _row(f"TP-GMM K=auto, P={n_frames}", _best_of(lambda: auto.fit(task.data, A, b), 1))
+    _row(f"TP-GMM K=auto, P={n_frames}", best_time(lambda: auto.fit(task.data, A, b), 1))
     lo, hi = auto.config.auto_range
     start, scores = time.perf_counter(), {}
     for k in range(hi, lo - 1, -1):
@@ -95,8 +87,8 @@ def _reproduce_figures(task, A, b, model: TPGMM, repeats: int) -> None:
     fresh = _fresh_times(t)
 
     _row("TP-GMR T=200, all 25 frames (GMR on t + fuse)",
-         _best_of(lambda: model.reproduce(A[0], b[0], next(fresh)), repeats))
-    _row("TP-GMR T=200, 2 frames, GMR on t cached", _best_of(
+         best_time(lambda: model.reproduce(A[0], b[0], next(fresh)), repeats))
+    _row("TP-GMR T=200, 2 frames, GMR on t cached", best_time(
         lambda: model.reproduce(A[0, :2], b[0, :2], t, frames=[0, 1]), repeats))
 
     single = TPGMM(5).fit(task.data, A[:, :1], b[:, :1])
@@ -104,8 +96,8 @@ def _reproduce_figures(task, A, b, model: TPGMM, repeats: int) -> None:
     peer = gmr.GMM(5, priors=np.asarray(params["priors"]), means=np.asarray(params["mu"][0][0]),
                    covariances=np.asarray(params["sigma"][0][0]))
 
-    _row("single-frame GMR on t, T=200 (mean + cov)", _best_of(lambda: single.condition(next(fresh)), repeats),
-         _best_of(lambda: peer.predict(np.array([0]), t[:, None]), repeats), "gmr (mean only)")
+    _row("single-frame GMR on t, T=200 (mean + cov)", best_time(lambda: single.condition(next(fresh)), repeats),
+         best_time(lambda: peer.predict(np.array([0]), t[:, None]), repeats), "gmr (mean only)")
 
 
 def main(quick: bool = False) -> None:
@@ -121,7 +113,7 @@ def main(quick: bool = False) -> None:
     for n_frames in (100, 1000):
         grouped = make_task(n_features=n_frames // 4, n_irrelevant=n_frames - 2 * (n_frames // 4),
                             n_points=2, noise=0.0002, seed=1)
-        _row(f"grouping Algorithm 1, P={n_frames}", _best_of(
+        _row(f"grouping Algorithm 1, P={n_frames}", best_time(
             lambda: group_redundant(grouped.pos, grouped.ang, grouped.conf), 1 if n_frames > 100 else repeats))
     start = time.perf_counter()
     chosen = select_relevant(model, task.data, A, b, seed=0)

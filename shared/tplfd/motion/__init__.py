@@ -6,10 +6,10 @@
 """
 
 from tplfd.motion.config import LimitsConfig, MotionConfig
-from tplfd.motion.files import load_path_csv, load_trajectory, save_path_csv, save_trajectory
+from tplfd.motion.files import load_trajectory, save_trajectory
 from tplfd.motion.kinematics import HOME_Q, UR5Kinematics
 from tplfd.motion.trajectory import Trajectory, plan_trajectory
 
 __all__ = ["HOME_Q", "LimitsConfig", "MotionConfig", "Trajectory", "UR5Kinematics",
-           "load_path_csv", "load_trajectory", "plan_trajectory", "save_path_csv",
+           "load_trajectory", "plan_trajectory",
            "save_trajectory"]

@@ -14,6 +14,7 @@ import time
 import numpy as np
 import ruckig
 
+from tplfd.benchtools import best_time
 from tplfd.motion.config import MotionConfig
 from tplfd.motion.joint_path import JointPath, build_joint_path
 from tplfd.motion.kinematics import HOME_Q, UR5Kinematics
@@ -35,20 +36,11 @@ def wavy_line(n: int) -> np.ndarray:
     return np.column_stack([4.0 * s, 0.3 + 0.4 * s, y, np.full(n, 0.1), np.zeros(n)])
 
 
-def _best_time(function, repeats: int) -> float:
-    """The smallest wall time in s of ``repeats`` calls of ``function()``."""
-    best = np.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        best = min(best, time.perf_counter() - start)
-    return best
-
 
 def _ik_figures(kinematics: UR5Kinematics, repeats: int) -> None:
     points = pick_and_place(400)[:, 1:4]
-    along = _best_time(lambda: kinematics.ik_path(points), repeats) / len(points)
-    cold = _best_time(lambda: kinematics.ik(points[len(points) // 2], HOME_Q), repeats)
+    along = best_time(lambda: kinematics.ik_path(points), repeats) / len(points)
+    cold = best_time(lambda: kinematics.ik(points[len(points) // 2], HOME_Q), repeats)
     print(f"IK along a path (seeded by the previous point): {along * 1e6:8.1f} us per point")
     print(f"IK from HOME_Q (cold seed):                      {cold * 1e6:8.1f} us per point")
 
@@ -77,7 +69,7 @@ def _trajectory_figures(kinematics: UR5Kinematics, repeats: int) -> list:
     planned = []
     for name, path in (("pick and place", pick_and_place(81)), ("wavy line", wavy_line(161))):
         trajectory = plan_trajectory(path, kinematics=kinematics)
-        seconds = _best_time(lambda: plan_trajectory(path, kinematics=kinematics), repeats)
+        seconds = best_time(lambda: plan_trajectory(path, kinematics=kinematics), repeats)
         per_second = seconds * 1e3 / trajectory.duration
         print(f"{name:<18} {len(path):7d} {seconds * 1e3:8.1f} {per_second:19.1f}"
               f" {trajectory.duration:11.3f} {trajectory.lower_bound:14.3f}"

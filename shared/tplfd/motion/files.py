@@ -1,6 +1,6 @@
 """Path and trajectory files.
 
-PATH.csv   header ``t,x,y,z,g``: the tool point in the robot base frame (m), g 0 open / 1 closed.
+PATH.csv   header ``t,x,y,z,g`` (read and written by :mod:`tplfd.demos`, the one path-file contract).
 TRAJ.csv   header ``t,q1,q2,q3,q4,q5,q6,x,y,z,g`` at the control rate (q in rad, x, y, z the tool
            point by forward kinematics).
 TRAJ.json  beside it: ``{"limits": {"velocity": [6], "acceleration": [6], "jerk": [6], ...},
@@ -16,7 +16,7 @@ import numpy as np
 
 from tplfd.errors import InputError
 from tplfd.motion.config import LimitsConfig
-from tplfd.motion.trajectory import PATH_COLUMNS, Trajectory, as_path
+from tplfd.motion.trajectory import Trajectory
 
 TRAJECTORY_COLUMNS = ("t", "q1", "q2", "q3", "q4", "q5", "q6", "x", "y", "z", "g")
 
@@ -37,21 +37,6 @@ def _read_csv(path: pathlib.Path, columns: tuple[str, ...]) -> np.ndarray:
     if rows.shape[1] != len(columns):
         raise InputError(f"{path}: rows need {len(columns)} values, got {rows.shape[1]}")
     return rows
-
-
-def load_path_csv(path) -> np.ndarray:
-    """PATH.csv -> path : array, shape (T, 5), columns t, x, y, z, g (validated)."""
-    rows = _read_csv(pathlib.Path(path), PATH_COLUMNS)
-    try:
-        return as_path(rows)
-    except InputError as error:
-        raise InputError(f"{path}: {error}") from None
-
-
-def save_path_csv(path, rows) -> None:
-    """Write ``rows`` : array, shape (T, 5) as PATH.csv."""
-    np.savetxt(path, as_path(rows), delimiter=",", header=",".join(PATH_COLUMNS), comments="",
-               fmt="%.9g")
 
 
 def metadata_path(csv_path) -> pathlib.Path:
