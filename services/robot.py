@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -31,7 +32,7 @@ from scipy.spatial.transform import Rotation
 
 from tplfd.bus import messages
 from tplfd.bus.keys import Keys
-from tplfd.bus.service import Publication, Service
+from tplfd.bus.service import Publication, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
 from tplfd.errors import InputError, TplfdError
 from tplfd.motion import Trajectory
@@ -133,13 +134,15 @@ def main(config: BusConfig, robot_config: RobotConfig | None = None,
     if not 0 < state_rate <= robot_config.motion.rate:
         raise InputError(f"state rate {state_rate!r} Hz must lie in (0, {robot_config.motion.rate:g}] "
                          f"(the control rate)")
+    stop = threading.Event()
+    stop_on_signals(stop)  # first, so that SIGTERM during start-up is a clean stop too
     robot = make_robot(robot_config)
     robot.connect()
     try:
-        service = Service("robot", config, state=RobotServiceState(robot, config.keys))
-        service.on_message(config.keys.robot_command(), messages.RobotCommand, handle_command)
-        service.every(1.0 / state_rate, tick)
-        service.run_forever()
+        with Service("robot", config, state=RobotServiceState(robot, config.keys)) as service:
+            service.on_message(config.keys.robot_command(), messages.RobotCommand, handle_command)
+            service.every(1.0 / state_rate, tick)
+            service.run_forever(stop)
     finally:
         robot.disconnect()
 

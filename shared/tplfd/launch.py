@@ -236,6 +236,8 @@ class Launcher:
             self.started_router = True
             self._wait_for_router()
         self._bus = Bus(bus)
+        if not self.started_router:
+            self._refuse_running_services()
         self._liveliness = self._bus.session.liveliness().declare_subscriber(
             bus.keys.alive_all(), self._on_token, history=True)
         for spec in self.specs:
@@ -332,6 +334,15 @@ class Launcher:
                 raise BusError(f"the router on {self.config.bus.endpoint} does not answer after "
                                f"{self.config.supervisor.startup_timeout_s} s")
             time.sleep(POLL_S)
+
+    def _refuse_running_services(self) -> None:
+        """BusError if a chosen service already holds its token on this cell (a second launcher
+        would run it twice)."""
+        running = set(self._bus.alive_services(timeout_s=0.5)) & {spec.name for spec in self.specs}
+        if running:
+            raise BusError(f"services {sorted(running)} already run in cell {self.config.bus.cell!r} "
+                           f"on {self.config.bus.endpoint} (another `tplfd launch`?): stop them or "
+                           f"launch the others only")
 
     def _on_token(self, sample) -> None:
         name = self.config.bus.keys.service_of_alive(str(sample.key_expr))

@@ -15,7 +15,8 @@ from mcap.reader import make_reader
 
 from tplfd.bus import messages as m
 from tplfd.bus.session import Bus, BusConfig, open_session, router_answers
-from tplfd.errors import InputError
+from tplfd.bus.service import Service
+from tplfd.errors import BusError, InputError
 from tplfd.launch import CellConfig, Launcher, ServiceSpec, SupervisorConfig, load_cell_config
 
 CELL_FILE = pathlib.Path(__file__).resolve().parents[2] / "deploy" / "cell.toml"
@@ -110,6 +111,15 @@ def test_a_killed_service_is_restarted_and_reported_and_stop_ends_everything(loo
     with open(recording, "rb") as stream:
         topics = {channel.topic for channel in make_reader(stream).get_summary().channels.values()}
     assert "tplfd/test/robot/state" in topics and "tplfd/test/launch/error" in topics
+
+
+def test_a_service_already_running_in_the_cell_is_not_started_twice(loopback_endpoint):
+    bus = BusConfig(endpoint=loopback_endpoint, cell="test")
+    cell = CellConfig(bus=bus, services=(ServiceSpec("robot", "tplfd_services.robot"),))
+    with open_session(BusConfig(endpoint=loopback_endpoint, mode="router")), Service("robot", bus):
+        with pytest.raises(BusError, match=r"services \['robot'\] already run in cell 'test'"):
+            with Launcher(cell, output=Output()):
+                pass
 
 
 def test_a_crash_loop_is_given_up_after_the_restart_limit(loopback_endpoint):
