@@ -25,7 +25,8 @@ import logging
 import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -49,14 +50,20 @@ STATUS_OF_MODE = {"idle": "idle", "executing": "moving", "stopping": "moving", "
 class RobotServiceState:
     """What the handlers share: the robot, the key space and the real-time clock.
 
-    started : time.monotonic() at which the simulated time 0 was
+    clock : seconds of a monotonic clock (``time.monotonic``; a test gives its own)
+    started : the clock's time at which the simulated time 0 was
     stopped : whether the last command was a stop (status "stopped" once at rest)
     """
 
     robot: SimulatedUR5
     keys: Keys
-    started: float = field(default_factory=time.monotonic)
+    clock: Callable[[], float] = time.monotonic
+    started: float | None = None
     stopped: bool = False
+
+    def __post_init__(self) -> None:
+        if self.started is None:
+            self.started = self.clock()
 
 
 # -- conversions between the wire and the simulator ----------------------------------------------
@@ -119,11 +126,12 @@ def handle_command(command: messages.RobotCommand, state: RobotServiceState) -> 
 def tick(state: RobotServiceState) -> list[Publication]:
     """Step the simulator up to the wall clock (control cycles of ``dt``) and publish its state."""
     robot = state.robot
-    due = int((time.monotonic() - state.started) / robot.dt) - round(robot.t / robot.dt)
+    now = state.clock()
+    due = int(round((now - state.started) / robot.dt, 6)) - round(robot.t / robot.dt)
     for _ in range(min(due, int(MAX_CATCH_UP_S / robot.dt))):
         robot.step()
     if due * robot.dt > MAX_CATCH_UP_S:  # after a stall, simulated time does not run after the clock
-        state.started = time.monotonic() - robot.t
+        state.started = now - robot.t
     return [Publication(state.keys.robot_state(), state_message(robot.get_state(), state.stopped))]
 
 

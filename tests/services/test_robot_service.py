@@ -14,7 +14,7 @@ from tplfd.bus.session import Bus, BusConfig, RawSample, open_session, wait_for_
 from tplfd.errors import InputError, TrajectoryError
 from tplfd.motion import HOME_Q, plan_trajectory
 from tplfd.sim.robot import SimulatedUR5
-from tplfd_services.robot import (RobotServiceState, handle_command, state_message, tick,
+from tplfd_services.robot import (MAX_CATCH_UP_S, RobotServiceState, handle_command, state_message, tick,
                                   trajectory_from_message, trajectory_message)
 
 
@@ -96,10 +96,27 @@ def test_wire_round_trip_keeps_the_samples(state):
     np.testing.assert_allclose(back.g, planned.g)
 
 
-def test_tick_steps_the_simulator_up_to_the_clock(state):
-    state.started -= 0.1           # the clock says 0.1 s have passed
-    [published] = tick(state)
-    assert published.message.t == pytest.approx(0.1, abs=2 * state.robot.dt)
+class Clock:
+    """A clock that moves only when told."""
+
+    def __init__(self):
+        self.now = 100.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def test_tick_steps_the_simulator_up_to_the_clock_and_not_after_a_stall():
+    robot = SimulatedUR5()
+    robot.connect()
+    clock = Clock()
+    state = RobotServiceState(robot, Keys("test"), clock=clock)
+    clock.now += 0.1
+    assert tick(state)[0].message.t == pytest.approx(0.1)
+    clock.now += 3.0                       # a 3 s stall: at most MAX_CATCH_UP_S is simulated
+    assert tick(state)[0].message.t == pytest.approx(0.1 + MAX_CATCH_UP_S)
+    clock.now += 0.02                      # and the clock is followed again from there
+    assert tick(state)[0].message.t == pytest.approx(0.12 + MAX_CATCH_UP_S)
 
 
 # -- the service process over a real router --------------------------------------------------------
