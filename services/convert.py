@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-import dataclasses
+import math
 
 import numpy as np
 
 from tplfd.bus import messages
 from tplfd.bus.messages import NDArray
+from tplfd.errors import InputError
+from tplfd.motion import Trajectory
 from tplfd.pipeline import LocatedFrames, Observation, TaskModel
 from tplfd.vision import Features
 from tplfd.vision.hands import HandDetection
@@ -54,10 +56,25 @@ def path_message(task: str, path: np.ndarray) -> messages.Path:
     return messages.Path(task=task, points=np.asarray(path).tolist())
 
 
-def trajectory_message(trajectory) -> messages.Trajectory:
+def trajectory_message(trajectory: Trajectory) -> messages.Trajectory:
     """tplfd.motion Trajectory -> Trajectory message (limits, duration bound and deviation kept)."""
     return messages.Trajectory(
-        t=trajectory.t.tolist(), q=trajectory.q.tolist(), qd=trajectory.qd.tolist(),
-        g=trajectory.g.tolist(), duration=float(trajectory.duration),
-        limits={**dataclasses.asdict(trajectory.limits), "lower_bound": float(trajectory.lower_bound),
+        t=trajectory.t, q=trajectory.q, qd=trajectory.qd, g=trajectory.g, duration=float(trajectory.duration),
+        limits={**trajectory.limits.to_json(), "lower_bound": float(trajectory.lower_bound),
                 "max_deviation": float(trajectory.max_deviation)})
+
+
+def trajectory_from_message(message: messages.Trajectory, robot) -> Trajectory:
+    """The simulator's Trajectory of a wire trajectory (N samples) for ``robot`` (a SimulatedUR5).
+
+    qdd and jerk (N, 6) are finite differences of qd; the tool points (N, 3) are the robot's
+    forward kinematics; the limits are the robot's own (it checks the trajectory against them);
+    ``lower_bound`` is 0 and ``max_deviation`` NaN: neither is known here.
+    """
+    t, q, qd = (np.asarray(v, dtype=float) for v in (message.t, message.q, message.qd))
+    if len(t) < 2:
+        raise InputError(f"Trajectory needs at least 2 samples, got {len(t)}")
+    qdd = np.gradient(qd, t, axis=0)
+    jerk = np.gradient(qdd, t, axis=0)
+    return Trajectory(t, q, qd, qdd, jerk, robot.kinematics.fk_path(q), np.asarray(message.g, dtype=float),
+                      robot.config.motion.limits, float(message.duration), 0.0, math.nan)

@@ -22,13 +22,11 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 import threading
 import time
 from dataclasses import dataclass
 from typing import Callable
 
-import numpy as np
 from scipy.spatial.transform import Rotation
 
 from tplfd.bus import messages
@@ -40,6 +38,7 @@ from tplfd.motion import Trajectory
 from tplfd.sim.robot import (Command, Execute, Home, RobotConfig, SetGripper, SimulatedUR5, Stop,
                              make_robot)
 from tplfd.sim.robot import RobotState as SimState
+from tplfd_services.convert import trajectory_from_message
 
 DEFAULT_STATE_RATE = 100.0   # Hz
 MAX_CATCH_UP_S = 0.5         # at most this much simulated time per tick after a stall
@@ -67,29 +66,6 @@ class RobotServiceState:
 
 
 # -- conversions between the wire and the simulator ----------------------------------------------
-def trajectory_from_message(message: messages.Trajectory, robot: SimulatedUR5) -> Trajectory:
-    """The simulator's Trajectory of a wire trajectory (N samples).
-
-    qdd and jerk (N, 6) are finite differences of qd; the tool points (N, 3) are the robot's
-    forward kinematics; the limits are the robot's own (it checks the trajectory against them);
-    ``lower_bound`` is 0 and ``max_deviation`` NaN: neither is known here.
-    """
-    t, q, qd = (np.asarray(v, dtype=float) for v in (message.t, message.q, message.qd))
-    if len(t) < 2:
-        raise InputError(f"Trajectory needs at least 2 samples, got {len(t)}")
-    qdd = np.gradient(qd, t, axis=0)
-    jerk = np.gradient(qdd, t, axis=0)
-    return Trajectory(t, q, qd, qdd, jerk, robot.kinematics.fk_path(q),
-                      np.asarray(message.g, dtype=float), robot.config.motion.limits,
-                      float(message.duration), 0.0, math.nan)
-
-
-def trajectory_message(trajectory: Trajectory) -> messages.Trajectory:
-    """The wire message of a planned trajectory (t, q, qd, g, duration, limits)."""
-    return messages.Trajectory(t=trajectory.t, q=trajectory.q, qd=trajectory.qd, g=trajectory.g,
-                               duration=trajectory.duration, limits=trajectory.limits.to_json())
-
-
 def robot_command(command: messages.RobotCommand, robot: SimulatedUR5) -> Command:
     """The simulator's command of a wire command; InputError for a gripper outside [0, 1]."""
     if command.command == "execute":

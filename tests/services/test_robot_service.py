@@ -14,8 +14,8 @@ from tplfd.bus.session import Bus, BusConfig, RawSample, open_session, wait_for_
 from tplfd.errors import InputError, TrajectoryError
 from tplfd.motion import HOME_Q, plan_trajectory
 from tplfd.sim.robot import SimulatedUR5
-from tplfd_services.robot import (MAX_CATCH_UP_S, RobotServiceState, handle_command, state_message, tick,
-                                  trajectory_from_message, trajectory_message)
+from tplfd_services.convert import trajectory_from_message, trajectory_message
+from tplfd_services.robot import MAX_CATCH_UP_S, RobotServiceState, handle_command, state_message, tick
 
 
 def straight_path(robot: SimulatedUR5, offset) -> np.ndarray:
