@@ -32,6 +32,7 @@ from tplfd.bus.session import Bus, BusConfig, wait_for_services
 from tplfd.errors import BusError, InputError
 
 SERVICES = ("recorder", "robot", "vision", "learner", "planner")
+IMAGE_SUFFIXES = {"image/png": ".png", "image/jpeg": ".jpg"}
 
 
 def default_cell_file() -> pathlib.Path:
@@ -55,6 +56,7 @@ class DemoResult:
     scene: np.ndarray               # the new scene's image (H, W, 3)
     camera: object                  # its Camera
     frames_xy: np.ndarray           # (Q, 2) the relevant frames localised in it
+    rejected: list = dataclasses.field(default_factory=list)   # Errors the services published
     recording: pathlib.Path | None = None
 
 
@@ -114,31 +116,50 @@ def say(line: str) -> None:
     print(f"[demo] {line}", file=sys.stderr, flush=True)
 
 
-def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
-             timeout_s: float = 600.0) -> DemoResult:
-    """Teach ``task`` over the bus, plan a new scene, execute it; the services must be up."""
-    from tplfd.evaluate import compare_to_truth
-    from tplfd.sim import simulate_demos, simulate_scene
+def teach_over_bus(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
+                   timeout_s: float = 600.0, encoding: str = "image/png",
+                   errors: "ErrorWatch | None" = None):
+    """Publish the simulated demonstrations of ``task`` and ask the learner to train on them.
+
+    Each demonstration is its image on ``camera/image`` (PNG or JPEG, ``encoding``) and its path
+    on ``demo/<task>/<n>``; once vision has published features for every image, a TrainRequest
+    with ``teach_config`` goes to ``learner/train``. Vision and the learner must be up.
+    errors : the watch that collects what the services reject (a new one if None)
+
+    returns : (TrainReply, Camera) the learner's answer and the simulated camera
+    """
+    from tplfd.sim import simulate_demos
 
     keys = bus.keys
-    timings: dict[str, float] = {}
-    wait_for_services(bus, SERVICES, timeout_s=30.0)
-    errors = ErrorWatch(bus)
-    robot = RobotWatch(bus)
-    features = FeatureWatch(bus, errors)
-
-    clock = time.perf_counter()
+    features = FeatureWatch(bus, errors or ErrorWatch(bus))
     camera, images, paths, _ = simulate_demos(task, n_demos, seed)
     bus.wait_for_subscribers(keys.camera_image())
     for n, (image, path) in enumerate(zip(images, paths)):
         image_id = f"{task}-demo-{seed}-{n}"
-        publish_image(bus, image_id, image, camera.to_dict())
+        publish_image(bus, image_id, image, camera.to_dict(), encoding)
         bus.publish(keys.demo(task, n), messages.Demonstration(task=task, index=n, image_id=image_id,
                                                                path=path.tolist(), camera=camera.to_dict()))
     features.wait_for([f"{task}-demo-{seed}-{n}" for n in range(n_demos)], timeout_s)
     say(f"{n_demos} demonstrations published and seen by vision; training ...")
     reply = bus.query(keys.train(), messages.TrainRequest(task=task, config=teach_config),
                       messages.TrainReply, timeout_s=timeout_s)
+    return reply, camera
+
+
+def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
+             timeout_s: float = 600.0) -> DemoResult:
+    """Teach ``task`` over the bus, plan a new scene, execute it; the services must be up."""
+    from tplfd.evaluate import compare_to_truth
+    from tplfd.sim import simulate_scene
+
+    keys = bus.keys
+    timings: dict[str, float] = {}
+    wait_for_services(bus, SERVICES, timeout_s=30.0)
+    errors = ErrorWatch(bus)
+    robot = RobotWatch(bus)
+
+    clock = time.perf_counter()
+    reply, camera = teach_over_bus(bus, task, n_demos, seed, teach_config, timeout_s, errors=errors)
     timings["teach"] = time.perf_counter() - clock
     say(f"model trained ({timings['teach']:.1f} s): relevant frames {reply.summary.get('relevant')}")
 
@@ -161,16 +182,21 @@ def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
                       errors=compare_to_truth(path, truth, camera.table_z), executed=executed,
                       end_error=end_error, duration=float(plan.trajectory.duration), timings=timings,
                       scene=scene, camera=camera,
-                      frames_xy=np.array([f.position for f in plan.frames], float).reshape(-1, 2))
+                      frames_xy=np.array([f.position for f in plan.frames], float).reshape(-1, 2),
+                      rejected=list(errors.errors))
 
 
-def publish_image(bus: Bus, image_id: str, image: np.ndarray, camera: dict) -> None:
-    ok, png = cv2.imencode(".png", image)
+def publish_image(bus: Bus, image_id: str, image: np.ndarray, camera: dict,
+                  encoding: str = "image/png") -> None:
+    """Publish ``image`` (H, W, 3) uint8 on ``camera/image``, encoded as PNG or JPEG."""
+    if encoding not in IMAGE_SUFFIXES:
+        raise InputError(f"image encoding {encoding!r} is not one of {', '.join(IMAGE_SUFFIXES)}")
+    ok, data = cv2.imencode(IMAGE_SUFFIXES[encoding], image)
     if not ok:
-        raise InputError(f"image {image_id} could not be encoded as PNG")
+        raise InputError(f"image {image_id} could not be encoded as {encoding}")
     meta = messages.CameraImage(image_id=image_id, width=image.shape[1], height=image.shape[0],
-                                encoding="image/png", stamp=time.time(), camera=camera)
-    bus.publish_image(png.tobytes(), meta)
+                                encoding=encoding, stamp=time.time(), camera=camera)
+    bus.publish_image(data.tobytes(), meta)
 
 
 class ErrorWatch:
