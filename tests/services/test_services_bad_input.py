@@ -1,0 +1,208 @@
+"""Bad input on the bus and killed services, on a whole cell of real processes (the model comes
+from ``taught_session``'s models folder; the planner plans without executing).
+
+Each bad input is answered by an Error on the service's error key naming the problem, the service
+goes on (same process) and answers valid requests after it, and the recorder records it all. A
+service killed with SIGKILL is restarted by the Launcher and the pipeline goes on.
+"""
+
+import dataclasses
+import hashlib
+import os
+import shutil
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from tplfd.bus import messages as m
+from tplfd.bus.session import Bus
+from tplfd.commands.demo import publish_image, teach_over_bus
+from tplfd.errors import BusError
+from tplfd.pipeline import TaskModel
+from tplfd.record.reader import read_samples
+from tplfd.sim import simulate_scene
+
+from service_cells import (CELL, N_DEMOS, SEED, TASK, TEACH_CONFIG, BusTap, RunningCell,
+                           launched_cell)
+
+KEY = f"tplfd/{CELL}"
+
+
+@dataclasses.dataclass
+class LiveCell:
+    cell: RunningCell
+    bus: Bus
+    tap: BusTap            # everything in the cell
+    camera: dict           # the model's camera, for the scene images
+
+    def show_scene(self, image_id: str, index: int) -> None:
+        """Publish new scene ``index`` as image ``image_id``; wait until vision has its features."""
+        scene, _, _ = simulate_scene(TASK, SEED, index=index)
+        publish_image(self.bus, image_id, scene, self.camera)
+        assert self.tap.wait_for(lambda _: any(m.decode(s.payload, m.ImageFeatures).image_id == image_id
+                                               for s in self.tap.on(f"{KEY}/vision/features")))
+
+    def plan(self, image_id: str) -> m.PlanReply:
+        """Plan the scene of ``image_id``; a just-restarted planner may have no robot state yet:
+        ask again then (that answer comes at once, before the first state at 100 Hz)."""
+        deadline = time.monotonic() + 10.0
+        while True:
+            try:
+                return self.bus.query(self.bus.keys.plan(), m.PlanRequest(task=TASK, image_id=image_id),
+                                      m.PlanReply, timeout_s=60.0)
+            except BusError as error:
+                if "no robot state" not in str(error) or time.monotonic() > deadline:
+                    raise
+                time.sleep(0.05)
+
+    def error_of(self, service: str, key: str) -> m.Error:
+        """The first Error ``service`` published about input on ``key`` (waits for it)."""
+        def errors() -> list[m.Error]:
+            return [e for e in (m.decode(s.payload, m.Error) for s in self.tap.on(f"{KEY}/{service}/error"))
+                    if e.key == key]
+        assert self.tap.wait_for(lambda _: errors(), timeout_s=20.0), f"no error from {service} on {key}"
+        return errors()[0]
+
+
+@pytest.fixture(scope="module")
+def live(taught_session, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("live")
+    shutil.copytree(taught_session.models, folder / "models")
+    camera = TaskModel.load(folder / "models" / f"{TASK}.model.json").camera.to_dict()
+    with launched_cell(folder, models=folder / "models", options={"planner": {"no-execute": True}}) as cell, \
+            Bus(cell.bus_config) as bus:
+        tap = BusTap(bus, cell.bus_config.keys.everything())
+        bus.wait_for_subscribers(bus.keys.camera_image())
+        yield LiveCell(cell, bus, tap, camera)
+        tap.close()
+
+
+# -- bad input: (what is sent, the service that must answer, on which key, what the reason says) ----
+def valid_demo(index: int) -> bytes:
+    return m.encode(m.Demonstration(task=TASK, index=index, image_id="none", path=[[0, 0.4, 0, 0.2, 0]] * 2,
+                                    camera={"image_to_table": np.eye(3).tolist(), "table_z": 0.0}))
+
+
+def send_malformed_demo(bus: Bus) -> None:
+    bus.publish_bytes(bus.keys.demo(TASK, 7), b'{"schema": "tplfd.Demonstration/1", "task": "pick', "application/json")
+
+
+def send_wrong_version_demo(bus: Bus) -> None:
+    payload = valid_demo(8).replace(b"tplfd.Demonstration/1", b"tplfd.Demonstration/2")
+    bus.publish_bytes(bus.keys.demo(TASK, 8), payload, "application/json;tplfd.Demonstration/2")
+
+
+def send_garbage_image(bus: Bus) -> None:
+    meta = m.CameraImage(image_id="garbage", width=640, height=480, encoding="image/png", stamp=time.time())
+    bus.publish_bytes(bus.keys.camera_image(), b"these bytes are no PNG", "image/png", meta)
+
+
+def send_robot_command_of_another_type(bus: Bus) -> None:
+    bus.publish(bus.keys.robot_command(), m.Path(task=TASK, points=[[0, 0.4, 0, 0.2, 0]] * 2))
+
+
+def ask_plan_for_unknown_task(bus: Bus) -> None:
+    bus.query(bus.keys.plan(), m.PlanRequest(task="no_such_task", image_id="any"), m.PlanReply)
+
+
+def ask_train_without_demos(bus: Bus) -> None:
+    bus.query(bus.keys.train(), m.TrainRequest(task="never_shown"), m.TrainReply)
+
+
+BAD_INPUTS = {
+    "malformed JSON": (send_malformed_demo, "learner", f"demo/{TASK}/7", "InputError: malformed JSON"),
+    "wrong schema version": (send_wrong_version_demo, "learner", f"demo/{TASK}/8",
+                             "'tplfd.Demonstration/2' has version 2, this tplfd reads 'tplfd.Demonstration/1'"),
+    "image that does not decode": (send_garbage_image, "vision", "camera/image",
+                                   "image garbage: the image bytes do not decode as PNG or JPEG (22 bytes)"),
+    "message of another type": (send_robot_command_of_another_type, "robot", "robot/command",
+                                "expected a tplfd.RobotCommand/1 message here, got tplfd.Path/1"),
+    "plan for an unknown task": (ask_plan_for_unknown_task, "planner", "planner/plan",
+                                 "unknown task 'no_such_task': no model received (known: ['pick_place'])"),
+    "train without demos": (ask_train_without_demos, "learner", "learner/train",
+                            "no demonstrations of task 'never_shown' received"),
+}
+
+
+@pytest.fixture(scope="module")
+def rejected(live):
+    """Every bad input sent once: name -> (the Error published, the caller's BusError or None)."""
+    pids = {name: live.cell.launcher.pid(name) for name in ("vision", "learner", "planner", "robot", "recorder")}
+    answers = {}
+    for name, (send, service, key, _) in BAD_INPUTS.items():
+        try:
+            send(live.bus)
+            refused = None
+        except BusError as error:
+            refused = error
+        answers[name] = (live.error_of(service, f"{KEY}/{key}"), refused)
+    return answers, pids
+
+
+@pytest.mark.parametrize("name", BAD_INPUTS)
+def test_bad_input_is_answered_on_the_error_key_and_the_service_goes_on(live, rejected, name):
+    _, service, key, reason = BAD_INPUTS[name]
+    answers, pids = rejected
+    error, refused = answers[name]
+    assert error.service == service and reason in error.reason
+    if key.endswith(("plan", "train")):                 # a query: the caller gets the reason too
+        assert refused is not None and reason in str(refused)
+    assert live.cell.launcher.pid(service) == pids[service] and live.cell.launcher.restarts(service) == 0
+    assert service in live.cell.launcher.up()
+
+
+def test_after_the_bad_inputs_every_service_answers_valid_requests_and_the_recorder_has_it_all(live, rejected):
+    answers, pids = rejected
+    live.show_scene("scene-after-bad-input", index=1)                    # vision
+    reply = live.plan("scene-after-bad-input")                            # planner (+ vision localise)
+    assert reply.task == TASK and len(reply.path.points) > 10 and reply.trajectory.duration > 0
+    live.bus.publish(live.bus.keys.robot_command(), m.RobotCommand(command="set_gripper", gripper=1.0))
+    assert live.tap.wait_for(lambda _: m.decode(live.tap.on(f"{KEY}/robot/state")[-1].payload,
+                                                m.RobotState).gripper == 1.0)   # robot
+    trained, _ = teach_over_bus(live.bus, TASK, N_DEMOS, SEED, TEACH_CONFIG, timeout_s=120.0)
+    assert trained.n_demonstrations == N_DEMOS      # learner; the rejected demos 7 and 8 were not kept
+    assert all(live.cell.launcher.pid(name) == pid for name, pid in pids.items())
+
+    # the recorder, still the same process, wrote the bad inputs, the errors and what came after
+    wanted = {(s.key, hashlib.sha1(s.payload).hexdigest()) for s in live.tap.samples
+              if s.key.endswith("/error") or s.key in (f"{KEY}/demo/{TASK}/7", f"{KEY}/demo/{TASK}/8")
+              or s.key == f"{KEY}/learner/train/reply"}
+    assert len(wanted) >= len(BAD_INPUTS) + 3
+
+    def recorded() -> set:   # the live file, read up to its last flush
+        return {(s.key, hashlib.sha1(s.payload).hexdigest()) for s in read_samples(live.cell.recording)}
+    deadline = time.monotonic() + 10.0
+    while not wanted <= recorded() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert wanted <= recorded()
+
+
+def wait_for_restart(cell: RunningCell, name: str, old_pid: int, restarts: int) -> None:
+    deadline = time.monotonic() + 30.0
+    while not (cell.launcher.restarts(name) == restarts and cell.launcher.pid(name) not in (None, old_pid)):
+        assert time.monotonic() < deadline, cell.output_tail()
+        time.sleep(0.05)
+    assert name in cell.launcher.wait_until_up(timeout_s=30.0, services=[name])
+
+
+@pytest.mark.parametrize("service", ["planner", "vision"])
+def test_a_killed_service_is_restarted_and_the_pipeline_goes_on(live, service):
+    image_id = f"scene-before-killing-{service}"
+    live.show_scene(image_id, index=2)
+    before = live.plan(image_id)
+    old_pid = live.cell.launcher.pid(service)
+    os.kill(old_pid, signal.SIGKILL)
+    wait_for_restart(live.cell, service, old_pid, restarts=1)
+    crash = live.error_of("launch", service)
+    assert f"{service} was killed by SIGKILL; restarting" in crash.reason
+
+    if service == "vision":   # a new process: the images seen before are gone, new ones come in
+        with pytest.raises(BusError, match=f"image '{image_id}' is not among the last"):
+            live.plan(image_id)
+        image_id = f"scene-after-killing-{service}"
+        live.show_scene(image_id, index=2)
+    after = live.plan(image_id)     # the restarted planner loaded the model from the models folder
+    np.testing.assert_allclose(after.path.points, before.path.points, atol=1e-9)
+    np.testing.assert_allclose(after.trajectory.q, before.trajectory.q, atol=1e-9)
