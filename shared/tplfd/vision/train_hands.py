@@ -1,6 +1,8 @@
 """Train the shipped hand detector on rendered hands; seeded, a few minutes on one CPU core.
 
-    python -m tplfd.vision.train_hands --out shared/tplfd/vision/hand_detector.pt
+    python -m tplfd.vision.train_hands --out /tmp/stage1.pt --iterations 800 --seed 0
+    python -m tplfd.vision.train_hands --out shared/tplfd/vision/hand_detector.pt \
+        --init /tmp/stage1.pt --iterations 1000 --seed 1 --max-lr 1e-3      # how the shipped file was made
 
 Half the training images are :func:`tplfd.sim.hand.render_hand_sample` (hands of every skin tone,
 size, pose and rotation on random backgrounds), half are scenes of the simulated cell's tasks
@@ -65,8 +67,8 @@ def make_dataset(n_samples: int, seed: int) -> tuple[np.ndarray, list[np.ndarray
 
 
 def train(out: pathlib.Path, n_samples: int = 3000, iterations: int = 1500, batch: int = 32, seed: int = 0,
-          threads: int = 1) -> dict:
-    """Train and save; returns the figures of the run (losses, time)."""
+          threads: int = 1, init: pathlib.Path | None = None, max_lr: float = 3e-3) -> dict:
+    """Train (from ``init``'s weights if given) and save; returns the figures of the run."""
     torch.manual_seed(seed)
     torch.set_num_threads(threads)
     start = time.perf_counter()
@@ -77,8 +79,10 @@ def train(out: pathlib.Path, n_samples: int = 3000, iterations: int = 1500, batc
     data_time = time.perf_counter() - start
     log.info("%d samples in %.0f s", n_samples, data_time)
     net = HandNet()
-    optimiser = torch.optim.AdamW(net.parameters(), lr=3e-3, weight_decay=1e-4)
-    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, max_lr=3e-3, total_steps=iterations)
+    if init is not None:
+        net.load_state_dict(torch.load(init, map_location="cpu", weights_only=True)["state_dict"])
+    optimiser = torch.optim.AdamW(net.parameters(), lr=max_lr, weight_decay=1e-4)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, max_lr=max_lr, total_steps=iterations)
     rng = np.random.default_rng(seed + 1)
     x_all = torch.from_numpy(images)
     losses = []
@@ -110,9 +114,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--iterations", type=int, default=1500)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--init", type=pathlib.Path, help="start from these weights (a further run)")
+    parser.add_argument("--max-lr", type=float, default=3e-3)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
-    figures = train(args.out, args.samples, args.iterations, seed=args.seed, threads=args.threads)
+    figures = train(args.out, args.samples, args.iterations, seed=args.seed, threads=args.threads,
+                    init=args.init, max_lr=args.max_lr)
     print(", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in figures.items()))
     return 0
 
