@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from tplfd.errors import InputError
+from tplfd.errors import InputError, TplfdError
 from tplfd.sim import (TASKS, CellConfig, DemonstratorConfig, demonstrate, make_task, simulate_demos,
                        simulate_scene)
 from tplfd.sim.objects import part
@@ -113,11 +113,7 @@ def test_simulation_is_deterministic_for_a_seed():
     assert not np.array_equal(a[2][0], c[2][0])
 
 
-@pytest.mark.parametrize("name", list(TASKS))
-def test_poses_keep_parts_on_the_table_apart_and_stationary_ones_still(name):
-    task = make_task(name)
-    rng = np.random.default_rng(7)
-    samples = [task.sample_poses(rng, BOUNDS) for _ in range(25)]
+def _assert_on_the_table_and_apart(task, samples):
     kinds = task.kinds
     for poses in samples:
         names = list(poses)
@@ -127,14 +123,83 @@ def test_poses_keep_parts_on_the_table_apart_and_stationary_ones_still(name):
             for b in names[i + 1:]:
                 gap = np.linalg.norm(poses[a][:2] - poses[b][:2])
                 assert gap >= part(kinds[a]).radius + part(kinds[b]).radius
+
+
+@pytest.mark.parametrize("name", list(TASKS))
+def test_poses_keep_parts_on_the_table_apart_and_stationary_ones_still(name):
+    task = make_task(name)
+    rng = np.random.default_rng(7)
+    samples = [task.sample_poses(rng, BOUNDS) for _ in range(25)]
+    _assert_on_the_table_and_apart(task, samples)
     for placement in task.parts:
         spread = np.ptp([p[placement.name] for p in samples], axis=0)
         if placement.stationary:
             assert not spread.any()
         else:
             assert spread[:2].min() > 0.02  # it moves
-    clutter = [n for n in kinds if n.startswith("clutter_")]
+    clutter = [n for n in task.kinds if n.startswith("clutter_")]
     assert clutter and all(np.ptp([p[n][:2] for p in samples], axis=0).min() > 0.05 for n in clutter)
+
+
+def _strata(task, scenes) -> dict[str, np.ndarray]:
+    """Per task part, the stratum of x, y, theta of each scene in its range: array (n, 3) of int
+    (0 for a stationary coordinate)."""
+    n = len(scenes)
+    strata = {}
+    for p in task.parts:
+        lo, hi = np.array([p.x, p.y, p.theta]).T
+        width = np.where(hi > lo, hi - lo, 1.0)
+        poses = np.array([scene[p.name] for scene in scenes])
+        strata[p.name] = np.clip(np.floor((poses - lo) / width * n), 0, n - 1).astype(int)
+    return strata
+
+
+@pytest.mark.parametrize("name", list(TASKS))
+@pytest.mark.parametrize("n", [3, 5])
+def test_demonstrated_poses_fill_every_stratum_of_every_moving_coordinate(name, n):
+    task = make_task(name)
+    for seed in range(3):
+        scenes = task.sample_spread_poses(np.random.default_rng([seed, 0]), BOUNDS, n)
+        assert len(scenes) == n
+        _assert_on_the_table_and_apart(task, scenes)
+        for p in task.parts:
+            strata = _strata(task, scenes)[p.name]
+            for axis, bounds in enumerate((p.x, p.y, p.theta)):
+                if bounds[0] == bounds[1]:  # a stationary coordinate stays put
+                    assert np.all(strata[:, axis] == 0)
+                    assert all(scene[p.name][axis] == bounds[0] for scene in scenes)
+                else:  # each n-th of the range holds exactly one demonstration
+                    assert sorted(strata[:, axis]) == list(range(n))
+
+
+def test_uniform_scenes_can_leave_strata_empty_which_spread_ones_never_do():
+    """Why the demonstrations are spread: five uniform draws often miss a fifth of theta."""
+    task = make_task("pick_place")
+    rng = np.random.default_rng(0)
+    uniform = [[task.sample_poses(rng, BOUNDS) for _ in range(5)] for _ in range(20)]
+    missed = [len(set(_strata(task, scenes)["cube"][:, 2])) < 5 for scenes in uniform]
+    assert sum(missed) > 10  # 1 - 5!/5^5 = 96 % of the draws leave a fifth empty
+
+
+def test_spread_demonstrations_are_deterministic_and_differ_between_seeds():
+    task = make_task("sort_boards")
+    a, b, c = (task.sample_spread_poses(np.random.default_rng([seed, 0]), BOUNDS, 5)
+               for seed in (4, 4, 5))
+    for name in task.kinds:
+        np.testing.assert_array_equal([s[name] for s in a], [s[name] for s in b])
+    assert not np.array_equal([s["board_small"] for s in a], [s["board_small"] for s in c])
+    _, _, _, poses = simulate_demos("glue", n_demos=3, seed=2)
+    np.testing.assert_array_equal([p["book"] for p in poses], [
+        s["book"] for s in make_task("glue").sample_spread_poses(np.random.default_rng([2, 0]),
+                                                                 BOUNDS, 3)])
+
+
+def test_spread_poses_need_a_scene_and_room():
+    task = make_task("pick_place")
+    with pytest.raises(InputError, match="n must be at least 1, got 0"):
+        task.sample_spread_poses(np.random.default_rng(0), BOUNDS, 0)
+    with pytest.raises(TplfdError, match="could not spread 5 scenes"):
+        task.sample_spread_poses(np.random.default_rng(0), BOUNDS * 0.2, 5, attempts=3)
 
 
 def test_relevant_parts_are_those_the_path_uses():

@@ -6,6 +6,16 @@
 
 Everything is deterministic for a seed: the demonstrations of seed s draw from generator (s, 0),
 scene k of seed s from generator (s, 1, k).
+
+The demonstrations are spread over the poses the parts will take, the new scenes are not. A user
+teaching a cobot is told to vary the parts' positions and orientations over their range (the
+paper's demonstrations do), and a handful of demonstrations drawn independently often cover a
+narrow part of it by chance: with uniform draws, pick_place seed 2's five demonstrations held the
+cube's theta within 0.38..1.14 rad of its -1.5..1.5 range, and TP-GMR extrapolated the new scenes
+outside it by 7-10 mm. So the demonstrated poses of the task's moving parts form a Latin hypercube
+over x, y and theta (:meth:`Task.sample_spread_poses`: each fifth of each range holds one of five
+demonstrations), while every new scene is uniform over the whole range
+(:meth:`Task.sample_poses`) and may land anywhere in it, between or beside the demonstrations.
 """
 
 from __future__ import annotations
@@ -45,7 +55,7 @@ class SimSummary:
 def simulate_demos(task_name: str, n_demos: int = 5, seed: int = 0,
                    cell: CellConfig = CellConfig(),
                    demonstrator: DemonstratorConfig = DemonstratorConfig()):
-    """Demonstrations of a task, in memory.
+    """Demonstrations of a task, in memory, the moving parts' poses spread over their ranges.
 
     returns : camera (Camera), images list of (H, W, 3) uint8, paths list of (T_m, 5),
         poses list of dict name -> (3,) x, y, theta
@@ -54,12 +64,9 @@ def simulate_demos(task_name: str, n_demos: int = 5, seed: int = 0,
     if n_demos < 1:
         raise InputError(f"n_demos must be at least 1, got {n_demos}")
     rng = np.random.default_rng([seed, 0])
-    images, paths, poses = [], [], []
-    for _ in range(n_demos):
-        scene = task.sample_poses(rng, cell.table_bounds)
-        images.append(render_scene(task, scene, rng, cell))
-        paths.append(demonstrate(task, scene, rng, demonstrator))
-        poses.append(scene)
+    poses = task.sample_spread_poses(rng, cell.table_bounds, n_demos)
+    images = [render_scene(task, scene, rng, cell) for scene in poses]
+    paths = [demonstrate(task, scene, rng, demonstrator) for scene in poses]
     return cell.camera, images, paths, poses
 
 

@@ -49,6 +49,19 @@ class Placement:
     def stationary(self) -> bool:
         return all(getattr(self, a)[0] == getattr(self, a)[1] for a in ("x", "y", "theta"))
 
+    def stratum(self, index: np.ndarray, n: int) -> "Placement":
+        """The cell ``index`` of this range cut in ``n`` equal strata along each of x, y, theta.
+
+        index : array-like of int, shape (3,)   the stratum of x, y and theta, each in [0, n)
+        """
+        def cut(bounds: tuple[float, float], k: int) -> tuple[float, float]:
+            lo, hi = bounds
+            return lo + (hi - lo) * k / n, lo + (hi - lo) * (k + 1) / n
+
+        kx, ky, kt = (int(k) for k in index)
+        return dataclasses.replace(self, x=cut(self.x, kx), y=cut(self.y, ky),
+                                   theta=cut(self.theta, kt))
+
 
 @dataclasses.dataclass(frozen=True)
 class Waypoint:
@@ -150,21 +163,64 @@ class Task:
 
     def sample_poses(self, rng: np.random.Generator, bounds: np.ndarray, margin: float = 0.01,
                      attempts: int = 200) -> dict[str, np.ndarray]:
-        """Poses of every part and clutter item, on the table and not overlapping.
+        """Poses of every part and clutter item, uniform over their ranges, on the table and not
+        overlapping (a new scene: the parts may lie anywhere in their ranges).
 
         bounds : array, shape (2, 2)   table [[x_min, x_max], [y_min, y_max]], metres
         returns : dict name -> array (3,) x, y, theta
         """
         bounds = np.asarray(bounds, dtype=float)
-        placements = list(self.parts) + [
-            Placement(name, kind, tuple(bounds[0]), tuple(bounds[1]))
-            for name, kind in self.kinds.items() if name.startswith("clutter_")]
+        poses = self._place(list(self.parts) + self._clutter(bounds), rng, bounds, margin, attempts)
+        if poses is None:
+            raise TplfdError(f"task {self.name!r}: could not place its parts without overlap in "
+                             f"{attempts} attempts; widen the ranges or use fewer clutter items")
+        return poses
+
+    def sample_spread_poses(self, rng: np.random.Generator, bounds: np.ndarray, n: int,
+                            margin: float = 0.01, attempts: int = 50) -> list[dict[str, np.ndarray]]:
+        """Poses of ``n`` scenes whose task parts are spread over their ranges (demonstrations).
+
+        A Latin hypercube over x, y and theta of every task part: each coordinate's range is cut
+        in ``n`` equal strata and every stratum holds the part in exactly one scene (a random
+        permutation per part and coordinate), the pose drawn uniformly inside its cell; clutter is
+        uniform as in :meth:`sample_poses`. A scene whose cells admit no placement without overlap
+        (after a few draws inside them) makes the whole design drawn anew.
+
+        bounds : array, shape (2, 2)   table [[x_min, x_max], [y_min, y_max]], metres
+        returns : list of n dicts name -> array (3,) x, y, theta
+        """
+        if n < 1:
+            raise InputError(f"n must be at least 1, got {n}")
+        bounds = np.asarray(bounds, dtype=float)
+        clutter = self._clutter(bounds)
         for _ in range(attempts):
-            poses = self._try_place(placements, rng, bounds, margin)
+            design = rng.permuted(np.tile(np.arange(n), (len(self.parts), 3, 1)), axis=2)  # (P, 3, n)
+            scenes = []
+            for m in range(n):
+                cells = [p.stratum(design[i, :, m], n) for i, p in enumerate(self.parts)]
+                poses = self._place(cells + clutter, rng, bounds, margin, attempts=10)
+                if poses is None:
+                    break
+                scenes.append(poses)
+            else:
+                return scenes
+        raise TplfdError(f"task {self.name!r}: could not spread {n} scenes' parts over their ranges "
+                         f"without overlap in {attempts} designs; widen the ranges or use fewer "
+                         f"clutter items")
+
+    def _clutter(self, bounds: np.ndarray) -> list[Placement]:
+        """The clutter items, anywhere on the table."""
+        return [Placement(name, kind, tuple(bounds[0]), tuple(bounds[1]))
+                for name, kind in self.kinds.items() if name.startswith("clutter_")]
+
+    @staticmethod
+    def _place(placements, rng, bounds, margin, attempts) -> dict[str, np.ndarray] | None:
+        """Up to ``attempts`` tries of :meth:`_try_place`; None when all fail."""
+        for _ in range(attempts):
+            poses = Task._try_place(placements, rng, bounds, margin)
             if poses is not None:
                 return poses
-        raise TplfdError(f"task {self.name!r}: could not place its parts without overlap in "
-                         f"{attempts} attempts; widen the ranges or use fewer clutter items")
+        return None
 
     @staticmethod
     def _try_place(placements, rng, bounds, margin) -> dict[str, np.ndarray] | None:
