@@ -62,6 +62,10 @@ def example_messages() -> list[m.Message]:
                     frames=[frame]),
         robot_state(),
         m.RobotCommand(command="execute", trajectory=trajectory()),
+        m.TeachCommand(command="begin", task="pick_place", index=0, image_id="img-0001", camera=CAMERA),
+        m.TeachReply(command="save", task="pick_place", index=0, waypoints=3,
+                     tool_position=[0.4, 0.1, 0.3], gripper=1.0),
+        m.CaptureRequest(task="pick_place", seed=0, scene="demo", index=0),
         m.Error(service="planner", key="tplfd/cell1/planner/plan", reason="unknown task 'x'",
                 input_summary='{"schema":"tplfd.PlanRequest/1","task":"x",...}', stamp=3.0),
     ]

@@ -20,7 +20,7 @@ from tplfd.errors import InputError
 
 ROOT = "tplfd"
 DEFAULT_CELL = "cell1"
-SERVICES = ("vision", "learner", "planner", "robot", "recorder")
+SERVICES = ("vision", "learner", "planner", "robot", "camera", "recorder")
 
 _SEGMENT = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]*")
 
@@ -115,6 +115,14 @@ class Keys:
     def plan(self) -> str:
         """Queryable of the planner: PlanRequest -> PlanReply."""
         return self._key("planner", "plan")
+
+    def robot_teach(self) -> str:
+        """Queryable of the robot: TeachCommand -> TeachReply (teach mode)."""
+        return self._key("robot", "teach")
+
+    def camera_capture(self) -> str:
+        """Queryable of the simulated camera: CaptureRequest -> CameraImage (also published)."""
+        return self._key("camera", "capture")
 
     def localise(self) -> str:
         """Queryable of vision: LocaliseRequest -> LocaliseReply."""

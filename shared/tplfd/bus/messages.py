@@ -374,6 +374,93 @@ class RobotCommand(Message, tag="tplfd.RobotCommand/1"):
             raise InputError("RobotCommand: gripper goes with command 'set_gripper' and only with it")
 
 
+class TeachCommand(Message, tag="tplfd.TeachCommand/1"):
+    """One step of teach mode on the robot's ``robot/teach`` queryable (section 3.2: the user moves
+    the arm, saves way points, and the path is interpolated between them).
+
+    command : "begin" a demonstration (``task``, ``index``, ``image_id`` of its scene, optionally
+        the ``camera``), "move_to" a tool ``point``, "jog" the joints by ``dq``, "set_gripper",
+        "save" a way point (tool point + gripper), "end" (the robot publishes ``demo/<task>/<index>``
+        with the path interpolated at ``speed`` m/s, ``rate`` Hz, ``pause`` s at a repeated point) or
+        "cancel" the demonstration
+    point : array, shape (3,)   tool point, metres, robot base frame
+    dq : array, shape (6,)      joint increments, rad
+    gripper : float             0 open .. 1 closed (closed from 0.5)
+    """
+
+    command: Literal["begin", "move_to", "jog", "set_gripper", "save", "end", "cancel"]
+    task: str | None = None
+    index: int | None = None
+    image_id: str | None = None
+    camera: dict[str, Any] | None = None
+    point: list[float] | None = None
+    dq: list[float] | None = None
+    gripper: float | None = None
+    speed: float = 0.1
+    rate: float = 50.0
+    pause: float = 0.5
+
+    def __post_init__(self) -> None:
+        given = {name for name in _TEACH_FIELDS if getattr(self, name) is not None}
+        needed = {f for f, commands in _TEACH_FIELDS.items() if self.command in commands}
+        wanted = needed - {"camera"}
+        if not wanted <= given or not given <= needed:
+            optional = " (camera optional)" if "camera" in needed else ""
+            raise InputError(f"TeachCommand {self.command!r} takes {sorted(wanted) or 'no fields'}"
+                             f"{optional}, got {sorted(given) or 'none'}")
+        if self.index is not None and self.index < 0:
+            raise InputError(f"TeachCommand.index must be >= 0, got {self.index}")
+        if self.point is not None:
+            self.point = _array(self.point, (3,), "TeachCommand.point")
+        if self.dq is not None:
+            self.dq = _array(self.dq, (N_JOINTS,), "TeachCommand.dq")
+
+
+_TEACH_FIELDS = {"task": ("begin",), "index": ("begin",), "image_id": ("begin",), "camera": ("begin",),
+                 "point": ("move_to",), "dq": ("jog",), "gripper": ("set_gripper",)}
+
+
+class TeachReply(Message, tag="tplfd.TeachReply/1"):
+    """The robot's answer to a TeachCommand: the demonstration, the way points saved so far and
+    where the tool is; after "end" the key the demonstration was published on and its samples.
+
+    tool_position : array, shape (3,)   metres, robot base frame
+    """
+
+    command: str
+    task: str
+    index: int
+    waypoints: int
+    tool_position: list[float]
+    gripper: float
+    demo_key: str | None = None
+    samples: int = 0
+
+    def __post_init__(self) -> None:
+        self.tool_position = _array(self.tool_position, (3,), "TeachReply.tool_position")
+
+
+class CaptureRequest(Message, tag="tplfd.CaptureRequest/1"):
+    """Ask the simulated camera (``camera/capture``) for the image of a scene of ``task``: the
+    scene of demonstration ``index`` (``scene`` "demo") or new scene ``index`` ("new") of
+    ``seed``; it publishes the image on ``camera/image`` and replies with its CameraImage.
+
+    image_id : the id to publish it under (default "<task>-demo-<seed>-<index>" or
+        "<task>-scene-<seed>-<index>")
+    """
+
+    task: str
+    seed: int = 0
+    scene: Literal["demo", "new"] = "demo"
+    index: int = 0
+    encoding: Literal["image/png", "image/jpeg"] = "image/png"
+    image_id: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.index < 0:
+            raise InputError(f"CaptureRequest.index must be >= 0, got {self.index}")
+
+
 class Error(Message, tag="tplfd.Error/1"):
     """A rejected input: which service, on which key (the service name for its own periodic
     work), why, and a summary of what came in."""
@@ -388,7 +475,7 @@ class Error(Message, tag="tplfd.Error/1"):
 MESSAGE_TYPES: tuple[type[Message], ...] = (
     CameraImage, Demonstration, ImageFeatures, FramePose, Frames, TrainRequest, TrainReply, Model,
     Progress, LocaliseRequest, LocaliseReply, Path, Trajectory, PlanRequest, PlanReply, RobotState,
-    RobotCommand, Error)
+    RobotCommand, TeachCommand, TeachReply, CaptureRequest, Error)
 BY_NAME: dict[str, type[Message]] = {}
 for _type in MESSAGE_TYPES:
     BY_NAME[_type.schema_name().split("/")[0]] = _type
