@@ -20,6 +20,9 @@ Every query answered is also published: its request on ``<query key>/request`` a
 
 Handlers and periodic ticks run one at a time (a single lock around ``state``); subscriptions
 are handled in arrival order on one worker thread, so a slow handler never blocks Zenoh's threads.
+Samples and queries are queued on Zenoh's network thread itself (:func:`in_arrival_order`): with
+zenoh-python's default, each subscriber and queryable calls back on a thread of its own, and a
+train query sent after the last ImageFeatures could overtake it on its way into the queue.
 """
 
 from __future__ import annotations
@@ -70,6 +73,13 @@ Handler = Callable[[Any, Any], Iterable[Publication] | None]
 QueryHandler = Callable[[Any, Any], "Answer | messages.Message"]
 
 
+def in_arrival_order(enqueue: Callable[[Any], None]) -> zenoh.handlers.Callback:
+    """A Zenoh handler calling ``enqueue`` on the network thread that received the sample or query
+    (not on a thread per subscriber / queryable), so what one link brings keeps its order across the
+    service's subscriptions and queryables; ``enqueue`` must only queue the item."""
+    return zenoh.handlers.Callback(enqueue, indirect=False)
+
+
 def stop_on_signals(stop: threading.Event) -> None:
     """Set ``stop`` on SIGINT or SIGTERM (only the main thread may install signal handlers)."""
     if threading.current_thread() is threading.main_thread():
@@ -107,13 +117,13 @@ class Service:
         """
         def enqueue(sample: zenoh.Sample) -> None:
             self._work.put((self._handle_sample, (RawSample.from_zenoh(sample), message_type, handler)))
-        self._entities.append(self.bus.session.declare_subscriber(key, enqueue))
+        self._entities.append(self.bus.session.declare_subscriber(key, in_arrival_order(enqueue)))
 
     def on_query(self, key: str, request_type: type[messages.Message], handler: QueryHandler) -> None:
         """Answer queries on ``key``: ``handler(request, state)`` returns the reply or an Answer."""
         def enqueue(query: zenoh.Query) -> None:
             self._work.put((self._handle_query, (query, key, request_type, handler)))
-        self._entities.append(self.bus.session.declare_queryable(key, enqueue))
+        self._entities.append(self.bus.session.declare_queryable(key, in_arrival_order(enqueue)))
 
     def every(self, period_s: float, tick: Callable[[Any], Iterable[Publication] | None]) -> None:
         """Call ``tick(state)`` every ``period_s`` seconds on its own thread (e.g. robot state)."""
