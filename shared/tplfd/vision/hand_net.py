@@ -16,7 +16,6 @@ from torch.nn import functional as F
 
 STRIDE = 8            # input pixels per output cell
 INPUT_WIDTH = 320     # images are scaled to this width before detection
-CROP = 224            # side of the window a detection is refined in, input pixels
 
 
 def _block(c_in: int, c_out: int, stride: int = 1, dilation: int = 1) -> nn.Sequential:
@@ -61,18 +60,6 @@ def to_input(image_bgr: np.ndarray) -> tuple[torch.Tensor, float]:
     padded = np.zeros((-(-h // 16) * 16, INPUT_WIDTH, 3), np.uint8)
     padded[:h] = small
     return _tensor(padded), scale
-
-
-def crop_input(image_bgr: np.ndarray, center_uv: np.ndarray, side_px: float) -> tuple[torch.Tensor, np.ndarray]:
-    """A square window of the image around ``center_uv``, ``side_px`` wide, at the net's input size.
-
-    returns : tensor, shape (1, 3, CROP, CROP); M : array, shape (2, 3), input pixel -> image pixel
-    """
-    k = side_px / CROP
-    M = np.array([[k, 0.0, center_uv[0] - side_px / 2], [0.0, k, center_uv[1] - side_px / 2]])
-    window = cv2.warpAffine(image_bgr, M, (CROP, CROP), flags=cv2.INTER_AREA | cv2.WARP_INVERSE_MAP,
-                            borderMode=cv2.BORDER_REPLICATE)
-    return _tensor(window), M
 
 
 def _tensor(image_bgr: np.ndarray) -> torch.Tensor:

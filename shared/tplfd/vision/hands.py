@@ -25,7 +25,6 @@ from tplfd.vision.config import VisionConfig
 from tplfd.vision.image import check_image
 
 DEFAULT_WEIGHTS = pathlib.Path(__file__).with_name("hand_detector.pt")
-REFINE_CONTEXT = 2.0     # a refining window is this many times the hand's box
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,11 +94,7 @@ class CnnHandDetector:
         self.threshold = float(threshold)
 
     def detect(self, image: np.ndarray) -> list[HandDetection]:
-        """Hands in ``image`` (H, W, 3) uint8 BGR, best first.
-
-        The whole image is searched at the net's input width, then each hand found is measured
-        again in a window around it scaled so that the hand is mid-sized for the net (finer boxes).
-        """
+        """Hands in ``image`` (H, W, 3) uint8 BGR, best first."""
         import torch
 
         from tplfd.vision.hand_net import decode, to_input
@@ -110,36 +105,9 @@ class CnnHandDetector:
         tensor, scale = to_input(image)
         with torch.no_grad():
             boxes, conf = decode(*self.net(tensor), self.threshold)
-            found = [self._measure(image, box / scale, c) for box, c in zip(boxes, conf)]
         H, W = image.shape[:2]
-        hands: list[HandDetection] = []
-        for box, c in sorted(found, key=lambda f: -f[1]):
-            box = np.clip(box, 0, [W, H, W, H])
-            if all(_iou(box, h.box) < 0.5 for h in hands):     # one detection per hand
-                hands.append(HandDetection(box, float(c)))
-        return hands
-
-    def _measure(self, image: np.ndarray, box: np.ndarray, conf: float) -> tuple[np.ndarray, float]:
-        """The box of one hand measured in a window around ``box`` (image pixels); ``box`` if not found."""
-        from tplfd.vision.hand_net import CROP, crop_input, decode
-
-        centre = np.array([(box[0] + box[2]) / 2, (box[1] + box[3]) / 2])
-        tensor, M = crop_input(image, centre, REFINE_CONTEXT * max(box[2] - box[0], box[3] - box[1], 8.0))
-        boxes, confs = decode(*self.net(tensor), 0.5 * self.threshold)
-        if len(boxes) == 0:
-            return box, conf
-        middle = (boxes[:, :2] + boxes[:, 2:]) / 2
-        k = int(np.argmin(np.linalg.norm(middle - CROP / 2, axis=1)))
-        corners = boxes[k].reshape(2, 2) @ M[:, :2].T + M[:, 2]
-        return corners.reshape(4), float(max(conf, confs[k]))
-
-
-def _iou(a: np.ndarray, b: np.ndarray) -> float:
-    """Intersection over union of two boxes (u0, v0, u1, v1)."""
-    w = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
-    h = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - w * h
-    return w * h / union if union > 0 else 0.0
+        boxes = np.clip(boxes / scale, 0, [W, H, W, H])
+        return [HandDetection(box, float(c)) for box, c in zip(boxes, conf)]
 
 
 @functools.lru_cache(maxsize=4)
