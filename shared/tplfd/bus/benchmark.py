@@ -1,4 +1,5 @@
-"""Bus figures: per-hop latency between two processes, recorder throughput with no loss.
+"""Bus figures: per-hop latency between two processes, recorder throughput with no loss, and the
+end-to-end time from a new image published to the trajectory published.
 
     tplfd bench bus [--quick]
 
@@ -7,13 +8,20 @@ service base, or the recorder service), and this one. Latency: a RobotState goes
 service, which decodes it and publishes it back; one hop is half the round trip. Throughput: a burst
 of robot states and of 300 kB images is published as fast as the bus takes it while a recorder
 (in this process, its own session) writes them; the file is read back and counted against what
-was published.
+was published. End to end: the whole cell of deploy/cell.toml (recorder, robot, vision, learner,
+planner, each its own process; the planner without executing), pick_place taught once; then per run
+a new scene's image is published, and once vision has published its features the planner is asked
+(localise, TP-GMR, cut-in, IK, Ruckig): times from the image published to its features, and to the
+trajectory arriving on ``planner/trajectory``.
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import io
 import os
+import pathlib
 import signal
 import socket
 import subprocess
@@ -124,6 +132,77 @@ def throughput(endpoint: str, label: str, n: int, publish) -> None:
           f"{sent_bytes * recorded / n / 1e6 / record_s:.1f} MB/s")
 
 
+E2E_SERVICES = ("recorder", "robot", "vision", "learner", "planner")
+E2E_TASK = "pick_place"
+
+
+def _spread(values_s: list[float]) -> str:
+    ms = np.asarray(values_s) * 1e3
+    return f"median {np.median(ms):.0f} ms  min {ms.min():.0f}  max {ms.max():.0f}  (n={len(ms)})"
+
+
+class _Arrivals:
+    """time.perf_counter() at which each sample on ``key`` arrived, by ``name_of(sample)``."""
+
+    def __init__(self, bus: Bus, key: str, name_of) -> None:
+        self.times: dict[str, float] = {}
+        self._changed = threading.Condition()
+        self._name_of = name_of
+        self._subscriber = bus.subscribe(key, self._on_sample)
+
+    def _on_sample(self, sample) -> None:
+        now = time.perf_counter()
+        with self._changed:
+            self.times.setdefault(self._name_of(sample), now)
+            self._changed.notify_all()
+
+    def wait(self, name: str, timeout_s: float = 120.0) -> float:
+        with self._changed:
+            if not self._changed.wait_for(lambda: name in self.times, timeout_s):
+                raise RuntimeError(f"nothing for {name!r} arrived within {timeout_s} s")
+            return self.times[name]
+
+
+def image_to_trajectory(runs: int, teach_config: dict) -> None:
+    """The end-to-end figure (see the module doc); ``teach_config`` for the one training."""
+    from tplfd.commands.demo import default_cell_file, publish_image, teach_over_bus, with_options
+    from tplfd.launch import Launcher, load_cell_config
+    from tplfd.record.sample import teach_cell
+    from tplfd.sim import simulate_scene
+
+    with tempfile.TemporaryDirectory() as folder:
+        folder = pathlib.Path(folder)
+        cell = load_cell_config(default_cell_file())
+        cell = dataclasses.replace(cell, bus=BusConfig(endpoint=_free_endpoint(), cell=CELL))
+        cell = with_options(teach_cell(cell, folder / "bench.mcap", folder / "models", hands=False),
+                            {"planner": {"no-execute": True}})
+        output = io.StringIO()
+        with Launcher(cell, services=E2E_SERVICES, output=output) as launcher:
+            if set(launcher.wait_until_up(timeout_s=60.0)) != set(E2E_SERVICES):
+                raise RuntimeError(f"the cell did not come up:\n{output.getvalue()[-3000:]}")
+            with Bus(cell.bus) as bus:
+                start = time.perf_counter()
+                _, camera = teach_over_bus(bus, E2E_TASK, 5, 0, teach_config, timeout_s=600.0)
+                print(f"  taught {E2E_TASK} over the bus in {time.perf_counter() - start:.1f} s "
+                      f"(config {teach_config})")
+                features = _Arrivals(bus, bus.keys.vision_features(),
+                                     lambda s: messages.decode(s.payload, messages.ImageFeatures).image_id)
+                trajectories = _Arrivals(bus, bus.keys.planner_trajectory(), lambda s: "last")
+                to_features, to_trajectory = [], []
+                for run in range(runs):
+                    scene, _, _ = simulate_scene(E2E_TASK, 0, index=run)
+                    image_id = f"bench-scene-{run}"
+                    trajectories.times.pop("last", None)
+                    published = time.perf_counter()
+                    publish_image(bus, image_id, scene, camera.to_dict())
+                    to_features.append(features.wait(image_id) - published)
+                    bus.query(bus.keys.plan(), messages.PlanRequest(task=E2E_TASK, image_id=image_id),
+                              messages.PlanReply, timeout_s=120.0)
+                    to_trajectory.append(trajectories.wait("last") - published)
+    print(f"  image published -> its features from vision:         {_spread(to_features)}")
+    print(f"  image published -> trajectory on planner/trajectory: {_spread(to_trajectory)}")
+
+
 def main(quick: bool = False) -> None:
     endpoint = _free_endpoint()
     with _process("tplfd.cli", "router", "--listen", endpoint):
@@ -145,6 +224,10 @@ def main(quick: bool = False) -> None:
 
         throughput(endpoint, "RobotState", 2000 if quick else 20000, publish_state)
         throughput(endpoint, "300 kB images", 50 if quick else 300, publish_image)
+    print("end to end, a new scene's image (PNG encoding included) to the planner's trajectory, 5 services:")
+    # quick: a fixed small K instead of the K search of the paper's settings
+    image_to_trajectory(3 if quick else 10,
+                        {"teach": {"hands": "off"}, **({"gmm": {"n_components": 12}} if quick else {})})
 
 
 if __name__ == "__main__":
