@@ -5,10 +5,13 @@
     tplfd demo --endpoint tcp/127.0.0.1:7500     # another port (a router is started if none answers)
 
 Uses the Zenoh router that answers on the endpoint or starts one, launches the services of
-deploy/cell.toml (recorder, robot, vision, learner, planner; each its own process), then:
-1. teaches: publishes the simulated camera image and path of each demonstration
-   (``camera/image``, ``demo/<task>/<n>``) and asks the learner to train (``learner/train``);
-2. reproduces: publishes a new scene (``camera/image``) and asks the planner (``planner/plan``),
+deploy/cell.toml (recorder, robot, camera, vision, learner, planner; each its own process), then:
+1. teaches as on the real cell (section 3.2): for each demonstration the camera service captures
+   the scene (``camera/capture`` -> ``camera/image``), and the scripted demonstrator of
+   :mod:`tplfd.sim` drives the robot's teach mode (``robot/teach``) through the key points of its
+   path, with the gripper changes; at the end the robot publishes ``demo/<task>/<n>``. Then the
+   learner is asked to train (``learner/train``);
+2. reproduces: the camera captures a new scene and the planner is asked (``planner/plan``),
    which localises the frames (vision), runs TP-GMR and the cut-in from the robot's tool point,
    plans the trajectory and sends it to the robot;
 3. waits for the simulated UR5 to finish, prints the metrics (against the scene's true path), saves
@@ -18,21 +21,21 @@ deploy/cell.toml (recorder, robot, vision, learner, planner; each its own proces
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import pathlib
 import sys
 import threading
 import time
 
-import cv2
 import numpy as np
 
 from tplfd.bus import messages
 from tplfd.bus.session import Bus, BusConfig, wait_for_services
-from tplfd.errors import BusError, InputError
+from tplfd.errors import BusError, InputError, TplfdError
 
-SERVICES = ("recorder", "robot", "vision", "learner", "planner")
-IMAGE_SUFFIXES = {"image/png": ".png", "image/jpeg": ".jpg"}
+SERVICES = ("recorder", "robot", "vision", "learner", "planner")   # what every feed needs
+TEACH_PERIOD = 0.2   # s: the scripted demonstrator saves a way point every 0.2 s of its path
 
 
 def default_cell_file() -> pathlib.Path:
@@ -88,15 +91,16 @@ def run(args: argparse.Namespace) -> int:
     cell = with_options(cell, {"recorder": {"out": str(record), "rotate-mb": False, "rotate-s": False}, "learner": {"models": str(models)},
                                "planner": {"models": str(models)}, "vision": {"no-hands": args.no_hands}})
     teach_config = config_files.apply_overrides({}, (['teach.hands="off"'] if args.no_hands else []) + args.set)
-    say(f"starting the cell on {cell.bus.endpoint} (services: {', '.join(SERVICES)})")
-    with Launcher(cell, services=SERVICES) as launcher:
+    services = SERVICES + CellFeed.services
+    say(f"starting the cell on {cell.bus.endpoint} (services: {', '.join(services)})")
+    with Launcher(cell, services=services) as launcher:
         up = launcher.wait_until_up(timeout_s=60.0)
-        missing = sorted(set(SERVICES) - set(up))
+        missing = sorted(set(services) - set(up))
         if missing:
             raise BusError(f"services {missing} did not come up within 60 s (see their output above)")
         say(f"services up: {', '.join(up)}" + (" (router started)" if launcher.started_router else ""))
         with Bus(cell.bus) as bus:
-            result = run_demo(bus, args.task, args.demos, args.seed, teach_config)
+            result = run_demo(bus, args.task, args.demos, args.seed, teach_config, feed=CellFeed())
     result.recording = record
     print_result(result)
     plot = pathlib.Path(args.plot) if args.plot else record.with_suffix(".png")
@@ -116,57 +120,172 @@ def say(line: str) -> None:
     print(f"[demo] {line}", file=sys.stderr, flush=True)
 
 
+@dataclasses.dataclass(frozen=True)
+class SimulatorFeed:
+    """Demonstrations and scenes published by the demo itself, straight from the simulator: each
+    demonstration's image on ``camera/image`` and its path on ``demo/<task>/<n>`` (no camera
+    service, no teach mode: a teach log without a robot, the service tests)."""
+
+    services: tuple[str, ...] = ()
+
+    def demonstrate(self, bus: Bus, task: str, n_demos: int, seed: int, encoding: str,
+                    timeout_s: float) -> tuple[object, list[str]]:
+        """Publish the demonstrations; returns (Camera, image ids)."""
+        from tplfd.sim import simulate_demos
+
+        camera, images, paths, _ = simulate_demos(task, n_demos, seed)
+        bus.wait_for_subscribers(bus.keys.camera_image())
+        image_ids = [f"{task}-demo-{seed}-{n}" for n in range(n_demos)]
+        for n, (image_id, image, path) in enumerate(zip(image_ids, images, paths)):
+            publish_image(bus, image_id, image, camera.to_dict(), encoding)
+            bus.publish(bus.keys.demo(task, n), messages.Demonstration(
+                task=task, index=n, image_id=image_id, path=path.tolist(), camera=camera.to_dict()))
+        return camera, image_ids
+
+    def show_scene(self, bus: Bus, task: str, seed: int, index: int, camera: dict, timeout_s: float) -> str:
+        """Publish new scene ``index``; returns its image id."""
+        from tplfd.sim import simulate_scene
+
+        image_id = f"{task}-scene-{seed}-{index}"
+        publish_image(bus, image_id, simulate_scene(task, seed, index)[0], camera)
+        return image_id
+
+
+@dataclasses.dataclass(frozen=True)
+class CellFeed:
+    """Demonstrations taught as on the real cell: the camera service captures each scene and the
+    scripted demonstrator drives the robot's teach mode through way points of its path (one
+    every ``period`` s and the gripper changes); the robot publishes the demonstration."""
+
+    period: float = TEACH_PERIOD
+    services: tuple[str, ...] = ("camera",)
+
+    def demonstrate(self, bus: Bus, task: str, n_demos: int, seed: int, encoding: str,
+                    timeout_s: float) -> tuple[object, list[str]]:
+        """Capture and teach every demonstration; returns (Camera, image ids)."""
+        from tplfd.sim import simulate_demos
+
+        camera, _, paths, _ = simulate_demos(task, n_demos, seed)   # the demonstrator's hand
+        image_ids = []
+        for n, path in enumerate(paths):
+            image = capture(bus, messages.CaptureRequest(task=task, seed=seed, scene="demo", index=n,
+                                                         encoding=encoding), timeout_s)
+            teach_demonstration(bus, task, n, image, teach_waypoints(path, self.period), timeout_s,
+                                self.period)
+            image_ids.append(image.image_id)
+        return camera, image_ids
+
+    def show_scene(self, bus: Bus, task: str, seed: int, index: int, camera: dict, timeout_s: float) -> str:
+        """Capture new scene ``index`` with the camera service; returns its image id."""
+        request = messages.CaptureRequest(task=task, seed=seed, scene="new", index=index)
+        return capture(bus, request, timeout_s).image_id
+
+
+def capture(bus: Bus, request: messages.CaptureRequest, timeout_s: float) -> messages.CameraImage:
+    """Ask the camera service to capture a scene (it publishes the image on ``camera/image``)."""
+    return bus.query(bus.keys.camera_capture(), request, messages.CameraImage, timeout_s=timeout_s)
+
+
+def teach_waypoints(path: np.ndarray, period: float = TEACH_PERIOD) -> np.ndarray:
+    """The way points a user saves while moving the arm along ``path``: one every ``period`` s,
+    the last point, and at each gripper change the point before it (old state) and after it (new
+    state; the arm is at rest there). Section 3.2: the user saves way points, the path is
+    interpolated between them.
+
+    path : array, shape (T, 5)      t, x, y, z, g; t increasing
+    returns : array, shape (K, 4)   x, y, z, g of the way points in order
+    """
+    path = np.asarray(path, dtype=float)
+    if path.ndim != 2 or path.shape[1] != 5 or len(path) < 2:
+        raise InputError(f"path must have shape (T, 5) with T >= 2, got {path.shape}")
+    if not (np.isfinite(period) and period > 0):
+        raise InputError(f"period must be a finite number of seconds > 0, got {period!r}")
+    t, closed = path[:, 0], path[:, 4] >= 0.5
+    changes = np.flatnonzero(np.diff(closed)) + 1
+    rows = np.unique(np.r_[np.searchsorted(t, np.arange(t[0], t[-1], period)), changes - 1, changes,
+                           len(t) - 1])
+    return np.column_stack([path[rows, 1:4], closed[rows].astype(float)])
+
+
+def pace_speed(waypoints: np.ndarray, period: float) -> float:
+    """A tool speed (m/s) so fast that ``Teacher.path`` spaces the way points (K, 4) by its pause
+    (``period``) alone: the taught path then keeps the demonstration's pace."""
+    gaps = np.linalg.norm(np.diff(waypoints[:, :3], axis=0), axis=1)
+    return 2.0 * max(float(gaps.max(initial=0.0)), 1e-3) / period
+
+
+def teach_demonstration(bus: Bus, task: str, index: int, image: messages.CameraImage,
+                        waypoints: np.ndarray, timeout_s: float, period: float = TEACH_PERIOD
+                        ) -> messages.TeachReply:
+    """Teach demonstration ``index`` of ``task`` in the scene of ``image`` on the robot: move to
+    each way point (K, 4: x, y, z, g), set the gripper where it changes, save; end (the path
+    ``period`` s from one way point to the next, see :func:`pace_speed`).
+
+    returns : the robot's reply to "end" (the key of the Demonstration it published). On a
+    rejected step the demonstration is cancelled and the BusError (with the robot's reason) raised.
+    """
+    def send(command: str, **fields) -> messages.TeachReply:
+        return bus.query(bus.keys.robot_teach(), messages.TeachCommand(command=command, **fields),
+                         messages.TeachReply, timeout_s=timeout_s)
+
+    send("begin", task=task, index=index, image_id=image.image_id, camera=image.camera)
+    try:
+        gripper = None
+        for *point, g in waypoints:
+            send("move_to", point=point)
+            if g != gripper:
+                send("set_gripper", gripper=float(g))
+                gripper = g
+            send("save")
+        return send("end", speed=pace_speed(waypoints, period), pause=period)
+    except TplfdError:
+        with contextlib.suppress(TplfdError):
+            send("cancel")
+        raise
+
+
 def teach_over_bus(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
                    timeout_s: float = 600.0, encoding: str = "image/png",
-                   errors: "ErrorWatch | None" = None):
-    """Publish the simulated demonstrations of ``task`` and ask the learner to train on them.
+                   errors: "ErrorWatch | None" = None, feed: "SimulatorFeed | CellFeed" = SimulatorFeed()):
+    """Demonstrate ``task`` over the bus from ``feed`` and ask the learner to train on them.
 
-    Each demonstration is its image on ``camera/image`` (PNG or JPEG, ``encoding``) and its path
-    on ``demo/<task>/<n>``; once vision has published features for every image, a TrainRequest
-    with ``teach_config`` goes to ``learner/train``. Vision and the learner must be up.
+    Images go as PNG or JPEG (``encoding``); once vision has published features for every
+    demonstration image, a TrainRequest with ``teach_config`` goes to ``learner/train``. Vision,
+    the learner and the feed's services must be up.
     errors : the watch that collects what the services reject (a new one if None)
 
     returns : (TrainReply, Camera) the learner's answer and the simulated camera
     """
-    from tplfd.sim import simulate_demos
-
-    keys = bus.keys
     features = FeatureWatch(bus, errors or ErrorWatch(bus))
-    camera, images, paths, _ = simulate_demos(task, n_demos, seed)
-    bus.wait_for_subscribers(keys.camera_image())
-    for n, (image, path) in enumerate(zip(images, paths)):
-        image_id = f"{task}-demo-{seed}-{n}"
-        publish_image(bus, image_id, image, camera.to_dict(), encoding)
-        bus.publish(keys.demo(task, n), messages.Demonstration(task=task, index=n, image_id=image_id,
-                                                               path=path.tolist(), camera=camera.to_dict()))
-    features.wait_for([f"{task}-demo-{seed}-{n}" for n in range(n_demos)], timeout_s)
+    camera, image_ids = feed.demonstrate(bus, task, n_demos, seed, encoding, timeout_s)
+    features.wait_for(image_ids, timeout_s)
     say(f"{n_demos} demonstrations published and seen by vision; training ...")
-    reply = bus.query(keys.train(), messages.TrainRequest(task=task, config=teach_config),
+    reply = bus.query(bus.keys.train(), messages.TrainRequest(task=task, config=teach_config),
                       messages.TrainReply, timeout_s=timeout_s)
     return reply, camera
 
 
 def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
-             timeout_s: float = 600.0) -> DemoResult:
-    """Teach ``task`` over the bus, plan a new scene, execute it; the services must be up."""
+             timeout_s: float = 600.0, feed: "SimulatorFeed | CellFeed" = SimulatorFeed()) -> DemoResult:
+    """Teach ``task`` over the bus from ``feed``, plan a new scene, execute it; the services
+    (``SERVICES`` and the feed's) must be up."""
     from tplfd.evaluate import compare_to_truth
     from tplfd.sim import simulate_scene
 
     keys = bus.keys
     timings: dict[str, float] = {}
-    wait_for_services(bus, SERVICES, timeout_s=30.0)
+    wait_for_services(bus, SERVICES + feed.services, timeout_s=30.0)
     errors = ErrorWatch(bus)
     robot = RobotWatch(bus)
 
     clock = time.perf_counter()
-    reply, camera = teach_over_bus(bus, task, n_demos, seed, teach_config, timeout_s, errors=errors)
+    reply, camera = teach_over_bus(bus, task, n_demos, seed, teach_config, timeout_s, errors=errors, feed=feed)
     timings["teach"] = time.perf_counter() - clock
     say(f"model trained ({timings['teach']:.1f} s): relevant frames {reply.summary.get('relevant')}")
 
     clock = time.perf_counter()
     scene, truth, _ = simulate_scene(task, seed, index=0)
-    image_id = f"{task}-scene-{seed}-0"
-    publish_image(bus, image_id, scene, camera.to_dict())
+    image_id = feed.show_scene(bus, task, seed, 0, camera.to_dict(), timeout_s)
     robot.wait_for_state(timeout_s=10.0)
     plan = bus.query(keys.plan(), messages.PlanRequest(task=task, image_id=image_id),
                      messages.PlanReply, timeout_s=timeout_s)
@@ -189,14 +308,12 @@ def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
 def publish_image(bus: Bus, image_id: str, image: np.ndarray, camera: dict,
                   encoding: str = "image/png") -> None:
     """Publish ``image`` (H, W, 3) uint8 on ``camera/image``, encoded as PNG or JPEG."""
-    if encoding not in IMAGE_SUFFIXES:
-        raise InputError(f"image encoding {encoding!r} is not one of {', '.join(IMAGE_SUFFIXES)}")
-    ok, data = cv2.imencode(IMAGE_SUFFIXES[encoding], image)
-    if not ok:
-        raise InputError(f"image {image_id} could not be encoded as {encoding}")
+    from tplfd_services.camera import encode_image
+
+    data = encode_image(image, encoding)
     meta = messages.CameraImage(image_id=image_id, width=image.shape[1], height=image.shape[0],
                                 encoding=encoding, stamp=time.time(), camera=camera)
-    bus.publish_image(data.tobytes(), meta)
+    bus.publish_image(data, meta)
 
 
 class ErrorWatch:

@@ -1,0 +1,108 @@
+"""The camera service: the simulated top-view camera of the cell, capturing on request.
+
+    tplfd router &                                         # or: tplfd launch
+    python -m tplfd_services.camera                        # Ctrl-C stops it
+    tplfd echo tplfd/cell1/camera/image                    # watch what it publishes
+
+Answers ``camera/capture`` (:class:`~tplfd.bus.messages.CaptureRequest`: task, seed, the scene
+of demonstration ``index`` or new scene ``index``): renders that simulated scene
+(:func:`tplfd.sim.simulate_demos` / :func:`tplfd.sim.simulate_scene`, the same images for the
+same seed), publishes it on ``camera/image`` (PNG or JPEG bytes, a
+:class:`~tplfd.bus.messages.CameraImage` attachment with the camera homography) and replies with
+that CameraImage, so the caller knows the image id. A bad request (unknown task, bad index) is
+answered on the query and on ``camera/error``; the service goes on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import logging
+import threading
+import time
+
+import cv2
+import numpy as np
+
+from tplfd.bus import messages
+from tplfd.bus.keys import Keys
+from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
+from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
+from tplfd.errors import InputError
+from tplfd.sim import CellConfig, simulate_demos, simulate_scene
+
+SUFFIX_OF_ENCODING = {"image/png": ".png", "image/jpeg": ".jpg"}
+DEMO_BATCH = 5   # demonstration scenes rendered at once (the paper's 5 demonstrations)
+
+
+@dataclasses.dataclass
+class CameraState:
+    """The camera's cell and the demonstration scenes it rendered last.
+
+    demo_images : ((task, seed), images (H, W, 3) uint8 of demonstrations 0, 1, ...) or None
+    """
+
+    keys: Keys
+    cell: CellConfig = dataclasses.field(default_factory=CellConfig)
+    demo_images: tuple[tuple[str, int], list[np.ndarray]] | None = None
+
+
+def encode_image(image: np.ndarray, encoding: str) -> bytes:
+    """``image`` (H, W, 3) uint8 as PNG or JPEG bytes (``encoding`` "image/png" / "image/jpeg")."""
+    if encoding not in SUFFIX_OF_ENCODING:
+        raise InputError(f"image encoding {encoding!r} is not one of {', '.join(SUFFIX_OF_ENCODING)}")
+    ok, data = cv2.imencode(SUFFIX_OF_ENCODING[encoding], image)
+    if not ok:
+        raise InputError(f"an image of shape {image.shape} could not be encoded as {encoding}")
+    return data.tobytes()
+
+
+def image_id_of(request: messages.CaptureRequest) -> str:
+    """The request's image id, by default "<task>-demo-<seed>-<index>" or "<task>-scene-<seed>-<index>"."""
+    kind = "demo" if request.scene == "demo" else "scene"
+    return request.image_id or f"{request.task}-{kind}-{request.seed}-{request.index}"
+
+
+def demo_image(task: str, seed: int, index: int, state: CameraState) -> np.ndarray:
+    """The scene (H, W, 3) of demonstration ``index`` of ``task`` and ``seed``; the scenes of a
+    seed are drawn in sequence, so a batch of them is rendered and kept."""
+    cached = state.demo_images
+    if cached is None or cached[0] != (task, seed) or index >= len(cached[1]):
+        _, images, _, _ = simulate_demos(task, max(index + 1, DEMO_BATCH), seed, state.cell)
+        state.demo_images = ((task, seed), images)
+    return state.demo_images[1][index]
+
+
+def handle_capture(request: messages.CaptureRequest, state: CameraState) -> Answer:
+    """Render the requested scene, publish it on ``camera/image``, reply with its CameraImage.
+
+    Raises InputError for an unknown task (from :func:`tplfd.sim.make_task`).
+    """
+    image_id = image_id_of(request)
+    if request.scene == "demo":
+        image = demo_image(request.task, request.seed, request.index, state)
+    else:
+        image, _, _ = simulate_scene(request.task, request.seed, request.index, state.cell)
+    meta = messages.CameraImage(image_id=image_id, width=image.shape[1], height=image.shape[0],
+                                encoding=request.encoding, stamp=time.time(),
+                                camera=state.cell.camera.to_dict())
+    data = encode_image(image, request.encoding)
+    return Answer(meta, publish=[Publication(state.keys.camera_image(), data, request.encoding, meta)])
+
+
+def main(config: BusConfig, cell: CellConfig | None = None) -> None:
+    """Serve the simulated camera until SIGINT / SIGTERM."""
+    stop = threading.Event()
+    stop_on_signals(stop)  # first, so that SIGTERM during start-up is a clean stop too
+    state = CameraState(config.keys, cell or CellConfig())
+    with Service("camera", config, state=state) as service:
+        service.on_query(config.keys.camera_capture(), messages.CaptureRequest, handle_capture)
+        service.run_forever(stop)
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_bus_arguments(parser)
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.INFO)
+    main(bus_config_from_args(args))
