@@ -80,7 +80,8 @@ def live(taught_session, tmp_path_factory):
 
 
 # -- bad input: (what is sent, the service that must answer, on which key, what the reason says) ----
-def valid_demo(index: int) -> bytes:
+def demo_payload(index: int) -> bytes:
+    """The JSON of a well-formed Demonstration of ``index`` (a 2-sample path)."""
     return m.encode(m.Demonstration(task=TASK, index=index, image_id="none", path=[[0, 0.4, 0, 0.2, 0]] * 2,
                                     camera={"image_to_table": np.eye(3).tolist(), "table_z": 0.0}))
 
@@ -90,7 +91,7 @@ def send_malformed_demo(bus: Bus) -> None:
 
 
 def send_wrong_version_demo(bus: Bus) -> None:
-    payload = valid_demo(8).replace(b"tplfd.Demonstration/1", b"tplfd.Demonstration/2")
+    payload = demo_payload(8).replace(b"tplfd.Demonstration/1", b"tplfd.Demonstration/2")
     bus.publish_bytes(bus.keys.demo(TASK, 8), payload, "application/json;tplfd.Demonstration/2")
 
 
