@@ -5,7 +5,7 @@
     tplfd echo tplfd/cell1/camera/image                    # watch what it publishes
 
 Answers ``camera/capture`` (:class:`~tplfd.bus.messages.CaptureRequest`: task, seed, the scene
-of demonstration ``index`` or new scene ``index``): renders that simulated scene
+of demonstration ``index`` of ``n_demos`` or new scene ``index``): renders that simulated scene
 (:func:`tplfd.sim.simulate_demos` / :func:`tplfd.sim.simulate_scene`, the same images for the
 same seed), publishes it on ``camera/image`` (PNG or JPEG bytes, a
 :class:`~tplfd.bus.messages.CameraImage` attachment with the camera homography) and replies with
@@ -32,19 +32,18 @@ from tplfd.errors import InputError
 from tplfd.sim import CellConfig, simulate_demos, simulate_scene
 
 SUFFIX_OF_ENCODING = {"image/png": ".png", "image/jpeg": ".jpg"}
-DEMO_BATCH = 5   # demonstration scenes rendered at once (the paper's 5 demonstrations)
 
 
 @dataclasses.dataclass
 class CameraState:
     """The camera's cell and the demonstration scenes it rendered last.
 
-    demo_images : ((task, seed), images (H, W, 3) uint8 of demonstrations 0, 1, ...) or None
+    demo_images : ((task, seed, n_demos), the n_demos images (H, W, 3) uint8) or None
     """
 
     keys: Keys
     cell: CellConfig = dataclasses.field(default_factory=CellConfig)
-    demo_images: tuple[tuple[str, int], list[np.ndarray]] | None = None
+    demo_images: tuple[tuple[str, int, int], list[np.ndarray]] | None = None
 
 
 def encode_image(image: np.ndarray, encoding: str) -> bytes:
@@ -63,14 +62,14 @@ def image_id_of(request: messages.CaptureRequest) -> str:
     return request.image_id or f"{request.task}-{kind}-{request.seed}-{request.index}"
 
 
-def demo_image(task: str, seed: int, index: int, state: CameraState) -> np.ndarray:
-    """The scene (H, W, 3) of demonstration ``index`` of ``task`` and ``seed``; the scenes of a
-    seed are drawn in sequence, so a batch of them is rendered and kept."""
-    cached = state.demo_images
-    if cached is None or cached[0] != (task, seed) or index >= len(cached[1]):
-        _, images, _, _ = simulate_demos(task, max(index + 1, DEMO_BATCH), seed, state.cell)
-        state.demo_images = ((task, seed), images)
-    return state.demo_images[1][index]
+def demo_image(request: messages.CaptureRequest, state: CameraState) -> np.ndarray:
+    """The scene (H, W, 3) of demonstration ``request.index`` of ``request.n_demos``; the
+    simulator draws the scenes of a set together, so the whole set is rendered and kept."""
+    which = (request.task, request.seed, request.n_demos)
+    if state.demo_images is None or state.demo_images[0] != which:
+        _, images, _, _ = simulate_demos(request.task, request.n_demos, request.seed, state.cell)
+        state.demo_images = (which, images)
+    return state.demo_images[1][request.index]
 
 
 def handle_capture(request: messages.CaptureRequest, state: CameraState) -> Answer:
@@ -80,7 +79,7 @@ def handle_capture(request: messages.CaptureRequest, state: CameraState) -> Answ
     """
     image_id = image_id_of(request)
     if request.scene == "demo":
-        image = demo_image(request.task, request.seed, request.index, state)
+        image = demo_image(request, state)
     else:
         image, _, _ = simulate_scene(request.task, request.seed, request.index, state.cell)
     meta = messages.CameraImage(image_id=image_id, width=image.shape[1], height=image.shape[0],

@@ -442,8 +442,9 @@ class TeachReply(Message, tag="tplfd.TeachReply/1"):
 
 class CaptureRequest(Message, tag="tplfd.CaptureRequest/1"):
     """Ask the simulated camera (``camera/capture``) for the image of a scene of ``task``: the
-    scene of demonstration ``index`` (``scene`` "demo") or new scene ``index`` ("new") of
-    ``seed``; it publishes the image on ``camera/image`` and replies with its CameraImage.
+    scene of demonstration ``index`` of a set of ``n_demos`` (``scene`` "demo"; the simulator
+    spreads the parts over the set) or new scene ``index`` ("new") of ``seed``; it publishes the
+    image on ``camera/image`` and replies with its CameraImage.
 
     image_id : the id to publish it under (default "<task>-demo-<seed>-<index>" or
         "<task>-scene-<seed>-<index>")
@@ -453,12 +454,16 @@ class CaptureRequest(Message, tag="tplfd.CaptureRequest/1"):
     seed: int = 0
     scene: Literal["demo", "new"] = "demo"
     index: int = 0
+    n_demos: int = 5
     encoding: Literal["image/png", "image/jpeg"] = "image/png"
     image_id: str | None = None
 
     def __post_init__(self) -> None:
         if self.index < 0:
             raise InputError(f"CaptureRequest.index must be >= 0, got {self.index}")
+        if self.scene == "demo" and not self.index < self.n_demos:
+            raise InputError(f"CaptureRequest: demonstration index {self.index} is not in a set of "
+                             f"n_demos={self.n_demos}")
 
 
 class Error(Message, tag="tplfd.Error/1"):

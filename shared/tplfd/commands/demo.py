@@ -35,7 +35,7 @@ from tplfd.bus.session import Bus, BusConfig, wait_for_services
 from tplfd.errors import BusError, InputError, TplfdError
 
 SERVICES = ("recorder", "robot", "vision", "learner", "planner")   # what every feed needs
-TEACH_PERIOD = 0.2   # s: the scripted demonstrator saves a way point every 0.2 s of its path
+TEACH_PERIOD = 0.1   # s: the scripted demonstrator saves a way point every 0.1 s of its path
 
 
 def default_cell_file() -> pathlib.Path:
@@ -168,8 +168,9 @@ class CellFeed:
         camera, _, paths, _ = simulate_demos(task, n_demos, seed)   # the demonstrator's hand
         image_ids = []
         for n, path in enumerate(paths):
-            image = capture(bus, messages.CaptureRequest(task=task, seed=seed, scene="demo", index=n,
-                                                         encoding=encoding), timeout_s)
+            request = messages.CaptureRequest(task=task, seed=seed, scene="demo", index=n,
+                                              n_demos=n_demos, encoding=encoding)
+            image = capture(bus, request, timeout_s)
             teach_demonstration(bus, task, n, image, teach_waypoints(path, self.period), timeout_s,
                                 self.period)
             image_ids.append(image.image_id)
