@@ -9,8 +9,8 @@ deploy/cell.toml (recorder, robot, camera, vision, learner, planner; each its ow
 1. teaches as on the real cell (section 3.2): for each demonstration the camera service captures
    the scene (``camera/capture`` -> ``camera/image``), and the scripted demonstrator of
    :mod:`tplfd.sim` drives the robot's teach mode (``robot/teach``) through the key points of its
-   path, with the gripper changes; at the end the robot publishes ``demo/<task>/<n>``. Then the
-   learner is asked to train (``learner/train``);
+   path, with the gripper changes; at the end the robot publishes ``demo/<task>/<n>``. The robot
+   goes home, and the learner is asked to train (``learner/train``);
 2. reproduces: the camera captures a new scene and the planner is asked (``planner/plan``),
    which localises the frames (vision), runs TP-GMR and the cut-in from the robot's tool point,
    plans the trajectory and sends it to the robot;
@@ -155,7 +155,8 @@ class SimulatorFeed:
 class CellFeed:
     """Demonstrations taught as on the real cell: the camera service captures each scene and the
     scripted demonstrator drives the robot's teach mode through way points of its path (one
-    every ``period`` s and the gripper changes); the robot publishes the demonstration."""
+    every ``period`` s and the gripper changes); the robot publishes the demonstration. The robot
+    goes home after the last one."""
 
     period: float = TEACH_PERIOD
     services: tuple[str, ...] = ("camera",)
@@ -174,6 +175,7 @@ class CellFeed:
             teach_demonstration(bus, task, n, image, teach_waypoints(path, self.period), timeout_s,
                                 self.period)
             image_ids.append(image.image_id)
+        go_home(bus, timeout_s)
         return camera, image_ids
 
     def show_scene(self, bus: Bus, task: str, seed: int, index: int, camera: dict, timeout_s: float) -> str:
@@ -185,6 +187,16 @@ class CellFeed:
 def capture(bus: Bus, request: messages.CaptureRequest, timeout_s: float) -> messages.CameraImage:
     """Ask the camera service to capture a scene (it publishes the image on ``camera/image``)."""
     return bus.query(bus.keys.camera_capture(), request, messages.CameraImage, timeout_s=timeout_s)
+
+
+def go_home(bus: Bus, timeout_s: float) -> None:
+    """Send the robot home (``robot/command``) and wait until it is there and idle."""
+    watch = RobotWatch(bus)
+    try:
+        bus.publish(bus.keys.robot_command(), messages.RobotCommand(command="home"))
+        watch.wait_for_motion(timeout_s)
+    finally:
+        watch.close()
 
 
 def teach_waypoints(path: np.ndarray, period: float = TEACH_PERIOD) -> np.ndarray:
@@ -277,11 +289,11 @@ def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
     timings: dict[str, float] = {}
     wait_for_services(bus, SERVICES + feed.services, timeout_s=30.0)
     errors = ErrorWatch(bus)
-    robot = RobotWatch(bus)
 
     clock = time.perf_counter()
     reply, camera = teach_over_bus(bus, task, n_demos, seed, teach_config, timeout_s, errors=errors, feed=feed)
     timings["teach"] = time.perf_counter() - clock
+    robot = RobotWatch(bus)   # from here: the teach moves are not the reproduction
     say(f"model trained ({timings['teach']:.1f} s): relevant frames {reply.summary.get('relevant')}")
 
     clock = time.perf_counter()
@@ -367,6 +379,9 @@ class RobotWatch:
         self._states: list[str] = []
         self._changed = threading.Condition()
         self._subscriber = bus.subscribe(bus.keys.robot_state(), self._on_sample)
+
+    def close(self) -> None:
+        self._subscriber.undeclare()
 
     def _on_sample(self, sample) -> None:
         state = messages.decode(sample.payload, messages.RobotState)
