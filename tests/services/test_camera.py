@@ -15,7 +15,8 @@ from tplfd.errors import BusError, InputError
 from tplfd.sim import CellConfig, simulate_demos, simulate_scene
 from tplfd_services.camera import CameraState, encode_image, handle_capture
 
-from test_teach_mode import Messages, service_processes
+from test_robot_service import Collector
+from test_teach_mode import service_processes
 
 TASK = "pick_place"
 
@@ -97,7 +98,7 @@ class Images:
 def test_the_camera_service_publishes_the_captured_image_and_survives_a_bad_request(loopback_endpoint,
                                                                                      demo_images):
     with service_processes(loopback_endpoint, "camera") as bus:
-        images, errors = Images(bus), Messages(bus, bus.keys.error("camera"))
+        images, errors = Images(bus), Collector(bus, bus.keys.error("camera"))
         with pytest.raises(BusError, match="unknown task 'stack'"):
             bus.query(bus.keys.camera_capture(), m.CaptureRequest(task="stack"), m.CameraImage, timeout_s=20.0)
         assert errors.wait_for(lambda e: "unknown task" in e.reason).key == bus.keys.camera_capture()

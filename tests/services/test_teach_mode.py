@@ -5,19 +5,20 @@ way points of a demonstrator path, then the real robot process over a real route
 import contextlib
 import subprocess
 import sys
-import threading
 
 import numpy as np
 import pytest
 
 from tplfd.bus import messages as m
 from tplfd.bus.keys import Keys
-from tplfd.bus.session import Bus, BusConfig, RawSample, open_session, wait_for_services
+from tplfd.bus.session import Bus, BusConfig, open_session, wait_for_services
 from tplfd.commands.demo import pace_speed, teach_demonstration, teach_waypoints
 from tplfd.errors import BusError, InputError, UnreachableError
 from tplfd.sim import simulate_demos
 from tplfd.sim.robot import SimulatedUR5
 from tplfd_services.robot import RobotServiceState, handle_command, handle_teach
+
+from test_robot_service import Collector
 
 # way points (x, y, z, g): above a part, down, grasp (the same point closed), up, over, release
 WAYPOINTS = np.array([[0.40, 0.00, 0.28, 0], [0.50, 0.10, 0.10, 0], [0.50, 0.10, 0.02, 0],
@@ -175,28 +176,6 @@ def service_processes(endpoint: str, *modules: str):
             assert [process.wait(timeout=10) for process in processes] == [0] * len(processes)
 
 
-class Messages:
-    """The decoded messages on one key expression, in arrival order."""
-
-    def __init__(self, bus: Bus, key: str):
-        self.items: list = []
-        self._changed = threading.Condition()
-        self._subscriber = bus.subscribe(key, self._add)
-
-    def _add(self, sample: RawSample) -> None:
-        with self._changed:
-            self.items.append(m.decode(sample.payload))
-            self._changed.notify_all()
-
-    def wait_for(self, predicate, timeout_s: float = 10.0):
-        """The first message for which ``predicate`` holds (waiting for it)."""
-        def first():
-            return next((item for item in self.items if predicate(item)), None)
-        with self._changed:
-            assert self._changed.wait_for(lambda: first() is not None, timeout_s), self.items[-3:]
-            return first()
-
-
 @pytest.fixture
 def robot_bus(loopback_endpoint):
     with service_processes(loopback_endpoint, "robot") as bus:
@@ -205,8 +184,8 @@ def robot_bus(loopback_endpoint):
 
 def test_the_robot_service_publishes_the_taught_demonstration(robot_bus):
     bus = robot_bus
-    demos = Messages(bus, bus.keys.demos("pick_place"))
-    states = Messages(bus, bus.keys.robot_state())
+    demos = Collector(bus, bus.keys.demos("pick_place"))
+    states = Collector(bus, bus.keys.robot_state())
     end = teach_demonstration(bus, "pick_place", 2, IMAGE, WAYPOINTS, timeout_s=20.0, period=0.5)
     demo = demos.wait_for(lambda d: True)
     assert end.demo_key == bus.keys.demo("pick_place", 2) and demo.image_id == IMAGE.image_id
@@ -220,7 +199,7 @@ def test_the_robot_service_publishes_the_taught_demonstration(robot_bus):
 
 def test_bad_teach_commands_are_answered_on_the_error_key_and_the_robot_goes_on(robot_bus):
     bus = robot_bus
-    errors = Messages(bus, bus.keys.error("robot"))
+    errors = Collector(bus, bus.keys.error("robot"))
 
     def send(command: str, **fields) -> m.TeachReply:
         return bus.query(bus.keys.robot_teach(), m.TeachCommand(command=command, **fields),

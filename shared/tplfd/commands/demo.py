@@ -31,7 +31,7 @@ import time
 import numpy as np
 
 from tplfd.bus import messages
-from tplfd.bus.session import Bus, BusConfig, wait_for_services
+from tplfd.bus.session import Bus, wait_for_services
 from tplfd.errors import BusError, InputError, TplfdError
 
 SERVICES = ("recorder", "robot", "vision", "learner", "planner")   # what every feed needs
