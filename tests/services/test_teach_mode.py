@@ -13,7 +13,7 @@ from tplfd.bus import messages as m
 from tplfd.bus.keys import Keys
 from tplfd.bus.session import Bus, BusConfig, open_session, wait_for_services
 from tplfd.commands.demo import pace_speed, teach_demonstration, teach_waypoints
-from tplfd.errors import BusError, InputError, UnreachableError
+from tplfd.errors import BusError, InputError, TrajectoryError, UnreachableError
 from tplfd.sim import simulate_demos
 from tplfd.sim.robot import SimulatedUR5
 from tplfd_services.robot import RobotServiceState, handle_command, handle_teach
@@ -113,6 +113,14 @@ def test_an_unreachable_point_is_refused_the_arm_stays_and_teaching_goes_on(stat
         teach(state, "move_to", point=UNREACHABLE)
     np.testing.assert_allclose(state.robot.get_state().tool_position, where)
     assert teach(state, "save").reply.waypoints == 1
+
+
+def test_a_jog_beyond_the_joint_limits_is_refused_and_the_arm_stays(state):
+    begin(state)
+    q = state.robot.get_state().q
+    with pytest.raises(TrajectoryError, match="joint 3 .* is outside"):
+        teach(state, "jog", dq=[0.0, 0.0, 2.0, 0.0, 0.0, 0.0])   # the elbow beyond pi
+    np.testing.assert_array_equal(state.robot.get_state().q, q)
 
 
 def test_a_second_begin_and_robot_commands_are_refused_while_teaching(state):

@@ -8,9 +8,10 @@ Uses the Zenoh router that answers on the endpoint or starts one, launches the s
 deploy/cell.toml (recorder, robot, camera, vision, learner, planner; each its own process), then:
 1. teaches as on the real cell (section 3.2): for each demonstration the camera service captures
    the scene (``camera/capture`` -> ``camera/image``), and the scripted demonstrator of
-   :mod:`tplfd.sim` drives the robot's teach mode (``robot/teach``) through the key points of its
-   path, with the gripper changes; at the end the robot publishes ``demo/<task>/<n>``. The robot
-   goes home, and the learner is asked to train (``learner/train``);
+   :mod:`tplfd.sim` drives the robot's teach mode (``robot/teach``) through way points of its
+   path (one every 0.1 s, and the gripper changes); at the end the robot publishes
+   ``demo/<task>/<n>``. The robot goes home, and the learner is asked to train
+   (``learner/train``);
 2. reproduces: the camera captures a new scene and the planner is asked (``planner/plan``),
    which localises the frames (vision), runs TP-GMR and the cut-in from the robot's tool point,
    plans the trajectory and sends it to the robot;
