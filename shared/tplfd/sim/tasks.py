@@ -13,6 +13,10 @@ experiments (sections 4.2, 4.3)::
     battery_in_holder  pick an upright battery, insert it in one cell of the holder (both move)
     battery_contact    trace a circle around a contact point of the holder lid (lid moves)
     bolt               pick a bolt, drop it in the storage box (box stationary)
+
+Poses: a new scene is uniform over the parts' ranges (:meth:`Task.sample_poses`); the
+demonstrations of a task are spread over them (:meth:`Task.sample_spread_poses`, a Latin
+hypercube), as a user is told to do when teaching (why: :mod:`tplfd.sim.cell`).
 """
 
 from __future__ import annotations
