@@ -24,7 +24,7 @@ CELL_FILE = pathlib.Path(__file__).resolve().parents[2] / "deploy" / "cell.toml"
 
 def test_the_deployment_file_lists_every_service():
     cell = load_cell_config(CELL_FILE)
-    assert [s.name for s in cell.services] == ["recorder", "robot", "vision", "learner", "planner"]
+    assert [s.name for s in cell.services] == ["recorder", "robot", "camera", "vision", "learner", "planner"]
     assert all(s.module == f"tplfd_services.{s.name}" for s in cell.services)
     assert cell.bus.endpoint == "tcp/127.0.0.1:7447" and cell.bus.cell == "cell1"
     assert cell.service("robot").subscribes == ("robot/command",)
