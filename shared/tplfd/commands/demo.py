@@ -299,7 +299,9 @@ def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
 
     clock = time.perf_counter()
     scene, truth, _ = simulate_scene(task, seed, index=0)
+    features = FeatureWatch(bus, errors)
     image_id = feed.show_scene(bus, task, seed, 0, camera.to_dict(), timeout_s)
+    features.wait_for([image_id], timeout_s)   # vision has the scene before the planner asks for it
     robot.wait_for_state(timeout_s=10.0)
     plan = bus.query(keys.plan(), messages.PlanRequest(task=task, image_id=image_id),
                      messages.PlanReply, timeout_s=timeout_s)
