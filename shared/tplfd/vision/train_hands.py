@@ -1,8 +1,11 @@
-"""Train the shipped hand detector on rendered hands; seeded, a few minutes on one CPU core.
+"""Train the shipped hand detector on rendered hands; seeded, on one CPU core.
 
     python -m tplfd.vision.train_hands --out /tmp/stage1.pt --iterations 800 --seed 0
+    python -m tplfd.vision.train_hands --out /tmp/stage2.pt --init /tmp/stage1.pt \
+        --iterations 1000 --seed 1 --max-lr 1e-3
     python -m tplfd.vision.train_hands --out shared/tplfd/vision/hand_detector.pt \
-        --init /tmp/stage1.pt --iterations 1000 --seed 1 --max-lr 1e-3      # how the shipped file was made
+        --init /tmp/stage2.pt --iterations 1000 --seed 2 --max-lr 5e-4
+    # the three runs that made the shipped file (~12-15 min each on one loaded core)
 
 Half the training images are :func:`tplfd.sim.hand.render_hand_sample` (hands of every skin tone,
 size, pose and rotation on random backgrounds), half are scenes of the simulated cell's tasks
