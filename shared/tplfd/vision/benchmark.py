@@ -20,7 +20,7 @@ from tplfd.vision.features import detect_features
 from tplfd.vision.frames import candidate_frames
 from tplfd.vision.hands import make_hand_detector
 from tplfd.vision.matching import match_across
-from tplfd.vision.object_model import build_object_model, locate
+from tplfd.vision.object_model import build_object_models, locate
 
 TASKS = ("glue", "pick_place", "sort_boards", "battery_in_holder", "bolt")
 DETECTORS = ("sift", "orb", "akaze")
@@ -33,16 +33,15 @@ def _in_part(pose: np.ndarray, pos: np.ndarray, ang: float) -> np.ndarray:
     return np.array([*local, np.angle(np.exp(1j * (ang - pose[2])))])
 
 
-def _part_groups(frames, labels, leads, poses, parts):
-    """For each task part, the largest group whose lead stays at one place on the part (or None)."""
+def _part_models(models, poses, parts) -> dict:
+    """For each task part, the object model (largest first) whose fitted lead frame stays at one
+    place on the part across the demonstrations, or None."""
     found = {}
     for part in parts:
-        best = None
-        for g, lead in enumerate(leads):
-            local = np.array([_in_part(p[part], frames.pos[m, lead], frames.ang[m, lead]) for m, p in enumerate(poses)])
-            if local[:, :2].std(axis=0).max() < 0.003 and (best is None or (labels == g).sum() > (labels == best).sum()):
-                best = g
-        found[part] = best
+        steady = [model for model in models
+                  if np.array([_in_part(p[part], d[:2], d[2]) for p, d in zip(poses, model.demo_poses)])[:, :2]
+                  .std(axis=0).max() < 0.001]
+        found[part] = max(steady, key=len, default=None)
     return found
 
 
@@ -58,16 +57,14 @@ def bench_task(task: str, detector: str, n_scenes: int) -> dict:
     frames = candidate_frames(features, tracks, camera)
     labels, leads = group_redundant(frames.pos, frames.ang, frames.conf)
     parts = [p for p in make_task(task).relevant if p != "hand"]
-    groups = _part_groups(frames, labels, leads, poses, parts)
-    t_build, t_locate, errors, failures = [], [], [], 0
-    for part, g in groups.items():
-        if g is None:
+    clock = time.perf_counter()
+    models = build_object_models(features, tracks, labels, leads, camera, config)
+    t_build = (time.perf_counter() - clock) / len(models)
+    t_locate, errors, failures = [], [], 0
+    for part, model in _part_models(models, poses, parts).items():
+        if model is None:
             failures += n_scenes
             continue
-        clock = time.perf_counter()
-        model = build_object_model(features, tracks, np.flatnonzero(labels == g), int(leads[g]), camera, config,
-                                   name=part)
-        t_build.append(time.perf_counter() - clock)
         lead_on_part = np.mean([_in_part(p[part], d[:2], d[2]) for p, d in zip(poses, model.demo_poses)], axis=0)
         for k in range(n_scenes):
             image, _, truth = simulate_scene(task, seed=0, index=k)
@@ -83,7 +80,7 @@ def bench_task(task: str, detector: str, n_scenes: int) -> dict:
             errors.append([np.hypot(*error[:2]), abs(error[2])])
     errors = np.array(errors).reshape(-1, 2)
     return {"features": np.mean([len(f) for f in features]), "tracks": len(tracks), "detect": t_detect,
-            "match": t_match, "build": np.mean(t_build) if t_build else np.nan,
+            "match": t_match, "build": t_build,
             "locate": np.mean(t_locate) if t_locate else np.nan,
             "err_mm": 1000 * errors[:, 0].max() if len(errors) else np.nan,
             "err_deg": np.degrees(errors[:, 1].max()) if len(errors) else np.nan, "failures": failures}
@@ -112,5 +109,6 @@ def main(quick: bool = False) -> None:
                   f"{r['match']:8.3f} {r['build']:8.3f} {r['locate']:8.3f} {r['err_mm']:10.2f} "
                   f"{r['err_deg']:11.2f} {r['failures']:9d}")
     print("detect: per image; match: matching across 5 demonstrations, per image; model: one object model; "
-          "locate: one object in a new scene; errors: lead frame vs the true part pose")
+          "locate: one object in a new scene; errors: lead frame vs the true part pose, over the task's "
+          "relevant parts (hand excluded); not found: part-scenes without a result")
     print(f"hand detector (cnn): {bench_hands(3 if quick else 20):.3f} s per 720 x 960 image")

@@ -160,9 +160,27 @@ def build_object_model(features_list: list[Features], tracks: np.ndarray, member
         size.append(all_size[medoid])
         descriptors.append(all_desc[medoid])
     demo_poses = np.array([[*_as_xy(a * lead_b + b), wrap_angle(np.angle(a * lead_a))] for a, b in motion])
-    return ObjectModel(name=name, detector=features_list[0].detector, xy=np.array(xy).reshape(-1, 2),
-                       ang=np.array(ang), size=np.array(size), descriptors=np.array(descriptors),
-                       demo_poses=demo_poses)
+    model = ObjectModel(name=name, detector=features_list[0].detector, xy=np.array(xy).reshape(-1, 2),
+                        ang=np.array(ang), size=np.array(size), descriptors=np.array(descriptors),
+                        demo_poses=demo_poses)
+    return dataclasses.replace(model, demo_poses=_relocated(model, features_list, camera, config))
+
+
+def _relocated(model: ObjectModel, features_list: list[Features], camera: Camera, config: VisionConfig) -> np.ndarray:
+    """The lead frame in each demonstration placed by the very fit that places it in a new scene.
+
+    With all the model's features the fit also undoes a demonstration whose tracks hopped to the
+    twin half of a nearly symmetric part.  Where the fit fails, the seeded motion's pose stays.
+    returns : array, shape (M, 3)
+    """
+    poses = model.demo_poses.copy()
+    for m, features in enumerate(features_list):
+        try:
+            pos, ang, _ = locate(model, features, camera, config)
+        except FrameNotFoundError:
+            continue
+        poses[m] = [pos[0], pos[1], ang]
+    return poses
 
 
 def build_object_models(features_list: list[Features], tracks: np.ndarray, labels: np.ndarray, leads: np.ndarray,
