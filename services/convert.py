@@ -10,7 +10,8 @@ from tplfd.bus import messages
 from tplfd.bus.messages import NDArray
 from tplfd.errors import InputError
 from tplfd.motion import Trajectory
-from tplfd.pipeline import LocatedFrames, Observation, TaskModel
+from tplfd.model import LocatedFrames, TaskModel
+from tplfd.pipeline import Observation
 from tplfd.vision import Features
 from tplfd.vision.hands import HandDetection
 

@@ -24,7 +24,8 @@ from tplfd.bus import messages
 from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
 from tplfd.errors import InputError
-from tplfd.pipeline import TaskModel, TeachConfig, teach_from_observations
+from tplfd.model import TaskModel
+from tplfd.pipeline import TeachConfig, teach_from_observations
 from tplfd.vision.camera import Camera
 from tplfd_services.convert import observation_of
 

@@ -26,7 +26,8 @@ from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import Bus, BusConfig, add_bus_arguments, bus_config_from_args
 from tplfd.errors import InputError
 from tplfd.motion import MotionConfig, UR5Kinematics, plan_trajectory
-from tplfd.pipeline import TaskModel, reproduce_from_poses
+from tplfd.model import TaskModel
+from tplfd.pipeline import reproduce_from_poses
 from tplfd_services.convert import located_of, path_message, trajectory_message
 
 log = logging.getLogger(__name__)

@@ -23,7 +23,8 @@ from tplfd.bus import messages
 from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, RawSample, add_bus_arguments, bus_config_from_args, image_sample
 from tplfd.errors import InputError
-from tplfd.pipeline import Observation, TaskModel, image_observation, localise
+from tplfd.model import TaskModel
+from tplfd.pipeline import Observation, image_observation, localise
 from tplfd.vision import VisionConfig
 from tplfd.vision.camera import Camera
 from tplfd.vision.hands import make_hand_detector

@@ -11,7 +11,8 @@ from tplfd.demos import DemoSet, load_path_csv
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.evaluate import compare_to_truth, frame_parts
 from tplfd.learn import GMMConfig
-from tplfd.pipeline import (Observation, TaskModel, TeachConfig, image_observation, localise, reproduce,
+from tplfd.model import TaskModel
+from tplfd.pipeline import (Observation, TeachConfig, image_observation, localise, reproduce,
                             reproduce_from_poses, teach, teach_from_observations)
 from tplfd.sim import make_task, simulate, simulate_demos, simulate_scene
 from tplfd.sim.objects import part

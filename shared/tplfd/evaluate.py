@@ -26,7 +26,8 @@ from tplfd.demos import DemoSet
 from tplfd.errors import InputError, TplfdError
 from tplfd.learn.align import align_demonstrations
 from tplfd.learn.metrics import d_all, d_end, d_start
-from tplfd.pipeline import TaskModel, TeachConfig, TeachReport, reproduce, teach, tpgmr_path
+from tplfd.model import TaskModel
+from tplfd.pipeline import TeachConfig, TeachReport, reproduce, teach, tpgmr_path
 from tplfd.sim import make_task, simulate_demos, simulate_scene
 from tplfd.sim.objects import part
 

@@ -10,19 +10,18 @@ is written once. The services split them where the bus sits: the vision service 
 the planner runs :func:`reproduce_from_poses`.
 
 Data conventions: a path is an array (T, 5) with columns t, x, y, z, g in the robot base frame
-(metres, seconds, gripper 0 open / 1 closed). Demonstrations of any lengths are resampled on their
-normalised time (phase) to ``TeachConfig.n_points`` samples and given the mean duration, so that the
-TP-GMM sees M paths of equal length (section 3.5).
+(metres, seconds, gripper 0 open / 1 closed). Demonstrations of any lengths are put on one time
+axis by their key events (gripper switches, work-height crossings: :mod:`tplfd.learn.align`) with
+``TeachConfig.n_points`` samples and the mean duration, so that the TP-GMM sees M paths of equal
+length (section 3.5). The trained model and the located frames are the types of :mod:`tplfd.model`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import json
 import logging
 import math
-import pathlib
 import time
 from collections.abc import Callable, Sequence
 
@@ -39,11 +38,11 @@ from tplfd.learn.relevance import (MAX_EXACT_COMBINATIONS, reproduction_cost, se
                                    select_relevant_exact)
 from tplfd.vision import (Camera, Features, VisionConfig, build_object_model, candidate_frames,
                           detect_features, locate, match_across)
+from tplfd.model import FrameSpec, LocatedFrames, TaskModel
 from tplfd.vision.hands import HandDetection, best_hand, make_hand_detector
 
 log = logging.getLogger(__name__)
 
-MODEL_FORMAT = "tplfd.model/1"
 Progress = Callable[[str, int, int, str], None]      # (stage, step, total, message)
 
 
@@ -133,81 +132,6 @@ def image_observation(image: np.ndarray, vision: VisionConfig, source: str,
 def _hand_detector(name: str):
     """One detector per name and process: loading its weights costs more than a detection."""
     return make_hand_detector(name)
-
-
-# --------------------------------------------------------------------------- the model
-@dataclasses.dataclass
-class FrameSpec:
-    """One relevant frame of a model: an object (found by its features) or the hand."""
-
-    name: str
-    kind: str                          # "object" | "hand"
-    object_model: object | None        # tplfd.vision.ObjectModel for kind "object"
-
-    def to_dict(self) -> dict:
-        return {"name": self.name, "kind": self.kind,
-                "object_model": None if self.object_model is None else self.object_model.to_dict()}
-
-
-@dataclasses.dataclass
-class TaskModel:
-    """A trained task: camera, relevant frames and how to find them, the TP-GMM, the settings.
-
-    duration : seconds of the reproduced path (the demonstrations' mean)
-    n_points : samples of the reproduced path
-    table_z : height of the table plane (for the cut-in's approach rule)
-    summary : what teach found (numbers for people), not needed to reproduce
-    """
-
-    task: str
-    camera: Camera
-    frames: list[FrameSpec]
-    tpgmm: TPGMM
-    duration: float
-    n_points: int
-    detector: str
-    config: dict
-    summary: dict
-
-    def to_dict(self) -> dict:
-        return {"format": MODEL_FORMAT, "task": self.task, "camera": self.camera.to_dict(),
-                "frames": [f.to_dict() for f in self.frames], "tpgmm": self.tpgmm.to_dict(),
-                "duration": self.duration, "n_points": self.n_points, "detector": self.detector,
-                "config": self.config, "summary": self.summary}
-
-    @classmethod
-    def from_dict(cls, data: dict, source: str = "model") -> "TaskModel":
-        from tplfd.vision import ObjectModel
-
-        if not isinstance(data, dict) or data.get("format") != MODEL_FORMAT:
-            found = data.get("format") if isinstance(data, dict) else type(data).__name__
-            raise InputError(f"{source}: not a tplfd model (format {found!r}, expected {MODEL_FORMAT!r})")
-        try:
-            frames = [FrameSpec(f["name"], f["kind"],
-                                None if f["object_model"] is None
-                                else ObjectModel.from_dict(f["object_model"], f"{source}: {f['name']}"))
-                      for f in data["frames"]]
-            return cls(task=str(data["task"]), camera=Camera.from_dict(data["camera"], f"{source}: camera"),
-                       frames=frames, tpgmm=TPGMM.from_dict(data["tpgmm"]),
-                       duration=float(data["duration"]), n_points=int(data["n_points"]),
-                       detector=str(data["detector"]), config=data.get("config", {}),
-                       summary=data.get("summary", {}))
-        except (KeyError, TypeError) as error:
-            raise InputError(f"{source}: model field missing or malformed: {error}") from None
-
-    def save(self, path: str | pathlib.Path) -> None:
-        pathlib.Path(path).write_text(json.dumps(self.to_dict()) + "\n")
-
-    @classmethod
-    def load(cls, path: str | pathlib.Path) -> "TaskModel":
-        path = pathlib.Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise InputError(f"{path}: model file not found (train one with `tplfd teach`)") from None
-        except (OSError, json.JSONDecodeError) as error:
-            raise InputError(f"{path}: not a readable model file: {error}") from None
-        return cls.from_dict(data, str(path))
 
 
 # --------------------------------------------------------------------------- teach
@@ -406,32 +330,6 @@ def _stage(progress: Progress | None, stage: str):
 
 
 # --------------------------------------------------------------------------- reproduce
-@dataclasses.dataclass
-class LocatedFrames:
-    """The model's relevant frames in a new scene.
-
-    names : Q names;  pos : array, shape (Q, 2) table metres;  ang : array, shape (Q,) radians
-    support : array, shape (Q,) int, model features (or hand confidence x 100) backing each pose
-    """
-
-    names: list[str]
-    pos: np.ndarray
-    ang: np.ndarray
-    support: np.ndarray
-
-    def to_dict(self) -> dict:
-        return {"names": self.names, "pos": self.pos.tolist(), "ang": self.ang.tolist(),
-                "support": self.support.tolist()}
-
-    @classmethod
-    def from_dict(cls, data: dict) -> "LocatedFrames":
-        try:
-            return cls(list(data["names"]), np.asarray(data["pos"], float).reshape(-1, 2),
-                       np.asarray(data["ang"], float), np.asarray(data["support"], int))
-        except (KeyError, TypeError, ValueError) as error:
-            raise InputError(f"located frames malformed: {error}") from None
-
-
 def localise(model: TaskModel, observation: Observation, camera: Camera | None = None) -> LocatedFrames:
     """Find the model's relevant frames in a new image (section 3.7); FrameNotFoundError if one is missing."""
     camera = camera or model.camera

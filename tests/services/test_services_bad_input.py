@@ -20,7 +20,7 @@ from tplfd.bus import messages as m
 from tplfd.bus.session import Bus
 from tplfd.commands.demo import publish_image, teach_over_bus
 from tplfd.errors import BusError
-from tplfd.pipeline import TaskModel
+from tplfd.model import TaskModel
 from tplfd.record.reader import read_samples
 from tplfd.sim import simulate_scene
 

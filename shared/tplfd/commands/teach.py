@@ -90,7 +90,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _plot(png: str, demos, model, report) -> None:
     """The first demonstration with its features, groups, relevant frames, paths and reproduction."""
-    from tplfd.pipeline import LocatedFrames, reproduce_from_poses
+    from tplfd.model import LocatedFrames
+    from tplfd.pipeline import reproduce_from_poses
     from tplfd.plot import plot_teach
 
     diag, camera = report.diagnostics, demos.camera
