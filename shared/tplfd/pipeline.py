@@ -34,6 +34,7 @@ from tplfd.learn import (TPGMM, CutInConfig, GMMConfig, GroupingConfig, Relevanc
 from tplfd.learn.align import align_demonstrations
 from tplfd.learn.cutin import cut_in
 from tplfd.learn.grouping import group_redundant
+from tplfd.learn.held_out import held_out_components
 from tplfd.learn.relevance import (MAX_EXACT_COMBINATIONS, reproduction_cost, select_relevant,
                                    select_relevant_exact)
 from tplfd.vision import (Camera, Features, VisionConfig, build_object_model, candidate_frames,
@@ -57,6 +58,9 @@ class TeachConfig:
         of the best over 1..``auto_max`` frames
     relevance_method : "rl" (Algorithm 2), "exact" (score every combination), or "auto": exact
         when C(P, nbRelev) * M reproductions cost no more than Algorithm 2's iterTot, else "rl"
+    components : how K of the reproducing model (the relevant frames) is chosen when
+        ``gmm.n_components`` is "auto": "held_out" (leave-one-demonstration-out error at the parts,
+        tplfd.learn.held_out) or "bic" (as for the all-frames model that Algorithm 2 uses)
     hands : "auto" (a hand frame when a hand is found in every demonstration), "off", "require"
     work_height : the tool works at the parts below this height above the table, metres: the key
         events of the alignment (tplfd.learn.align) and the cut-in's approach rule
@@ -74,6 +78,7 @@ class TeachConfig:
     auto_max: int = 4
     auto_tolerance: float = 0.1
     relevance_method: str = "auto"
+    components: str = "held_out"
     hands: str = "auto"
     work_height: float = 0.07
 
@@ -84,6 +89,8 @@ class TeachConfig:
             raise InputError(f"n_relevant must be an int >= 1 or 'auto', got {self.n_relevant!r}")
         if self.relevance_method not in ("auto", "rl", "exact"):
             raise InputError(f"relevance_method must be 'auto', 'rl' or 'exact', got {self.relevance_method!r}")
+        if self.components not in ("held_out", "bic"):
+            raise InputError(f"components must be 'held_out' or 'bic', got {self.components!r}")
         if self.hands not in ("auto", "off", "require"):
             raise InputError(f"hands must be 'auto', 'off' or 'require', got {self.hands!r}")
         if not (isinstance(self.auto_max, int) and self.auto_max >= 1):
@@ -242,7 +249,8 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     timings["relevance"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    tpgmm = _fit(data, A[:, relevant], b[:, relevant], oriented[relevant], config.gmm, stage_progress)
+    gmm = _reproduction_gmm(data, A[:, relevant], b[:, relevant], oriented[relevant], camera.table_z, config)
+    tpgmm = _fit(data, A[:, relevant], b[:, relevant], oriented[relevant], gmm, stage_progress)
     specs = [FrameSpec("hand", "hand", None) if q == len(leads) else FrameSpec(objects[q].name, "object", objects[q])
              for q in relevant]
     timings["tpgmm relevant frames"] = time.perf_counter() - clock
@@ -265,6 +273,16 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
                       detector=config.vision.detector, config=config.to_dict(),
                       summary=report.to_dict())
     return model, report
+
+
+def _reproduction_gmm(data, A, b, oriented, table_z: float, config: TeachConfig) -> GMMConfig:
+    """The GMM settings of the model that reproduces: K by held-out demonstrations, scored where the
+    tool works at the parts (``TeachConfig.components``; see tplfd.learn.held_out)."""
+    if config.gmm.n_components != "auto" or config.components != "held_out" or len(data) < 3:
+        return config.gmm
+    at_parts = data[:, :, 3] - table_z < config.work_height                         # (M, T)
+    k, _ = held_out_components(data, A, b, oriented, at_parts, config.gmm)
+    return dataclasses.replace(config.gmm, n_components=k)
 
 
 def _fit(data, A, b, oriented, gmm: GMMConfig, progress) -> TPGMM:

@@ -1,0 +1,62 @@
+"""The number of Gaussians by held-out demonstrations (leave one out), for the model that reproduces.
+
+The BIC counts every path point as an independent sample, which a smooth path is not, and it
+weighs the whole path alike; on the simulated tasks it chose K = 15-18 where the corners at the
+grasp needed ~40 (3.8 mm vs 0.9-2.0 mm at the parts, see docs/accuracy.md). Here each candidate K is
+scored by what matters: every demonstration m is reproduced (TP-GMR, section 3.7) from a TP-GMM
+fitted on the other M - 1 demonstrations, with m's own frames, and the error is measured where
+``mask`` says the path matters (the tool working at the parts), averaged over m. K is searched with
+:func:`tplfd.learn.component_search.search_minimum` (coarse grid, then bisection). This costs M fits
+per K, so it is meant for the few relevant frames, not for all lead frames.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from tplfd.errors import InputError
+from tplfd.learn.component_search import search_minimum
+from tplfd.learn.config import GMMConfig
+from tplfd.learn.tpgmm import TPGMM
+
+
+def held_out_error(data: np.ndarray, A: np.ndarray, b: np.ndarray, oriented: np.ndarray, mask: np.ndarray,
+                   config: GMMConfig) -> float:
+    """Mean leave-one-out reproduction error (x, y, z) over the masked points, metres.
+
+    data : (M, T, 1+D);  A : (M, P, 1+D, 1+D);  b : (M, P, 1+D);  oriented : (P,) bool
+    mask : (M, T) bool, the points scored (all points of a demonstration whose mask is empty)
+    config : with an int ``n_components``
+    """
+    errors = []
+    for m in range(len(data)):
+        rest = np.arange(len(data)) != m
+        model = TPGMM(config=config).fit(data[rest], A[rest], b[rest], oriented)
+        mu, _ = model.reproduce(A[m], b[m], data[m, :, 0])
+        err = np.linalg.norm(mu[:, :3] - data[m, :, 1:4], axis=1)
+        errors.append(err[mask[m]].mean() if mask[m].any() else err.mean())
+    return float(np.mean(errors))
+
+
+def held_out_components(data: np.ndarray, A: np.ndarray, b: np.ndarray, oriented: np.ndarray,
+                        mask: np.ndarray, config: GMMConfig) -> tuple[int, dict[int, float]]:
+    """K in ``config.auto_range`` with the smallest :func:`held_out_error`; (K, {K: error}).
+
+    Needs at least 3 demonstrations (2 to fit, 1 held out).
+    """
+    if len(data) < 3:
+        raise InputError(f"held-out choice of K needs at least 3 demonstrations, got {len(data)}")
+    mask = np.asarray(mask, dtype=bool)
+    if mask.shape != data.shape[:2]:
+        raise InputError(f"mask must have shape {data.shape[:2]} (M, T), got {mask.shape}")
+
+    def score(k: int) -> float | None:
+        try:
+            return held_out_error(data, A, b, oriented, mask, dataclasses.replace(config, n_components=k))
+        except InputError:          # too few points per time bin for this K
+            return None
+
+    lo, hi = config.auto_range
+    return search_minimum(score, lo, hi)

@@ -1,0 +1,51 @@
+"""Choosing K by held-out demonstrations (tplfd.learn.held_out)."""
+
+import numpy as np
+import pytest
+
+from tplfd.errors import InputError
+from tplfd.learn import GMMConfig, frames_from_poses
+from tplfd.learn.held_out import held_out_components, held_out_error
+from tplfd.learn.synthetic import make_task
+
+
+@pytest.fixture(scope="module")
+def task():
+    task = make_task(n_demos=5, n_features=1, n_irrelevant=0, seed=3)
+    A, b = frames_from_poses(task.pos[:, task.relevant], task.ang[:, task.relevant])
+    mask = np.ones(task.data.shape[:2], dtype=bool)
+    return task.data, A, b, np.ones(2, dtype=bool), mask
+
+
+def test_more_gaussians_follow_the_held_out_path_better_than_one(task):
+    data, A, b, oriented, mask = task
+    one = held_out_error(data, A, b, oriented, mask, GMMConfig(n_components=1))
+    eight = held_out_error(data, A, b, oriented, mask, GMMConfig(n_components=8))
+    assert eight < 0.5 * one
+
+
+def test_the_chosen_k_has_the_smallest_held_out_error_of_those_tried(task):
+    data, A, b, oriented, mask = task
+    k, scores = held_out_components(data, A, b, oriented, mask, GMMConfig(auto_range=(2, 12)))
+    assert 2 <= k <= 12 and scores[k] == min(scores.values())
+    assert len(scores) < 11          # a search, not every K
+    for neighbour in (k - 1, k + 1):
+        if neighbour in scores:
+            assert scores[neighbour] >= scores[k]
+
+
+def test_the_mask_selects_the_points_scored(task):
+    data, A, b, oriented, mask = task
+    config = GMMConfig(n_components=4)
+    start_only = np.zeros_like(mask)
+    start_only[:, :20] = True
+    assert held_out_error(data, A, b, oriented, start_only, config) != pytest.approx(
+        held_out_error(data, A, b, oriented, mask, config))
+
+
+def test_bad_input_is_refused(task):
+    data, A, b, oriented, mask = task
+    with pytest.raises(InputError, match="at least 3 demonstrations"):
+        held_out_components(data[:2], A[:2], b[:2], oriented, mask[:2], GMMConfig())
+    with pytest.raises(InputError, match="mask must have shape"):
+        held_out_components(data, A, b, oriented, mask[:, :5], GMMConfig())
