@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import json
+import logging
 
 import numpy as np
 import pytest
 
-from conftest import SYMMETRIC, inside, random_placements, true_group
+from conftest import SYMMETRIC, inside, random_placements, texture_coords, true_group
 from synthetic import CAMERA, Placement, lead_in_object, render
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.vision import ObjectModel, VisionConfig, build_object_model, detect_features, locate, match_across
+from tplfd.vision.geometry import wrap_angle as wrap
 
 BOOK, CUP, SMALL, SYM = range(4)
 CONFIG = VisionConfig()
@@ -170,3 +172,82 @@ def test_fitted_lead_poses_are_steadier_than_the_lead_keypoints(taught, demo_set
                              for m in range(5)])
         assert fitted[:, 2].std() < np.radians(0.2)
         assert fitted[:, 2].std() <= keypoint[:, 2].std()
+
+
+def hop_to_twins(features, tracks, members, placement: Placement, demo: int) -> tuple[np.ndarray, np.ndarray]:
+    """Tracks of a half-turn symmetric part (at ``placement`` in demonstration ``demo``) that hopped to
+    their twin keypoints there (the same texture point and orientation turned by a half turn).
+
+    returns : the members (G',) that have a twin keypoint; the hopped tracks, shape (P, M)
+    """
+    f = features[demo]
+    on_part = texture_coords(placement, f.uv)                                               # (N, 2)
+    tracked = texture_coords(placement, f.uv[tracks[members, demo]])                       # (G, 2)
+    gap = np.linalg.norm(on_part[None, :, :] + tracked[:, None, :], axis=-1)           # to the twin point
+    gap[np.abs(wrap(f.angle[None, :] - f.angle[tracks[members, demo], None] - np.pi)) > np.radians(10)] = np.inf
+    has_twin = gap.min(axis=1) < 1.5
+    hopped = tracks.copy()
+    hopped[members[has_twin], demo] = gap.argmin(axis=1)[has_twin]
+    return members[has_twin], hopped
+
+
+def tracks_by_texture(features, placements: list[Placement], tol_px: float = 1.5) -> np.ndarray:
+    """What a perfect tracker gives on one part: demonstration 0's keypoints on it, each followed to the
+    keypoint at the same texture point and orientation in every demonstration.  returns : (P, M), int"""
+    def on_texture(f, placement, index=slice(None)):
+        return texture_coords(placement, f.uv[index]), wrap(f.angle[index] - placement.angle)
+
+    inner = np.flatnonzero(inside(placements[0], features[0].uv, margin=4))
+    points, angles = on_texture(features[0], placements[0], inner)
+    tracks, gaps = [inner], []
+    for f, placement in zip(features[1:], placements[1:]):
+        uv, ang = on_texture(f, placement)
+        gap = np.linalg.norm(uv[None, :, :] - points[:, None, :], axis=-1)
+        gap[np.abs(wrap(ang[None, :] - angles[:, None])) > np.radians(10)] = np.inf
+        tracks.append(gap.argmin(axis=1))
+        gaps.append(gap.min(axis=1))
+    return np.stack(tracks, axis=1)[np.max(gaps, axis=0) < tol_px]
+
+
+def demo_poses_on_part(model: ObjectModel, placements, part: int) -> np.ndarray:
+    """The model's lead frame in the part's true coordinates in each demonstration: (M, 3) x, y, angle."""
+    return np.array([lead_in_object(placements[m][part], p[:2], p[2]) for m, p in enumerate(model.demo_poses)])
+
+
+@pytest.mark.parametrize("support_fraction", [0.6, 1.0])
+@pytest.mark.parametrize("demo", [0, 3])
+def test_tracks_hopped_to_the_twin_are_undone_at_teach_time(taught, demo_set, demo, support_fraction):
+    """The group's tracks of the symmetric part jump to the twin half in one demonstration: the fit of
+    the other demonstrations' model (its mark tells the twins apart) places that demonstration, so the
+    lead frame stays at one place of the part and that demonstration's features still count."""
+    features, tracks, _ = taught
+    config = VisionConfig(support_fraction=support_fraction)
+    members = true_group([p[SYM] for p in demo_set.placements], features, tracks)
+    members, hopped = hop_to_twins(features, tracks, members, demo_set.placements[demo][SYM], demo)
+    assert len(members) >= 5
+    lead = int(members[0])
+    honest = build_object_model(features, tracks, members, lead, CAMERA, config)
+    model = build_object_model(features, hopped, members, lead, CAMERA, config)
+    poses = demo_poses_on_part(model, demo_set.placements, SYM)
+    assert np.all(poses[:, :2].std(axis=0) < 0.0005)
+    assert np.abs(wrap(poses[:, 2] - poses[0, 2])).max() < np.radians(1.0)
+    assert len(model) >= 0.95 * len(honest)
+
+
+def test_tracks_hopped_on_a_plain_symmetric_part_are_flagged(caplog):
+    """Without its mark the part looks the same turned by a half turn: no demonstration can overrule
+    the tracks, and the build says so instead of keeping the tracked pose silently."""
+    plain = SYMMETRIC.copy()
+    plain[:48, :48] = plain[::-1, ::-1][:48, :48]
+    rng = np.random.default_rng(11)
+    placements = [[Placement(plain, (rng.uniform(250, 390), rng.uniform(190, 290)), rng.uniform(-np.pi, np.pi))]
+                  for _ in range(5)]
+    features = [detect_features(render(p, seed=20 + m), CONFIG, f"plain_{m + 1:02d}.png")
+                for m, p in enumerate(placements)]
+    tracks = tracks_by_texture(features, [p[0] for p in placements])
+    members, hopped = hop_to_twins(features, tracks, np.arange(len(tracks)), placements[2][0], 2)
+    assert len(members) >= 5
+    with caplog.at_level(logging.WARNING, logger="tplfd.vision.object_model"):
+        build_object_model(features, hopped, members, int(members[0]), CAMERA, CONFIG, name="plain")
+    assert any("plain" in r.message and "plain_03.png" in r.message and "ambiguous" in r.message
+               for r in caplog.records)

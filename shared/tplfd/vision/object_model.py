@@ -4,7 +4,10 @@ Few features survive matching across *all* demonstrations, so an object is not f
 tracked frames alone.  :func:`build_object_model` gathers every demonstration feature that moves
 rigidly with the object's group of redundant frames (seeded by the group's tracks, refined by a
 rigid fit between demonstrations, kept if seen at the same place on the object in enough
-demonstrations) and expresses them in the lead frame's coordinates.  :func:`locate` matches them
+demonstrations) and expresses them in the lead frame's coordinates.  Each demonstration's motion
+is checked by the fit :func:`locate` uses, against the model of the other demonstrations, so that
+tracks which hopped to the twin half of a nearly symmetric part are undone (or, where the other
+demonstrations cannot tell the twins apart, reported).  :func:`locate` matches them
 in a new image, fits one rigid motion of the table plane (one-point hypotheses from keypoint
 orientations, local optimisation by pairs, least squares), rejects a fit that a distinct pose
 explains nearly as well (a symmetric part, the mis-localisation of the paper's section 4.2), and
@@ -17,6 +20,7 @@ the table, ``|a| = 1``; the lead frame's origin is ``b`` and its orientation ``a
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 
 import numpy as np
@@ -30,6 +34,8 @@ from tplfd.vision.features import Features
 from tplfd.vision.geometry import (Tolerance, count_inliers, fit_motion, inlier_matrix, motion_clusters,
                                    point_hypotheses, polish, refine, to_complex, wrap_angle)
 from tplfd.vision.matching import candidate_matches, descriptor_distances, match_pair
+
+log = logging.getLogger(__name__)
 
 MODES_TRIED = 8            # distinct poses refined per object in a new scene
 DISTINCT_FACTOR = 5.0      # two poses differ when they place a model feature this many tolerances apart
@@ -97,6 +103,10 @@ def build_object_model(features_list: list[Features], tracks: np.ndarray, member
     members : array, shape (G,), int      the group's frames (rows of ``tracks``), lead included
     lead : int                            the group's lead frame (a row of ``tracks``)
     name : how messages name the object (default "frame <lead>")
+
+    A demonstration whose tracks hopped to the twin half of a nearly symmetric part is placed by the
+    model of the other demonstrations instead (see :func:`_consensus_motions`); one where that model
+    is ambiguous keeps its tracked pose and is logged as a warning.
     """
     tracks = np.asarray(tracks)
     members = np.unique(np.asarray(members, dtype=int))
@@ -120,67 +130,179 @@ def build_object_model(features_list: list[Features], tracks: np.ndarray, member
     region = [_near(_inverse(*seed[m][:2], z[m]), ref_members, config.object_radius_m) for m in range(m_count)]
     motion = [(1 + 0j, 0j)] + [_refine_motion(seed[m], features_list, z, th, region, tracks[lead], m, tol, config)
                                for m in range(1, m_count)]
-
-    # Features at the same place on the object in several demonstrations are one model feature.
-    q = [_inverse(*motion[m], z[m]) for m in range(m_count)]           # object coordinates (demo 0)
-    phi = [wrap_angle(th[m] - np.angle(motion[m][0])) for m in range(m_count)]
-    offsets = np.cumsum([0] + [len(f) for f in features_list])
-    edges = [_track_edges(tracks[members], offsets)]
+    views = _Views(features_list, z, th, ref_members, tracks[members], tol, config)
     for m in range(m_count):
-        for n in range(m + 1, m_count):
-            edges.append(_consistent_matches(features_list, q, phi, region, m, n, tol, config, offsets))
-    edges = np.concatenate(edges, axis=1)
-    total = offsets[-1]
-    graph = coo_matrix((np.ones(edges.shape[1]), (edges[0], edges[1])), shape=(total, total))
-    _, component = connected_components(graph, directed=False)
-    demo_of = np.repeat(np.arange(m_count), [len(f) for f in features_list])
-    in_region = np.concatenate(region)
-    support = _support(component, demo_of, in_region)
-    needed = max(2, math.ceil(config.support_fraction * m_count)) if m_count > 1 else 1
-    keep = in_region & (support[component] >= needed)
+        views.place(m, motion[m])
+    changed = _consensus_motions(views, name, camera, config)
 
-    # The lead frame in object coordinates: its pose averaged over the demonstrations.
-    lead_q = np.array([q[m][tracks[lead, m]] for m in range(m_count)])
-    lead_phi = np.array([phi[m][tracks[lead, m]] for m in range(m_count)])
+    # The lead frame in object coordinates: its pose averaged over the demonstrations whose tracks the
+    # consensus confirmed (a hopped lead keypoint sits on the twin place).
+    trusted = np.flatnonzero(~changed) if not changed.all() else np.arange(m_count)
+    lead_q = np.array([views.q[m][tracks[lead, m]] for m in trusted])
+    lead_phi = np.array([views.phi[m][tracks[lead, m]] for m in trusted])
     lead_b = lead_q.mean()
     lead_a = np.exp(1j * np.angle(np.exp(1j * lead_phi).sum()))
 
-    all_q = np.concatenate(q)
-    all_phi = np.concatenate(phi)
-    all_size = np.concatenate([f.size for f in features_list])
-    all_desc = np.concatenate([f.descriptors for f in features_list])
-    labels = np.unique(component[keep])
-    xy, ang, size, descriptors = [], [], [], []
-    for label in labels:
-        idx = np.flatnonzero(keep & (component == label))
-        medoid = idx[np.argmin(descriptor_distances(all_desc[idx], all_desc[idx]).sum(axis=1))]
-        local = (all_q[idx].mean() - lead_b) / lead_a
-        xy.append([local.real, local.imag])
-        ang.append(np.angle(np.exp(1j * (all_phi[idx] - np.angle(lead_a))).sum()))
-        size.append(all_size[medoid])
-        descriptors.append(all_desc[medoid])
-    demo_poses = np.array([[*_as_xy(a * lead_b + b), wrap_angle(np.angle(a * lead_a))] for a, b in motion])
-    model = ObjectModel(name=name, detector=features_list[0].detector, xy=np.array(xy).reshape(-1, 2),
-                        ang=np.array(ang), size=np.array(size), descriptors=np.array(descriptors),
+    obj_xy, obj_ang, size, descriptors = views.features_seen(np.arange(m_count))
+    local = (obj_xy - lead_b) / lead_a
+    demo_poses = np.array([[*_as_xy(a * lead_b + b), wrap_angle(np.angle(a * lead_a))] for a, b in views.motion])
+    model = ObjectModel(name=name, detector=features_list[0].detector, xy=np.stack([local.real, local.imag], axis=1),
+                        ang=wrap_angle(obj_ang - np.angle(lead_a)), size=size, descriptors=descriptors,
                         demo_poses=demo_poses)
     return dataclasses.replace(model, demo_poses=_relocated(model, features_list, camera, config))
 
 
-def _relocated(model: ObjectModel, features_list: list[Features], camera: Camera, config: VisionConfig) -> np.ndarray:
-    """The lead frame in each demonstration placed by the very fit that places it in a new scene.
+class _Views:
+    """The demonstrations seen in object coordinates (demonstration 0's table frame before any
+    correction) under one rigid motion each, and the candidate matches between them that land on the
+    same place of the object: the workspace of one model build.
 
-    With all the model's features the fit also undoes a demonstration whose tracks hopped to the
-    twin half of a nearly symmetric part.  Where the fit fails, the seeded motion's pose stays.
+    z, th : M arrays, shape (N_m,): feature positions (complex, table metres) and orientations
+    ref_members : array, shape (G,), complex   the group's frames in object coordinates
+    member_tracks : array, shape (G, M), int
+    """
+
+    def __init__(self, features_list: list[Features], z: list, th: list, ref_members: np.ndarray,
+                 member_tracks: np.ndarray, tol: Tolerance, config: VisionConfig) -> None:
+        m_count = len(features_list)
+        self.features_list, self.z, self.th = features_list, z, th
+        self.ref_members, self.member_tracks, self.tol, self.config = ref_members, member_tracks, tol, config
+        self.offsets = np.cumsum([0] + [len(f) for f in features_list])
+        self.demo_of = np.repeat(np.arange(m_count), np.diff(self.offsets))
+        self.motion: list = [None] * m_count
+        self.q: list = [None] * m_count
+        self.phi: list = [None] * m_count
+        self.region: list = [None] * m_count
+        self.edges: dict = {}
+
+    def place(self, m: int, motion: tuple[complex, complex]) -> None:
+        """Set demonstration m's motion (object -> table m) and its matches to the placed demonstrations."""
+        self.motion[m] = motion
+        self.q[m] = _inverse(*motion, self.z[m])
+        self.phi[m] = wrap_angle(self.th[m] - np.angle(motion[0]))
+        self.region[m] = _near(self.q[m], self.ref_members, self.config.object_radius_m)
+        for n in range(len(self.motion)):
+            if n != m and self.motion[n] is not None:
+                pair = (min(m, n), max(m, n))
+                self.edges[pair] = _consistent_matches(self.features_list, self.q, self.phi, self.region, *pair,
+                                                       self.tol, self.config, self.offsets)
+
+    def features_seen(self, demos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Model features from the given demonstrations: those seen at one place of the object in enough
+        of them (``support_fraction``).
+
+        returns : xy (K,) complex and ang (K,) in object coordinates, size (K,), descriptors (K, L)
+        """
+        demos = np.asarray(demos)
+        chosen = np.zeros(len(self.motion), dtype=bool)
+        chosen[demos] = True
+        edges = [e for (m, n), e in self.edges.items() if chosen[m] and chosen[n]]
+        edges.append(self._track_edges(demos))
+        edges = np.concatenate(edges, axis=1)
+        total = self.offsets[-1]
+        graph = coo_matrix((np.ones(edges.shape[1]), (edges[0], edges[1])), shape=(total, total))
+        _, component = connected_components(graph, directed=False)
+        in_region = np.concatenate(self.region) & chosen[self.demo_of]
+        support = _support(component, self.demo_of, in_region)
+        needed = max(2, math.ceil(self.config.support_fraction * len(demos))) if len(demos) > 1 else 1
+        keep = in_region & (support[component] >= needed)
+
+        all_q = np.concatenate(self.q)
+        all_phi = np.concatenate(self.phi)
+        all_size = np.concatenate([f.size for f in self.features_list])
+        all_desc = np.concatenate([f.descriptors for f in self.features_list])
+        xy, ang, size, descriptors = [], [], [], []
+        for label in np.unique(component[keep]):
+            idx = np.flatnonzero(keep & (component == label))
+            medoid = idx[np.argmin(descriptor_distances(all_desc[idx], all_desc[idx]).sum(axis=1))]
+            xy.append(all_q[idx].mean())
+            ang.append(np.angle(np.exp(1j * all_phi[idx]).sum()))
+            size.append(all_size[medoid])
+            descriptors.append(all_desc[medoid])
+        return (np.array(xy, dtype=complex), np.array(ang), np.array(size),
+                np.array(descriptors, dtype=all_desc.dtype).reshape(len(xy), all_desc.shape[1]))
+
+    def _track_edges(self, demos: np.ndarray) -> np.ndarray:
+        """The group's own tracks as graph edges from the first chosen demonstration to the others, where
+        the two ends lie at one place of the object (a hop to a twin does not).  returns : (2, E)."""
+        first, rest = demos[0], demos[1:]
+        if len(rest) == 0:
+            return np.zeros((2, 0), dtype=int)
+        start, ends = self.member_tracks[:, first], self.member_tracks[:, rest]          # (G,), (G, R)
+        q_end = np.stack([self.q[m][self.member_tracks[:, m]] for m in rest], axis=1)  # (G, R)
+        same = np.abs(q_end - self.q[first][start][:, None]) <= self.tol.distance
+        src = np.broadcast_to(self.offsets[first] + start[:, None], ends.shape)[same]
+        return np.stack([src, (self.offsets[rest][None, :] + ends)[same]])
+
+
+def _consensus_motions(views: _Views, name: str, camera: Camera, config: VisionConfig) -> np.ndarray:
+    """Check each demonstration's motion against the model the other demonstrations give (section 3.7's
+    multi-hypothesis fit at teach time); replace it where that fit is a distinct pose that clearly
+    beats it.
+
+    Tracks that hopped to the twin half of a nearly symmetric part give a motion turned by the
+    symmetry; the features that tell the twins apart (seen where the other demonstrations put them)
+    undo it.  Where the other demonstrations' model is ambiguous or absent in a demonstration, its
+    tracked motion stays, and a warning names the demonstration.
+    returns : array, shape (M,), bool -- the demonstrations whose motion was replaced
+    """
+    m_count = len(views.motion)
+    changed = np.zeros(m_count, dtype=bool)
+    if m_count < 3:
+        return changed
+    ambiguous: list[str] = []
+    for m in range(m_count):
+        xy, ang, size, descriptors = views.features_seen(np.delete(np.arange(m_count), m))
+        if len(xy) < config.min_inliers:
+            log.debug("%s: %d features seen in the demonstrations but %s, too few to check its tracked pose",
+                      name, len(xy), views.features_list[m].source)
+            continue
+        others = ObjectModel(name=name, detector=views.features_list[m].detector, xy=np.stack([xy.real, xy.imag], 1),
+                             ang=ang, size=size, descriptors=descriptors, demo_poses=np.zeros((0, 3)))
+        a, b = _refit(others, views.features_list[m], views.motion[m], camera, config, ambiguous)
+        if not _same_pose(np.array([a]), np.array([b]), *views.motion[m], xy, views.tol)[0]:
+            log.info("%s: the tracked pose in %s is replaced by the fit of the other demonstrations' model "
+                     "(tracks on a symmetric twin?)", name, views.features_list[m].source)
+            views.place(m, (a, b))
+            changed[m] = True
+    if ambiguous:
+        log.warning("%s: the tracked pose is kept unchecked in %d of %d demonstrations, where the model of the "
+                    "others fits a distinct pose nearly as well: %s", name, len(ambiguous), m_count,
+                    "; ".join(ambiguous))
+    return changed
+
+
+def _relocated(model: ObjectModel, features_list: list[Features], camera: Camera, config: VisionConfig) -> np.ndarray:
+    """The lead frame in each demonstration placed by the very fit that places it in a new scene
+    (the consensus pose its rival: only a clearly better, distinct pose replaces it).
+
+    Where the fit fails, the consensus pose stays (with a warning where it is ambiguous).
     returns : array, shape (M, 3)
     """
-    poses = model.demo_poses.copy()
-    for m, features in enumerate(features_list):
-        try:
-            pos, ang, _ = locate(model, features, camera, config)
-        except FrameNotFoundError:
-            continue
-        poses[m] = [pos[0], pos[1], ang]
-    return poses
+    ambiguous: list[str] = []
+    poses = []
+    for features, (x, y, ang) in zip(features_list, model.demo_poses):
+        a, b = _refit(model, features, (np.exp(1j * ang), complex(x, y)), camera, config, ambiguous)
+        poses.append([b.real, b.imag, np.angle(a)])
+    if ambiguous:
+        log.warning("%s: the model's own fit is ambiguous in %d of %d demonstrations, the consensus pose kept "
+                    "there: %s", model.name, len(ambiguous), len(features_list), "; ".join(ambiguous))
+    return np.array(poses).reshape(-1, 3)
+
+
+def _refit(model: ObjectModel, features: Features, tracked: tuple[complex, complex], camera: Camera,
+           config: VisionConfig, ambiguous: list[str]) -> tuple[complex, complex]:
+    """The model's fit in a demonstration, or the tracked pose (a, b) where the fit fails (the reason
+    appended to ``ambiguous`` when a distinct pose fits nearly as well)."""
+    try:
+        a, b, _ = _fit_pose(model, features, camera, config, tracked=tracked)
+    except _AmbiguousFit as error:
+        ambiguous.append(str(error))
+        return tracked
+    except FrameNotFoundError as error:
+        log.debug("%s", error)
+        return tracked
+    return a, b
 
 
 def build_object_models(features_list: list[Features], tracks: np.ndarray, labels: np.ndarray, leads: np.ndarray,
@@ -217,6 +339,22 @@ def locate(model: ObjectModel, features: Features, camera: Camera,
     Not found (too few model features agree on one pose) or ambiguous (a distinct pose explains
     nearly as many) is a FrameNotFoundError naming the object and the image.
     """
+    a, b, n_inliers = _fit_pose(model, features, camera, config)
+    return _as_xy(b), float(np.angle(a)), n_inliers
+
+
+class _AmbiguousFit(FrameNotFoundError):
+    """A distinct pose fits nearly as well as the best (callers of :func:`locate` see a FrameNotFoundError)."""
+
+
+def _fit_pose(model: ObjectModel, features: Features, camera: Camera, config: VisionConfig,
+              tracked: tuple[complex, complex] | None = None) -> tuple[complex, complex, int]:
+    """The rigid pose z -> a z + b of the model's coordinates on the table, as :func:`locate` finds it.
+
+    tracked : a pose known otherwise (a demonstration's tracks, at teach time) or None; when given and
+        distinct from the best fit, it is one more rival the best fit must beat clearly
+    returns : a (|a| = 1), b, model features in agreement;  FrameNotFoundError as :func:`locate`
+    """
     if features.detector != model.detector:
         raise InputError(f"{model.name}: the model holds {model.detector} descriptors, but {features.source} "
                          f"has {features.detector} features; detect with the model's detector")
@@ -238,11 +376,16 @@ def locate(model: ObjectModel, features: Features, camera: Camera,
     extent = to_complex(model.xy)
     rivals = [n for a_r, b_r, n in poses[1:]
               if not _same_pose(np.array([a_r]), np.array([b_r]), a_best, b_best, extent, tol)[0]]
-    if rivals and rivals[0] >= required and n_best - rivals[0] < max(config.ambiguity_margin,
-                                                                    config.ambiguity_fraction * n_best):
-        raise FrameNotFoundError(f"{model.name} is ambiguous in {features.source}: two distinct poses fit "
-                                 f"{n_best} and {rivals[0]} model features (a symmetric part?)")
-    return _as_xy(b_best), float(np.angle(a_best)), n_best
+    if tracked is not None and not _same_pose(np.array([tracked[0]]), np.array([tracked[1]]), a_best, b_best,
+                                              extent, tol)[0]:
+        agree = inlier_matrix(np.array([tracked[0]]), np.array([tracked[1]]), matches.src, matches.dst,
+                              matches.rotation, matches.scale, None, tol)
+        rivals.append(int(count_inliers(agree, matches.k)[0]))
+    rival = max(rivals, default=0)
+    if rival >= required and n_best - rival < max(config.ambiguity_margin, config.ambiguity_fraction * n_best):
+        raise _AmbiguousFit(f"{model.name} is ambiguous in {features.source}: two distinct poses fit "
+                            f"{n_best} and {rival} model features (a symmetric part?)")
+    return a_best, b_best, n_best
 
 
 @dataclasses.dataclass(frozen=True)
@@ -359,12 +502,6 @@ def _consistent_matches(features_list, q, phi, region, m: int, n: int, tol: Tole
     same = (np.abs(q[m][ia] - q[n][ib]) <= tol.distance) & \
            (np.abs(wrap_angle(phi[m][ia] - phi[n][ib])) <= tol.angle)
     return np.stack([offsets[m] + ia[same], offsets[n] + ib[same]])
-
-
-def _track_edges(member_tracks: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """The group's own tracks as graph edges from demo 0 to every demo.  returns : (2, G (M-1))."""
-    g = member_tracks + offsets[:-1][None, :]
-    return np.stack([np.repeat(g[:, 0], g.shape[1] - 1), g[:, 1:].reshape(-1)])
 
 
 def _support(component: np.ndarray, demo_of: np.ndarray, in_region: np.ndarray) -> np.ndarray:
