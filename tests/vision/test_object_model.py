@@ -31,13 +31,17 @@ def taught(demo_set):
     return features, tracks, models
 
 
+def demo_poses_on_part(model: ObjectModel, placements, part: int) -> np.ndarray:
+    """The model's lead frame in the part's true coordinates in each demonstration: (M, 3) x, y, angle."""
+    return np.array([lead_in_object(placements[m][part], p[:2], p[2]) for m, p in enumerate(model.demo_poses)])
+
+
 def lead_on_part(model: ObjectModel, placements, part: int) -> np.ndarray:
     """The model's lead frame in the part's true coordinates, averaged over the demonstrations: (x, y, angle).
 
     placements : per demonstration, the list of placements of all parts
     """
-    poses = [lead_in_object(placements[m][part], pose[:2], pose[2]) for m, pose in enumerate(model.demo_poses)]
-    return np.mean(poses, axis=0)
+    return demo_poses_on_part(model, placements, part).mean(axis=0)
 
 
 def localisation_error(model, placements, part, new_placements, pos, ang) -> tuple[float, float]:
@@ -71,8 +75,7 @@ BOOK_HALF_SIZE_M = (150 / 2 * 0.0007, 110 / 2 * 0.0007)
 def test_demo_poses_agree_with_the_truth(taught, demo_set):
     _, _, models = taught
     for part, model in enumerate(models):
-        poses = np.array([lead_in_object(demo_set.placements[m][part], p[:2], p[2])
-                          for m, p in enumerate(model.demo_poses)])
+        poses = demo_poses_on_part(model, demo_set.placements, part)
         assert np.all(poses[:, :2].std(axis=0) < 0.0005), part
         assert poses[:, 2].std() < np.radians(0.3), part
 
@@ -102,11 +105,16 @@ def test_symmetric_part_is_not_flipped(taught, demo_set):
         assert d_pos < 0.001 and d_ang < np.radians(1.0)
 
 
+def plain_symmetric() -> np.ndarray:
+    """The symmetric part with its mark covered by the twin corner: the same under a half turn."""
+    plain = SYMMETRIC.copy()
+    plain[:48, :48] = plain[::-1, ::-1][:48, :48]
+    return plain
+
+
 def test_symmetric_part_without_its_mark_is_ambiguous(taught):
     _, _, models = taught
-    plain = SYMMETRIC.copy()
-    plain[:48, :48] = plain[::-1, ::-1][:48, :48]          # cover the mark by the twin corner
-    scene = [Placement(plain, (320.0, 240.0), 0.4)]
+    scene = [Placement(plain_symmetric(), (320.0, 240.0), 0.4)]
     features = detect_features(render(scene, seed=5), CONFIG, "plain.png")
     with pytest.raises(FrameNotFoundError, match="part 3 is ambiguous in plain.png"):
         locate(models[SYM], features, CAMERA, CONFIG)
@@ -209,11 +217,6 @@ def tracks_by_texture(features, placements: list[Placement], tol_px: float = 1.5
     return np.stack(tracks, axis=1)[np.max(gaps, axis=0) < tol_px]
 
 
-def demo_poses_on_part(model: ObjectModel, placements, part: int) -> np.ndarray:
-    """The model's lead frame in the part's true coordinates in each demonstration: (M, 3) x, y, angle."""
-    return np.array([lead_in_object(placements[m][part], p[:2], p[2]) for m, p in enumerate(model.demo_poses)])
-
-
 @pytest.mark.parametrize("support_fraction", [0.6, 1.0])
 @pytest.mark.parametrize("demo", [0, 3])
 def test_tracks_hopped_to_the_twin_are_undone_at_teach_time(taught, demo_set, demo, support_fraction):
@@ -237,8 +240,7 @@ def test_tracks_hopped_to_the_twin_are_undone_at_teach_time(taught, demo_set, de
 def test_tracks_hopped_on_a_plain_symmetric_part_are_flagged(caplog):
     """Without its mark the part looks the same turned by a half turn: no demonstration can overrule
     the tracks, and the build says so instead of keeping the tracked pose silently."""
-    plain = SYMMETRIC.copy()
-    plain[:48, :48] = plain[::-1, ::-1][:48, :48]
+    plain = plain_symmetric()
     rng = np.random.default_rng(11)
     placements = [[Placement(plain, (rng.uniform(250, 390), rng.uniform(190, 290)), rng.uniform(-np.pi, np.pi))]
                   for _ in range(5)]
@@ -249,5 +251,5 @@ def test_tracks_hopped_on_a_plain_symmetric_part_are_flagged(caplog):
     assert len(members) >= 5
     with caplog.at_level(logging.WARNING, logger="tplfd.vision.object_model"):
         build_object_model(features, hopped, members, int(members[0]), CAMERA, CONFIG, name="plain")
-    assert any("plain" in r.message and "plain_03.png" in r.message and "ambiguous" in r.message
+    assert any(r.levelno == logging.WARNING and "plain is ambiguous in plain_03.png" in r.message
                for r in caplog.records)
