@@ -22,6 +22,7 @@ import numpy as np
 from tplfd.errors import InputError
 from tplfd.vision.camera import Camera
 from tplfd.vision.config import VisionConfig
+from tplfd.vision.hand_refine import HandRefineConfig, refine_hand_box
 from tplfd.vision.image import check_image
 
 DEFAULT_WEIGHTS = pathlib.Path(__file__).with_name("hand_detector.pt")
@@ -83,15 +84,19 @@ def best_hand_frame(detections: Sequence[HandDetection], camera: Camera) -> tupl
 
 
 class CnnHandDetector:
-    """The shipped CNN hand detector.
+    """The shipped CNN hand detector: the net's boxes at 320 px, then each box re-measured at full
+    resolution (:func:`tplfd.vision.hand_refine.refine_hand_box`).
 
     weights : path of a file written by :mod:`tplfd.vision.train_hands`
     threshold : least confidence of a detection
+    refine : parameters of the second stage, None keeps the net's boxes as they are
     """
 
-    def __init__(self, weights: str | pathlib.Path = DEFAULT_WEIGHTS, threshold: float = 0.5) -> None:
+    def __init__(self, weights: str | pathlib.Path = DEFAULT_WEIGHTS, threshold: float = 0.5,
+                 refine: HandRefineConfig | None = HandRefineConfig()) -> None:
         self.net = _load_net(str(weights))
         self.threshold = float(threshold)
+        self.refine = refine
 
     def detect(self, image: np.ndarray) -> list[HandDetection]:
         """Hands in ``image`` (H, W, 3) uint8 BGR, best first."""
@@ -107,6 +112,8 @@ class CnnHandDetector:
             boxes, conf = decode(*self.net(tensor), self.threshold)
         H, W = image.shape[:2]
         boxes = np.clip(boxes / scale, 0, [W, H, W, H])
+        if self.refine is not None:
+            boxes = [refine_hand_box(image, box, self.refine) for box in boxes]
         return [HandDetection(box, float(c)) for box, c in zip(boxes, conf)]
 
 
