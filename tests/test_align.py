@@ -90,3 +90,17 @@ def test_nan_and_time_going_back_name_the_demonstration():
     back[5, 0] = back[4, 0]
     with pytest.raises(InputError, match="demonstration 2: time must increase"):
         align_demonstrations([good, back], 100)
+
+
+def test_the_path_matters_at_the_parts_and_around_the_gripper_switches():
+    from tplfd.learn.align import where_the_path_matters
+
+    t = np.linspace(0.0, 10.0, 101)
+    z = np.full_like(t, 0.3)
+    z[40:50] = 0.02                                  # at the parts
+    g = (t >= 7.0).astype(float)                     # a release in the air at t = 7 (index 70)
+    data = np.stack([np.column_stack([t, t, t, z, g])] * 2)
+    mask = where_the_path_matters(data, table_z=0.0, work_height=0.07, window=3)
+    assert mask.shape == (2, 101)
+    assert mask[0, 40:50].all() and mask[0, 67:74].all()
+    assert not mask[0, :40].any() and not mask[0, 50:67].any() and not mask[0, 74:].any()

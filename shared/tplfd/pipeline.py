@@ -31,7 +31,7 @@ from tplfd import config as config_files
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.learn import (TPGMM, CutInConfig, GMMConfig, GroupingConfig, RelevanceConfig,
                          frames_from_poses)
-from tplfd.learn.align import align_demonstrations
+from tplfd.learn.align import align_demonstrations, where_the_path_matters
 from tplfd.learn.cutin import cut_in
 from tplfd.learn.grouping import group_redundant
 from tplfd.learn.held_out import held_out_components
@@ -58,6 +58,11 @@ class TeachConfig:
         of the best over 1..``auto_max`` frames
     relevance_method : "rl" (Algorithm 2), "exact" (score every combination), or "auto": exact
         when C(P, nbRelev) * M reproductions cost no more than Algorithm 2's iterTot, else "rl"
+    relevance_cost : "task" (default): eq. 14 over the whole path averaged with eq. 14 where the
+        tool works (at the parts, around the gripper switches: tplfd.learn.align.where_the_path_matters);
+        "path": eq. 14 alone, the paper's. Over the whole path alone the start, which lies in the
+        robot base frame, made the static table frame beat the hand in a hand-over; at the working
+        points alone any clutter frame ties with the table on a one-part task
     components : how K of the reproducing model (the relevant frames) is chosen when
         ``gmm.n_components`` is "auto": "held_out" (leave-one-demonstration-out error at the parts,
         tplfd.learn.held_out) or "bic" (as for the all-frames model that Algorithm 2 uses)
@@ -78,6 +83,7 @@ class TeachConfig:
     auto_max: int = 4
     auto_tolerance: float = 0.1
     relevance_method: str = "auto"
+    relevance_cost: str = "task"
     components: str = "held_out"
     hands: str = "auto"
     work_height: float = 0.07
@@ -89,6 +95,8 @@ class TeachConfig:
             raise InputError(f"n_relevant must be an int >= 1 or 'auto', got {self.n_relevant!r}")
         if self.relevance_method not in ("auto", "rl", "exact"):
             raise InputError(f"relevance_method must be 'auto', 'rl' or 'exact', got {self.relevance_method!r}")
+        if self.relevance_cost not in ("task", "path"):
+            raise InputError(f"relevance_cost must be 'task' or 'path', got {self.relevance_cost!r}")
         if self.components not in ("held_out", "bic"):
             raise InputError(f"components must be 'held_out' or 'bic', got {self.components!r}")
         if self.hands not in ("auto", "off", "require"):
@@ -245,7 +253,8 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     timings["tpgmm all frames"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    relevant = _relevant_frames(all_frames, data, A, b, config, _stage(progress, "relevance"))  # Alg. 2
+    cost_mask = where_the_path_matters(data, camera.table_z, config.work_height) if config.relevance_cost == "task" else None
+    relevant = _relevant_frames(all_frames, data, A, b, cost_mask, config, _stage(progress, "relevance"))  # Alg. 2
     timings["relevance"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
@@ -289,24 +298,24 @@ def _fit(data, A, b, oriented, gmm: GMMConfig, progress) -> TPGMM:
     return TPGMM(config=gmm).fit(data, A, b, oriented, progress=progress)
 
 
-def _mean_cost(model: TPGMM, data, A, b, frames) -> float:
-    return float(np.mean([reproduction_cost(model, data, A, b, m, frames) for m in range(len(data))]))
+def _mean_cost(model: TPGMM, data, A, b, frames, mask=None) -> float:
+    return float(np.mean([reproduction_cost(model, data, A, b, m, frames, mask) for m in range(len(data))]))
 
 
-def _relevant_frames(model: TPGMM, data, A, b, config: TeachConfig, progress) -> np.ndarray:
+def _relevant_frames(model: TPGMM, data, A, b, mask, config: TeachConfig, progress) -> np.ndarray:
     """Algorithm 2 with nbRelev fixed, or the smallest nbRelev that is nearly as good as more."""
     n_frames = A.shape[1]
     if config.n_relevant != "auto":
-        return _select(model, data, A, b, config.n_relevant, config, progress)
+        return _select(model, data, A, b, mask, config.n_relevant, config, progress)
     best: list[tuple[float, np.ndarray]] = []
     for n in range(1, min(config.auto_max, n_frames) + 1):
-        chosen = _select(model, data, A, b, n, config, progress)
-        best.append((_mean_cost(model, data, A, b, chosen), chosen))
+        chosen = _select(model, data, A, b, mask, n, config, progress)
+        best.append((_mean_cost(model, data, A, b, chosen, mask), chosen))
     floor = min(cost for cost, _ in best)
     return next(chosen for cost, chosen in best if cost <= floor * (1 + config.auto_tolerance) + 1e-4)
 
 
-def _select(model: TPGMM, data, A, b, n_relevant: int, config: TeachConfig, progress) -> np.ndarray:
+def _select(model: TPGMM, data, A, b, mask, n_relevant: int, config: TeachConfig, progress) -> np.ndarray:
     """n_relevant frames by Algorithm 2 or by the exact search (see TeachConfig.relevance_method)."""
     relevance = dataclasses.replace(config.relevance, n_relevant=n_relevant)
     n_frames = A.shape[1]
@@ -316,8 +325,8 @@ def _select(model: TPGMM, data, A, b, n_relevant: int, config: TeachConfig, prog
         config.relevance_method == "auto" and combinations <= MAX_EXACT_COMBINATIONS
         and combinations * len(data) <= iter_tot)
     if exact:
-        return np.sort(select_relevant_exact(model, data, A, b, n_relevant))
-    return np.sort(select_relevant(model, data, A, b, config=relevance, progress=progress))
+        return np.sort(select_relevant_exact(model, data, A, b, n_relevant, mask))
+    return np.sort(select_relevant(model, data, A, b, config=relevance, progress=progress, mask=mask))
 
 
 def _hand_positions(observations: Sequence[Observation], camera: Camera, mode: str) -> np.ndarray | None:

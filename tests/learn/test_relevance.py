@@ -8,6 +8,7 @@ import pytest
 from tplfd.errors import InputError
 from tplfd.learn import (TPGMM, RelevanceConfig, d_all, frames_from_poses, group_redundant,
                          select_relevant, select_relevant_exact)
+from tplfd.learn.relevance import reproduction_cost
 from tplfd.learn.synthetic import demonstrate, feature_poses, make_task, random_poses
 
 
@@ -86,3 +87,18 @@ def test_progress_is_reported_once_per_period(trained):
     select_relevant(model, task.data, A, b, config=RelevanceConfig(seed=1, iter_period=5, iter_tot=20),
                     progress=lambda step, total, message: calls.append((step, total)))
     assert calls == [(5, 20), (10, 20), (15, 20), (20, 20)]
+
+
+def test_the_cost_can_be_restricted_to_where_the_path_matters():
+    task = make_task(n_demos=4, n_features=1, n_irrelevant=1, seed=5)
+    A, b = frames_from_poses(task.pos, task.ang)
+    model = TPGMM(n_components=5).fit(task.data, A, b)
+    frames = [0, 1]
+    everywhere = reproduction_cost(model, task.data, A, b, 0, frames)
+    mask = np.zeros(task.data.shape[:2], dtype=bool)
+    assert reproduction_cost(model, task.data, A, b, 0, frames, mask) == pytest.approx(everywhere)  # empty: all
+    mask[0, :50] = True
+    mu, _ = model.reproduce(A[0, frames], b[0, frames], task.data[0, :, 0], frames=frames)
+    distance = np.linalg.norm(mu[:, :2] - task.data[0, :, 1:3], axis=1)
+    expected = 0.5 * (distance.mean() + distance[:50].mean())
+    assert reproduction_cost(model, task.data, A, b, 0, frames, mask) == pytest.approx(expected)

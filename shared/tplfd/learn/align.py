@@ -93,3 +93,20 @@ def _check_path(path, m: int) -> np.ndarray:
     if not np.all(np.diff(path[:, 0]) > 0):
         raise InputError(f"demonstration {m + 1}: time must increase strictly")
     return path
+
+
+def where_the_path_matters(data: np.ndarray, table_z: float, work_height: float, window: int = 4) -> np.ndarray:
+    """The points of aligned demonstrations where the tool works: within ``work_height`` of the
+    table (grasp, place, glue line) or within ``window`` samples of a gripper switch (a release in
+    the air, at a hand).
+
+    data : array, shape (M, T, 5), columns t, x, y, z, g
+    returns : array of bool, shape (M, T)
+    """
+    near_table = data[:, :, 3] - table_z < work_height
+    closed = data[:, :, 4] > 0.5
+    switch = np.zeros_like(closed)
+    switch[:, 1:] = closed[:, 1:] != closed[:, :-1]
+    kernel = np.ones(2 * window + 1)
+    near_switch = np.array([np.convolve(row, kernel, mode="same") > 0 for row in switch.astype(float)])
+    return near_table | near_switch

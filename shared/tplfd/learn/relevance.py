@@ -55,18 +55,26 @@ def _check(model: TPGMM, data, A, b, n_relevant: int) -> tuple[np.ndarray, np.nd
 
 
 def reproduction_cost(model: TPGMM, data: np.ndarray, A: np.ndarray, b: np.ndarray, m: int,
-                      frames) -> float:
+                      frames, mask: np.ndarray | None = None) -> float:
     """Eq. 14: mean x-y distance between demonstration m and its reproduction with ``frames``.
 
     data : (M, T, 1+D);  A : (M, P, 1+D, 1+D);  b : (M, P, 1+D);  frames : indices into P.
+    mask : (M, T) bool or None: the points where the path matters (at the parts, the gripper
+        events). With a mask the cost is the mean of eq. 14 over every point and eq. 14 over the
+        masked points, so that both the whole path and its working points count; None or an empty
+        row: eq. 14 alone.
     """
     frames = np.asarray(frames)
     mu, _ = model.reproduce(A[m, frames], b[m, frames], data[m, :, 0], frames=frames)
-    return float(np.linalg.norm(mu[:, :2] - data[m, :, 1:3], axis=1).mean())
+    distance = np.linalg.norm(mu[:, :2] - data[m, :, 1:3], axis=1)
+    if mask is not None and mask[m].any():
+        return float(0.5 * (distance.mean() + distance[mask[m]].mean()))
+    return float(distance.mean())
 
 
 def select_relevant(model: TPGMM, data, A, b, n_relevant: int = 2, seed: int | None = None,
-                    config: RelevanceConfig | None = None, progress: Progress | None = None) -> np.ndarray:
+                    config: RelevanceConfig | None = None, progress: Progress | None = None,
+                    mask: np.ndarray | None = None) -> np.ndarray:
     """Algorithm 2: the n_relevant frames whose reproductions fit the demonstrations best.
 
     model : fitted TPGMM over P frames;  data : array, shape (M, T, 1+D)
@@ -86,7 +94,7 @@ def select_relevant(model: TPGMM, data, A, b, n_relevant: int = 2, seed: int | N
         lam /= lam.sum()                                                 # eq. 13
         chosen = np.argsort(-lam, kind="stable")[:config.n_relevant]
         m = int(rng.integers(n_demos))
-        costs[it] = reproduction_cost(model, data, A, b, m, np.sort(chosen))   # eq. 14
+        costs[it] = reproduction_cost(model, data, A, b, m, np.sort(chosen), mask)   # eq. 14
         weighted[it % period] = 0.0
         weighted[it % period, chosen] = lam[chosen]
         if (it + 1) % period == 0:                                       # Algorithm 2, step 2
@@ -101,7 +109,8 @@ def select_relevant(model: TPGMM, data, A, b, n_relevant: int = 2, seed: int | N
     return np.argsort(-prob, kind="stable")[:config.n_relevant]
 
 
-def select_relevant_exact(model: TPGMM, data, A, b, n_relevant: int = 2) -> np.ndarray:
+def select_relevant_exact(model: TPGMM, data, A, b, n_relevant: int = 2,
+                          mask: np.ndarray | None = None) -> np.ndarray:
     """Score every combination of n_relevant frames on every demonstration; the best, sorted.
 
     Same inputs as ``select_relevant``; the score is eq. 14 averaged over all M demonstrations.
@@ -113,6 +122,6 @@ def select_relevant_exact(model: TPGMM, data, A, b, n_relevant: int = 2) -> np.n
         raise InputError(f"C({model.n_frames}, {n_relevant}) = {n_comb} combinations are too many for "
                          f"the exact search (at most {MAX_EXACT_COMBINATIONS}); use select_relevant")
     combos = list(itertools.combinations(range(model.n_frames), n_relevant))
-    scores = [np.mean([reproduction_cost(model, data, A, b, m, c) for m in range(data.shape[0])])
+    scores = [np.mean([reproduction_cost(model, data, A, b, m, c, mask) for m in range(data.shape[0])])
               for c in combos]
     return np.array(combos[int(np.argmin(scores))])
