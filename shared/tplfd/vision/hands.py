@@ -6,7 +6,8 @@ One interface, :class:`HandDetector` (``detect(image) -> list[HandDetection]``),
 
 The shipped detector, "cnn", is a small fully convolutional net (:mod:`tplfd.vision.hand_net`)
 trained on rendered hands by :mod:`tplfd.vision.train_hands`; its weights ``hand_detector.pt``
-ship inside the package and nothing is ever downloaded.  The paper uses YOLOv3; mediapipe 1.x
+ship inside the package and nothing is ever downloaded.  Its boxes, found at 320 px wide, are then
+re-measured at full resolution (:mod:`tplfd.vision.hand_refine`), as the hand frame is the box centre.  The paper uses YOLOv3; mediapipe 1.x
 ships no model and ultralytics ships no weights, hence our own.
 """
 
