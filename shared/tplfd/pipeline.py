@@ -237,6 +237,8 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     timings["object models"] = time.perf_counter() - clock
     pos = np.stack([o.demo_poses[:, :2] for o in objects], axis=1)                  # (M, P, 2)
     ang = np.stack([o.demo_poses[:, 2] for o in objects], axis=1)                   # (M, P)
+    keep = _one_lead_per_moving_part(pos, ang, objects, config.grouping)
+    leads, objects, pos, ang = leads[keep], [objects[i] for i in keep], pos[:, keep], ang[:, keep]
     oriented = np.ones(len(leads), dtype=bool)
     hand_pos = _hand_positions(observations, camera, config.hands)
     if hand_pos is not None:                                                       # section 3.3, hands
@@ -282,6 +284,25 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
                       detector=config.vision.detector, config=config.to_dict(),
                       summary=report.to_dict())
     return model, report
+
+
+def _one_lead_per_moving_part(pos: np.ndarray, ang: np.ndarray, objects, grouping: GroupingConfig,
+                              still: float = 0.005) -> np.ndarray:
+    """Indices of the lead frames to keep: Algorithm 1 again, on the poses fitted to whole objects.
+
+    Noisy keypoint angles can split one rigid part into two groups; on the fitted poses (0.1 mm,
+    0.1 deg) the test of eq. 7 merges them, and the lead whose object model has the most features
+    stays. Frames that do not move (spread < ``still`` metres: the table, a fixed plate) are all
+    one frame for the TP-GMM and are left as they are.
+    pos : (M, P, 2);  ang : (M, P);  objects : P ObjectModels;  returns sorted indices (P',)
+    """
+    moving = np.flatnonzero(pos.std(axis=0).max(axis=1) > still)
+    if moving.size < 2:
+        return np.arange(pos.shape[1])
+    sizes = np.array([len(objects[i]) for i in moving], dtype=float)
+    _, leads = group_redundant(pos[:, moving], ang[:, moving], sizes, config=grouping)
+    static = np.setdiff1d(np.arange(pos.shape[1]), moving)
+    return np.sort(np.r_[static, moving[leads]]).astype(int)
 
 
 def _reproduction_gmm(data, A, b, oriented, table_z: float, config: TeachConfig) -> GMMConfig:
