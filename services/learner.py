@@ -24,12 +24,11 @@ from tplfd.bus import messages
 from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
 from tplfd.errors import InputError
-from tplfd.model import TaskModel
+from tplfd.model import saved_models
 from tplfd.pipeline import TeachConfig, teach_from_observations
 from tplfd.vision.camera import Camera
 from tplfd_services.convert import observation_of
 
-log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass
@@ -87,18 +86,11 @@ def on_train(request: messages.TrainRequest, state: LearnerState, keys) -> Answe
                   publish=[Publication(model_key, published)])
 
 
-def saved_models(models_dir: pathlib.Path, keys) -> list[Publication]:
+def saved_model_publications(models_dir: pathlib.Path, keys) -> list[Publication]:
     """The models already in ``models_dir``, as publications on their keys."""
-    out = []
-    for file in sorted(models_dir.glob("*.model.json")):
-        try:
-            model = TaskModel.load(file)
-        except InputError as error:
-            log.warning("skipping %s: %s", file, error)
-            continue
-        out.append(Publication(keys.learner_model(model.task),
-                               messages.Model(task=model.task, model=model.to_dict(), stamp=file.stat().st_mtime)))
-    return out
+    return [Publication(keys.learner_model(model.task),
+                        messages.Model(task=model.task, model=model.to_dict(), stamp=file.stat().st_mtime))
+            for file, model in saved_models(models_dir)]
 
 
 def main(bus_config: BusConfig, models_dir: pathlib.Path) -> None:
@@ -112,7 +104,7 @@ def main(bus_config: BusConfig, models_dir: pathlib.Path) -> None:
         service.on_message(keys.demos(), messages.Demonstration, on_demonstration)
         service.on_message(keys.vision_features(), messages.ImageFeatures, on_features)
         service.on_query(keys.train(), messages.TrainRequest, lambda r, s: on_train(r, s, keys))
-        service.publish(saved_models(models_dir, keys))
+        service.publish(saved_model_publications(models_dir, keys))
         service.run_forever(stop)
 
 

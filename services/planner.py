@@ -26,11 +26,10 @@ from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import Bus, BusConfig, add_bus_arguments, bus_config_from_args
 from tplfd.errors import InputError
 from tplfd.motion import MotionConfig, UR5Kinematics, plan_trajectory
-from tplfd.model import TaskModel
+from tplfd.model import TaskModel, saved_models
 from tplfd.pipeline import reproduce_from_poses
 from tplfd_services.convert import located_of, path_message, trajectory_message
 
-log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass
@@ -80,24 +79,12 @@ def on_plan(request: messages.PlanRequest, state: PlannerState, bus: Bus, timeou
                                      trajectory=trajectory_msg, frames=reply.frames), publish=publish)
 
 
-def load_models(models_dir: pathlib.Path) -> dict[str, TaskModel]:
-    models = {}
-    for file in sorted(models_dir.glob("*.model.json")) if models_dir.is_dir() else []:
-        try:
-            model = TaskModel.load(file)
-        except InputError as error:
-            log.warning("skipping %s: %s", file, error)
-            continue
-        models[model.task] = model
-    return models
-
-
 def main(bus_config: BusConfig, models_dir: pathlib.Path, motion: MotionConfig, execute: bool = True,
          localise_timeout_s: float = 30.0) -> None:
     """Serve until SIGINT / SIGTERM."""
     stop = threading.Event()
     stop_on_signals(stop)
-    state = PlannerState(motion, load_models(models_dir), execute=execute)
+    state = PlannerState(motion, {model.task: model for _, model in saved_models(models_dir)}, execute=execute)
     with Service("planner", bus_config, state) as service:
         keys = service.keys
         service.on_message(keys.learner_models(), messages.Model, on_model)

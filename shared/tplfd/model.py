@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import pathlib
 
 import numpy as np
@@ -14,6 +15,7 @@ from tplfd.learn import TPGMM
 from tplfd.vision import Camera, ObjectModel
 
 MODEL_FORMAT = "tplfd.model/1"
+log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass
@@ -111,3 +113,16 @@ class LocatedFrames:
                        np.asarray(data["ang"], float), np.asarray(data["support"], int))
         except (KeyError, TypeError, ValueError) as error:
             raise InputError(f"located frames malformed: {error}") from None
+
+
+def saved_models(folder: str | pathlib.Path) -> list[tuple[pathlib.Path, TaskModel]]:
+    """The models saved as ``<task>.model.json`` in ``folder`` (none if it does not exist), with
+    their files; a file that is not a readable model is logged and skipped."""
+    folder = pathlib.Path(folder)
+    found = []
+    for file in sorted(folder.glob("*.model.json")) if folder.is_dir() else []:
+        try:
+            found.append((file, TaskModel.load(file)))
+        except InputError as error:
+            log.warning("skipping %s: %s", file, error)
+    return found
