@@ -30,7 +30,6 @@ from tplfd.vision.camera import Camera
 from tplfd_services.convert import observation_of
 
 
-
 @dataclasses.dataclass
 class LearnerState:
     """Demonstrations by task and index, features by image id, where models are saved."""

@@ -31,7 +31,6 @@ from tplfd.pipeline import reproduce_from_poses
 from tplfd_services.convert import located_of, path_message, trajectory_message
 
 
-
 @dataclasses.dataclass
 class PlannerState:
     """Models by task, the robot's last state, the motion settings."""
