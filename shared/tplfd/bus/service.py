@@ -231,9 +231,10 @@ class Service:
                     answer = Answer(answer)
                 self.publish(answer.publish)
                 reply = messages.encode(answer.reply)
-                query.reply(key, reply, encoding=messages.encoding_of(answer.reply))
+                # logged before it is answered, so that a caller who has the reply finds it logged too
                 self.bus.publish_bytes(self.keys.query_log(key, "reply"), reply,
                                        messages.encoding_of(answer.reply))
+                query.reply(key, reply, encoding=messages.encoding_of(answer.reply))
 
             # the request is echoed first, so that a log holds the traffic of queries too
             self.bus.publish_bytes(self.keys.query_log(key, "request"), payload,
