@@ -103,7 +103,8 @@ def _pbdlib(path):
 @pytest.mark.parametrize("k, em_steps", [(3, 6), (5, 16), (8, 99)])
 def test_reproduces_pbdlib_reference(pbdlib_data, k, em_steps):
     data, A, b, A_all, b_all = _pbdlib(pbdlib_data)
-    model = TPGMM(k, reg=1e-4).fit(data, A, b)
+    paper = GMMConfig(n_components=k, reg=1e-4, fusion="gaussian")     # PbDlib's product, eqs. 17-18
+    model = TPGMM(config=paper).fit(data, A, b)
     assert model.report.n_steps == em_steps
     for n in range(8):
         reference = np.loadtxt(pbdlib_data / "reference" / f"repro_K{k}_{n + 1}.csv", delimiter=",")

@@ -16,6 +16,9 @@ def _require(ok: bool, message: str) -> None:
         raise InputError(message)
 
 
+FUSIONS = ("student_t", "gaussian")
+
+
 @dataclasses.dataclass(frozen=True)
 class GMMConfig:
     """TP-GMM EM (section 3.5) with PbDlib's defaults.
@@ -32,6 +35,18 @@ class GMMConfig:
         Smallest and largest K tried by ``n_components="auto"``. (4, 40): the sim's pick-and-place
         paths of ~10 segments with dwells need K ~ 30-40 (at K <= 8 the grasp corner is cut by
         ~7 mm); PbDlib's examples use K of 3 to 8.
+    fusion : "student_t" or "gaussian"
+        How TP-GMR fuses the frames. "gaussian" is the paper's product of Gaussians (eqs. 17-18).
+        "student_t" reads each frame's Gaussian as a Student-t and weights the frames where they
+        disagree (tplfd.learn.gaussian.student_t_weights): with few demonstrations a frame's
+        covariance is too small in some direction, and in a new scene beyond the demonstrated
+        relative poses that frame pulls the path off the parts it does not carry.
+    fusion_dof : float > 0
+        Degrees of freedom of "student_t". 1 (a Cauchy) was the most accurate of 1, 3 and 6 at the
+        parts on every one of the 56 simulated task-seeds measured (docs/accuracy.md).
+    fusion_smoothing : float >= 0
+        "student_t": the frames' weights are smoothed over time by a Gaussian kernel this fraction
+        of the task's duration wide (0: not smoothed).
     """
 
     n_components: int | str = "auto"
@@ -40,6 +55,9 @@ class GMMConfig:
     max_steps: int = 100
     tol: float = 1e-5
     auto_range: tuple[int, int] = (4, 40)
+    fusion: str = "student_t"
+    fusion_dof: float = 1.0
+    fusion_smoothing: float = 0.05
 
     def __post_init__(self) -> None:
         k = self.n_components
@@ -54,6 +72,10 @@ class GMMConfig:
                  and all(isinstance(k, int) and not isinstance(k, bool) for k in bounds)
                  and 1 <= bounds[0] <= bounds[1],
                  f"auto_range must be two ints (lo, hi) with 1 <= lo <= hi, got {self.auto_range!r}")
+        _require(self.fusion in FUSIONS, f"fusion must be one of {FUSIONS}, got {self.fusion!r}")
+        _require(isinstance(self.fusion_dof, (int, float)) and not isinstance(self.fusion_dof, bool)
+                 and self.fusion_dof > 0, f"fusion_dof must be a number > 0, got {self.fusion_dof!r}")
+        _require(0 <= self.fusion_smoothing < 1, f"fusion_smoothing must be in [0, 1), got {self.fusion_smoothing!r}")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -37,3 +37,31 @@ def product(mu: np.ndarray, precision: np.ndarray) -> tuple[np.ndarray, np.ndarr
     sigma = np.linalg.inv(precision.sum(0))
     weighted = np.einsum("qtij,qtj->ti", precision, mu)
     return np.einsum("tij,tj->ti", sigma, weighted), sigma
+
+
+def student_t_weights(mu: np.ndarray, precision: np.ndarray, dof: float, iterations: int = 50,
+                      tol: float = 1e-6) -> np.ndarray:
+    """Weights of the frames in a product of Student-t experts, by iteratively reweighted products.
+
+    Each frame's Gaussian N(mu_q, precision_q^-1) is read as a Student-t with ``dof`` degrees of
+    freedom (the predictive of a Gaussian estimated from few demonstrations). The most likely
+    point x of the product of those Student-t solves x = (sum_q w_q P_q)^-1 sum_q w_q P_q mu_q with
+    w_q = (dof + D) / (dof + d_q^2), d_q^2 = (x - mu_q)^T P_q (x - mu_q): a frame whose Gaussian
+    is far from where the other frames put the point loses weight instead of pulling it away.
+    The iteration starts from the plain product (all w = 1).
+
+    mu : array, shape (Q, T, D);  precision : array, shape (Q, T, D, D);  dof : float > 0
+    Returns w : array, shape (Q, T), each in (0, (dof + D) / dof].
+    """
+    dim = mu.shape[-1]
+    w = np.ones(mu.shape[:2])
+    for _ in range(iterations):
+        x, _ = product(mu, precision * w[..., None, None])
+        diff = mu - x[None]
+        maha = np.einsum("qti,qtij,qtj->qt", diff, precision, diff)
+        new = (dof + dim) / (dof + maha)
+        done = np.max(np.abs(new - w)) < tol
+        w = new
+        if done:
+            break
+    return w

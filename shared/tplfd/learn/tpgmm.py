@@ -27,6 +27,7 @@ import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 
 from tplfd.errors import InputError
 from tplfd.learn import checks, ring
@@ -34,11 +35,13 @@ from tplfd.learn.component_search import search_minimum
 from tplfd.learn.config import GMMConfig
 from tplfd.learn.em import FitReport, Mixture, Progress, bic, e_step, fit_em
 from tplfd.learn.frames import bearing, ring_features, seen_from_frames
-from tplfd.learn.gaussian import product
+from tplfd.learn.gaussian import product, student_t_weights
 from tplfd.learn.gmr import activations, condition_on_time
 
 _FORMAT_VERSION = 1
 _AUTO_PATIENCE = 2        # "auto": the coarse pass stops after this many worse grid points in a row
+_PAPER_FUSION = {"kind": "gaussian", "dof": 1.0, "smoothing": 0.0}   # models saved before "fusion" was written
+_WEIGHT_GRID = 256       # time samples on which the frames' fusion weights are found
 _CACHE_SIZE = 16          # one entry per demonstration's time vector is enough for Algorithm 2
 
 
@@ -185,6 +188,16 @@ class TPGMM:
         self._require_fitted()
         frames = self._check_frames(frames)
         A, b = checks.frames(A, b, (frames.size,), self.n_dims + 1)
+        mus, precisions = self._frame_gaussians(A, b, t, frames)
+        if self.config.fusion == "student_t" and frames.size > 1:
+            precisions = precisions * self._frame_weights(A, b, t, frames)[..., None, None]
+        return product(mus, precisions)                                    # eqs. 17-18
+
+    def _frame_gaussians(self, A, b, t, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each used frame's Gaussian of the path at t, in the robot's coordinates (eq. 17's terms).
+
+        Returns mu : (Q, T, D) and precision : (Q, T, D, D), oriented frames first, then ring frames.
+        """
         cond = self.condition(t)
         A_s, b_s = A[:, 1:, 1:], b[:, 1:]
         A_inv = np.linalg.inv(A_s)
@@ -202,7 +215,25 @@ class TPGMM:
                                                 b_s[~is_oriented], A_inv[~is_oriented], mus, precisions)
             mus.append(mu_r)
             precisions.append(prec_r)
-        return product(np.concatenate(mus), np.concatenate(precisions))
+        return np.concatenate(mus), np.concatenate(precisions)
+
+    def _frame_weights(self, A, b, t, frames: np.ndarray) -> np.ndarray:
+        """Weights (Q, T) of the frames in the product (gaussian.student_t_weights).
+
+        Found on a grid over the components' time span, then smoothed over time by a Gaussian kernel
+        of ``fusion_smoothing`` x that span: where two frames disagree on the way between parts,
+        unsmoothed weights hand the path from one frame to the other within a few samples (a jump).
+        """
+        block = 0 if self._mix.mu[0].shape[0] else 1
+        centres = self._mix.mu[block][0, :, 0]                              # (K,)
+        grid = np.linspace(centres.min(), centres.max(), _WEIGHT_GRID)
+        mus, precisions = self._frame_gaussians(A, b, grid, frames)
+        log_w = np.log(student_t_weights(mus, precisions, self.config.fusion_dof))  # (Q, G)
+        width = self.config.fusion_smoothing * (_WEIGHT_GRID - 1)
+        if width > 0:
+            log_w = gaussian_filter1d(log_w, width, axis=1, mode="nearest")
+        t = checks.finite_array("t", t, ndim=1)
+        return np.exp(np.stack([np.interp(t, grid, lw) for lw in log_w]))
 
     def _ring_as_normal(self, cond, pos, A_s, b_s, A_inv, mus, precisions):
         """Ring frames' Gaussians cut where the oriented frames put the path (ring.py)."""
@@ -242,6 +273,8 @@ class TPGMM:
             "mu": [m.tolist() for m in mix.mu],
             "sigma": [s.tolist() for s in mix.sigma],
             "ring_bearing": self._ring_phi.tolist(),
+            "fusion": {"kind": self.config.fusion, "dof": self.config.fusion_dof,
+                       "smoothing": self.config.fusion_smoothing},
             "report": {"converged": report.converged, "n_steps": report.n_steps,
                        "log_likelihood": report.log_likelihood.tolist(),
                        "bic": {str(k): v for k, v in report.bic.items()}},
@@ -265,7 +298,10 @@ class TPGMM:
             report = FitReport(bool(rep["converged"]), int(rep["n_steps"]),
                                np.asarray(rep["log_likelihood"], dtype=float), k,
                                {int(key): float(v) for key, v in rep["bic"].items()})
-            model = cls(n_components=k, reg=float(d["reg"]))
+            fusion = d.get("fusion", _PAPER_FUSION)
+            model = cls(config=GMMConfig(n_components=k, reg=float(d["reg"]), fusion=fusion["kind"],
+                                         fusion_dof=float(fusion["dof"]),
+                                         fusion_smoothing=float(fusion["smoothing"])))
         except (KeyError, TypeError, ValueError) as exc:
             if isinstance(exc, InputError):
                 raise
