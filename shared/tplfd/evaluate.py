@@ -144,8 +144,9 @@ def in_sample(model: TaskModel, report: TeachReport, paths: Sequence[np.ndarray]
     out = {}
     for label, tpgmm, frames in (("all", diag["all_frames_model"], slice(None)),
                                  ("relevant", model.tpgmm, chosen)):
-        rows = [compare_to_truth(tpgmr_path(tpgmm, A[m, frames], b[m, frames], model.duration, model.n_points),
-                                 path, table_z, work_height) for m, path in enumerate(paths)]
+        rows = [compare_to_truth(tpgmr_path(tpgmm, A[m, frames], b[m, frames], model.duration, model.n_points,
+                                            model.smoothing_accel), path, table_z, work_height)
+                for m, path in enumerate(paths)]
         out[label] = {k: _nan_stat(np.nanmean, [r[k] for r in rows]) for k in METRICS}
     return out
 

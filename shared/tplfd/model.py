@@ -50,6 +50,11 @@ class TaskModel:
     config: dict
     summary: dict
 
+    @property
+    def smoothing_accel(self) -> float:
+        """TeachConfig.smoothing_accel the model was taught with (0: a model from before it existed)."""
+        return float(self.config.get("smoothing_accel", 0.0))
+
     def to_dict(self) -> dict:
         return {"format": MODEL_FORMAT, "task": self.task, "camera": self.camera.to_dict(),
                 "frames": [f.to_dict() for f in self.frames], "tpgmm": self.tpgmm.to_dict(),

@@ -37,6 +37,7 @@ from tplfd.learn.grouping import group_redundant
 from tplfd.learn.held_out import held_out_components
 from tplfd.learn.relevance import (MAX_EXACT_COMBINATIONS, reproduction_cost, select_relevant,
                                    select_relevant_exact)
+from tplfd.learn.smoothing import smoothest_path
 from tplfd.vision import (Camera, Features, VisionConfig, build_object_model, candidate_frames,
                           detect_features, locate, match_across)
 from tplfd.model import FrameSpec, LocatedFrames, TaskModel
@@ -69,6 +70,10 @@ class TeachConfig:
     hands : "auto" (a hand frame when a hand is found in every demonstration), "off", "require"
     work_height : the tool works at the parts below this height above the table, metres: the key
         events of the alignment (tplfd.learn.align) and the cut-in's approach rule
+    smoothing_accel : m/s^2; the reproduced path is the one of least acceleration within TP-GMR's
+        Gaussians (tplfd.learn.smoothing), this acceleration costing as much as one standard
+        deviation off the mean; 0: TP-GMR's mean as it is. 0.5 lowered the error at the parts and
+        the path's length on every simulated task of 0.3, 0.5 and 1.0 (docs/accuracy.md)
     """
 
     vision: VisionConfig = VisionConfig()
@@ -87,6 +92,7 @@ class TeachConfig:
     components: str = "held_out"
     hands: str = "auto"
     work_height: float = 0.07
+    smoothing_accel: float = 0.5
 
     def __post_init__(self) -> None:
         if not (isinstance(self.n_points, int) and self.n_points >= 10):
@@ -103,6 +109,9 @@ class TeachConfig:
             raise InputError(f"hands must be 'auto', 'off' or 'require', got {self.hands!r}")
         if not (isinstance(self.auto_max, int) and self.auto_max >= 1):
             raise InputError(f"auto_max must be an int >= 1, got {self.auto_max!r}")
+        if not (isinstance(self.smoothing_accel, (int, float)) and np.isfinite(self.smoothing_accel)
+                and self.smoothing_accel >= 0):
+            raise InputError(f"smoothing_accel must be a finite number >= 0 (m/s^2), got {self.smoothing_accel!r}")
 
     @classmethod
     def from_tables(cls, tables: dict) -> "TeachConfig":
@@ -410,7 +419,7 @@ def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequen
     if located.names != [f.name for f in model.frames]:
         raise InputError(f"located frames {located.names} do not match the model's {[f.name for f in model.frames]}")
     A, b = frames_from_poses(located.pos, located.ang)
-    path = tpgmr_path(model.tpgmm, A, b, model.duration, model.n_points)
+    path = tpgmr_path(model.tpgmm, A, b, model.duration, model.n_points, model.smoothing_accel)
     if start is None:
         return path
     start = np.asarray(start, dtype=float)
@@ -420,14 +429,18 @@ def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequen
     return cut_in(path, start, latest=latest)
 
 
-def tpgmr_path(tpgmm: TPGMM, A: np.ndarray, b: np.ndarray, duration: float, n_points: int) -> np.ndarray:
-    """The TP-GMR path (eqs. 17-24) of all the model's frames, sampled on ``n_points`` over ``duration``.
+def tpgmr_path(tpgmm: TPGMM, A: np.ndarray, b: np.ndarray, duration: float, n_points: int,
+               smoothing_accel: float = 0.0) -> np.ndarray:
+    """The TP-GMR path (eqs. 17-24) of all the model's frames, sampled on ``n_points`` over ``duration``,
+    smoothed within its Gaussians when ``smoothing_accel`` > 0 (m/s^2, tplfd.learn.smoothing).
 
     A : array, shape (Q, 5, 5);  b : array, shape (Q, 5)
     returns : array, shape (n_points, 5), columns t, x, y, z, g (g binarised at 0.5)
     """
     t = np.linspace(0.0, duration, n_points)
-    mu, _ = tpgmm.reproduce(A, b, t)
+    mu, sigma = tpgmm.reproduce(A, b, t)
+    if smoothing_accel > 0:
+        mu = smoothest_path(mu, sigma, t, smoothing_accel)
     path = np.column_stack([t, mu])
     path[:, 4] = (path[:, 4] > 0.5).astype(float)
     return path

@@ -16,6 +16,17 @@ all 37 K; 11 fits, 5 s instead of 28 s one K at a time) and K = 14 with P = 6; w
 range (2, 8) it picked the top, 8.
 
 Orientation-less frames (``oriented[p] == False``) are modelled with ring Gaussians (ring.py).
+
+Fusion of the frames (``GMMConfig.fusion``). The paper multiplies the frames' Gaussians (eqs.
+17-18). Each frame's covariance comes from a handful of demonstrations, so in some direction it is
+too small: in a new scene whose relative pose of the parts lies beyond the demonstrated ones, a
+frame that does not carry this stretch of the path (the table at the glue line, the box at the
+grasp) then pulls the path off the part that does (3-36 mm on 12 of 56 simulated task-seeds). "student_t"
+(the default) reads each frame's Gaussian as a Student-t with ``fusion_dof`` degrees of freedom
+and fuses by the most likely point of their product (iteratively reweighted products,
+gaussian.student_t_weights): where the frames agree the weights are equal and the result is the
+paper's product; where one frame is far from where a confident frame puts the point, its weight
+falls. The weights are found on a time grid and smoothed over time (``fusion_smoothing``).
 Reproducing with a subset of the frames (the RL loop of Algorithm 2) is cheap: GMR on t is
 computed once per t for every frame (``condition``) and only the frames' mapping and the product of
 Gaussians is done per call.

@@ -1,0 +1,66 @@
+"""The smoothest path within TP-GMR's Gaussians (not in the paper; PbDlib tracks them by LQR).
+
+TP-GMR's mean (eq. 24) blends the components active at each instant. Between the parts the
+components of a path fitted to five demonstrations follow different demonstrations, so the mean
+steps from one to the next: a zig-zag of ~1 cm that adds 10-60 % to the path's length on the
+simulated tasks. The path kept is the one of least acceleration that stays within the Gaussians:
+
+    x = argmin  sum_t (x_t - mu_t)^T S_t^-1 (x_t - mu_t)  +  sum_t |x''_t|^2 / a^2
+
+with S_t the covariance of TP-GMR's Gaussian at t (eq. 18) and a (``accel_scale``, m/s^2) the
+acceleration that costs as much as one standard deviation off the mean. Where the Gaussians are
+tight (at the parts: under a millimetre) the path stays on the mean; where they are wide (between
+the parts: centimetres) it is smoothed. One sparse linear solve, (T x n) unknowns.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sparse
+import scipy.sparse.linalg as sparse_linalg
+
+from tplfd.errors import InputError
+from tplfd.learn import checks
+
+
+def second_derivative(t: np.ndarray) -> sparse.csr_matrix:
+    """Divided differences of second order on the instants t, shape (T-2, T): row i estimates x''(t_{i+1})."""
+    h = np.diff(t)
+    left, right = h[:-1], h[1:]
+    span = left + right
+    return sparse.diags([2 / (left * span), -2 / (left * right), 2 / (right * span)], [0, 1, 2],
+                        shape=(t.size - 2, t.size), format="csr")
+
+
+def smoothest_path(mu: np.ndarray, sigma: np.ndarray, t: np.ndarray, accel_scale: float,
+                   n_spatial: int = 3) -> np.ndarray:
+    """The path of least acceleration within the Gaussians N(mu_t, sigma_t) (module docstring).
+
+    mu : array, shape (T, D);  sigma : array, shape (T, D, D);  t : array, shape (T,), increasing
+    accel_scale : m/s^2 > 0, larger keeps closer to mu
+    n_spatial : the first columns smoothed (x, y, z); the others (the gripper) are returned as given
+    Returns array, shape (T, D).
+    """
+    mu = checks.finite_array("mu", mu, ndim=2)
+    sigma = checks.finite_array("sigma", sigma, ndim=3)
+    t = checks.finite_array("t", t, ndim=1)
+    n_points, dim = mu.shape
+    if sigma.shape != (n_points, dim, dim) or t.shape != (n_points,):
+        raise InputError(f"mu {mu.shape}, sigma {sigma.shape} and t {t.shape} must be (T, D), (T, D, D), (T,)")
+    if not 1 <= n_spatial <= dim:
+        raise InputError(f"n_spatial must be in [1, {dim}], got {n_spatial}")
+    if not (np.isfinite(accel_scale) and accel_scale > 0):
+        raise InputError(f"accel_scale must be a finite number > 0 (m/s^2), got {accel_scale!r}")
+    if n_points < 3:
+        return mu.copy()
+    if np.any(np.diff(t) <= 0):
+        raise InputError("t must be strictly increasing")
+    precision = np.linalg.inv(sigma[:, :n_spatial, :n_spatial])           # (T, n, n)
+    fit = sparse.block_diag(list(precision), format="csr")
+    curvature = second_derivative(t)
+    roughness = sparse.kron(curvature.T @ curvature, sparse.identity(n_spatial)) / accel_scale**2
+    rhs = np.einsum("tij,tj->ti", precision, mu[:, :n_spatial]).ravel()
+    smooth = sparse_linalg.spsolve((fit + roughness).tocsc(), rhs).reshape(n_points, n_spatial)
+    out = mu.copy()
+    out[:, :n_spatial] = smooth
+    return out
