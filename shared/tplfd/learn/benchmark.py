@@ -10,6 +10,8 @@ for GMR on time.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import time
 import warnings
 
@@ -19,6 +21,7 @@ from tplfd.benchtools import best_time
 from tplfd.learn.config import GMMConfig
 from tplfd.learn.grouping import group_redundant
 from tplfd.learn.relevance import select_relevant
+from tplfd.learn.smoothing import smoothest_path
 from tplfd.learn.synthetic import make_task
 from tplfd.learn.tpgmm import TPGMM
 
@@ -88,8 +91,13 @@ def _reproduce_figures(task, A, b, model: TPGMM, repeats: int) -> None:
 
     _row("TP-GMR T=200, all 25 frames (GMR on t + fuse)",
          best_time(lambda: model.reproduce(A[0], b[0], next(fresh)), repeats))
-    _row("TP-GMR T=200, 2 frames, GMR on t cached", best_time(
-        lambda: model.reproduce(A[0, :2], b[0, :2], t, frames=[0, 1]), repeats))
+    paper = copy.copy(model)
+    paper.config = dataclasses.replace(model.config, fusion="gaussian")
+    _row(f"TP-GMR T=200, 2 frames cached, {model.config.fusion} fusion",
+         *(best_time(lambda m=m: m.reproduce(A[0, :2], b[0, :2], t, frames=[0, 1]), repeats) for m in (model, paper)),
+         "the paper's product")
+    mu, sigma = model.reproduce(A[0, :2], b[0, :2], t, frames=[0, 1])
+    _row("smoothest path within the Gaussians, T=200", best_time(lambda: smoothest_path(mu, sigma, t, 0.5), repeats))
 
     single = TPGMM(5).fit(task.data, A[:, :1], b[:, :1])
     params = single.to_dict()

@@ -52,7 +52,7 @@ from tplfd.learn.gmr import activations, condition_on_time
 _FORMAT_VERSION = 1
 _AUTO_PATIENCE = 2        # "auto": the coarse pass stops after this many worse grid points in a row
 _PAPER_FUSION = {"kind": "gaussian", "dof": 1.0, "smoothing": 0.0}   # models saved before "fusion" was written
-_WEIGHT_GRID = 256       # time samples on which the frames' fusion weights are found
+_WEIGHT_GRID = 64        # time samples on which the frames' fusion weights are found
 _CACHE_SIZE = 16          # one entry per demonstration's time vector is enough for Algorithm 2
 
 
