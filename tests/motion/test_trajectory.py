@@ -33,6 +33,10 @@ def polyline_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
 
 
 def test_sampled_motion_respects_every_limit(trajectory):
+    assert_within_limits(trajectory)
+
+
+def assert_within_limits(trajectory) -> None:
     limits = trajectory.limits.arrays()
     for derivative, name in zip(finite_differences(trajectory),
                                 ("velocity", "acceleration", "jerk")):
@@ -187,3 +191,23 @@ def test_gripper_events_at_one_point_stand_still_in_between(kinematics, config):
     # Two gripper actuations while standing at the part.
     at_part = np.linalg.norm(trajectory.tool - down[-1], axis=1) < 1e-6
     assert at_part.sum() >= 2 * config.gripper_time * config.rate
+
+
+def corner_path() -> np.ndarray:
+    """A path (T, 5) with the demonstrator's corners: across at 0.25 m, straight down to 0.02 m, back up."""
+    corners = np.array([[0.35, -0.15, 0.25], [0.55, 0.05, 0.25], [0.55, 0.05, 0.02], [0.55, 0.05, 0.25]])
+    pieces = [np.linspace(a, b, 30, endpoint=False) for a, b in zip(corners[:-1], corners[1:])]
+    points = np.vstack(pieces + [corners[-1:]])
+    return np.column_stack([np.arange(len(points)) * 0.05, points, np.zeros(len(points))])
+
+
+def test_a_sharp_bend_slows_only_itself(kinematics, config):
+    path = corner_path()
+    one_stretch_per_length = dataclasses.replace(config, stretch_speed_spread=1e9)
+    slow = plan_trajectory(path, one_stretch_per_length, kinematics=kinematics)
+    fast = plan_trajectory(path, config, kinematics=kinematics)
+    assert fast.duration < 0.85 * slow.duration                               # 5.1 s vs 6.7 s when written
+    assert_within_limits(fast)
+    assert polyline_distance(fast.tool, path[:, 1:4]).max() <= config.path_tolerance
+    with pytest.raises(InputError, match="stretch_speed_spread"):
+        MotionConfig(stretch_speed_spread=1.0)

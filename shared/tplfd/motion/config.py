@@ -91,6 +91,10 @@ class MotionConfig:
     max_tool_speed : m/s, a cap on the speed along the path.
     stretch_length : m, the path is timed in stretches of about this length, each with limits
         from its own curvature (shorter: tighter limits, more junctions at zero acceleration).
+    stretch_speed_spread : a stretch also ends where its knot intervals' speed limits would differ
+        by more than this factor, so that a bend slows only itself: 2 halved the durations of the
+        simulated tasks' true paths (pick_place 15.8 -> 7.9 s, glue 10.9 -> 4.6 s) against one
+        stretch per ``stretch_length``.
     max_joint_step : rad, the largest joint change between two path points before the IK calls it
         a branch flip (a solution that is not continuous along the path).
     min_singular_value : the smallest singular value of the tool Jacobian accepted at a path point.
@@ -104,6 +108,7 @@ class MotionConfig:
     gripper_time: float = 0.5
     max_tool_speed: float = 0.5
     stretch_length: float = 0.03
+    stretch_speed_spread: float = 2.0
     max_joint_step: float = 0.35
     min_singular_value: float = 0.01
 
@@ -119,6 +124,9 @@ class MotionConfig:
                 raise InputError(f"{name} must be a finite number > 0, got {value!r}")
         if not (math.isfinite(self.gripper_time) and self.gripper_time >= 0):
             raise InputError(f"gripper_time must be >= 0 s, got {self.gripper_time!r}")
+        spread = self.stretch_speed_spread
+        if not (isinstance(spread, (int, float)) and math.isfinite(spread) and spread > 1):
+            raise InputError(f"stretch_speed_spread must be a finite number > 1, got {spread!r}")
 
     @property
     def dt(self) -> float:

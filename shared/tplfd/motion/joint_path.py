@@ -97,15 +97,21 @@ class JointPath:
         third = np.abs(6 * spline.c[0])
         return np.stack([first, second, third], axis=1)
 
-    def stretches(self, length: float) -> np.ndarray:
-        """Knot indices (m + 1,) that cut the path into stretches of at least ``length`` m
-        (the last one may be shorter), first and last knot included."""
-        edges = [0]
-        for k in range(1, len(self.s)):
-            if self.s[k] - self.s[edges[-1]] >= length:
+    def stretches(self, length: float, interval_speeds: np.ndarray, spread: float) -> np.ndarray:
+        """Knot indices (m + 1,) that cut the path into stretches, first and last knot included.
+
+        A stretch ends once it is ``length`` m long, or before the knot interval that would make
+        the largest of its intervals' speed limits more than ``spread`` times the smallest: a
+        sharp bend (a slow interval) gets a stretch of its own instead of slowing a whole
+        ``length`` of path. interval_speeds : array, shape (n - 1,), each knot interval's limit.
+        """
+        edges, low, high = [0], interval_speeds[0], interval_speeds[0]
+        for k in range(1, len(self.s) - 1):
+            low, high = min(low, interval_speeds[k]), max(high, interval_speeds[k])
+            if self.s[k] - self.s[edges[-1]] >= length or high > spread * low:
                 edges.append(k)
-        if edges[-1] != len(self.s) - 1:
-            edges.append(len(self.s) - 1)
+                low = high = interval_speeds[k]
+        edges.append(len(self.s) - 1)
         return np.asarray(edges)
 
     def dense_s(self) -> np.ndarray:

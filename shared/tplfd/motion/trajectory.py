@@ -86,16 +86,21 @@ def _segment_bounds(closed: np.ndarray) -> list[tuple[int, int]]:
 
 def _time_piece(joint_path: JointPath, config: MotionConfig) -> JerkProfile:
     """The profile of s along ``joint_path``, rest to rest, within the joint limits: stretches of
-    ``config.stretch_length`` with their own limits, chained at pass-through speeds."""
+    about ``config.stretch_length`` whose knot intervals have similar speed limits, each with
+    its own limits, chained at pass-through speeds."""
     if joint_path.length == 0:
         return JerkProfile.at_rest()
-    edges = joint_path.stretches(config.stretch_length)
-    per_interval = joint_path.interval_bounds()
-    bounds = np.stack([per_interval[a:b].max(axis=0) for a, b in zip(edges[:-1], edges[1:])])
     limits = config.limits.arrays()
-    stretch_limits = parameter_limits(bounds, limits["velocity"], limits["acceleration"],
-                                      limits["jerk"], config.max_tool_speed)
-    return time_path(joint_path.s[edges], stretch_limits)
+
+    def path_limits(bounds: np.ndarray) -> np.ndarray:
+        return parameter_limits(bounds, limits["velocity"], limits["acceleration"], limits["jerk"],
+                                config.max_tool_speed)
+
+    per_interval = joint_path.interval_bounds()
+    edges = joint_path.stretches(config.stretch_length, path_limits(per_interval)[:, 0],
+                                 config.stretch_speed_spread)
+    bounds = np.stack([per_interval[a:b].max(axis=0) for a, b in zip(edges[:-1], edges[1:])])
+    return time_path(joint_path.s[edges], path_limits(bounds))
 
 
 def plan_trajectory(path, config: MotionConfig | None = None, q_start=None,
