@@ -72,8 +72,9 @@ class TeachConfig:
         events of the alignment (tplfd.learn.align) and the cut-in's approach rule
     smoothing_accel : m/s^2; the reproduced path is the one of least acceleration within TP-GMR's
         Gaussians (tplfd.learn.smoothing), this acceleration costing as much as one standard
-        deviation off the mean; 0: TP-GMR's mean as it is. 0.5 lowered the error at the parts and
-        the path's length on every simulated task of 0.3, 0.5 and 1.0 (docs/accuracy.md)
+        deviation off the mean; 0: TP-GMR's mean as it is. Of 0.3, 0.5 and 1.0 tried on 6 simulated
+        task-seeds, 0.5 lowered both the error at the parts and the path's length on all six
+        (docs/accuracy.md)
     """
 
     vision: VisionConfig = VisionConfig()

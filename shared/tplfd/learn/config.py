@@ -42,8 +42,8 @@ class GMMConfig:
         covariance is too small in some direction, and in a new scene beyond the demonstrated
         relative poses that frame pulls the path off the parts it does not carry.
     fusion_dof : float > 0
-        Degrees of freedom of "student_t". 1 (a Cauchy) was the most accurate of 1, 3 and 6 at the
-        parts on every one of the 56 simulated task-seeds measured (docs/accuracy.md).
+        Degrees of freedom of "student_t". Of 1 (a Cauchy), 3 and 6, 1 had the smallest worst error
+        at the parts on 55 of 56 simulated task-seeds and overall (docs/accuracy.md).
     fusion_smoothing : float >= 0
         "student_t": the frames' weights are smoothed over time by a Gaussian kernel this fraction
         of the task's duration wide (0: not smoothed).
