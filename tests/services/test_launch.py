@@ -113,6 +113,36 @@ def test_a_killed_service_is_restarted_and_reported_and_stop_ends_everything(loo
     assert "tplfd/test/robot/state" in topics and "tplfd/test/launch/error" in topics
 
 
+def test_a_killed_router_is_restarted_and_the_services_and_the_recording_go_on(loopback_endpoint, tmp_path):
+    recording = tmp_path / "cell.mcap"
+    cell = dataclasses.replace(load_cell_config(CELL_FILE), bus=BusConfig(endpoint=loopback_endpoint, cell="test"))
+    recorder = dataclasses.replace(cell.service("recorder"), options={"out": str(recording)})
+    cell = dataclasses.replace(cell, services=(recorder, cell.service("robot")))
+    output = Output()
+    states = threading.Semaphore(0)
+
+    with Launcher(cell, output=output) as launcher:
+        assert launcher.wait_until_up(timeout_s=30.0) == ["recorder", "robot"]
+        first = launcher.pid("router")
+        os.kill(first, signal.SIGKILL)
+        output.wait_for("[launch] router was killed by SIGKILL; restarting")
+        deadline = time.monotonic() + 20.0
+        while not router_answers(loopback_endpoint, timeout_s=0.2):
+            assert time.monotonic() < deadline, output.getvalue()[-2000:]
+        back_at = time.time()
+        assert launcher.pid("router") not in (None, first)
+        with Bus(cell.bus) as bus:                  # the services found the new router by themselves
+            bus.subscribe(bus.keys.robot_state(), lambda sample: states.release())
+            assert all(states.acquire(timeout=10.0) for _ in range(20))
+            assert sorted(bus.alive_services(timeout_s=2.0)) == ["recorder", "robot"]
+        assert launcher.restarts("router") == 1 and launcher.restarts("robot") == 0
+
+    with open(recording, "rb") as stream:
+        after = [message.log_time for _, channel, message in make_reader(stream).iter_messages()
+                 if channel.topic == "tplfd/test/robot/state" and message.log_time > back_at * 1e9]
+    assert len(after) >= 10                         # recorded through the new router
+
+
 def test_a_service_already_running_in_the_cell_is_not_started_twice(loopback_endpoint):
     bus = BusConfig(endpoint=loopback_endpoint, cell="test")
     cell = CellConfig(bus=bus, services=(ServiceSpec("robot", "tplfd_services.robot"),))
