@@ -13,6 +13,8 @@ per K, so it is meant for the few relevant frames, not for all lead frames.
 from __future__ import annotations
 
 import dataclasses
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -30,14 +32,16 @@ def held_out_error(data: np.ndarray, A: np.ndarray, b: np.ndarray, oriented: np.
     mask : (M, T) bool, the points scored (all points of a demonstration whose mask is empty)
     config : with an int ``n_components``
     """
-    errors = []
-    for m in range(len(data)):
+    def fold_error(m: int) -> float:
         rest = np.arange(len(data)) != m
         model = TPGMM(config=config).fit(data[rest], A[rest], b[rest], oriented)
         mu, _ = model.reproduce(A[m], b[m], data[m, :, 0])
         err = np.linalg.norm(mu[:, :3] - data[m, :, 1:4], axis=1)
-        errors.append(err[mask[m]].mean() if mask[m].any() else err.mean())
-    return float(np.mean(errors))
+        return float(err[mask[m]].mean() if mask[m].any() else err.mean())
+
+    # The folds are independent and numpy releases the GIL in its kernels: one thread per core.
+    with ThreadPoolExecutor(max_workers=min(len(data), os.cpu_count() or 1)) as pool:
+        return float(np.mean(list(pool.map(fold_error, range(len(data))))))
 
 
 def held_out_components(data: np.ndarray, A: np.ndarray, b: np.ndarray, oriented: np.ndarray,
