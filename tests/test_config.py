@@ -6,7 +6,8 @@ import dataclasses
 
 import pytest
 
-from tplfd.config import apply_overrides, build, load_toml
+from tplfd import cli
+from tplfd.config import apply_overrides, build, load_toml, to_toml
 from tplfd.errors import InputError
 from tplfd.learn import GMMConfig, GroupingConfig
 
@@ -101,3 +102,21 @@ def test_build_passes_on_the_configs_own_validation():
 def test_build_names_the_table_of_a_value_of_the_wrong_type():
     with pytest.raises(InputError, match=r"\[grouping\]: .*str"):
         build(GroupingConfig(), {"eps": "small"}, "grouping")
+
+
+def test_tplfd_config_prints_a_file_that_teach_reads_back_to_the_same_config(tmp_path, capsys):
+    from tplfd.pipeline import TeachConfig
+
+    assert cli.main(["config", "--set", "gmm.fusion=gaussian", "--set", "relevance.seed=3"]) == 0
+    path = write(tmp_path, capsys.readouterr().out)
+    text = path.read_text()
+    assert "[gmm]" in text and 'fusion = "gaussian"' in text and "# iter_tot = (none)" in text
+    wanted = dataclasses.replace(TeachConfig(), gmm=dataclasses.replace(TeachConfig().gmm, fusion="gaussian"),
+                                 relevance=dataclasses.replace(TeachConfig().relevance, seed=3))
+    assert TeachConfig.from_tables(load_toml(path)) == wanted
+
+
+def test_to_toml_refuses_a_value_toml_cannot_hold():
+    assert to_toml({"a": {"x": [1, 2.5], "on": False, "name": 'say "hi"'}}) == '[a]\nx = [1, 2.5]\non = false\nname = "say \\"hi\\""\n'
+    with pytest.raises(InputError, match="x: a dict has no TOML form"):
+        to_toml({"a": {"x": {"nested": 1}}})

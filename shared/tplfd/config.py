@@ -17,6 +17,7 @@ applied after the file. Values given with ``--set`` are parsed as TOML values (`
 from __future__ import annotations
 
 import dataclasses
+import json
 import pathlib
 import tomllib
 import typing
@@ -67,6 +68,30 @@ def build(base: Any, table: dict[str, Any] | None, section: str) -> Any:
         return dataclasses.replace(base, **table)
     except TypeError as error:
         raise InputError(f"[{section}]: {error}") from None
+
+
+def to_toml(tables: dict[str, dict[str, Any]]) -> str:
+    """TOML text of ``{table: {field: value}}`` that :func:`load_toml` reads back to the same values.
+
+    Values: str, bool, int, float, lists/tuples of them; None (TOML has no null) is written as a
+    comment, so the field keeps its default when the file is read.
+    """
+    lines: list[str] = []
+    for table, fields in tables.items():
+        lines += ["" if lines else None, f"[{table}]"]
+        for field, value in fields.items():
+            lines.append(f"# {field} = (none)" if value is None else f"{field} = {_toml_value(value, field)}")
+    return "\n".join(line for line in lines if line is not None) + "\n"
+
+
+def _toml_value(value: Any, field: str) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float, str)):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v, field) for v in value) + "]"
+    raise InputError(f"{field}: a {type(value).__name__} has no TOML form")
 
 
 def _parse_value(raw: str) -> Any:
