@@ -129,8 +129,26 @@ def test_evaluate_command_end_to_end(tmp_path, capsys):
     assert result["in_sample"]["relevant"]["parts"] < 0.01
 
 
+def test_evaluate_jobs_in_processes_give_the_numbers_of_one_process(tmp_path, capsys):
+    fast = ["battery_contact", "--seeds", "0,1", "--demos", "3", "--scenes", "1", "--quiet",
+            "--set", "gmm.n_components=12", "--set", 'teach.hands="off"']
+    numbers = []
+    for jobs in ("1", "2"):
+        path = tmp_path / f"jobs{jobs}.json"
+        assert cli.main(["evaluate", *fast, "--jobs", jobs, "--json", str(path)]) == 0
+        numbers.append(json.loads(path.read_text()))
+    capsys.readouterr()
+
+    def without_timings(seeds):
+        return [{k: v for k, v in r.items() if k != "timings"} for r in seeds]
+
+    assert [r["seed"] for r in numbers[1]["battery_contact"]] == [0, 1]
+    assert without_timings(numbers[1]["battery_contact"]) == without_timings(numbers[0]["battery_contact"])
+
+
 @pytest.mark.parametrize("argv, message", [
     (["no_task"], "unknown task(s) ['no_task']"),
+    (["glue", "--jobs", "0"], "--jobs must be at least 1"),
     (["glue", "--scenes", "0"], "--scenes must be at least 1"),
     (["glue", "--demos", "1"], "--demos must be at least 2"),
     (["glue", "--set", "vision.nope=1"], "nope"),

@@ -211,14 +211,14 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
             path, located = reproduce(model, image, camera=camera, source=f"scene {k + 1}")
         except TplfdError as error:
             scenes.append({"error": str(error)})
-            _tell(progress, f"  scene {k + 1}: not reproduced: {error}")
+            _tell(progress, f"  {task_name} seed {seed} scene {k + 1}: not reproduced: {error}")
             continue
         reproduce_time += time.perf_counter() - clock
         row = compare_to_truth(path, truth, camera.table_z, config.work_height)
         expected = expected_positions(diag["relevant_pos"], demo_poses, relevant_parts, scene_poses)
         row["localisation"] = _nan_stat(np.nanmax, np.linalg.norm(located.pos - expected, axis=1))
         scenes.append(row)
-        _tell(progress, f"  scene {k + 1}: parts {row['parts'] * 1e3:.2f} mm, "
+        _tell(progress, f"  {task_name} seed {seed} scene {k + 1}: parts {row['parts'] * 1e3:.2f} mm, "
                         f"grasp/release {row['grasp_release'] * 1e3:.2f} mm")
     n_ok = sum("error" not in s for s in scenes)
     return SeedResult(task=task_name, seed=seed, relevant=list(report.relevant),

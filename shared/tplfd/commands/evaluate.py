@@ -2,6 +2,7 @@
 
     tplfd evaluate pick_place
     tplfd evaluate all --seeds 0,1,2 --demos 5 --scenes 5 --markdown accuracy.md
+    tplfd evaluate all --seeds 0,1,2,3,4,5,6 --jobs 2 --json numbers.json    # docs/accuracy.md
     tplfd evaluate glue bolt --relevant auto --detector orb --set gmm.auto_range=[4,20]
 
 For each task and seed the demonstrations and the new scenes are simulated in memory (the seeds of
@@ -15,7 +16,9 @@ demonstrations with all lead frames vs the relevant ones (the paper's Table 2).
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import json
+import multiprocessing
 import pathlib
 import sys
 
@@ -42,12 +45,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--detector", help="feature detector: sift (default), orb, akaze")
     parser.add_argument("--markdown", metavar="FILE", help="write the tables to this Markdown file")
     parser.add_argument("--json", metavar="FILE", help="write every seed's numbers to this JSON file")
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="task-seeds evaluated at once, each in its own process (default 1)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     add_config_arguments(parser)
 
 
+def _say(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def _evaluate(job: tuple):
+    """One task-seed (a module-level function, so that a process pool can run it)."""
+    from tplfd.evaluate import evaluate_seed
+
+    task, seed, n_demos, n_scenes, config, quiet = job
+    return evaluate_seed(task, seed, n_demos, n_scenes, config, None if quiet else _say)
+
+
 def run(args: argparse.Namespace) -> int:
-    from tplfd.evaluate import evaluate_seed, summarise_task, table_lines
+    from tplfd.evaluate import summarise_task, table_lines
     from tplfd.sim import TASKS
 
     tasks = list(TASKS) if args.task == ["all"] else args.task
@@ -58,10 +75,18 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--demos must be at least 2, got {args.demos}")
     if args.scenes < 1:
         raise InputError(f"--scenes must be at least 1, got {args.scenes}")
+    if args.jobs < 1:
+        raise InputError(f"--jobs must be at least 1, got {args.jobs}")
     config = teach_config(args)
-    progress = None if args.quiet else (lambda message: print(message, file=sys.stderr, flush=True))
-    results = {task: [evaluate_seed(task, seed, args.demos, args.scenes, config, progress) for seed in args.seeds]
-               for task in tasks}
+    jobs = [(task, seed, args.demos, args.scenes, config, args.quiet) for task in tasks for seed in args.seeds]
+    if args.jobs == 1:
+        done = [_evaluate(job) for job in jobs]
+    else:
+        # spawn, not fork: a forked child would inherit the parent's threads (BLAS, torch) mid-state
+        context = multiprocessing.get_context("spawn")
+        with concurrent.futures.ProcessPoolExecutor(args.jobs, mp_context=context) as pool:
+            done = list(pool.map(_evaluate, jobs))
+    results = {task: [r for r in done if r.task == task] for task in tasks}
     lines = table_lines([summarise_task(r) for r in results.values()])
     print("\n".join(lines))
     if args.markdown:
