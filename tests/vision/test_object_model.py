@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 
+import cv2
 import numpy as np
 import pytest
 
@@ -88,6 +89,32 @@ def test_locate_is_accurate_on_rotated_and_shifted_parts(taught, demo_set, part)
         d_pos, d_ang = localisation_error(models[part], demo_set.placements, part, placements, pos, ang)
         assert d_pos < 0.0005 and d_ang < np.radians(0.5), (part, d_pos, np.degrees(d_ang))
         assert n_inliers >= CONFIG.min_inliers
+
+
+def covered(image: np.ndarray, placement: Placement, share: float) -> np.ndarray:
+    """``image`` with the first ``share`` of the placed texture's width painted flat grey (an arm over the part)."""
+    h, w = placement.texture.shape[:2]
+    left, right = -w / 2, -w / 2 + share * w
+    corners = np.array([[left, -h / 2 - 2], [right, -h / 2 - 2], [right, h / 2 + 2], [left, h / 2 + 2]])
+    M = placement.object_to_image()
+    out = image.copy()
+    cv2.fillPoly(out, [np.round(corners @ M[:, :2].T + M[:, 2]).astype(np.int32)], (100, 100, 100))
+    return out
+
+
+@pytest.mark.parametrize("part", [BOOK, CUP])
+def test_a_half_covered_part_is_still_located(taught, demo_set, part):
+    _, _, models = taught
+    rng = np.random.default_rng(40 + part)
+    for k in range(3):
+        placements = random_placements(rng)
+        image = render(placements, seed=2000 + k)
+        whole = locate(models[part], detect_features(image, CONFIG, "whole.png"), CAMERA, CONFIG)
+        pos, ang, n_inliers = locate(models[part], detect_features(covered(image, placements[part], 0.5), CONFIG,
+                                                                   "half.png"), CAMERA, CONFIG)
+        d_pos, d_ang = localisation_error(models[part], demo_set.placements, part, placements, pos, ang)
+        assert d_pos < 0.0005 and d_ang < np.radians(0.5), (part, d_pos, np.degrees(d_ang))
+        assert n_inliers < whole[2]                                            # the cover did hide features
 
 
 def test_small_part_has_few_features_and_is_found(taught):
