@@ -1,14 +1,14 @@
 """tplfd.learn: the learning core (pure numpy/scipy, no bus).
 
-TP-GMM by EM with ring Gaussians for orientation-less frames, TP-GMR, grouping of redundant frames
-(Algorithm 1), selection of relevant frames (Algorithm 2), the B-spline cut-in (section 3.8) and the
+TP-GMM by EM with ring Gaussians for orientation-less frames, TP-GMR (with the Student-t fusion of
+frames) and the smoothest path within its Gaussians, grouping of redundant frames (Algorithm 1), selection of relevant frames (Algorithm 2), the B-spline cut-in (section 3.8) and the
 path metrics of Table 2. Arrays: time in column 0, then the task dimensions (x, y, z, g).
 
 Example (the teach and reproduce flows on the synthetic pick-and-place)::
 
     import numpy as np
     from tplfd.learn import (TPGMM, cut_in, d_all, frames_from_poses, group_redundant,
-                             select_relevant)
+                             select_relevant, smoothest_path)
     from tplfd.learn.synthetic import make_task
 
     task = make_task(n_demos=5, n_features=3, n_irrelevant=6, noise=0.0002, seed=0)
@@ -17,6 +17,7 @@ Example (the teach and reproduce flows on the synthetic pick-and-place)::
     model = TPGMM(n_components="auto").fit(task.data, A, b)              # EM, K by BIC
     relevant = select_relevant(model, task.data, A, b, seed=0)            # Algorithm 2
     mu, sigma = model.reproduce(A[0, relevant], b[0, relevant], task.data[0, :, 0], frames=relevant)
+    mu = smoothest_path(mu, sigma, task.data[0, :, 0], accel_scale=0.5)  # within the Gaussians
     grasp = int(np.argmax(mu[:, 3] > 0.5))                                # first gripper event
     path = cut_in(np.column_stack([task.data[0, :, 0], mu]), start=np.array([0.4, 0.0, 0.3]),
                   latest=grasp)
@@ -30,12 +31,13 @@ from tplfd.learn.frames import frames_from_poses
 from tplfd.learn.grouping import group_redundant, redundancy_ratios
 from tplfd.learn.metrics import d_all, d_end, d_start
 from tplfd.learn.relevance import reproduction_cost, select_relevant, select_relevant_exact
+from tplfd.learn.smoothing import smoothest_path
 from tplfd.learn.tpgmm import TPGMM
 
 __all__ = [
     "TPGMM", "FitReport", "frames_from_poses",
     "group_redundant", "redundancy_ratios",
     "select_relevant", "select_relevant_exact", "reproduction_cost",
-    "cut_in", "d_all", "d_start", "d_end",
+    "smoothest_path", "cut_in", "d_all", "d_start", "d_end",
     "GMMConfig", "GroupingConfig", "RelevanceConfig", "CutInConfig",
 ]
