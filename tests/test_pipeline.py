@@ -77,6 +77,21 @@ def test_the_cut_in_starts_at_the_robot_and_keeps_the_grasp(taught):
     np.testing.assert_allclose(grasp(cut), grasp(plain), atol=1e-3)
 
 
+def test_the_models_smoothing_shortens_the_path_and_keeps_the_parts(taught):
+    model, _ = taught
+    image, truth, _ = simulate_scene(TASK, SEED, 0)
+    smoothed, located = reproduce(model, image)
+    raw = reproduce_from_poses(dataclasses.replace(model, config={**model.config, "smoothing_accel": 0.0}), located)
+
+    def length(path):
+        return np.linalg.norm(np.diff(path[:, 1:4], axis=0), axis=1).sum()
+
+    assert model.smoothing_accel == CONFIG.smoothing_accel > 0
+    assert length(smoothed) < 0.97 * length(raw)                  # the zig-zag between the parts is gone
+    table_z = model.camera.table_z
+    assert compare_to_truth(smoothed, truth, table_z)["parts"] <= compare_to_truth(raw, truth, table_z)["parts"] + 2e-4
+
+
 def test_model_save_and_load_reproduce_the_same_path(taught, tmp_path):
     model, _ = taught
     model.save(tmp_path / "model.json")
