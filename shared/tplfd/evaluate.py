@@ -140,11 +140,10 @@ def in_sample(model: TaskModel, report: TeachReport, paths: Sequence[np.ndarray]
     returns : {"all": {metric: mean over demos}, "relevant": {...}}, metres
     """
     diag = report.diagnostics
-    A, b, chosen = diag["A"], diag["b"], diag["relevant_index"]
     out = {}
-    for label, tpgmm, frames in (("all", diag["all_frames_model"], slice(None)),
-                                 ("relevant", model.tpgmm, chosen)):
-        rows = [compare_to_truth(tpgmr_path(tpgmm, A[m, frames], b[m, frames], model.duration, model.n_points,
+    for label, tpgmm, A, b in (("all", diag["all_frames_model"], diag["A"], diag["b"]),
+                               ("relevant", model.tpgmm, diag["model_A"], diag["model_b"])):
+        rows = [compare_to_truth(tpgmr_path(tpgmm, A[m], b[m], model.duration, model.n_points,
                                             model.smoothing_accel), path, table_z, work_height)
                 for m, path in enumerate(paths)]
         out[label] = {k: _nan_stat(np.nanmean, [r[k] for r in rows]) for k in METRICS}

@@ -38,6 +38,8 @@ class TaskModel:
     duration : seconds of the reproduced path (the demonstrations' mean)
     n_points : samples of the reproduced path
     summary : what teach found (numbers for people), not needed to reproduce
+    transfer_frame : the TP-GMM has one more frame after ``frames``: the transfer frame
+        (tplfd.learn.transfer), placed by a first TP-GMR pass with the visual frames
     """
 
     task: str
@@ -49,6 +51,7 @@ class TaskModel:
     detector: str
     config: dict
     summary: dict
+    transfer_frame: bool = False
 
     @property
     def smoothing_accel(self) -> float:
@@ -59,7 +62,7 @@ class TaskModel:
         return {"format": MODEL_FORMAT, "task": self.task, "camera": self.camera.to_dict(),
                 "frames": [f.to_dict() for f in self.frames], "tpgmm": self.tpgmm.to_dict(),
                 "duration": self.duration, "n_points": self.n_points, "detector": self.detector,
-                "config": self.config, "summary": self.summary}
+                "config": self.config, "summary": self.summary, "transfer_frame": self.transfer_frame}
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "model") -> "TaskModel":
@@ -75,7 +78,7 @@ class TaskModel:
                        frames=frames, tpgmm=TPGMM.from_dict(data["tpgmm"]),
                        duration=float(data["duration"]), n_points=int(data["n_points"]),
                        detector=str(data["detector"]), config=data.get("config", {}),
-                       summary=data.get("summary", {}))
+                       summary=data.get("summary", {}), transfer_frame=bool(data.get("transfer_frame", False)))
         except (KeyError, TypeError) as error:
             raise InputError(f"{source}: model field missing or malformed: {error}") from None
 

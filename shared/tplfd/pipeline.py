@@ -38,6 +38,7 @@ from tplfd.learn.held_out import held_out_components
 from tplfd.learn.relevance import (MAX_EXACT_COMBINATIONS, reproduction_cost, select_relevant,
                                    select_relevant_exact)
 from tplfd.learn.smoothing import smoothest_path
+from tplfd.learn.transfer import transfer_frame, transfer_points, transfer_window
 from tplfd.vision import (Camera, Features, VisionConfig, build_object_model, candidate_frames,
                           detect_features, locate, match_across)
 from tplfd.model import FrameSpec, LocatedFrames, TaskModel
@@ -75,6 +76,10 @@ class TeachConfig:
         deviation off the mean; 0: TP-GMR's mean as it is. Of 0.3, 0.5 and 1.0 tried on 6 simulated
         task-seeds, 0.5 lowered both the error at the parts and the path's length on all six
         (docs/accuracy.md)
+    transfer_frame : when every demonstration grasps and then releases, the reproducing TP-GMM also
+        gets the transfer frame (grasp to release, tplfd.learn.transfer), acting from the lift above
+        the grasp to the arrival above the release (``work_height``), so that the path between the
+        parts heads for the release instead of the demonstrations' average direction
     """
 
     vision: VisionConfig = VisionConfig()
@@ -94,6 +99,7 @@ class TeachConfig:
     hands: str = "auto"
     work_height: float = 0.07
     smoothing_accel: float = 0.5
+    transfer_frame: bool = True
 
     def __post_init__(self) -> None:
         if not (isinstance(self.n_points, int) and self.n_points >= 10):
@@ -270,15 +276,22 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     timings["relevance"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    gmm = _reproduction_gmm(data, A[:, relevant], b[:, relevant], oriented[relevant], camera.table_z, config)
-    tpgmm = _fit(data, A[:, relevant], b[:, relevant], oriented[relevant], gmm, stage_progress)
+    A_model, b_model, oriented_model = A[:, relevant], b[:, relevant], oriented[relevant]
+    transfer = config.transfer_frame and _transfer_frames(data)
+    if transfer:                                                                   # tplfd.learn.transfer
+        A_model, b_model = (np.concatenate([x, y[:, None]], axis=1) for x, y in zip((A_model, b_model), transfer))
+        oriented_model = np.r_[oriented_model, True]
+    gmm = _reproduction_gmm(data, A_model, b_model, oriented_model, camera.table_z, config)
+    tpgmm = _fit(data, A_model, b_model, oriented_model, gmm, stage_progress)
+    window = transfer_window(data, camera.table_z, config.work_height) if transfer else None
+    if window is not None:
+        tpgmm.set_window(len(relevant), *window)
     specs = [FrameSpec("hand", "hand", None) if q == len(leads) else FrameSpec(objects[q].name, "object", objects[q])
              for q in relevant]
     timings["tpgmm relevant frames"] = time.perf_counter() - clock
 
     in_sample = {"all frames d_all": _mean_cost(all_frames, data, A, b, np.arange(A.shape[1])),
-                 "relevant frames d_all": _mean_cost(tpgmm, data, A[:, relevant], b[:, relevant],
-                                                     np.arange(len(relevant)))}
+                 "relevant frames d_all": _mean_cost(tpgmm, data, A_model, b_model, np.arange(A_model.shape[1]))}
     report = TeachReport(features=[len(f.uv) for f in features], tracked=len(frames),
                          groups=int(labels.max() + 1), leads=[int(x) for x in leads],
                          relevant=[s.name for s in specs], hand_frame=hand_pos is not None,
@@ -287,13 +300,24 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
                          diagnostics={"frame_pos": frames.pos, "labels": labels, "data": data,
                                       "lead_pos": pos, "lead_ang": ang, "relevant_index": relevant,
                                       "A": A, "b": b, "all_frames_model": all_frames,
+                                      "model_A": A_model, "model_b": b_model,
                                       "relevant_pos": pos[:, relevant], "relevant_ang": ang[:, relevant],
                                       "features_uv": [f.uv for f in features]})
     model = TaskModel(task=task, camera=camera, frames=specs, tpgmm=tpgmm,
                       duration=float(data[0, -1, 0]), n_points=config.n_points,
                       detector=config.vision.detector, config=config.to_dict(),
-                      summary=report.to_dict())
+                      summary=report.to_dict(), transfer_frame=bool(transfer))
     return model, report
+
+
+def _transfer_frames(data: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The transfer frame of every demonstration, A (M, 5, 5) and b (M, 5), or None if one has no
+    grasp followed by a release (tplfd.learn.transfer).  data : (M, T, 5), aligned."""
+    points = [transfer_points(path) for path in data]
+    if any(p is None for p in points):
+        return None
+    frames = [transfer_frame(*p) for p in points]
+    return np.stack([f[0] for f in frames]), np.stack([f[1] for f in frames])
 
 
 def _one_lead_per_moving_part(pos: np.ndarray, ang: np.ndarray, objects, grouping: GroupingConfig,
@@ -420,7 +444,13 @@ def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequen
     if located.names != [f.name for f in model.frames]:
         raise InputError(f"located frames {located.names} do not match the model's {[f.name for f in model.frames]}")
     A, b = frames_from_poses(located.pos, located.ang)
-    path = tpgmr_path(model.tpgmm, A, b, model.duration, model.n_points, model.smoothing_accel)
+    path = tpgmr_path(model.tpgmm, A, b, model.duration, model.n_points, model.smoothing_accel,
+                      frames=np.arange(len(model.frames)))
+    points = transfer_points(path) if model.transfer_frame else None
+    if points is not None:                # the grasp and release of the visual frames' path
+        A_t, b_t = transfer_frame(*points)
+        path = tpgmr_path(model.tpgmm, np.concatenate([A, A_t[None]]), np.concatenate([b, b_t[None]]),
+                          model.duration, model.n_points, model.smoothing_accel)
     if start is None:
         return path
     start = np.asarray(start, dtype=float)
@@ -431,15 +461,16 @@ def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequen
 
 
 def tpgmr_path(tpgmm: TPGMM, A: np.ndarray, b: np.ndarray, duration: float, n_points: int,
-               smoothing_accel: float = 0.0) -> np.ndarray:
-    """The TP-GMR path (eqs. 17-24) of all the model's frames, sampled on ``n_points`` over ``duration``,
-    smoothed within its Gaussians when ``smoothing_accel`` > 0 (m/s^2, tplfd.learn.smoothing).
+               smoothing_accel: float = 0.0, frames: np.ndarray | None = None) -> np.ndarray:
+    """The TP-GMR path (eqs. 17-24) of the model's frames (all, or those named by ``frames``), sampled
+    on ``n_points`` over ``duration``, smoothed within its Gaussians when ``smoothing_accel`` > 0
+    (m/s^2, tplfd.learn.smoothing).
 
-    A : array, shape (Q, 5, 5);  b : array, shape (Q, 5)
+    A : array, shape (Q, 5, 5);  b : array, shape (Q, 5), the poses of the Q frames used
     returns : array, shape (n_points, 5), columns t, x, y, z, g (g binarised at 0.5)
     """
     t = np.linspace(0.0, duration, n_points)
-    mu, sigma = tpgmm.reproduce(A, b, t)
+    mu, sigma = tpgmm.reproduce(A, b, t, frames=frames)
     if smoothing_accel > 0:
         mu = smoothest_path(mu, sigma, t, smoothing_accel)
     path = np.column_stack([t, mu])

@@ -88,10 +88,10 @@ def test_replayed_demonstrations_train_the_same_model_in_a_fresh_cell(taught_ses
     tpgmm, tpgmm_before = again.model["tpgmm"], first.model["tpgmm"]
     assert tpgmm["oriented"] == tpgmm_before["oriented"]
     np.testing.assert_allclose(tpgmm["priors"], tpgmm_before["priors"], rtol=1e-7, atol=1e-12)
-    for name in ("mu", "sigma"):                                   # per frame: (K, D) and (K, D, D)
-        assert len(tpgmm[name]) == len(tpgmm_before[name]) == len(tpgmm["oriented"])
-        for frame, frame_before in zip(tpgmm[name], tpgmm_before[name]):
-            np.testing.assert_allclose(frame, frame_before, rtol=1e-7, atol=1e-12)
+    for name in ("mu", "sigma"):        # per block (oriented frames, ring frames): (P_b, K, d), (P_b, K, d, d)
+        assert len(tpgmm[name]) == len(tpgmm_before[name]) == 2
+        for block, block_before in zip(tpgmm[name], tpgmm_before[name]):
+            np.testing.assert_allclose(block, block_before, rtol=1e-7, atol=1e-12)
     saved = json.loads((fresh_cell.models / f"{TASK}.model.json").read_text())
     assert saved == again.model
 

@@ -124,8 +124,18 @@ class TPGMM:
         self._mix, self.report = mix, report
         self._ring_phi = ring.component_bearings(bearing(X[~oriented]), resp)
         self._index_in_block = _index_in_block(oriented)
+        self.windows = np.tile([-np.inf, np.inf], (n_frames, 1))
         self._cache = {}
         return self
+
+    def set_window(self, frame: int, start: float, end: float) -> None:
+        """Let ``frame`` act in TP-GMR only over times [start, end] (faded in and out over
+        ``fusion_smoothing`` of the time span); the frames act over all times after ``fit``."""
+        self._require_fitted()
+        if not (0 <= frame < self.n_frames and start < end):
+            raise InputError(f"window of frame {frame} over [{start}, {end}]: need a frame in "
+                             f"[0, {self.n_frames}) and start < end")
+        self.windows[frame] = (start, end)
 
     @staticmethod
     def _check_oriented(oriented, n_frames: int, dim: int) -> np.ndarray:
@@ -200,9 +210,25 @@ class TPGMM:
         frames = self._check_frames(frames)
         A, b = checks.frames(A, b, (frames.size,), self.n_dims + 1)
         mus, precisions = self._frame_gaussians(A, b, t, frames)
+        weights = self._window_weights(t, frames)
         if self.config.fusion == "student_t" and frames.size > 1:
-            precisions = precisions * self._frame_weights(A, b, t, frames)[..., None, None]
-        return product(mus, precisions)                                    # eqs. 17-18
+            weights = weights * self._frame_weights(A, b, t, frames)
+        return product(mus, precisions * weights[..., None, None])         # eqs. 17-18
+
+    def _output_order(self, frames: np.ndarray) -> np.ndarray:
+        """The frames in the order of _frame_gaussians' output: oriented first, then ring."""
+        is_oriented = self.oriented[frames]
+        return np.r_[frames[is_oriented], frames[~is_oriented]]
+
+    def _window_weights(self, t, frames: np.ndarray) -> np.ndarray:
+        """(Q, T) in [0, 1]: 1 inside each frame's window (set_window), faded to 0 outside it."""
+        t = checks.finite_array("t", t, ndim=1)
+        windows = self.windows[self._output_order(frames)]                  # (Q, 2)
+        block = 0 if self._mix.mu[0].shape[0] else 1
+        centres = self._mix.mu[block][0, :, 0]
+        fade = max(self.config.fusion_smoothing * float(np.ptp(centres)), 1e-9)
+        inside = np.minimum(t[None] - windows[:, :1], windows[:, 1:] - t[None]) / fade   # > 0 inside
+        return np.clip(0.5 + inside, 0.0, 1.0)
 
     def _frame_gaussians(self, A, b, t, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each used frame's Gaussian of the path at t, in the robot's coordinates (eq. 17's terms).
@@ -239,6 +265,7 @@ class TPGMM:
         centres = self._mix.mu[block][0, :, 0]                              # (K,)
         grid = np.linspace(centres.min(), centres.max(), _WEIGHT_GRID)
         mus, precisions = self._frame_gaussians(A, b, grid, frames)
+        precisions = precisions * self._window_weights(grid, frames)[..., None, None]
         log_w = np.log(student_t_weights(mus, precisions, self.config.fusion_dof))  # (Q, G)
         width = self.config.fusion_smoothing * (_WEIGHT_GRID - 1)
         if width > 0:
@@ -284,6 +311,7 @@ class TPGMM:
             "mu": [m.tolist() for m in mix.mu],
             "sigma": [s.tolist() for s in mix.sigma],
             "ring_bearing": self._ring_phi.tolist(),
+            "windows": [[None if np.isinf(v) else float(v) for v in w] for w in self.windows],
             "fusion": {"kind": self.config.fusion, "dof": self.config.fusion_dof,
                        "smoothing": self.config.fusion_smoothing},
             "report": {"converged": report.converged, "n_steps": report.n_steps,
@@ -320,6 +348,9 @@ class TPGMM:
         model._mix, model.report = Mixture(priors, mu, sigma), report
         model.oriented, model.n_frames, model.n_dims = oriented, oriented.size, n_dims
         model._ring_phi = phi
+        windows = d.get("windows") or [[None, None]] * oriented.size
+        model.windows = np.array([[-np.inf if lo is None else lo, np.inf if hi is None else hi]
+                                  for lo, hi in windows], dtype=float).reshape(oriented.size, 2)
         model._index_in_block = _index_in_block(oriented)
         return model
 
