@@ -215,6 +215,12 @@ class TPGMM:
             weights = weights * self._frame_weights(A, b, t, frames)
         return product(mus, precisions * weights[..., None, None])         # eqs. 17-18
 
+    def _time_span(self) -> tuple[float, float]:
+        """The first and last of the components' time centres, s."""
+        block = 0 if self._mix.mu[0].shape[0] else 1
+        centres = self._mix.mu[block][0, :, 0]                              # (K,)
+        return float(centres.min()), float(centres.max())
+
     def _output_order(self, frames: np.ndarray) -> np.ndarray:
         """The frames in the order of _frame_gaussians' output: oriented first, then ring."""
         is_oriented = self.oriented[frames]
@@ -224,9 +230,8 @@ class TPGMM:
         """(Q, T) in [0, 1]: 1 inside each frame's window (set_window), faded to 0 outside it."""
         t = checks.finite_array("t", t, ndim=1)
         windows = self.windows[self._output_order(frames)]                  # (Q, 2)
-        block = 0 if self._mix.mu[0].shape[0] else 1
-        centres = self._mix.mu[block][0, :, 0]
-        fade = max(self.config.fusion_smoothing * float(np.ptp(centres)), 1e-9)
+        start, end = self._time_span()
+        fade = max(self.config.fusion_smoothing * (end - start), 1e-9)
         inside = np.minimum(t[None] - windows[:, :1], windows[:, 1:] - t[None]) / fade   # > 0 inside
         return np.clip(0.5 + inside, 0.0, 1.0)
 
@@ -261,9 +266,7 @@ class TPGMM:
         of ``fusion_smoothing`` x that span: where two frames disagree on the way between parts,
         unsmoothed weights hand the path from one frame to the other within a few samples (a jump).
         """
-        block = 0 if self._mix.mu[0].shape[0] else 1
-        centres = self._mix.mu[block][0, :, 0]                              # (K,)
-        grid = np.linspace(centres.min(), centres.max(), _WEIGHT_GRID)
+        grid = np.linspace(*self._time_span(), _WEIGHT_GRID)
         mus, precisions = self._frame_gaussians(A, b, grid, frames)
         precisions = precisions * self._window_weights(grid, frames)[..., None, None]
         log_w = np.log(student_t_weights(mus, precisions, self.config.fusion_dof))  # (Q, G)

@@ -22,20 +22,26 @@ from tplfd.errors import InputError
 MIN_TRANSFER = 0.01   # m: a grasp and release closer than this in x-y give no transfer frame
 
 
+def grasp_and_release(closed: np.ndarray) -> tuple[int, int] | None:
+    """Rows of the first grasp and of the release after it (the first rows with the new gripper
+    state), or None.  closed : array of bool, shape (T,)."""
+    switches = np.flatnonzero(np.diff(closed.astype(int))) + 1
+    grasps = switches[closed[switches]]
+    if not grasps.size:
+        return None
+    releases = switches[~closed[switches] & (switches > grasps[0])]
+    return (int(grasps[0]), int(releases[0])) if releases.size else None
+
+
 def transfer_points(path: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """The tool points (x, y, z) at the first grasp and the release after it, or None.
 
     path : array, shape (T, 5), columns t, x, y, z, g (g > 0.5 closed)
     """
-    closed = path[:, 4] > 0.5
-    switches = np.flatnonzero(np.diff(closed.astype(int))) + 1     # first rows with the new state
-    grasps = [i for i in switches if closed[i]]
-    if not grasps:
+    rows = grasp_and_release(path[:, 4] > 0.5)
+    if rows is None:
         return None
-    releases = [i for i in switches if not closed[i] and i > grasps[0]]
-    if not releases:
-        return None
-    grasp, release = path[grasps[0], 1:4], path[releases[0], 1:4]
+    grasp, release = path[rows[0], 1:4], path[rows[1], 1:4]
     if np.linalg.norm(release[:2] - grasp[:2]) < MIN_TRANSFER:
         return None
     return grasp, release
@@ -66,14 +72,11 @@ def transfer_window(data: np.ndarray, table_z: float, work_height: float) -> tup
 
     data : array, shape (M, T, 5), aligned demonstrations (one time axis), columns t, x, y, z, g
     """
-    closed = (data[:, :, 4] > 0.5).mean(axis=0) > 0.5                          # (T,)
-    switches = np.flatnonzero(np.diff(closed.astype(int))) + 1
-    grasps = [i for i in switches if closed[i]]
-    releases = [i for i in switches if not closed[i] and grasps and i > grasps[0]]
-    if not releases:
+    events = grasp_and_release((data[:, :, 4] > 0.5).mean(axis=0) > 0.5)
+    if events is None:
         return None
-    above = data[:, :, 3].min(axis=0) - table_z >= work_height
-    rows = np.flatnonzero(above[grasps[0]:releases[0]]) + grasps[0]
+    above = data[:, :, 3].min(axis=0) - table_z >= work_height                  # (T,)
+    rows = np.flatnonzero(above[events[0]:events[1]]) + events[0]
     if rows.size < 2:
         return None
     t = data[0, :, 0]
