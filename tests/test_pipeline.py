@@ -149,6 +149,9 @@ def test_bad_demonstration_sets_are_refused(demos, observations):
     ({"relevance_method": "guess"}, "relevance_method must be"),
     ({"hands": "maybe"}, "hands must be"),
     ({"auto_max": 0}, "auto_max must be an int >= 1"),
+    ({"smoothing_accel": -0.1}, "smoothing_accel must be a finite number >= 0"),
+    ({"smoothing_accel": float("nan")}, "smoothing_accel must be a finite number >= 0"),
+    ({"transfer_frame": "yes"}, "transfer_frame must be true or false"),
 ])
 def test_teach_config_errors_name_the_field(fields, message):
     with pytest.raises(InputError, match=message):

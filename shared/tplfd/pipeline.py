@@ -119,6 +119,8 @@ class TeachConfig:
         if not (isinstance(self.smoothing_accel, (int, float)) and np.isfinite(self.smoothing_accel)
                 and self.smoothing_accel >= 0):
             raise InputError(f"smoothing_accel must be a finite number >= 0 (m/s^2), got {self.smoothing_accel!r}")
+        if not isinstance(self.transfer_frame, bool):
+            raise InputError(f"transfer_frame must be true or false, got {self.transfer_frame!r}")
 
     @classmethod
     def from_tables(cls, tables: dict) -> "TeachConfig":
