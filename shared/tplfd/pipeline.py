@@ -283,11 +283,12 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     if transfer:                                                                   # tplfd.learn.transfer
         A_model, b_model = (np.concatenate([x, y[:, None]], axis=1) for x, y in zip((A_model, b_model), transfer))
         oriented_model = np.r_[oriented_model, True]
-    gmm = _reproduction_gmm(data, A_model, b_model, oriented_model, camera.table_z, config)
-    tpgmm = _fit(data, A_model, b_model, oriented_model, gmm, stage_progress)
     window = transfer_window(data, camera.table_z, config.work_height) if transfer else None
-    if window is not None:
-        tpgmm.set_window(len(relevant), *window)
+    windows = {len(relevant): window} if window is not None else {}
+    gmm = _reproduction_gmm(data, A_model, b_model, oriented_model, windows, camera.table_z, config)
+    tpgmm = _fit(data, A_model, b_model, oriented_model, gmm, stage_progress)
+    for frame, (start, end) in windows.items():
+        tpgmm.set_window(frame, start, end)
     specs = [FrameSpec("hand", "hand", None) if q == len(leads) else FrameSpec(objects[q].name, "object", objects[q])
              for q in relevant]
     timings["tpgmm relevant frames"] = time.perf_counter() - clock
@@ -341,13 +342,13 @@ def _one_lead_per_moving_part(pos: np.ndarray, ang: np.ndarray, objects, groupin
     return np.sort(np.r_[static, moving[leads]]).astype(int)
 
 
-def _reproduction_gmm(data, A, b, oriented, table_z: float, config: TeachConfig) -> GMMConfig:
+def _reproduction_gmm(data, A, b, oriented, windows, table_z: float, config: TeachConfig) -> GMMConfig:
     """The GMM settings of the model that reproduces: K by held-out demonstrations, scored where the
     tool works at the parts (``TeachConfig.components``; see tplfd.learn.held_out)."""
     if config.gmm.n_components != "auto" or config.components != "held_out" or len(data) < 3:
         return config.gmm
     at_parts = data[:, :, 3] - table_z < config.work_height                         # (M, T)
-    k, _ = held_out_components(data, A, b, oriented, at_parts, config.gmm)
+    k, _ = held_out_components(data, A, b, oriented, at_parts, config.gmm, windows)
     return dataclasses.replace(config.gmm, n_components=k)
 
 

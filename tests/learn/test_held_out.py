@@ -34,6 +34,16 @@ def test_the_chosen_k_has_the_smallest_held_out_error_of_those_tried(task):
             assert scores[neighbour] >= scores[k]
 
 
+def test_a_frame_windowed_out_of_the_path_is_held_out_as_if_absent_from_the_reproduction(task):
+    data, A, b, oriented, mask = task
+    config = GMMConfig(n_components=6)
+    both = held_out_error(data, A, b, oriented, mask, config)
+    without_box = held_out_error(data, A, b, oriented, mask, config, windows={1: (100.0, 200.0)})
+    assert without_box > 2 * both                  # the box's frame carries the release: the folds lost it
+    with pytest.raises(InputError, match="window of frame 5"):
+        held_out_error(data, A, b, oriented, mask, config, windows={5: (0.0, 1.0)})
+
+
 def test_the_mask_selects_the_points_scored(task):
     data, A, b, oriented, mask = task
     config = GMMConfig(n_components=4)
