@@ -59,6 +59,7 @@ def student_t_weights(mu: np.ndarray, precision: np.ndarray, dof: float, iterati
     w = np.ones(mu.shape[:2])
     for _ in range(iterations):
         weighted = precision * w[..., None, None]
+        # the mean of product(mu, weighted), by a solve: the covariance is not needed here
         x = np.linalg.solve(weighted.sum(0), np.einsum("qtij,qtj->ti", weighted, mu)[..., None])[..., 0]
         diff = mu - x[None]
         maha = np.einsum("qti,qtij,qtj->qt", diff, precision, diff)

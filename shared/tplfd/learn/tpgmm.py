@@ -26,7 +26,9 @@ grasp) then pulls the path off the part that does (3-36 mm on 12 of 56 simulated
 and fuses by the most likely point of their product (iteratively reweighted products,
 gaussian.student_t_weights): where the frames agree the weights are equal and the result is the
 paper's product; where one frame is far from where a confident frame puts the point, its weight
-falls. The weights are found on a time grid and smoothed over time (``fusion_smoothing``).
+falls. The weights are found on a time grid and smoothed over time (``fusion_smoothing``). A
+frame may also act over a time window only (``set_window``: the transfer frame, transfer.py).
+
 Reproducing with a subset of the frames (the RL loop of Algorithm 2) is cheap: GMR on t is
 computed once per t for every frame (``condition``) and only the frames' mapping and the product of
 Gaussians is done per call.
