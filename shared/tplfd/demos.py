@@ -7,7 +7,9 @@
                         "table_z": height of the table plane in the robot base frame}
       demo_01.png      top-view image of the scene at demonstration time (any OpenCV-readable image)
       demo_01.csv      the demonstrated path, header t,x,y,z,g (seconds, metres in the robot base
-                       frame, gripper 0 open / 1 closed), at least two rows, time increasing
+                       frame, gripper 0 open / 1 closed), at least two rows, time increasing; or
+                       t,x,y,z,yaw,g with the tool's yaw about the vertical (radians, base frame,
+                       0 = MotionConfig.tool_rpy; no NaN, no jump over pi between rows)
       demo_02.png ...  as many demonstrations as recorded (the paper's default is 5)
     and, for evaluation (written by the simulator):
       scene_01.png ... new scenes, truth_01.csv ... the path a perfect reproduction gives in each,
@@ -31,6 +33,9 @@ from tplfd.errors import InputError
 from tplfd.vision.camera import Camera
 
 PATH_COLUMNS = ("t", "x", "y", "z", "g")
+YAW_FILE_COLUMNS = ("t", "x", "y", "z", "yaw", "g")   # a file with yaw; in arrays yaw is column 5
+YAW = 5                                                # the yaw's column in a (T, 6) path array
+ARRAY_COLUMNS = (*PATH_COLUMNS, "yaw")
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 
 
@@ -40,7 +45,7 @@ class DemoSet:
 
     camera : Camera
     images : list of arrays, shape (H, W, 3), uint8 BGR
-    paths : list of arrays, shape (T_m, 5)      columns t, x, y, z, g
+    paths : list of arrays, shape (T_m, 5)      columns t, x, y, z, g (T_m, 6) with yaw last
     names : list of str                          e.g. "demo_01"
     path_files, image_files : list of pathlib.Path
     """
@@ -76,9 +81,11 @@ class SceneSet:
 
 
 def load_path_csv(path: str | pathlib.Path) -> np.ndarray:
-    """Read a path file with header ``t,x,y,z,g``.
+    """Read a path file with header ``t,x,y,z,g`` or ``t,x,y,z,yaw,g``.
 
-    returns : array, shape (T, 5), T >= 2, time strictly increasing, gripper in [0, 1]
+    returns : array, shape (T, 5) with columns t, x, y, z, g, or (T, 6) with columns
+    t, x, y, z, g, yaw (the yaw last, so that column 4 is always the gripper); T >= 2, time
+    strictly increasing, gripper in [0, 1], yaw finite without a jump over pi between rows
     """
     path = pathlib.Path(path)
     try:
@@ -87,33 +94,38 @@ def load_path_csv(path: str | pathlib.Path) -> np.ndarray:
         raise InputError(f"{path}: cannot read the path file: {error}") from None
     lines = [line for line in lines if line.strip()]
     header = tuple(c.strip().lower() for c in lines[0].split(",")) if lines else ()
-    if header != PATH_COLUMNS:
-        raise InputError(f"{path}: header must be {','.join(PATH_COLUMNS)}, got "
+    if header not in (PATH_COLUMNS, YAW_FILE_COLUMNS):
+        raise InputError(f"{path}: header must be {','.join(PATH_COLUMNS)} or "
+                         f"{','.join(YAW_FILE_COLUMNS)}, got "
                          f"{lines[0].strip() if lines else 'an empty file'!r}")
     rows = []
     for number, line in enumerate(lines[1:], start=2):
         cells = line.split(",")
-        if len(cells) != len(PATH_COLUMNS):
-            raise InputError(f"{path}, line {number}: expected 5 values t,x,y,z,g, got {len(cells)}")
+        if len(cells) != len(header):
+            raise InputError(f"{path}, line {number}: expected {len(header)} values "
+                             f"{','.join(header)}, got {len(cells)}")
         try:
             rows.append([float(c) for c in cells])
         except ValueError:
             raise InputError(f"{path}, line {number}: not numeric: {line.strip()!r}") from None
-    data = np.array(rows, dtype=float).reshape(-1, len(PATH_COLUMNS))
+    data = np.array(rows, dtype=float).reshape(-1, len(header))
+    if header == YAW_FILE_COLUMNS:
+        data = data[:, [0, 1, 2, 3, 5, 4]]                   # file t,x,y,z,yaw,g -> array ..., g, yaw
     _check_path(data, str(path))
     return data
 
 
 def _check_path(data: np.ndarray, source: str) -> None:
-    """Validate a path array (T, 5); errors name ``source``."""
-    if data.ndim != 2 or data.shape[1] != len(PATH_COLUMNS):
-        raise InputError(f"{source}: a path must have shape (T, 5) (t, x, y, z, g), got {data.shape}")
+    """Validate a path array (T, 5) or (T, 6) (yaw last); errors name ``source`` and the row."""
+    if data.ndim != 2 or data.shape[1] not in (5, 6):
+        raise InputError(f"{source}: a path must have shape (T, 5) (t, x, y, z, g) or (T, 6) "
+                         f"(t, x, y, z, g, yaw), got {data.shape}")
     if data.shape[0] < 2:
         raise InputError(f"{source}: a path needs at least 2 rows, got {data.shape[0]}")
     bad = ~np.isfinite(data)
     if bad.any():
         row, col = np.argwhere(bad)[0]
-        raise InputError(f"{source}: value {PATH_COLUMNS[col]} of row {row + 1} is {data[row, col]} "
+        raise InputError(f"{source}: value {ARRAY_COLUMNS[col]} of row {row + 1} is {data[row, col]} "
                          f"(NaN or infinite)")
     steps = np.diff(data[:, 0])
     if (steps <= 0).any():
@@ -124,12 +136,24 @@ def _check_path(data: np.ndarray, source: str) -> None:
     if ((g < 0) | (g > 1)).any():
         raise InputError(f"{source}: gripper state g must lie in [0, 1] (0 open, 1 closed), got "
                          f"{g[(g < 0) | (g > 1)][0]}")
+    if data.shape[1] == 6:
+        jumps = np.abs(np.diff(data[:, YAW])) > np.pi
+        if jumps.any():
+            row = int(np.argmax(jumps))
+            raise InputError(f"{source}: yaw jumps by more than pi between rows {row + 1} and "
+                             f"{row + 2} ({data[row, YAW]:.4f} -> {data[row + 1, YAW]:.4f} rad): "
+                             f"write the yaw unwrapped (continuous)")
 
 
 def write_path_csv(path: str | pathlib.Path, data: np.ndarray) -> None:
-    """Write a path, array (T, 5) of t, x, y, z, g, with the header ``t,x,y,z,g``."""
+    """Write a path, array (T, 5) of t, x, y, z, g with the header ``t,x,y,z,g``, or (T, 6) of
+    t, x, y, z, g, yaw with the header ``t,x,y,z,yaw,g``."""
     data = np.asarray(data, dtype=float)
     _check_path(data, str(path))
+    if data.shape[1] == 6:
+        np.savetxt(path, data[:, [0, 1, 2, 3, 5, 4]], delimiter=",", header=",".join(YAW_FILE_COLUMNS),
+                   fmt=["%.4f", "%.6f", "%.6f", "%.6f", "%.6f", "%.3f"], comments="")
+        return
     np.savetxt(path, data, fmt=["%.4f", "%.6f", "%.6f", "%.6f", "%.3f"], delimiter=",",
                header=",".join(PATH_COLUMNS), comments="")
 
