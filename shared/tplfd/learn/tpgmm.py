@@ -17,6 +17,10 @@ range (2, 8) it picked the top, 8.
 
 Orientation-less frames (``oriented[p] == False``) are modelled with ring Gaussians (ring.py).
 
+The tool's yaw (``n_yaw=2``: the last two task columns are (cos n yaw, sin n yaw), yaw.py) is
+modelled by the oriented frames only: the ring frames' blocks leave these columns out, and in
+TP-GMR their Gaussians have no say on them (precision ``_NO_SAY``).
+
 Fusion of the frames (``GMMConfig.fusion``). The paper multiplies the frames' Gaussians (eqs.
 17-18). Each frame's covariance comes from a handful of demonstrations, so in some direction it is
 too small: in a new scene whose relative pose of the parts lies beyond the demonstrated ones, a
@@ -56,6 +60,7 @@ _AUTO_PATIENCE = 2        # "auto": the coarse pass stops after this many worse 
 _PAPER_FUSION = {"kind": "gaussian", "dof": 1.0, "smoothing": 0.0}   # models saved before "fusion" was written
 _WEIGHT_GRID = 64        # time samples on which the frames' fusion weights are found
 _CACHE_SIZE = 16          # one entry per demonstration's time vector is enough for Algorithm 2
+_NO_SAY = 1e-6            # precision of a ring frame's Gaussian on the yaw columns (unit circle)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,7 +99,8 @@ class TPGMM:
         self._cache: dict[bytes, Conditionals] = {}
 
     # ---------------------------------------------------------------- fit
-    def fit(self, data, A, b, oriented=None, progress: Progress | None = None) -> "TPGMM":
+    def fit(self, data, A, b, oriented=None, progress: Progress | None = None,
+            n_yaw: int = 0) -> "TPGMM":
         """Fit the model to M demonstrations seen from P frames each.
 
         data : array, shape (M, T, 1+D), time in column 0
@@ -102,6 +108,8 @@ class TPGMM:
         oriented : array of bool, shape (P,), False = orientation-less frame (ring Gaussian);
             None = all oriented
         progress : optional callable(step, total, message)
+        n_yaw : 0, or 2 when the last two task columns are the yaw's (cos, sin) (yaw.py), which
+            the ring frames do not model
         """
         data = checks.finite_array("data", data, ndim=3)
         n_demos, n_points, dim = data.shape
@@ -115,14 +123,16 @@ class TPGMM:
         A, b = checks.frames(A, b, (n_demos, A.shape[1]), dim)
         n_frames = A.shape[1]
         oriented = self._check_oriented(oriented, n_frames, dim)
+        if n_yaw not in (0, 2) or dim - 1 - n_yaw < 2:
+            raise InputError(f"n_yaw must be 0 or 2 with x and y before it, got {n_yaw} of {dim - 1} columns")
 
         X = seen_from_frames(data, A, b)                                   # (P, N, 1+D)
-        blocks = [X[oriented], ring_features(X[~oriented])]
+        blocks = [X[oriented], ring_features(X[~oriented][..., :dim - n_yaw])]
         t = X[0, :, 0]
         mix, report = self._fit_components(blocks, t, progress)
         resp, _ = e_step(blocks, mix)
 
-        self.oriented, self.n_frames, self.n_dims = oriented, n_frames, dim - 1
+        self.oriented, self.n_frames, self.n_dims, self.n_yaw = oriented, n_frames, dim - 1, n_yaw
         self._mix, self.report = mix, report
         self._ring_phi = ring.component_bearings(bearing(X[~oriented]), resp)
         self._index_in_block = _index_in_block(oriented)
@@ -191,7 +201,7 @@ class TPGMM:
         if key in self._cache:
             return self._cache[key]
         mix, reg = self._mix, self.config.reg
-        mu, sigma = condition_on_time(mix.priors, mix.mu[0], mix.sigma[0], t, reg)
+        mu, sigma = condition_on_time(mix.priors, mix.mu[0], mix.sigma[0], t, reg)   # eqs. 19-24
         ring_mu, ring_sigma = condition_on_time(mix.priors, mix.mu[1], mix.sigma[1], t, reg)
         h = activations(mix.priors, mix.mu[1], mix.sigma[1], t)
         if len(self._cache) >= _CACHE_SIZE:
@@ -288,9 +298,17 @@ class TPGMM:
             norm = np.linalg.norm(d, axis=-1, keepdims=True)
             u = np.where(norm > 1e-9, d / np.maximum(norm, 1e-300), u)
         mu, sigma = ring.to_normal(cond.ring_mu[pos], cond.ring_sigma[pos], u)
-        mu = np.einsum("rij,rtj->rti", A_s, mu) + b_s[:, None]
-        sigma = np.einsum("rij,rtjk,rlk->rtil", A_s, sigma, A_s)
-        return mu, np.linalg.inv(sigma)
+        d = mu.shape[-1]                                                   # D - n_yaw: no yaw
+        mu = np.einsum("rij,rtj->rti", A_s[:, :d, :d], mu) + b_s[:, None, :d]
+        sigma = np.einsum("rij,rtjk,rlk->rtil", A_s[:, :d, :d], sigma, A_s[:, :d, :d])
+        if not self.n_yaw:
+            return mu, np.linalg.inv(sigma)
+        full_mu = np.zeros((*mu.shape[:-1], self.n_dims))
+        full_mu[..., :d] = mu
+        precision = np.zeros((*sigma.shape[:-2], self.n_dims, self.n_dims))
+        precision[..., :d, :d] = np.linalg.inv(sigma)
+        precision[..., range(d, self.n_dims), range(d, self.n_dims)] = _NO_SAY
+        return full_mu, precision
 
     def _check_frames(self, frames) -> np.ndarray:
         if frames is None:
@@ -311,6 +329,7 @@ class TPGMM:
             "format": _FORMAT_VERSION,
             "reg": self.config.reg,
             "n_dims": self.n_dims,
+            "n_yaw": self.n_yaw,
             "oriented": self.oriented.tolist(),
             "priors": mix.priors.tolist(),
             "mu": [m.tolist() for m in mix.mu],
@@ -333,8 +352,9 @@ class TPGMM:
             priors = np.asarray(d["priors"], dtype=float)
             oriented = np.asarray(d["oriented"], dtype=bool)
             n_dims = int(d["n_dims"])
+            n_yaw = int(d.get("n_yaw", 0))
             k = priors.size
-            shapes = [(int(oriented.sum()), k, n_dims + 1), (int((~oriented).sum()), k, n_dims)]
+            shapes = [(int(oriented.sum()), k, n_dims + 1), (int((~oriented).sum()), k, n_dims - n_yaw)]
             mu = [np.asarray(m, dtype=float).reshape(s) for m, s in zip(d["mu"], shapes)]
             sigma = [np.asarray(m, dtype=float).reshape(*s, s[-1]) for m, s in zip(d["sigma"], shapes)]
             phi = np.asarray(d["ring_bearing"], dtype=float).reshape(shapes[1][0], k)
@@ -351,7 +371,7 @@ class TPGMM:
                 raise
             raise InputError(f"malformed TPGMM dict: {type(exc).__name__}: {exc}") from None
         model._mix, model.report = Mixture(priors, mu, sigma), report
-        model.oriented, model.n_frames, model.n_dims = oriented, oriented.size, n_dims
+        model.oriented, model.n_frames, model.n_dims, model.n_yaw = oriented, oriented.size, n_dims, n_yaw
         model._ring_phi = phi
         windows = d.get("windows") or [[None, None]] * oriented.size
         model.windows = np.array([[-np.inf if lo is None else lo, np.inf if hi is None else hi]

@@ -1,0 +1,118 @@
+"""The tool's yaw in TP-GMM and TP-GMR: on the circle, relative to each oriented frame (not in the paper).
+
+The paper reproduces positions only (section 3.7). A parallel gripper must also turn with the part
+it grasps and with the slot it places it in, so a path may carry the tool's yaw about the vertical
+(column 5 of a (T, 6) path, after the gripper). TP-GMM models the yaw as two more task columns,
+
+    c = cos(n yaw),  s = sin(n yaw),
+
+n being the grip's symmetry order (:func:`symmetry_order`). Seen from a frame at angle a, the pair
+is rotated by -n a: (cos(n (yaw - a)), sin(n (yaw - a))), the yaw relative to the frame on the
+circle. That is linear in (c, s), so it is one more 2 x 2 rotation block in the frame's A
+(:func:`with_yaw`), and EM, GMR (eqs. 19-24) and the fusion of the frames (eqs. 17-18, Student-t)
+treat it exactly like the position: where the part's frame is tight on the yaw (at the grasp) it
+sets it, where it is not (the box's frame at the grasp) it has no say. Orientation-less frames (the
+hand's ring Gaussians) carry no yaw (tpgmm.py drops the columns there).
+
+Why n. A parallel gripper closing on a part is the same grasp at yaw and yaw + pi (n = 2); a cube
+can be gripped on either face pair, the same at every quarter turn (n = 4). Demonstrators grip
+whichever equivalent is nearest, so relative to the part the demonstrated yaws differ by quarter or
+half turns; their mean on the circle of yaw itself would lie between the equivalents (grasping a
+cube across its diagonal). On the circle of n yaw they coincide. n is the smallest of
+:data:`ORDERS` under which, at every gripper switch, some frame sees the demonstrations' yaws agree.
+
+Back to a yaw (:func:`decode`): atan2(s, c) / n is known up to multiples of 2 pi / n; along the
+path the equivalent nearest the previous sample is taken (the tool never spins between two
+samples), and the whole path is shifted by the multiple of 2 pi / n that brings its mean nearest
+the demonstrations' mean yaw (``reference``): the same equivalent in every new scene, not one
+that spins the wrist by a quarter turn from one scene to the next.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tplfd.errors import InputError
+
+ORDERS = (2, 4)               # a parallel gripper's half turn; a cube's quarter turn
+AGREEMENT = np.radians(8.0)   # demonstrated yaws relative to a frame this close (circular std) agree
+N_YAW_COLUMNS = 2             # (cos n yaw, sin n yaw), the last task columns
+
+
+def circular_mean(angles, order: int = 1) -> float:
+    """The mean of ``angles`` (any shape, rad) on the circle of ``order`` x angle, divided back by
+    ``order`` (a value in (-pi/order, pi/order])."""
+    z = np.exp(1j * order * np.asarray(angles, dtype=float)).mean()
+    return float(np.angle(z) / order)
+
+
+def circular_spread(angles: np.ndarray, order: int, axis: int = 0) -> np.ndarray:
+    """Circular standard deviation of ``angles`` on the circle of ``order`` x angle, divided back
+    by ``order`` (rad), along ``axis``."""
+    length = np.abs(np.exp(1j * order * angles).mean(axis=axis))
+    return np.sqrt(-2.0 * np.log(np.clip(length, 1e-12, 1.0))) / order
+
+
+def symmetry_order(yaw_at_events: np.ndarray, frame_angles: np.ndarray) -> int:
+    """The grip's symmetry order: the smallest n of :data:`ORDERS` under which, at every event,
+    some frame sees the demonstrated yaws agree within :data:`AGREEMENT` (the largest if none does).
+
+    yaw_at_events : array, shape (M, E), the tool's yaw at the E gripper switches of M demonstrations
+    frame_angles : array, shape (M, P), the angles of the P oriented frames in each demonstration
+    """
+    yaw_at_events = np.asarray(yaw_at_events, dtype=float)
+    frame_angles = np.asarray(frame_angles, dtype=float)
+    if yaw_at_events.shape[1] == 0 or frame_angles.shape[1] == 0:
+        return ORDERS[0]
+    relative = yaw_at_events[:, :, None] - frame_angles[:, None, :]          # (M, E, P)
+    for order in ORDERS:
+        best_per_event = circular_spread(relative, order, axis=0).min(axis=1)   # (E,)
+        if np.all(best_per_event <= AGREEMENT):
+            return order
+    return ORDERS[-1]
+
+
+def encode(yaw: np.ndarray, order: int) -> np.ndarray:
+    """(cos(n yaw), sin(n yaw)) : yaw array of any shape (...) -> array, shape (..., 2)."""
+    yaw = np.asarray(yaw, dtype=float)
+    return np.stack([np.cos(order * yaw), np.sin(order * yaw)], axis=-1)
+
+
+def with_yaw(A: np.ndarray, b: np.ndarray, ang, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Frames (A, b) on the columns (t, x, y, z, g) extended by the yaw's two columns.
+
+    A : array, shape (..., 5, 5);  b : array, shape (..., 5);  ang : array, shape (...), the frames'
+    angles (rad; 0 for orientation-less frames, whose yaw block TP-GMM does not use)
+    Returns A : array, shape (..., 7, 7) with the block R(n ang) on the yaw columns, and
+    b : array, shape (..., 7), zero there (the yaw is relative to the frame's angle, not moved).
+    """
+    A, b = np.asarray(A, dtype=float), np.asarray(b, dtype=float)
+    ang = np.broadcast_to(np.asarray(ang, dtype=float), A.shape[:-2])
+    d = A.shape[-1]
+    out_A = np.zeros((*A.shape[:-2], d + 2, d + 2))
+    out_A[..., :d, :d] = A
+    c, s = np.cos(order * ang), np.sin(order * ang)
+    out_A[..., d, d], out_A[..., d, d + 1], out_A[..., d + 1, d], out_A[..., d + 1, d + 1] = c, -s, s, c
+    out_b = np.concatenate([b, np.zeros((*b.shape[:-1], 2))], axis=-1)
+    return out_A, out_b
+
+
+def decode(cs: np.ndarray, order: int, reference: float) -> np.ndarray:
+    """Yaw (T,) from TP-GMR's (c, s) columns (T, 2) (module docstring): continuous along the path,
+    its mean the equivalent nearest ``reference`` (rad)."""
+    cs = np.asarray(cs, dtype=float)
+    if cs.ndim != 2 or cs.shape[1] != 2 or len(cs) == 0:
+        raise InputError(f"the yaw columns must have shape (T, 2), got {cs.shape}")
+    period = 2.0 * np.pi / order
+    yaw = np.unwrap(np.arctan2(cs[:, 1], cs[:, 0]) / order, period=period)
+    shift = np.round((reference - yaw.mean()) / period)
+    return yaw + shift * period
+
+
+def equivalent_error(yaw, target, period: float) -> np.ndarray:
+    """|yaw - target| up to multiples of ``period`` (rad, in [0, period / 2]); period 0 or less:
+    any yaw is equivalent (a round part), the error is 0."""
+    diff = np.asarray(yaw, dtype=float) - np.asarray(target, dtype=float)
+    if period <= 0:
+        return np.zeros_like(diff)
+    return np.abs((diff + period / 2) % period - period / 2)

@@ -1,0 +1,107 @@
+"""TP-GMM with the tool's yaw: relative to each oriented frame, fused like the position."""
+
+import numpy as np
+import pytest
+
+from tplfd.learn import TPGMM, frames_from_poses
+from tplfd.learn.synthetic import demonstrate, random_poses
+from tplfd.learn.yaw import circular_mean, decode, encode, equivalent_error, symmetry_order, with_yaw
+
+GRIP = 0.3        # the tool's yaw relative to the object at the grasp, rad
+PLACE = -0.5      # relative to the box at the release
+
+
+def _yaw_track(t, obj_angle, box_angle, grip_turns, place_turns, order):
+    """Yaw relative to the object until mid-path, then relative to the box, blended smoothly;
+    the demonstrator grips whichever symmetric equivalent it likes (grip_turns x 2 pi / order)."""
+    s = t / t[-1]
+    w = 0.5 * (1 - np.cos(np.pi * np.clip((s - 0.4) / 0.2, 0.0, 1.0)))
+    period = 2 * np.pi / order
+    grasp = obj_angle + GRIP + grip_turns * period
+    release = box_angle + PLACE + place_turns * period
+    release += np.round((grasp - release) / period) * period          # the nearest equivalent
+    return (1 - w) * grasp + w * release
+
+
+def _demos(n, order, seed, turns=True):
+    rng = np.random.default_rng(seed)
+    obj, box = random_poses(rng, n)
+    data, ang = [], []
+    for k, (o, b) in enumerate(zip(obj, box)):
+        path = demonstrate(o, b, 120)
+        turn_g, turn_p = (k % 2, (k // 2) % 2) if turns else (0, 0)
+        yaw = _yaw_track(path[:, 0], o[2], b[2], turn_g, turn_p, order)
+        data.append(np.column_stack([path, yaw]))
+        ang.append([o[2], b[2]])
+    pos = np.stack([np.stack([o[:2], b[:2]]) for o, b in zip(obj, box)])
+    return np.stack(data), pos, np.array(ang)
+
+
+def _fit(data, pos, ang, order):
+    A, b = with_yaw(*frames_from_poses(pos, ang), ang, order)
+    x = np.concatenate([data[..., :5], encode(data[..., 5], order)], axis=-1)
+    return TPGMM(n_components=8).fit(x, A, b, n_yaw=2), A, b
+
+
+@pytest.mark.parametrize("order", [2, 4])
+def test_yaw_follows_the_object_then_the_box_in_a_new_scene(order):
+    data, pos, ang = _demos(6, order, seed=order)
+    assert symmetry_order(data[:, [48, 100], 5], ang) == order
+    model, _, _ = _fit(data, pos, ang, order)
+    new, new_pos, new_ang = _demos(1, order, seed=10 + order, turns=False)
+    A, b = with_yaw(*frames_from_poses(new_pos[0], new_ang[0]), new_ang[0], order)
+    mu, _ = model.reproduce(A, b, new[0, :, 0])
+    yaw = decode(mu[:, 4:6], order, circular_mean(data[..., 5]))
+    period = 2 * np.pi / order
+    grasp, release = yaw[20], yaw[-5]
+    assert equivalent_error(grasp, new_ang[0, 0] + GRIP, period) < np.radians(1)
+    assert equivalent_error(release, new_ang[0, 1] + PLACE, period) < np.radians(1)
+    assert np.abs(np.diff(yaw)).max() < 0.1                       # no spin between samples
+    at_parts = [20, 110]                                           # grasp, release
+    np.testing.assert_allclose(mu[at_parts, :3], new[0, at_parts, 1:4], atol=0.003)
+
+
+def test_symmetry_order_needs_a_quarter_turn_only_where_the_demonstrations_show_one():
+    data, _, ang = _demos(6, 4, seed=3)
+    half = data[..., 5] - (np.arange(6) % 2)[:, None] * np.pi / 2      # the same face pair each time
+    assert symmetry_order(data[:, [48, 100], 5], ang) == 4
+    assert symmetry_order(half[:, [48]], ang) == 2
+    assert symmetry_order(np.random.default_rng(0).uniform(-3, 3, (6, 2)), ang) == 4   # none agrees
+
+
+def test_the_same_equivalent_in_every_scene():
+    """The decoded yaw is the equivalent nearest the demonstrations' mean, scene after scene."""
+    data, pos, ang = _demos(6, 4, seed=4)
+    model, _, _ = _fit(data, pos, ang, 4)
+    reference = circular_mean(data[..., 5])
+    means = []
+    for seed in range(20, 26):
+        _, new_pos, new_ang = _demos(1, 4, seed=seed, turns=False)
+        A, b = with_yaw(*frames_from_poses(new_pos[0], new_ang[0]), new_ang[0], 4)
+        mu, _ = model.reproduce(A, b, data[0, :, 0])
+        means.append(decode(mu[:, 4:6], 4, reference).mean())
+    assert np.all(np.abs(np.array(means) - reference) <= np.pi / 4 + 1e-9)
+
+
+def test_ring_frames_carry_no_yaw():
+    data, pos, ang = _demos(5, 2, seed=5)
+    A, b = with_yaw(*frames_from_poses(pos, ang * [1, 0]), ang * [1, 0], 2)
+    x = np.concatenate([data[..., :5], encode(data[..., 5], 2)], axis=-1)
+    model = TPGMM(n_components=6).fit(x, A, b, oriented=np.array([True, False]), n_yaw=2)
+    assert model._mix.mu[1].shape[-1] == 4                        # t, r, z, g: no yaw columns
+    restored = TPGMM.from_dict(model.to_dict())
+    mu_ring, precision_ring = restored._frame_gaussians(A[0, 1:], b[0, 1:], data[0, :, 0], np.array([1]))
+    assert np.all(precision_ring[..., 4:, 4:] < 1e-5)             # no say on the yaw
+    mu, _ = restored.reproduce(A[0], b[0], data[0, :, 0])
+    np.testing.assert_allclose(mu, model.reproduce(A[0], b[0], data[0, :, 0])[0])
+
+
+def test_without_yaw_the_model_is_the_position_only_one():
+    data, pos, ang = _demos(5, 2, seed=6)
+    A, b = frames_from_poses(pos, ang)
+    plain = TPGMM(n_components=6).fit(data[..., :5], A, b)
+    assert plain.n_yaw == 0 and "n_yaw" in plain.to_dict()
+    legacy = plain.to_dict()
+    del legacy["n_yaw"]                                            # models saved before yaw
+    mu, _ = TPGMM.from_dict(legacy).reproduce(A[0], b[0], data[0, :, 0])
+    np.testing.assert_array_equal(mu, plain.reproduce(A[0], b[0], data[0, :, 0])[0])
