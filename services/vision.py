@@ -27,6 +27,7 @@ from tplfd.model import TaskModel
 from tplfd.pipeline import Observation, image_observation, localise
 from tplfd.vision import VisionConfig
 from tplfd.vision.camera import Camera
+from tplfd.vision.image import decode_image
 from tplfd.vision.hands import make_hand_detector
 from tplfd_services.convert import features_message, frame_poses
 
@@ -47,14 +48,6 @@ class VisionState:
         self.images[image_id] = (image, camera, observation)
         while len(self.images) > self.capacity:
             self.images.popitem(last=False)
-
-
-def decode_image(data: bytes, source: str) -> np.ndarray:
-    """PNG/JPEG bytes -> (H, W, 3) uint8 BGR; InputError naming ``source`` if they do not decode."""
-    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR) if data else None
-    if image is None:
-        raise InputError(f"{source}: the image bytes do not decode as PNG or JPEG ({len(data)} bytes)")
-    return image
 
 
 def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:

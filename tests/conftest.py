@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pathlib
 import socket
+import struct
+import zlib
 
 import pytest
 
@@ -30,3 +32,17 @@ def free_tcp_port() -> int:
 def loopback_endpoint() -> str:
     """A fresh Zenoh endpoint on loopback, e.g. ``tcp/127.0.0.1:40123``."""
     return f"tcp/127.0.0.1:{free_tcp_port()}"
+
+
+@pytest.fixture
+def png_claiming():
+    """``png_claiming(width, height)``: the bytes of a PNG whose header claims that size (8-bit
+    RGB), with a single compressed row: tiny, but a decoder would allocate the whole image."""
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+
+    def png(width: int, height: int) -> bytes:
+        ihdr = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+        return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr)
+                + chunk(b"IDAT", zlib.compress(b"\x00" * (3 * width + 1))) + chunk(b"IEND", b""))
+    return png

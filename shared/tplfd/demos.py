@@ -29,8 +29,10 @@ import re
 import cv2
 import numpy as np
 
+from tplfd import limits
 from tplfd.errors import InputError
 from tplfd.vision.camera import Camera
+from tplfd.vision.image import decode_image
 
 PATH_COLUMNS = ("t", "x", "y", "z", "g")
 YAW_FILE_COLUMNS = ("t", "x", "y", "z", "yaw", "g")   # a file with yaw; in arrays yaw is column 5
@@ -89,10 +91,12 @@ def load_path_csv(path: str | pathlib.Path) -> np.ndarray:
     """
     path = pathlib.Path(path)
     try:
+        limits.check_count(str(path), path.stat().st_size, limits.MAX_PATH_FILE_BYTES, "bytes")
         lines = path.read_text().splitlines()
     except (OSError, UnicodeDecodeError) as error:
         raise InputError(f"{path}: cannot read the path file: {error}") from None
     lines = [line for line in lines if line.strip()]
+    limits.check_count(str(path), len(lines) - 1, limits.MAX_PATH_POINTS, "rows")
     header = tuple(c.strip().lower() for c in lines[0].split(",")) if lines else ()
     if header not in (PATH_COLUMNS, YAW_FILE_COLUMNS):
         raise InputError(f"{path}: header must be {','.join(PATH_COLUMNS)} or "
@@ -159,11 +163,13 @@ def write_path_csv(path: str | pathlib.Path, data: np.ndarray) -> None:
 
 
 def read_image(path: pathlib.Path) -> np.ndarray:
-    """Read an image as (H, W, 3) uint8 BGR; unreadable -> InputError naming the file."""
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if image is None or image.size == 0:
-        raise InputError(f"{path}: not a readable image (OpenCV could not decode it)")
-    return image
+    """Read an image as (H, W, 3) uint8 BGR; unreadable, over the size limits (checked on its
+    header before decoding) -> InputError naming the file."""
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise InputError(f"{path}: cannot read the image: {error.strerror}") from None
+    return decode_image(data, str(path))
 
 
 def _numbered(folder: pathlib.Path, prefix: str, suffixes: tuple[str, ...]) -> dict[str, pathlib.Path]:

@@ -7,15 +7,21 @@ service killed with SIGKILL is restarted by the Launcher and the pipeline goes o
 """
 
 import dataclasses
+import json
 import hashlib
 import os
 import shutil
 import signal
+import struct
 import time
+import zlib
+
+import cv2
 
 import numpy as np
 import pytest
 
+from tplfd import limits
 from tplfd.bus import messages as m
 from tplfd.bus.session import Bus
 from tplfd.commands.demo import publish_image, teach_over_bus
@@ -57,13 +63,17 @@ class LiveCell:
                     raise
                 time.sleep(0.05)
 
-    def error_of(self, service: str, key: str) -> m.Error:
-        """The first Error ``service`` published about input on ``key`` (waits for it)."""
-        def errors() -> list[m.Error]:
-            return [e for e in (m.decode(s.payload, m.Error) for s in self.tap.on(f"{KEY}/{service}/error"))
-                    if e.key == key]
-        assert self.tap.wait_for(lambda _: errors(), timeout_s=20.0), f"no error from {service} on {key}"
-        return errors()[0]
+    def error_of(self, service: str, key: str, since: int = 0) -> m.Error:
+        """The first Error ``service`` published about input on ``key`` after its first ``since``
+        errors on that key (waits for it)."""
+        assert self.tap.wait_for(lambda _: len(self.errors(service, key)) > since, timeout_s=20.0), \
+            f"no error from {service} on {key}"
+        return self.errors(service, key)[since]
+
+    def errors(self, service: str, key: str) -> list[m.Error]:
+        """The Errors ``service`` published about input on ``key`` so far."""
+        return [e for e in (m.decode(s.payload, m.Error) for s in self.tap.on(f"{KEY}/{service}/error"))
+                if e.key == key]
 
 
 @pytest.fixture(scope="module")
@@ -100,6 +110,42 @@ def send_garbage_image(bus: Bus) -> None:
     bus.publish_bytes(bus.keys.camera_image(), b"these bytes are no PNG", "image/png", meta)
 
 
+def send_image_decoding_to_20000x20000(bus: Bus) -> None:
+    """A 16x16 PNG whose header says 20000x20000 (1.2 GB decoded)."""
+    png = bytearray(cv2.imencode(".png", np.zeros((16, 16, 3), np.uint8))[1].tobytes())
+    png[16:24] = struct.pack(">II", 20000, 20000)                      # the IHDR's size
+    png[29:33] = struct.pack(">I", zlib.crc32(bytes(png[12:29])))      # and its CRC
+    meta = m.CameraImage(image_id="huge", width=640, height=480, encoding="image/png", stamp=time.time())
+    bus.publish_bytes(bus.keys.camera_image(), bytes(png), "image/png", meta)
+
+
+def send_trajectory_over_the_points_limit(bus: Bus) -> None:
+    n, row = limits.MAX_TRAJECTORY_POINTS + 1, "[0,0,0,0,0,0]"
+    payload = ('{"schema":"tplfd.RobotCommand/1","command":"execute","trajectory":{"t":['
+               + ",".join(["0"] * n) + '],"q":[' + ",".join([row] * n) + '],"qd":['
+               + ",".join([row] * n) + '],"g":[' + ",".join(["0"] * n) + '],"duration":1.0}}')
+    bus.publish_bytes(bus.keys.robot_command(), payload.encode(), "application/json")
+
+
+def ask_teach_end_at(**fields):
+    def ask(bus: Bus) -> None:
+        payload = json.dumps({"schema": "tplfd.TeachCommand/1", "command": "end", **fields}).encode()
+        raw_query(bus, bus.keys.robot_teach(), payload)
+    return ask
+
+
+def ask_train_over_the_byte_limit(bus: Bus) -> None:
+    padding = " " * limits.MAX_SMALL_MESSAGE_BYTES
+    raw_query(bus, bus.keys.train(), f'{{"schema": "tplfd.TrainRequest/1", "task": "x"{padding}}}'.encode())
+
+
+def raw_query(bus: Bus, key: str, payload: bytes) -> None:
+    """Query ``key`` with raw bytes; BusError with the service's reason if it answers an error."""
+    for reply in bus.session.get(key, payload=payload, timeout=30.0):
+        if reply.ok is None:
+            raise BusError(m.decode(reply.err.payload.to_bytes(), m.Error).reason)
+
+
 def send_robot_command_of_another_type(bus: Bus) -> None:
     bus.publish(bus.keys.robot_command(), m.Path(task=TASK, points=[[0, 0.4, 0, 0.2, 0]] * 2))
 
@@ -117,7 +163,17 @@ BAD_INPUTS = {
     "wrong schema version": (send_wrong_version_demo, "learner", f"demo/{TASK}/8",
                              "'tplfd.Demonstration/2' has version 2, this tplfd reads 'tplfd.Demonstration/1'"),
     "image that does not decode": (send_garbage_image, "vision", "camera/image",
-                                   "image garbage: the image bytes do not decode as PNG or JPEG (22 bytes)"),
+                                   "image garbage: not a PNG, JPEG, BMP or WebP image"),
+    "image decoding to 20000x20000": (send_image_decoding_to_20000x20000, "vision", "camera/image",
+                                      "image huge: an image of 20000x20000 pixels is over the limit"),
+    "trajectory over the points limit": (send_trajectory_over_the_points_limit, "robot", "robot/command",
+                                         "Trajectory.t has 150,001 rows, over the limit of 150,000 rows"),
+    "teach end at 1 MHz": (ask_teach_end_at(rate=1e6), "robot", "robot/teach",
+                           "TeachCommand.rate must be a number in (0, 500] Hz, got 1000000.0"),
+    "teach end pausing 1e300 s": (ask_teach_end_at(pause=1e300), "robot", "robot/teach",
+                                  "TeachCommand.pause must be a number in (0, 60] s, got 1e+300"),
+    "train request over its byte limit": (ask_train_over_the_byte_limit, "learner", "learner/train",
+                                          "a tplfd.TrainRequest/1 message of 1,048,6"),
     "message of another type": (send_robot_command_of_another_type, "robot", "robot/command",
                                 "expected a tplfd.RobotCommand/1 message here, got tplfd.Path/1"),
     "plan for an unknown task": (ask_plan_for_unknown_task, "planner", "planner/plan",
@@ -133,12 +189,13 @@ def rejected(live):
     pids = {name: live.cell.launcher.pid(name) for name in ("vision", "learner", "planner", "robot", "recorder")}
     answers = {}
     for name, (send, service, key, _) in BAD_INPUTS.items():
+        since = len(live.errors(service, f"{KEY}/{key}"))
         try:
             send(live.bus)
             refused = None
         except BusError as error:
             refused = error
-        answers[name] = (live.error_of(service, f"{KEY}/{key}"), refused)
+        answers[name] = (live.error_of(service, f"{KEY}/{key}", since), refused)
     return answers, pids
 
 
@@ -148,7 +205,7 @@ def test_bad_input_is_answered_on_the_error_key_and_the_service_goes_on(live, re
     answers, pids = rejected
     error, refused = answers[name]
     assert error.service == service and reason in error.reason
-    if key.endswith(("plan", "train")):                 # a query: the caller gets the reason too
+    if key.endswith(("plan", "train", "teach")):                 # a query: the caller gets the reason too
         assert refused is not None and reason in str(refused)
     assert live.cell.launcher.pid(service) == pids[service] and live.cell.launcher.restarts(service) == 0
     assert service in live.cell.launcher.up()

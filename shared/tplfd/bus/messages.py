@@ -33,6 +33,7 @@ from typing import Any, Literal, TypeVar, Union
 import msgspec
 import numpy as np
 
+from tplfd import limits
 from tplfd.errors import InputError
 
 JSON_ENCODING = "application/json"
@@ -44,9 +45,11 @@ _SCHEMA = re.compile(r"(?P<name>tplfd\.[A-Za-z]+)/(?P<version>\d+)")
 
 
 # -- array helpers (run in __post_init__, so they also check decoded messages) -------------------
-def _array(value: Any, shape: tuple[int | None, ...], what: str) -> list:
-    """``value`` as nested lists of floats after checking its shape (None = any length) and that
-    every number is finite."""
+def _array(value: Any, shape: tuple[int | None, ...], what: str, max_rows: int | None = None) -> list:
+    """``value`` as nested lists of floats after checking its number of rows (at most ``max_rows``),
+    its shape (None = any length) and that every number is finite."""
+    if max_rows is not None:
+        limits.check_count(what, len(value), max_rows, "rows")
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as error:
@@ -88,7 +91,9 @@ class NDArray(msgspec.Struct, kw_only=True):
             raise InputError(f"NDArray dtype {self.dtype!r} is not a numpy dtype: {error}") from None
         if any(n < 0 for n in self.shape):
             raise InputError(f"NDArray shape {self.shape} has a negative length")
-        expected = int(np.prod(self.shape, dtype=np.int64)) * itemsize
+        expected = itemsize
+        for n in self.shape:   # in Python integers: a huge shape must not overflow to a match
+            expected *= n
         if len(self.data) != expected:
             raise InputError(f"NDArray of dtype {self.dtype} and shape {self.shape} needs "
                              f"{expected} bytes, got {len(self.data)}")
@@ -133,8 +138,7 @@ class CameraImage(Message, tag="tplfd.CameraImage/1"):
     camera: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
-        if self.width <= 0 or self.height <= 0:
-            raise InputError(f"image size must be positive, got {self.width}x{self.height}")
+        limits.check_image_size(f"CameraImage {self.image_id!r}", self.width, self.height)
 
 
 class Demonstration(Message, tag="tplfd.Demonstration/1"):
@@ -154,7 +158,9 @@ class Demonstration(Message, tag="tplfd.Demonstration/1"):
     image_encoding: Literal["image/png", "image/jpeg"] | None = None
 
     def __post_init__(self) -> None:
-        self.path = _array(self.path, (None, len(PATH_COLUMNS)), "Demonstration.path")
+        self.path = _array(self.path, (None, len(PATH_COLUMNS)), "Demonstration.path", limits.MAX_PATH_POINTS)
+        if self.image is not None:
+            limits.check_count("Demonstration.image", len(self.image), limits.MAX_IMAGE_BYTES, "bytes")
         if self.index < 0:
             raise InputError(f"Demonstration.index must be >= 0, got {self.index}")
         if (self.image is None) != (self.image_encoding is None):
@@ -187,6 +193,8 @@ class ImageFeatures(Message, tag="tplfd.ImageFeatures/1"):
                 or len(self.descriptors.shape) != 2 or self.descriptors.shape[0] != n):
             raise InputError(f"ImageFeatures needs uv (N, 2), angle/response/size (N,) and "
                              f"descriptors (N, L), got {shapes}")
+        limits.check_count("ImageFeatures", n, limits.MAX_FEATURES, "features")
+        limits.check_count("ImageFeatures.hands", len(self.hands), limits.MAX_HANDS, "hands")
         if any(len(hand) != 5 for hand in self.hands):
             raise InputError("ImageFeatures.hands: each hand is [u0, v0, u1, v1, confidence]")
 
@@ -214,6 +222,9 @@ class Frames(Message, tag="tplfd.Frames/1"):
     frames: list[FramePose]
     task: str | None = None
 
+    def __post_init__(self) -> None:
+        limits.check_count("Frames.frames", len(self.frames), limits.MAX_FRAMES, "frames")
+
 
 class TrainRequest(Message, tag="tplfd.TrainRequest/1"):
     """Ask the learner to train ``task`` from the demonstrations it holds (all if ``indices`` is
@@ -222,6 +233,10 @@ class TrainRequest(Message, tag="tplfd.TrainRequest/1"):
     task: str
     indices: list[int] | None = None
     config: dict[str, Any] = {}
+
+    def __post_init__(self) -> None:
+        if self.indices is not None:
+            limits.check_count("TrainRequest.indices", len(self.indices), limits.MAX_INDICES, "indices")
 
 
 class TrainReply(Message, tag="tplfd.TrainReply/1"):
@@ -266,10 +281,17 @@ class LocaliseRequest(Message, tag="tplfd.LocaliseRequest/1"):
     image_encoding: Literal["image/png", "image/jpeg"] | None = None
     camera: dict[str, Any] | None = None
 
+    def __post_init__(self) -> None:
+        if self.image is not None:
+            limits.check_count("LocaliseRequest.image", len(self.image), limits.MAX_IMAGE_BYTES, "bytes")
+
 
 class LocaliseReply(Message, tag="tplfd.LocaliseReply/1"):
     image_id: str
     frames: list[FramePose]
+
+    def __post_init__(self) -> None:
+        limits.check_count("LocaliseReply.frames", len(self.frames), limits.MAX_FRAMES, "frames")
 
 
 class Path(Message, tag="tplfd.Path/1"):
@@ -285,7 +307,7 @@ class Path(Message, tag="tplfd.Path/1"):
     def __post_init__(self) -> None:
         if self.columns != list(PATH_COLUMNS):
             raise InputError(f"Path.columns must be {list(PATH_COLUMNS)}, got {self.columns}")
-        self.points = _array(self.points, (None, len(PATH_COLUMNS)), "Path.points")
+        self.points = _array(self.points, (None, len(PATH_COLUMNS)), "Path.points", limits.MAX_PATH_POINTS)
 
 
 class Trajectory(Message, tag="tplfd.Trajectory/1"):
@@ -306,10 +328,11 @@ class Trajectory(Message, tag="tplfd.Trajectory/1"):
     limits: dict[str, Any] = {}
 
     def __post_init__(self) -> None:
-        self.t = _array(self.t, (None,), "Trajectory.t")
-        self.q = _array(self.q, (None, N_JOINTS), "Trajectory.q")
-        self.qd = _array(self.qd, (None, N_JOINTS), "Trajectory.qd")
-        self.g = _array(self.g, (None,), "Trajectory.g")
+        rows = limits.MAX_TRAJECTORY_POINTS
+        self.t = _array(self.t, (None,), "Trajectory.t", rows)
+        self.q = _array(self.q, (None, N_JOINTS), "Trajectory.q", rows)
+        self.qd = _array(self.qd, (None, N_JOINTS), "Trajectory.qd", rows)
+        self.g = _array(self.g, (None,), "Trajectory.g", rows)
         _same_length("Trajectory", t=self.t, q=self.q, qd=self.qd, g=self.g)
         if np.any(np.diff(self.t) < 0):
             raise InputError("Trajectory.t must not decrease")
@@ -334,6 +357,9 @@ class PlanReply(Message, tag="tplfd.PlanReply/1"):
     path: Path
     trajectory: Trajectory
     frames: list[FramePose] = []
+
+    def __post_init__(self) -> None:
+        limits.check_count("PlanReply.frames", len(self.frames), limits.MAX_FRAMES, "frames")
 
 
 class RobotState(Message, tag="tplfd.RobotState/1"):
@@ -414,6 +440,9 @@ class TeachCommand(Message, tag="tplfd.TeachCommand/1"):
             self.point = _array(self.point, (3,), "TeachCommand.point")
         if self.dq is not None:
             self.dq = _array(self.dq, (N_JOINTS,), "TeachCommand.dq")
+        limits.check_range("TeachCommand.speed", self.speed, limits.MAX_TEACH_SPEED, "m/s")
+        limits.check_range("TeachCommand.rate", self.rate, limits.MAX_TEACH_RATE, "Hz")
+        limits.check_range("TeachCommand.pause", self.pause, limits.MAX_TEACH_PAUSE, "s")
 
 
 _TEACH_FIELDS = {"task": ("begin",), "index": ("begin",), "image_id": ("begin",), "camera": ("begin",),
@@ -485,6 +514,11 @@ BY_NAME: dict[str, type[Message]] = {}
 for _type in MESSAGE_TYPES:
     BY_NAME[_type.schema_name().split("/")[0]] = _type
 
+# the types that may carry points, an image, features or a model; every other one is small
+LARGE_TYPES: tuple[type[Message], ...] = (
+    Demonstration, ImageFeatures, Model, LocaliseRequest, Path, Trajectory, PlanReply, RobotCommand,
+    TrainReply)
+
 M = TypeVar("M", bound=Message)
 _ENCODER = msgspec.json.Encoder()
 _ANY_DECODER = msgspec.json.Decoder(Union[MESSAGE_TYPES])  # type: ignore[valid-type]
@@ -501,17 +535,35 @@ def encoding_of(message: Message | type[Message]) -> str:
     return f"{JSON_ENCODING};{message.schema_name()}"
 
 
+def max_bytes(cls: type[Message]) -> int:
+    """The most JSON bytes a message of type ``cls`` may have (docs/messages.md, Limits)."""
+    return limits.MAX_LARGE_MESSAGE_BYTES if cls in LARGE_TYPES else limits.MAX_SMALL_MESSAGE_BYTES
+
+
 def decode(data: bytes | bytearray | memoryview | str, expected: type[M] | None = None) -> M:
     """Decode one message; ``expected`` restricts it to one type.
 
-    Raises InputError naming the problem: malformed JSON, no ``schema`` field, an unknown type, a
-    version this tplfd does not read, the wrong type for ``expected``, or an invalid field.
+    Raises InputError naming the problem: more bytes than the type's limit (checked before
+    decoding), malformed JSON, no ``schema`` field, an unknown type, a version this tplfd does not
+    read, the wrong type for ``expected``, an invalid field or one over its limit.
     """
     decoder = _ANY_DECODER if expected is None else _DECODERS[expected]
+    _check_bytes(len(data), expected)
     try:
-        return decoder.decode(data)
+        message = decoder.decode(data)
     except msgspec.DecodeError as error:
         raise _explain(data, expected, error) from None
+    if expected is None:
+        _check_bytes(len(data), type(message))
+    return message
+
+
+def _check_bytes(size: int, cls: type[Message] | None) -> None:
+    limit = limits.MAX_LARGE_MESSAGE_BYTES if cls is None else max_bytes(cls)
+    if size > limit:
+        what = "a message" if cls is None else f"a {cls.schema_name()} message"
+        raise InputError(f"{what} of {size:,} bytes is over the limit of {limit:,} bytes "
+                         "(docs/messages.md, Limits); refused before decoding")
 
 
 def _explain(data: Any, expected: type[Message] | None, error: msgspec.DecodeError) -> InputError:

@@ -22,6 +22,7 @@ from typing import Callable, Iterable, TypeVar
 
 import zenoh
 
+from tplfd import limits
 from tplfd.bus import messages
 from tplfd.bus.keys import DEFAULT_CELL, Keys, check_segment
 from tplfd.errors import BusError, InputError
@@ -82,7 +83,11 @@ class BusConfig:
         settings = {"mode": self.mode,
                     "scouting/multicast/enabled": self.multicast_scouting,
                     # open() returns at once instead of waiting 500 ms for scouting answers
-                    "scouting/delay": 0}
+                    "scouting/delay": 0,
+                    # a message over this is dropped by Zenoh (at the router already) before any
+                    # process allocates it; under it, messages over their type's limit are refused
+                    # by name (tplfd.limits)
+                    "transport/link/rx/max_message_size": limits.ZENOH_MAX_MESSAGE_BYTES}
         if listen or not from_file:
             settings["listen/endpoints"] = list(listen)
         if connect or not from_file:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from tplfd import limits
 from tplfd.errors import InputError, TrajectoryError
 from tplfd.motion.kinematics import UR5Kinematics, as_configuration, as_points
 from tplfd.sim.robot import MoveTo, Robot, SetGripper
@@ -83,6 +84,8 @@ class Teacher:
         gripper = np.array([g for _, g in self.waypoints])
         gaps = np.maximum(np.linalg.norm(np.diff(points, axis=0), axis=1) / speed, pause)
         times = np.concatenate([[0.0], np.cumsum(gaps)])
+        limits.check_count(f"a path of {times[-1]:.4g} s at {rate:g} Hz", int(times[-1] * rate) + len(times),
+                           limits.MAX_PATH_POINTS, "points")
         t = np.union1d(np.arange(0.0, times[-1], 1.0 / rate), times)
         xyz = PchipInterpolator(times, points, axis=0)(t)
         g = gripper[np.searchsorted(times, t, side="right") - 1]
