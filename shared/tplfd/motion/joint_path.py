@@ -1,8 +1,9 @@
 """A joint-space path q(s) through the IK solutions of a Cartesian path, within a tolerance.
 
 Path points closer than a quarter of the tolerance to the previous knot are merged into it.
-s is the arc length of the Cartesian polyline through the path points, so the tool point at
-q(s) should be the polyline's point at s. The spline q(s) is cubic (continuous q''); where the
+s is the arc length of the polyline through the path points in (x, y, z, ROTATION_LENGTH x yaw),
+so the tool point at q(s) should be the polyline's point at s, and a turn of the wrist on the spot
+(the tool's yaw, issue 11) is a stretch of path that the timing sees like a motion. The spline q(s) is cubic (continuous q''); where the
 tool point between two knots strays more than half the tolerance from the polyline, the interval
 is split at its Cartesian midpoint (solved by IK) until it does not.
 """
@@ -22,6 +23,7 @@ KNOT_SPACING_SHARE = 0.25     # points closer than this share of the tolerance a
 COINCIDENT = 1e-9             # m; an end point this close to the start makes a standing piece
 CHECKS_PER_INTERVAL = 8       # samples per knot interval when measuring the deviation
 MAX_REFINEMENTS = 8
+ROTATION_LENGTH = 0.1         # m of path parameter per rad of yaw
 
 
 def arc_length(points: np.ndarray) -> np.ndarray:
@@ -54,14 +56,16 @@ def spaced_rows(points: np.ndarray, spacing: float) -> np.ndarray:
 class JointPath:
     """q(s) over s in [0, length]: a cubic spline through the knots (s_k, q_k).
 
-    s : array, shape (n,), knots (arc length of the tool path, m).
+    s : array, shape (n,), knots (arc length of the tool path, m, with ROTATION_LENGTH x yaw).
     q : array, shape (n, 6), the IK solutions at the knots.
     points : array, shape (n, 3), the tool points of the knots.
+    yaw : array, shape (n,), the tool's yaw at the knots (rad; zeros for a position-only path).
     """
 
     s: np.ndarray
     q: np.ndarray
     points: np.ndarray
+    yaw: np.ndarray
 
     @property
     def length(self) -> float:
@@ -124,6 +128,10 @@ class JointPath:
         """The Cartesian path at arc length ``s`` (N,) -> points (N, 3)."""
         return np.stack([np.interp(s, self.s, self.points[:, d]) for d in range(3)], axis=1)
 
+    def yaw_at(self, s) -> np.ndarray:
+        """The tool's yaw along the polyline at ``s`` (N,) -> (N,), rad."""
+        return np.interp(s, self.s, self.yaw)
+
 
 def deviation(kinematics: UR5Kinematics, path: JointPath, s: np.ndarray) -> np.ndarray:
     """Distance (N,) of the tool point at q(s) from the path's polyline point at s, m.
@@ -137,32 +145,37 @@ def _split(kinematics: UR5Kinematics, path: JointPath, rows: np.ndarray,
            intervals: np.ndarray) -> tuple[JointPath, np.ndarray]:
     """``path`` with a knot inserted at the Cartesian midpoint of each of ``intervals``."""
     middle = (path.s[intervals] + path.s[intervals + 1]) / 2
-    new_points = path.polyline(middle)
+    new_points, new_yaw = path.polyline(middle), path.yaw_at(middle)
     new_q = np.empty((len(intervals), 6))
-    for i, (point, k) in enumerate(zip(new_points, intervals)):
+    for i, (point, yaw, k) in enumerate(zip(new_points, new_yaw, intervals)):
         try:
-            new_q[i] = kinematics.ik(point, path.q[k])
+            new_q[i] = kinematics.ik(point, path.q[k], yaw)
         except UnreachableError as error:
             raise UnreachableError(f"between path rows {rows[k]} and {rows[k + 1]}: "
                                    f"{error}") from None
     order = np.argsort(np.concatenate([path.s, middle]), kind="stable")
     refined = JointPath(np.concatenate([path.s, middle])[order], np.vstack([path.q, new_q])[order],
-                        np.vstack([path.points, new_points])[order])
+                        np.vstack([path.points, new_points])[order],
+                        np.concatenate([path.yaw, new_yaw])[order])
     return refined, np.concatenate([rows, rows[intervals]])[order]
 
 
 def build_joint_path(kinematics: UR5Kinematics, points: np.ndarray, q: np.ndarray,
-                     rows: np.ndarray, tolerance: float) -> JointPath:
+                     rows: np.ndarray, tolerance: float, yaw: np.ndarray | None = None) -> JointPath:
     """The joint path through ``points`` (n, 3) with IK solutions ``q`` (n, 6), refined until the
     tool stays within ``tolerance / 2`` of the polyline.
 
     rows : array, shape (n,), the path rows of the points, to name them in errors.
+    yaw : array, shape (n,), the tool's yaw at the points (rad), or None (0: position only).
 
     Raises UnreachableError (from the IK of an inserted point) or TrajectoryError if refining
     does not converge.
     """
-    keep = spaced_rows(points, KNOT_SPACING_SHARE * tolerance)
-    path, rows = JointPath(arc_length(points[keep]), q[keep], points[keep]), rows[keep]
+    yaw = np.zeros(len(points)) if yaw is None else np.asarray(yaw, dtype=float)
+    poses = np.column_stack([points, ROTATION_LENGTH * yaw])
+    keep = spaced_rows(poses, KNOT_SPACING_SHARE * tolerance)
+    path = JointPath(arc_length(poses[keep]), q[keep], points[keep], yaw[keep])
+    rows = rows[keep]
     if len(keep) == 1:
         return path
     for refinement in range(MAX_REFINEMENTS + 1):

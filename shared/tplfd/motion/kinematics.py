@@ -5,6 +5,11 @@ The IK is a damped least-squares (Levenberg-Marquardt) iteration on the SE(3) er
 solution of the previous one, so the solution stays on one branch (no elbow or wrist flips); a
 joint jump larger than ``max_joint_step`` between two points is retried over halves of the step,
 and one that does not shrink with the step is reported as an error, not followed.
+
+The tool's yaw (issue 11) turns the tool about the base's vertical from ``tool_rpy``: the target
+rotation is Rz(yaw) @ Rpy(tool_rpy), so yaw 0 is the fixed orientation of a position-only path.
+Seeded from the previous point, the wrist turns the shortest way from there, and a yaw that takes
+the last joint past its limit is an UnreachableError naming the row.
 """
 
 from __future__ import annotations
@@ -133,8 +138,19 @@ class UR5Kinematics:
     def _smallest_singular_value(self, q: np.ndarray) -> float:
         return float(np.linalg.svd(self.jacobian(q), compute_uv=False)[-1])
 
-    def ik(self, point, q_seed=None) -> np.ndarray:
-        """The configuration (6,) putting the tool point at ``point`` (3,) in the tool orientation.
+    def tool_rotation_at(self, yaw: float = 0.0) -> np.ndarray:
+        """The tool's rotation (3, 3) at ``yaw`` (rad about the base's vertical from tool_rpy)."""
+        return pin.rpy.rpyToMatrix(0.0, 0.0, float(yaw)) @ self.tool_rotation
+
+    def yaw_of(self, rotation: np.ndarray) -> float:
+        """The yaw (rad, in (-pi, pi]) of a tool ``rotation`` (3, 3) about the base's vertical from
+        tool_rpy (the tool's tilt, if any, is ignored)."""
+        relative = np.asarray(rotation, dtype=float) @ self.tool_rotation.T
+        return float(np.arctan2(relative[1, 0], relative[0, 0]))
+
+    def ik(self, point, q_seed=None, yaw: float = 0.0) -> np.ndarray:
+        """The configuration (6,) putting the tool point at ``point`` (3,) in the tool orientation
+        turned by ``yaw`` (rad) about the vertical.
 
         Raises UnreachableError with the reason: out of reach, joint limit or singular.
         """
@@ -146,7 +162,7 @@ class UR5Kinematics:
             raise UnreachableError(f"point {point.round(4).tolist()} is out of reach: "
                                    f"{distance:.3f} m from the shoulder, the arm reaches "
                                    f"at most {self.reach:.3f} m")
-        oMdes = pin.SE3(self.tool_rotation, point)
+        oMdes = pin.SE3(self.tool_rotation_at(yaw), point)
         q, converged = self._solve(oMdes, q_seed.copy())
         if not converged:
             residual = np.linalg.norm(self._placement(q).actInv(oMdes).translation)
@@ -177,36 +193,45 @@ class UR5Kinematics:
                 depth: int = 0) -> np.ndarray:
         """The IK at ``p_to`` continued from ``q_from`` at ``p_from``: a joint step larger than
         ``max_joint_step`` is retried in two halves, so a long straight step stays on the branch;
-        a jump that persists over a step of 1/2^CONTINUATION_DEPTH is a singularity or a flip."""
-        q = self.ik(p_to, q_from)
+        a jump that persists over a step of 1/2^CONTINUATION_DEPTH is a singularity or a flip.
+
+        p_from, p_to : (4,) x, y, z, yaw."""
+        q = self.ik(p_to[:3], q_from, p_to[3])
         step = np.abs(q - q_from)
         if step.max() <= self.max_joint_step:
             return q
         if depth == CONTINUATION_DEPTH:
             j = int(np.argmax(step))
             raise UnreachableError(
-                f"point {p_to.round(4).tolist()} is singular or flips branch: "
+                f"point {p_to[:3].round(4).tolist()} is singular or flips branch: "
                 f"{self.joint_names[j]} jumps {step[j]:.3f} rad over "
-                f"{np.linalg.norm(p_to - p_from) * 1e3:.2f} mm (at most {self.max_joint_step} rad)")
+                f"{np.linalg.norm(p_to[:3] - p_from[:3]) * 1e3:.2f} mm and "
+                f"{abs(p_to[3] - p_from[3]):.3f} rad of yaw (at most {self.max_joint_step} rad)")
         middle = (p_from + p_to) / 2
         q_middle = self._follow(q_from, p_from, middle, depth + 1)
         return self._follow(q_middle, middle, p_to, depth + 1)
 
-    def ik_path(self, points, q_seed=None) -> np.ndarray:
+    def ik_path(self, points, q_seed=None, yaw=None) -> np.ndarray:
         """Configurations along a path, each continued from the previous one (no flips).
 
         points : array, shape (T, 3), tool points in the base frame, m.
         q_seed : array, shape (6,), the seed of the first point (default ``HOME_Q``).
+        yaw : array, shape (T,), the tool's yaw at each point (rad, continuous), or None (0).
 
         Returns q : array, shape (T, 6). Raises UnreachableError naming the row and the reason.
         """
         points = as_points(points)
+        yaw = np.zeros(len(points)) if yaw is None else np.asarray(yaw, dtype=float)
+        if yaw.shape != (len(points),) or not np.all(np.isfinite(yaw)):
+            raise InputError(f"yaw must be {len(points)} finite angles in rad, one per point, "
+                             f"got shape {yaw.shape}")
+        poses = np.column_stack([points, yaw])
         Q = np.empty((len(points), 6))
         seed = HOME_Q if q_seed is None else as_configuration(q_seed, "q_seed")
-        for row, point in enumerate(points):
+        for row, pose in enumerate(poses):
             try:
-                Q[row] = (self.ik(point, seed) if row == 0
-                          else self._follow(Q[row - 1], points[row - 1], point))
+                Q[row] = (self.ik(pose[:3], seed, pose[3]) if row == 0
+                          else self._follow(Q[row - 1], poses[row - 1], pose))
             except UnreachableError as error:
                 raise UnreachableError(f"path row {row}: {error}") from None
         return Q

@@ -1,4 +1,4 @@
-"""From a Cartesian path (t, x, y, z, g) to a jerk-limited UR5 trajectory at the control rate.
+"""From a Cartesian path (t, x, y, z, g[, yaw]) to a jerk-limited UR5 trajectory at the control rate.
 
     path --IK--> joint knots --split at gripper events--> segments
     segment --cubic spline q(s), refined to the tolerance--> joint path
@@ -61,11 +61,12 @@ class Trajectory:
 
 
 def as_path(path) -> np.ndarray:
-    """``path`` as a finite float array (T, 5), columns t, x, y, z, g, with increasing t."""
+    """``path`` as a finite float array (T, 5), columns t, x, y, z, g, or (T, 6) with the tool's
+    yaw last (rad, continuous), with increasing t."""
     array = np.asarray(path, dtype=float)
-    if array.ndim != 2 or array.shape[1] != 5 or len(array) < 2:
-        raise InputError(f"a path must have shape (T, 5) with T >= 2 (columns t, x, y, z, g), "
-                         f"got {array.shape}")
+    if array.ndim != 2 or array.shape[1] not in (5, 6) or len(array) < 2:
+        raise InputError(f"a path must have shape (T, 5) or (T, 6) with T >= 2 (columns t, x, y, "
+                         f"z, g[, yaw]), got {array.shape}")
     bad = np.flatnonzero(~np.all(np.isfinite(array), axis=1))
     if len(bad):
         raise InputError(f"path row {bad[0]} is not finite: {array[bad[0]].tolist()}")
@@ -105,9 +106,11 @@ def _time_piece(joint_path: JointPath, config: MotionConfig) -> JerkProfile:
 
 def plan_trajectory(path, config: MotionConfig | None = None, q_start=None,
                     kinematics: UR5Kinematics | None = None) -> Trajectory:
-    """The jerk-limited trajectory that follows ``path`` with the tool pointing down.
+    """The jerk-limited trajectory that follows ``path`` with the tool pointing down, turned by
+    the path's yaw about the vertical if it has one.
 
-    path : array, shape (T, 5), columns t, x, y, z, g (base frame, m; g >= 0.5 means closed).
+    path : array, shape (T, 5), columns t, x, y, z, g (base frame, m; g >= 0.5 means closed), or
+        (T, 6) with the tool's yaw (rad) last.
     config : the limits, tool, rate, tolerance and gripper time (default ``MotionConfig()``).
     q_start : array, shape (6,), the robot's configuration; it must put the tool at the path's
         first point (cut the path in from the robot first). Default: the IK from ``HOME_Q``.
@@ -120,14 +123,15 @@ def plan_trajectory(path, config: MotionConfig | None = None, q_start=None,
     path = as_path(path)
     kinematics = kinematics or UR5Kinematics.from_config(config)
     points, closed = path[:, 1:4], path[:, 4] >= 0.5
+    yaw = path[:, 5] if path.shape[1] == 6 else np.zeros(len(path))
     seed = None if q_start is None else as_configuration(q_start, "q_start")
-    Q = kinematics.ik_path(points, seed)
+    Q = kinematics.ik_path(points, seed, yaw)
     if q_start is not None:
         _check_start(kinematics, q_start, points[0], Q[0], config.path_tolerance)
         Q[0] = q_start
 
     pieces = [build_joint_path(kinematics, points[a:b + 1], Q[a:b + 1], np.arange(a, b + 1),
-                               config.path_tolerance) for a, b in _segment_bounds(closed)]
+                               config.path_tolerance, yaw[a:b + 1]) for a, b in _segment_bounds(closed)]
     profiles = [_time_piece(piece, config) for piece in pieces]
     gripper_values = [float(closed[a]) for a, _ in _segment_bounds(closed)]
     return _sample(kinematics, pieces, profiles, gripper_values, config)

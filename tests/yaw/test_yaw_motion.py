@@ -1,0 +1,56 @@
+"""The UR5 follows the path's yaw: IK on position and yaw, joint path and timing with the wrist's turn."""
+
+import numpy as np
+import pytest
+
+from tplfd.errors import UnreachableError
+from tplfd.motion import MotionConfig, UR5Kinematics, plan_trajectory
+
+
+@pytest.fixture(scope="module")
+def kinematics():
+    return UR5Kinematics()
+
+
+def _path(yaw_end: float, n: int = 31, move: float = 0.2) -> np.ndarray:
+    s = np.linspace(0.0, 1.0, n)
+    yaw = yaw_end * (3 * s**2 - 2 * s**3)
+    return np.column_stack([3 * s, 0.45 + move * s, -0.1 + move * s, np.full(n, 0.15), s >= 0.5, yaw])
+
+
+def _yaws(kinematics, Q):
+    return np.array([kinematics.yaw_of(kinematics.fk(q)[1]) for q in Q])
+
+
+def test_ik_puts_the_tool_at_the_point_turned_by_the_yaw(kinematics):
+    for yaw in (-2.5, -0.7, 0.0, 1.3, 3.0):
+        q = kinematics.ik([0.5, 0.05, 0.1], yaw=yaw)
+        position, rotation = kinematics.fk(q)
+        np.testing.assert_allclose(position, [0.5, 0.05, 0.1], atol=1e-8)
+        assert abs(np.angle(np.exp(1j * (kinematics.yaw_of(rotation) - yaw)))) < 1e-7
+        np.testing.assert_allclose(rotation[:, 2], [0, 0, -1], atol=1e-8)      # still pointing down
+
+
+def test_trajectory_tracks_the_yaw_and_the_wrist_turns_the_shortest_way(kinematics):
+    path = _path(1.2)
+    trajectory = plan_trajectory(path, kinematics=kinematics)
+    yaw = np.unwrap(_yaws(kinematics, trajectory.q))
+    assert abs(yaw[0]) < 1e-6 and abs(yaw[-1] - 1.2) < 1e-6
+    plain = plan_trajectory(path[:, :5], kinematics=kinematics)
+    np.testing.assert_allclose(_yaws(kinematics, plain.q), 0.0, atol=1e-6)
+    wrist = (trajectory.q[-1, 5] - trajectory.q[0, 5]) - (plain.q[-1, 5] - plain.q[0, 5])
+    assert abs(abs(wrist) - 1.2) < 1e-3                      # the last joint turns by the yaw only
+
+
+def test_a_turn_on_the_spot_takes_time(kinematics):
+    path = _path(2.0, move=0.0)
+    trajectory = plan_trajectory(path, kinematics=kinematics)
+    assert np.abs(np.diff(trajectory.q[:, 5])).sum() > 1.9
+    limits = MotionConfig().limits.arrays()
+    assert np.all(np.abs(trajectory.qd) <= limits["velocity"] * (1 + 1e-6))
+    assert trajectory.duration > 2.0 / limits["velocity"][5]
+
+
+def test_a_yaw_past_the_wrist_limit_is_refused_naming_the_row(kinematics):
+    with pytest.raises(UnreachableError, match=r"path row \d+: .*wrist_3_joint would be"):
+        plan_trajectory(_path(8.0, n=61), kinematics=kinematics)
