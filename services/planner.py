@@ -7,7 +7,9 @@ robot's last state (``robot/state``). Answers ``planner/plan`` (PlanRequest: tas
 start point): asks the vision service to localise the model's frames in the image
 (``vision/localise``), reproduces the path by TP-GMR (eqs. 17-24), cuts it in from the robot's tool
 point (section 3.8), plans the jerk-limited joint trajectory from the robot's joints, publishes
-``planner/path`` (Path) and ``planner/trajectory`` (Trajectory), and sends ``robot/command`` execute.
+``planner/path`` (Path) and ``planner/trajectory`` (Trajectory), and sends ``robot/command`` execute
+unless the robot is not at rest (moving, teaching, fault) or ``--no-execute``: the PlanReply says
+whether it was sent (``executed``) and why not.
 A path the UR5 cannot follow is answered on the error key and nothing is sent to the robot.
 """
 
@@ -71,11 +73,25 @@ def on_plan(request: messages.PlanRequest, state: PlannerState, bus: Bus, timeou
     path_msg, trajectory_msg = path_message(request.task, path), trajectory_message(trajectory)
     keys = bus.keys
     publish = [Publication(keys.planner_path(), path_msg), Publication(keys.planner_trajectory(), trajectory_msg)]
-    if state.execute:
+    not_executed = why_not_execute(state)
+    if not not_executed:
         publish.append(Publication(keys.robot_command(),
                                    messages.RobotCommand(command="execute", trajectory=trajectory_msg)))
     return Answer(messages.PlanReply(task=request.task, image_id=request.image_id, path=path_msg,
-                                     trajectory=trajectory_msg, frames=reply.frames), publish=publish)
+                                     trajectory=trajectory_msg, frames=reply.frames,
+                                     executed=not not_executed, not_executed_reason=not_executed),
+                  publish=publish)
+
+
+def why_not_execute(state: PlannerState) -> str:
+    """Why the planned trajectory is not sent to the robot ("" if it is): the planner plans only,
+    or the robot's last state is not at rest (it would refuse a new trajectory)."""
+    if not state.execute:
+        return "the planner plans only (--no-execute)"
+    if state.robot.status not in ("idle", "stopped"):
+        return (f"the robot is {state.robot.status} (robot/state at t = {state.robot.t:.3f} s): "
+                "nothing was sent; plan again once it is idle")
+    return ""
 
 
 def main(bus_config: BusConfig, models_dir: pathlib.Path, motion: MotionConfig, execute: bool = True,

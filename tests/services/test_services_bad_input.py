@@ -216,6 +216,7 @@ def test_after_the_bad_inputs_every_service_answers_valid_requests_and_the_recor
     live.show_scene("scene-after-bad-input", index=1)                    # vision
     reply = live.plan("scene-after-bad-input")                            # planner (+ vision localise)
     assert reply.task == TASK and len(reply.path.points) > 10 and reply.trajectory.duration > 0
+    assert not reply.executed and reply.not_executed_reason == "the planner plans only (--no-execute)"
     live.bus.publish(live.bus.keys.robot_command(), m.RobotCommand(command="set_gripper", gripper=1.0))
     assert live.tap.wait_for(lambda _: m.decode(live.tap.on(f"{KEY}/robot/state")[-1].payload,
                                                 m.RobotState).gripper == 1.0)   # robot

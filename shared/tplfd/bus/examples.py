@@ -59,7 +59,7 @@ def example_messages() -> list[m.Message]:
         trajectory(),
         m.PlanRequest(task="pick_place", image_id="img-0002", start=[0.4, 0.1, 0.3]),
         m.PlanReply(task="pick_place", image_id="img-0002", path=path, trajectory=trajectory(),
-                    frames=[frame]),
+                    frames=[frame], executed=True),
         robot_state(),
         m.RobotCommand(command="execute", trajectory=trajectory()),
         m.TeachCommand(command="begin", task="pick_place", index=0, image_id="img-0001", camera=CAMERA),

@@ -352,11 +352,20 @@ class PlanRequest(Message, tag="tplfd.PlanRequest/1"):
 
 
 class PlanReply(Message, tag="tplfd.PlanReply/1"):
+    """The planned path and trajectory, and whether the trajectory was sent to the robot.
+
+    executed : True if the planner sent the trajectory to the robot (``robot/command`` execute;
+        a refusal by the robot then comes on ``robot/error``); False if it did not
+    not_executed_reason : why it was not sent ("" when it was), e.g. the robot is moving
+    """
+
     task: str
     image_id: str
     path: Path
     trajectory: Trajectory
     frames: list[FramePose] = []
+    executed: bool = False
+    not_executed_reason: str = ""
 
     def __post_init__(self) -> None:
         limits.check_count("PlanReply.frames", len(self.frames), limits.MAX_FRAMES, "frames")
