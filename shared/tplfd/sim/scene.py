@@ -1,8 +1,11 @@
-"""The top-view renderer of the simulated cell: table, parts at their poses, shadows, light, noise.
+"""The renderer of the simulated cell: table, parts at their poses and heights, shadows, light, noise.
 
-The camera is ideal (a homography of the table plane, :func:`tplfd.vision.camera.top_view_camera`):
-a part's top face is drawn where its pose (x, y, theta) on the table says, so the pixel -> table
-mapping of camera.json recovers it exactly; heights only show in the shadows.
+The camera is a pinhole over the table (:func:`tplfd.sim.optics.pinhole_over_table`: about 1 m
+above it, tilted, with mild barrel distortion) or the ideal top view (a homography of the table
+plane, ``CellConfig(projection="top_view")``). Each part is a prism: its top face, textured, at its
+height; its side walls, a darker shade of its edge, wherever the camera sees them; its shadow on
+the table. Parts are drawn from the one farthest from the camera's nadir to the nearest, so a tall
+part hides what lies behind it. Through the top view heights only show in the shadows.
 """
 
 from __future__ import annotations
@@ -16,23 +19,34 @@ import numpy as np
 from tplfd.errors import InputError
 from tplfd.sim.hand import draw_hand
 from tplfd.sim.objects import part, part_texture
+from tplfd.sim.optics import PlaneMaps, cell_camera, plane_maps, visible_bounds
 from tplfd.sim.textures import table_texture
 from tplfd.vision.camera import Camera, top_view_camera
 
+PROJECTIONS = ("pinhole", "top_view")
+TALLEST_PART = 0.10   # m: the table bounds are where the camera sees a point this high above the table
+SIDE_SHADE = 0.55     # brightness of a part's side walls relative to the edge of its top face
 
 @dataclasses.dataclass(frozen=True)
 class CellConfig:
     """The simulated work cell.
 
-    image_size : (H, W) pixels of the top-view camera
-    metres_per_pixel : its resolution on the table
-    origin_xy : table point (x, y) of pixel (0, 0), metres in the robot base frame; image u runs
-        along -y and v along -x (the axes are swapped, as over a UR5 table)
+    image_size : (H, W) pixels of the camera
+    metres_per_pixel : resolution of the textures on the table (and of the ideal top view)
+    origin_xy : table point (x, y) of pixel (0, 0) of the ideal top view, metres in the robot base
+        frame; its image u runs along -y and v along -x (the axes are swapped, as over a UR5 table).
+        The pinhole looks at the centre of that view.
     table_seed : seed of the table's texture (the same table in every scene)
-    shadow_slope : (du, dv) shadow offset in pixels per pixel of part height (light from the side)
+    shadow_slope : (du, dv) shadow offset in top-view pixels per pixel of part height (light from the side)
     shadow_strength : darkening at the core of a shadow, 0..1
     light_variation : relative spread of the brightness between scenes and across one image
     noise_sigma : sensor noise, grey levels (std)
+    projection : the camera, "pinhole" or "top_view" (the ideal camera)
+    camera_height : the pinhole's height above the table, metres
+    camera_tilt_deg : its optical axis' angle from the vertical
+    camera_azimuth_deg : the side it leans from (direction from the view's centre to the camera, from +x)
+    camera_focal_px : fx = fy, pixels
+    camera_distortion : OpenCV distortion coefficients (k1, k2, p1, p2, k3)
     """
 
     image_size: tuple[int, int] = (720, 960)
@@ -43,6 +57,12 @@ class CellConfig:
     shadow_strength: float = 0.45
     light_variation: float = 0.08
     noise_sigma: float = 2.0
+    projection: str = "top_view"
+    camera_height: float = 1.0
+    camera_tilt_deg: float = 8.0
+    camera_azimuth_deg: float = 200.0
+    camera_focal_px: float = 1200.0
+    camera_distortion: tuple[float, ...] = (-0.05, 0.01, 0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         H, W = self.image_size
@@ -55,63 +75,147 @@ class CellConfig:
                              f"{self.shadow_strength}, {self.light_variation}")
         if self.noise_sigma < 0:
             raise InputError(f"noise_sigma must be >= 0, got {self.noise_sigma}")
+        if self.projection not in PROJECTIONS:
+            raise InputError(f"projection must be one of {PROJECTIONS}, got {self.projection!r}")
+        if not 0.2 <= self.camera_height <= 5.0 or not 0 <= self.camera_tilt_deg <= 45:
+            raise InputError(f"camera_height must be in [0.2, 5] m and camera_tilt_deg in [0, 45], got "
+                             f"{self.camera_height}, {self.camera_tilt_deg}")
+        if not self.camera_focal_px > 0 or len(self.camera_distortion) not in (4, 5, 8, 12, 14):
+            raise InputError(f"camera_focal_px must be > 0 and camera_distortion hold 4, 5, 8, 12 or 14 "
+                             f"OpenCV coefficients, got {self.camera_focal_px}, {self.camera_distortion!r}")
+        object.__setattr__(self, "image_size", tuple(int(v) for v in self.image_size))
+        object.__setattr__(self, "camera_distortion", tuple(float(v) for v in self.camera_distortion))
 
     @property
     def camera(self) -> Camera:
-        """The cell's camera (pixel <-> table homography)."""
-        return top_view_camera(self.origin_xy, self.metres_per_pixel, swap_axes=True)
+        """The cell's camera: what camera.json of a simulated folder holds (the true model)."""
+        return cell_camera(self)
 
     @property
     def table_bounds(self) -> np.ndarray:
-        """Table region seen by the camera, array (2, 2): [[x_min, x_max], [y_min, y_max]], metres."""
-        H, W = self.image_size
-        corners = self.camera.pixel_to_table(np.array([[0, 0], [W - 1, H - 1]], float))
-        return np.sort(corners.T, axis=1)
+        """Table region the camera sees, parts up to TALLEST_PART included, array (2, 2):
+        [[x_min, x_max], [y_min, y_max]], metres."""
+        return visible_bounds(self.camera, self.image_size, TALLEST_PART)
 
 
-@functools.lru_cache(maxsize=4)
+@functools.lru_cache(maxsize=2)
 def _table(config: CellConfig) -> np.ndarray:
-    table = table_texture(config.image_size, config.table_seed).astype(np.float32)
+    """The bare table as the camera sees it (float32, read-only): its texture laid on the table plane."""
+    maps = plane_maps(config)
+    s = config.metres_per_pixel
+    x_max, y_max = maps.p0[..., 0].max() + 2 * s, maps.p0[..., 1].max() + 2 * s
+    shape = (int(np.ceil((x_max - maps.p0[..., 0].min()) / s)) + 2,
+             int(np.ceil((y_max - maps.p0[..., 1].min()) / s)) + 2)
+    if config.projection == "top_view":   # the texture's frame is the image itself, as it always was
+        x_max, y_max, shape = *config.origin_xy, config.image_size
+    texture = table_texture(shape, config.table_seed).astype(np.float32)
+    frame = top_view_camera((x_max, y_max), s)
+    table = _remap(texture, frame.table_to_pixel(maps.p0.reshape(-1, 2)).reshape(maps.p0.shape),
+                   cv2.BORDER_REFLECT)
     table.setflags(write=False)
     return table
 
 
-def _texture_to_image(camera: Camera, shape: tuple[int, int], size: tuple[float, float],
-                      pose: np.ndarray) -> np.ndarray:
-    """Homography (3, 3) from a part's texture pixels (columns +x, rows -y) to image pixels."""
+def _remap(texture: np.ndarray, coords: np.ndarray, border: int, value: float = 0.0) -> np.ndarray:
+    """Texture looked up at pixel coordinates (h, w, 2) (column, row), bilinear."""
+    return cv2.remap(texture, coords[..., 0].astype(np.float32), coords[..., 1].astype(np.float32),
+                     cv2.INTER_LINEAR, borderMode=border, borderValue=value)
+
+
+def _texture_coords(points: np.ndarray, shape: tuple[int, int], size: tuple[float, float],
+                    pose: np.ndarray) -> np.ndarray:
+    """Texture pixels (column, row) (..., 2) of table points (..., 2) on a part at ``pose``
+    (texture columns along the part's +x, rows along its -y)."""
     h, w = shape
-    lx, ly = size[0] / w, size[1] / h
-    texture_to_part = np.array([[lx, 0, -0.5 * (w - 1) * lx], [0, -ly, 0.5 * (h - 1) * ly], [0, 0, 1]])
     x, y, theta = pose
     c, s = np.cos(theta), np.sin(theta)
-    part_to_table = np.array([[c, -s, x], [s, c, y], [0, 0, 1]])
-    return camera.table_to_image @ part_to_table @ texture_to_part
+    dx, dy = points[..., 0] - x, points[..., 1] - y
+    local_x, local_y = c * dx + s * dy, -s * dx + c * dy
+    return np.stack([local_x * w / size[0] + 0.5 * (w - 1), -local_y * h / size[1] + 0.5 * (h - 1)], axis=-1)
 
 
-def _warp_part(name: str, pose: np.ndarray, config: CellConfig, camera: Camera):
-    """A part's texture and alpha warped into its image window.
+@dataclasses.dataclass
+class _Layer:
+    """A part as the camera sees it, in an image window.
 
-    returns : (v0, u0) window origin, texture (h, w, 3) float32, alpha (h, w) float32, or None if
-        the part lies outside the image
+    window : (rows, cols) slices;  colour : (h, w, 3) premultiplied by coverage;  coverage : (h, w);
+    top : (h, w) coverage of the top face alone;  shadow : (h, w) its shadow on the table
     """
-    spec = part(name)
-    texture, alpha = part_texture(name, config.metres_per_pixel)
-    M = _texture_to_image(camera, alpha.shape, (spec.length, spec.width), pose)
-    corners = camera.table_to_pixel(spec.corners(pose))
+
+    window: tuple[slice, slice]
+    colour: np.ndarray
+    coverage: np.ndarray
+    shadow: np.ndarray
+
+
+def _part_layer(kind: str, pose: np.ndarray, config: CellConfig, maps: PlaneMaps) -> _Layer | None:
+    """Part ``kind`` at ``pose`` (x, y, theta) drawn through the camera, or None if out of view."""
+    spec = part(kind)
+    texture, alpha = part_texture(kind, config.metres_per_pixel)
+    size = (spec.length, spec.width)
+    window = _window(spec, pose, config, maps)
+    if window is None:
+        return None
+    top = _remap(alpha, _texture_coords(maps.at(spec.height, window), alpha.shape, size, pose), cv2.BORDER_CONSTANT)
+    colour = _remap(texture.astype(np.float32), _texture_coords(maps.at(spec.height, window), alpha.shape, size, pose),
+                    cv2.BORDER_REPLICATE) * top[..., None]
+    drift = np.abs(maps.dp[window]).max(initial=0.0) * spec.height / config.metres_per_pixel
+    sides = np.zeros_like(top)
+    for h in np.linspace(0.0, spec.height, int(np.ceil(drift)) + 1)[:-1] if drift > 0.25 else []:
+        sides = np.maximum(sides, _remap(alpha, _texture_coords(maps.at(h, window), alpha.shape, size, pose),
+                                         cv2.BORDER_CONSTANT))
+    sides *= 1.0 - top
+    colour += sides[..., None] * SIDE_SHADE * _edge_colour(texture, alpha)
+    # the shadow: the footprint moved away from the light, on the table
+    shift = spec.height * np.array([-config.shadow_slope[1], -config.shadow_slope[0]])
+    shadow = _remap(alpha, _texture_coords(maps.p0[window] - shift, alpha.shape, size, pose), cv2.BORDER_CONSTANT)
+    return _Layer(window, colour, top + sides, shadow)
+
+
+def _edge_colour(texture: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Mean colour (3,) of the texture along the outline of its top face."""
+    inner = cv2.erode((alpha > 0.5).astype(np.uint8), np.ones((5, 5), np.uint8))
+    rim = (alpha > 0.5) & (inner == 0)
+    return texture[rim].mean(axis=0) if rim.any() else texture.reshape(-1, 3).mean(axis=0)
+
+
+def _window(spec, pose: np.ndarray, config: CellConfig, maps: PlaneMaps) -> tuple[slice, slice] | None:
+    """Image window (rows, cols) that holds the part, its sides and its shadow, or None."""
+    camera = config.camera
+    shift = spec.height * (1.0 + np.abs(np.array(config.shadow_slope)).max())
+    corners = spec.corners(pose)
+    grown = np.concatenate([corners + [dx, dy] for dx in (-shift, shift) for dy in (-shift, shift)])
+    z = camera.table_z
+    try:
+        uv = np.concatenate([camera.table_to_pixel(grown, z), camera.table_to_pixel(corners, z + spec.height)])
+    except InputError:   # behind the camera: not seen
+        return None
     H, W = config.image_size
     pad = 3
-    u0, v0 = np.floor(corners.min(axis=0)).astype(int) - pad
-    u1, v1 = np.ceil(corners.max(axis=0)).astype(int) + pad
+    u0, v0 = np.floor(uv.min(axis=0)).astype(int) - pad
+    u1, v1 = np.ceil(uv.max(axis=0)).astype(int) + pad
     u0, v0, u1, v1 = max(0, u0), max(0, v0), min(W, u1), min(H, v1)
     if u0 >= u1 or v0 >= v1:
         return None
-    window = np.array([[1, 0, -u0], [0, 1, -v0], [0, 0, 1]]) @ M
-    size = (int(u1 - u0), int(v1 - v0))
-    warped = cv2.warpPerspective(texture, window, size, flags=cv2.INTER_LINEAR,
-                                 borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
-    mask = cv2.warpPerspective(alpha, window, size, flags=cv2.INTER_LINEAR,
-                               borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-    return (v0, u0), warped, mask
+    return slice(v0, v1), slice(u0, u1)
+
+
+def _layers(task, poses: dict[str, np.ndarray], config: CellConfig) -> list[tuple[int, _Layer]]:
+    """(index in task.part_names, layer) of every rigid part in view, the farthest from the nadir first."""
+    maps = plane_maps(config)
+    camera = config.camera
+    found = []
+    for index, (name, kind) in enumerate(task.kinds.items()):
+        pose = np.asarray(poses[name], dtype=float)
+        if part(kind).shape == "hand":
+            continue
+        layer = _part_layer(kind, pose, config, maps)
+        if layer is None:
+            continue
+        # |dp| grows with the distance from the nadir: the farthest part is drawn first
+        u, v = np.clip(np.round(camera.table_to_pixel(pose[None, :2])[0]), 0, np.array(config.image_size[::-1]) - 1)
+        found.append((-float(np.linalg.norm(maps.dp[int(v), int(u)])), index, layer))
+    return [(index, layer) for _, index, layer in sorted(found, key=lambda f: (f[0], f[1]))]
 
 
 def render_scene(task, poses: dict[str, np.ndarray], rng: np.random.Generator,
@@ -129,40 +233,26 @@ def render_scene(task, poses: dict[str, np.ndarray], rng: np.random.Generator,
     camera = config.camera
     H, W = config.image_size
     image = _table(config).copy()
+    layers = _layers(task, poses, config)
     shadow = np.zeros((H, W), np.float32)
-    layers = []
-    hands = []
-    for name, kind in task.kinds.items():
-        pose = np.asarray(poses[name], dtype=float)
-        spec = part(kind)
-        if spec.shape == "hand":
-            hands.append((pose, spec))
-            continue
-        warped = _warp_part(kind, pose, config, camera)
-        if warped is None:
-            continue
-        layers.append(warped)
-        (v0, u0), _, mask = warped
-        # shadow: the footprint shifted away from the light, softer for taller parts
-        lift = spec.height / config.metres_per_pixel
-        du, dv = (int(round(lift * k)) for k in config.shadow_slope)
-        h, w = mask.shape
-        sv0, su0 = min(H, max(0, v0 + dv)), min(W, max(0, u0 + du))
-        sv1, su1 = min(H, v0 + dv + h), min(W, u0 + du + w)
-        if sv0 < sv1 and su0 < su1:
-            piece = mask[sv0 - v0 - dv:sv1 - v0 - dv, su0 - u0 - du:su1 - u0 - du]
-            shadow[sv0:sv1, su0:su1] = np.maximum(shadow[sv0:sv1, su0:su1], piece)
+    for _, layer in layers:
+        shadow[layer.window] = np.maximum(shadow[layer.window], layer.shadow)
     shadow = cv2.GaussianBlur(shadow, (0, 0), 4.0)
     image *= 1.0 - config.shadow_strength * shadow[:, :, None]
-    for (v0, u0), warped, mask in layers:
-        h, w = mask.shape
-        region = image[v0:v0 + h, u0:u0 + w]
-        region += mask[:, :, None] * (warped - region)
+    for _, layer in layers:
+        region = image[layer.window]
+        region *= 1.0 - layer.coverage[..., None]
+        region += layer.colour
     canvas = np.clip(image, 0, 255).astype(np.uint8)
-    for pose, spec in hands:
-        centre = camera.table_to_pixel(pose[None, :2])[0]
-        angle = float(camera.angle_to_image(pose[None, :2], np.array([pose[2]]))[0])
-        draw_hand(canvas, centre, spec.length / config.metres_per_pixel, angle, rng=rng)
+    for name, kind in task.kinds.items():
+        spec = part(kind)
+        if spec.shape != "hand":
+            continue
+        pose = np.asarray(poses[name], dtype=float)
+        z = camera.table_z + spec.height
+        centre = camera.table_to_pixel(pose[None, :2], z)[0]
+        angle = float(camera.angle_to_image(pose[None, :2], np.array([pose[2]]), z)[0])
+        draw_hand(canvas, centre, spec.length / camera.metres_per_pixel(centre[None], z), angle, rng=rng)
     return _light_and_noise(canvas, rng, config)
 
 
@@ -170,20 +260,12 @@ def label_image(task, poses: dict[str, np.ndarray], config: CellConfig = CellCon
     """Which part covers each pixel: the ground truth of a rendered scene.
 
     returns : array, shape (H, W), int16: the index into ``task.part_names`` of the part seen at
-        each pixel (more than half covered), -1 for the table. The hand is left out (it has no
-        fixed outline; :func:`tplfd.sim.hand.draw_hand` returns its box).
+        each pixel (more than half covered, its top face or its sides), -1 for the table. The hand
+        is left out (it has no fixed outline; :func:`tplfd.sim.hand.draw_hand` returns its box).
     """
-    camera = config.camera
     labels = np.full(config.image_size, -1, np.int16)
-    for index, (name, kind) in enumerate(task.kinds.items()):
-        if part(kind).shape == "hand":
-            continue
-        warped = _warp_part(kind, np.asarray(poses[name], dtype=float), config, camera)
-        if warped is None:
-            continue
-        (v0, u0), _, mask = warped
-        h, w = mask.shape
-        labels[v0:v0 + h, u0:u0 + w][mask > 0.5] = index
+    for index, layer in _layers(task, poses, config):
+        labels[layer.window][layer.coverage > 0.5] = index
     return labels
 
 

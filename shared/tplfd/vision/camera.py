@@ -1,28 +1,165 @@
-"""The top-view camera: pixel (u, v) <-> table (x, y) in the robot base frame, by a homography.
+"""The camera: pixel (u, v) <-> points on horizontal planes of the robot base frame.
 
-``camera.json`` of a demonstration folder holds::
+Two models, one interface (:class:`Camera`), chosen by the keys of ``camera.json``::
 
-    {"image_to_table": [[...], [...], [...]],   # 3x3, (u, v, 1) -> (x, y, 1) up to scale, metres
+    {"image_to_table": [[...], [...], [...]],   # ideal top view: 3x3, (u, v, 1) -> (x, y, 1), metres
      "table_z": 0.0}                            # height of the table plane in the base frame
 
-Orientations are mapped by the local Jacobian of the homography, so a rotation in the image is the
-right rotation on the table even when the axes are swapped or mirrored.
+    {"K": 3x3,                                  # pinhole (wins when present): OpenCV intrinsics
+     "dist": [k1, k2, p1, p2, k3],              # OpenCV distortion coefficients (4, 5, 8, 12 or 14)
+     "base_to_camera": 4x4,                     # x_cam = R x_base + t, metres
+     "image_size": [width, height],             # optional
+     "table_z": 0.0}
+
+A pinhole's ``to_dict`` also writes ``image_to_table``: the homography of the table plane for
+undistorted pixels, for readers that know only the top view (exact without lens distortion).
+
+Every pixel is a ray (:meth:`Camera.rays`): a point on any horizontal plane z is where the ray
+meets it (the pinhole undistorts the pixel first); the ideal top view's rays are vertical, so it
+sees every plane alike and heights do not show (``perspective`` is False). Orientations are mapped
+by the local Jacobian of the mapping, so a rotation in the image is the right rotation on the plane
+even when the axes are swapped, mirrored or seen at a slant.
 """
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 import json
 import pathlib
 
+import cv2
 import numpy as np
 
 from tplfd.errors import InputError
 
+PINHOLE_KEYS = ("K", "dist", "base_to_camera", "image_size")
+DIST_LENGTHS = (4, 5, 8, 12, 14)   # the distortion models OpenCV knows
+_UNDISTORT = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+
+
+class Camera(abc.ABC):
+    """A calibrated camera over the table; ``table_z`` is the table plane's height (base frame, m).
+
+    Subclasses give :meth:`rays`, :meth:`point_to_pixel` and :meth:`to_dict`; everything else is
+    built on them, so callers never ask which model they hold.
+    """
+
+    table_z: float
+
+    #: True when the image of a point depends on its height (a pinhole), False for the top view
+    perspective: bool = False
+
+    @abc.abstractmethod
+    def rays(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The rays of pixels.  uv : (N, 2) -> origins (N, 3), directions (N, 3), base frame."""
+
+    @abc.abstractmethod
+    def point_to_pixel(self, xyz: np.ndarray) -> np.ndarray:
+        """Project base-frame points.  xyz : (N, 3) -> uv : (N, 2), pixels."""
+
+    @abc.abstractmethod
+    def to_dict(self) -> dict:
+        """JSON-serialisable form, the layout of ``camera.json``."""
+
+    def _plane(self, z: float | None) -> float:
+        z = self.table_z if z is None else float(z)
+        if not np.isfinite(z):
+            raise InputError(f"plane height z must be finite, got {z!r}")
+        return z
+
+    def pixel_to_table(self, uv: np.ndarray, z: float | None = None) -> np.ndarray:
+        """Points seen at pixels on the horizontal plane at height ``z`` (default the table).
+
+        uv : array, shape (N, 2) pixels;  z : plane height in the base frame, metres
+        returns : xy, array, shape (N, 2), metres
+        """
+        z = self._plane(z)
+        origin, direction = self.rays(_points(uv, 2, "pixels"))
+        dz = direction[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = (z - origin[:, 2]) / dz
+        bad = ~(np.isfinite(scale) & (scale > 0))
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise InputError(f"pixel {np.round(_points(uv, 2, 'pixels')[k], 2).tolist()} does not see the "
+                             f"plane z = {z:.4f} m in front of the camera")
+        return origin[:, :2] + scale[:, None] * direction[:, :2]
+
+    def table_to_pixel(self, xy: np.ndarray, z: float | None = None) -> np.ndarray:
+        """Pixels of points on the horizontal plane at ``z`` (default the table).
+
+        xy : array, shape (N, 2) metres -> uv : array, shape (N, 2) pixels
+        """
+        xy = _points(xy, 2, "points")
+        return self.point_to_pixel(np.column_stack([xy, np.full(len(xy), self._plane(z))]))
+
+    def angle_to_table(self, uv: np.ndarray, angle: np.ndarray, z: float | None = None) -> np.ndarray:
+        """Map image orientations to orientations on the plane at ``z`` (default the table).
+
+        uv : array, shape (N, 2)      where the orientations are measured, pixels
+        angle : array, shape (N,)     direction in the image, radians, atan2(dv, du)
+        returns : array, shape (N,)   direction on the plane, radians, atan2(dy, dx)
+        """
+        uv = _points(uv, 2, "pixels")
+        direction = np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+        step = 1e-3 * max(1.0, float(np.abs(uv).max(initial=1.0)))
+        d = self.pixel_to_table(uv + step * direction, z) - self.pixel_to_table(uv, z)
+        return np.arctan2(d[:, 1], d[:, 0])
+
+    def angle_to_image(self, xy: np.ndarray, angle: np.ndarray, z: float | None = None) -> np.ndarray:
+        """Inverse of :meth:`angle_to_table`: xy (N, 2) plane points, angle (N,) -> (N,) image radians."""
+        xy = _points(xy, 2, "points")
+        direction = np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+        d = self.table_to_pixel(xy + 1e-4 * direction, z) - self.table_to_pixel(xy, z)
+        return np.arctan2(d[:, 1], d[:, 0])
+
+    def metres_per_pixel(self, uv: np.ndarray | None = None, z: float | None = None) -> float:
+        """Mean scale of the mapping near ``uv`` (default: the origin pixel) on the plane at ``z``."""
+        uv = np.zeros((1, 2)) if uv is None else _points(uv, 2, "pixels")
+        xy = self.pixel_to_table(uv, z)
+        J = np.stack([self.pixel_to_table(uv + [1.0, 0.0], z) - xy,
+                      self.pixel_to_table(uv + [0.0, 1.0], z) - xy], axis=-1)
+        return float(np.sqrt(np.abs(np.linalg.det(J))).mean())
+
+    @property
+    @abc.abstractmethod
+    def table_to_image(self) -> np.ndarray:
+        """Homography (3, 3) of the table plane: (x, y, 1) -> (u, v, 1) (undistorted pixels)."""
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "camera") -> "Camera":
+        """Build from the ``camera.json`` layout (a pinhole when its keys are present, else the top
+        view); ``source`` names the origin in error messages."""
+        if not isinstance(data, dict):
+            raise InputError(f"{source}: a camera must be a JSON object, got {type(data).__name__}")
+        try:
+            if any(key in data for key in PINHOLE_KEYS):
+                return PinholeCamera._from_dict(data)
+            return TopViewCamera._from_dict(data)
+        except InputError as error:
+            raise InputError(f"{source}: {error}") from None
+
+    @classmethod
+    def load(cls, path: str | pathlib.Path) -> "Camera":
+        """Read ``camera.json``; a missing or malformed file is an InputError naming it."""
+        path = pathlib.Path(path)
+        if not path.is_file():
+            raise InputError(f"{path}: camera file not found (a demonstration folder needs camera.json)")
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise InputError(f"{path}: not valid JSON: {error}") from None
+        return Camera.from_dict(data, source=str(path))
+
+    def save(self, path: str | pathlib.Path) -> None:
+        """Write ``camera.json``."""
+        pathlib.Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+
 
 @dataclasses.dataclass(frozen=True)
-class Camera:
-    """A calibrated top-view camera.
+class TopViewCamera(Camera):
+    """An ideal top-view camera: a homography of the table plane, vertical rays.
 
     image_to_table : array, shape (3, 3)
         Homography from homogeneous pixels (u, v, 1) to homogeneous table points (x, y, 1).
@@ -42,89 +179,145 @@ class Camera:
         if not np.isfinite(self.table_z):
             raise InputError(f"table_z must be finite, got {self.table_z!r}")
         object.__setattr__(self, "image_to_table", H)
+        object.__setattr__(self, "table_z", float(self.table_z))
 
     @property
     def table_to_image(self) -> np.ndarray:
-        """Inverse homography, shape (3, 3): table (x, y, 1) -> pixel (u, v, 1)."""
         return np.linalg.inv(self.image_to_table)
 
-    def pixel_to_table(self, uv: np.ndarray) -> np.ndarray:
-        """Map pixels to table points.  uv : array, shape (N, 2) -> xy : array, shape (N, 2)."""
-        return _apply_homography(self.image_to_table, uv)
+    def rays(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        xy = _apply_homography(self.image_to_table, _points(uv, 2, "pixels"))
+        origin = np.column_stack([xy, np.full(len(xy), self.table_z + 1.0)])
+        return origin, np.tile([0.0, 0.0, -1.0], (len(xy), 1))
 
-    def table_to_pixel(self, xy: np.ndarray) -> np.ndarray:
-        """Map table points to pixels.  xy : array, shape (N, 2) -> uv : array, shape (N, 2)."""
-        return _apply_homography(self.table_to_image, xy)
-
-    def angle_to_table(self, uv: np.ndarray, angle: np.ndarray) -> np.ndarray:
-        """Map image orientations to table orientations.
-
-        uv : array, shape (N, 2)      where the orientations are measured, pixels
-        angle : array, shape (N,)     direction in the image, radians, atan2(dv, du)
-        returns : array, shape (N,)   direction on the table, radians, atan2(dy, dx)
-        """
-        uv = np.atleast_2d(np.asarray(uv, dtype=float))
-        direction = np.stack([np.cos(angle), np.sin(angle)], axis=-1)
-        step = 1e-3 * max(1.0, float(np.abs(uv).max(initial=1.0)))
-        xy0 = self.pixel_to_table(uv)
-        xy1 = self.pixel_to_table(uv + step * direction)
-        d = xy1 - xy0
-        return np.arctan2(d[:, 1], d[:, 0])
-
-    def angle_to_image(self, xy: np.ndarray, angle: np.ndarray) -> np.ndarray:
-        """Inverse of :meth:`angle_to_table`: xy (N, 2) table points, angle (N,) -> (N,) image radians."""
-        xy = np.atleast_2d(np.asarray(xy, dtype=float))
-        direction = np.stack([np.cos(angle), np.sin(angle)], axis=-1)
-        uv0 = self.table_to_pixel(xy)
-        uv1 = self.table_to_pixel(xy + 1e-4 * direction)
-        d = uv1 - uv0
-        return np.arctan2(d[:, 1], d[:, 0])
-
-    def metres_per_pixel(self, uv: np.ndarray | None = None) -> float:
-        """Mean scale of the mapping near ``uv`` (default: the origin pixel), metres per pixel."""
-        uv = np.zeros((1, 2)) if uv is None else np.atleast_2d(np.asarray(uv, dtype=float))
-        J = np.stack([self.pixel_to_table(uv + [1.0, 0.0]) - self.pixel_to_table(uv),
-                      self.pixel_to_table(uv + [0.0, 1.0]) - self.pixel_to_table(uv)], axis=-1)
-        return float(np.sqrt(np.abs(np.linalg.det(J))).mean())
+    def point_to_pixel(self, xyz: np.ndarray) -> np.ndarray:
+        return _apply_homography(self.table_to_image, _points(xyz, 3, "points")[:, :2])
 
     def to_dict(self) -> dict:
-        """JSON-serialisable form, the layout of ``camera.json``."""
         return {"image_to_table": self.image_to_table.tolist(), "table_z": float(self.table_z)}
 
     @classmethod
-    def from_dict(cls, data: dict, source: str = "camera") -> "Camera":
-        """Build from the ``camera.json`` layout; ``source`` names the origin in error messages."""
-        if not isinstance(data, dict) or "image_to_table" not in data:
-            raise InputError(f"{source}: needs a key 'image_to_table' (3x3 homography pixel -> table)")
+    def _from_dict(cls, data: dict) -> "TopViewCamera":
+        if "image_to_table" not in data:
+            raise InputError("needs a key 'image_to_table' (3x3 homography pixel -> table) or a pinhole "
+                             "model (K, dist, base_to_camera)")
         try:
             H = np.asarray(data["image_to_table"], dtype=float)
             table_z = float(data.get("table_z", 0.0))
         except (TypeError, ValueError) as error:
-            raise InputError(f"{source}: image_to_table/table_z are not numbers: {error}") from None
-        try:
-            return cls(H, table_z)
-        except InputError as error:
-            raise InputError(f"{source}: {error}") from None
+            raise InputError(f"image_to_table/table_z are not numbers: {error}") from None
+        return cls(H, table_z)
+
+
+@dataclasses.dataclass(frozen=True)
+class PinholeCamera(Camera):
+    """A pinhole camera with OpenCV's lens distortion, placed in the robot base frame.
+
+    K : array, shape (3, 3)               intrinsics [[fx, s, cx], [0, fy, cy], [0, 0, 1]], pixels
+    dist : array, shape (D,)              distortion (k1, k2, p1, p2[, k3[, ...]]), D in 4, 5, 8, 12, 14
+    base_to_camera : array, shape (4, 4)  rigid transform, x_cam = R x_base + t, metres
+    table_z : float                       height of the table plane in the base frame, metres
+    image_size : (width, height) or None  pixels
+    """
+
+    K: np.ndarray
+    dist: np.ndarray
+    base_to_camera: np.ndarray
+    table_z: float = 0.0
+    image_size: tuple[int, int] | None = None
+    perspective = True
+
+    def __post_init__(self) -> None:
+        K = _finite(self.K, (3, 3), "K")
+        if not (K[0, 0] > 0 and K[1, 1] > 0 and np.allclose(K[2], [0, 0, 1]) and K[1, 0] == 0):
+            raise InputError(f"K must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0, got {K.tolist()}")
+        dist = _finite(self.dist, None, "dist").reshape(-1)
+        if len(dist) not in DIST_LENGTHS:
+            raise InputError(f"dist must hold {', '.join(map(str, DIST_LENGTHS))} OpenCV coefficients "
+                             f"(k1, k2, p1, p2, k3, ...), got {len(dist)}")
+        T = _finite(self.base_to_camera, (4, 4), "base_to_camera")
+        R = T[:3, :3]
+        if not (np.allclose(T[3], [0, 0, 0, 1]) and np.allclose(R @ R.T, np.eye(3), atol=1e-6)
+                and np.linalg.det(R) > 0):
+            raise InputError("base_to_camera must be a rigid transform [[R, t], [0, 0, 0, 1]] with R a "
+                             "rotation (orthonormal, det +1)")
+        if not np.isfinite(self.table_z):
+            raise InputError(f"table_z must be finite, got {self.table_z!r}")
+        size = self.image_size
+        if size is not None:
+            size = tuple(int(v) for v in np.asarray(size).reshape(-1))
+            if len(size) != 2 or min(size) < 1:
+                raise InputError(f"image_size must be [width, height] > 0, got {self.image_size!r}")
+        object.__setattr__(self, "K", K)
+        object.__setattr__(self, "dist", dist)
+        object.__setattr__(self, "base_to_camera", T)
+        object.__setattr__(self, "table_z", float(self.table_z))
+        object.__setattr__(self, "image_size", size)
+        if self.centre[2] <= self.table_z:
+            raise InputError(f"the camera centre {np.round(self.centre, 4).tolist()} is not above the table "
+                             f"plane z = {self.table_z}")
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """R (3, 3) of base_to_camera."""
+        return self.base_to_camera[:3, :3]
+
+    @property
+    def centre(self) -> np.ndarray:
+        """The optical centre in the base frame, (3,): -R^T t."""
+        return -self.rotation.T @ self.base_to_camera[:3, 3]
+
+    @property
+    def image_to_table(self) -> np.ndarray:
+        """Homography (3, 3) of the table plane: (u, v, 1) -> (x, y, 1) (undistorted pixels)."""
+        return np.linalg.inv(self.table_to_image)
+
+    @property
+    def table_to_image(self) -> np.ndarray:
+        R, t = self.rotation, self.base_to_camera[:3, 3]
+        H = self.K @ np.column_stack([R[:, 0], R[:, 1], R[:, 2] * self.table_z + t])
+        return H / H[2, 2]
+
+    def rays(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        uv = _points(uv, 2, "pixels")
+        normalised = cv2.undistortPointsIter(uv.reshape(-1, 1, 2), self.K, self.dist, None, None,
+                                             _UNDISTORT).reshape(-1, 2)
+        direction = np.column_stack([normalised, np.ones(len(uv))]) @ self.rotation  # R^T d, row-wise
+        return np.tile(self.centre, (len(uv), 1)), direction
+
+    def point_to_pixel(self, xyz: np.ndarray) -> np.ndarray:
+        xyz = _points(xyz, 3, "points")
+        depth = xyz @ self.rotation[2] + self.base_to_camera[2, 3]
+        if np.any(depth <= 0):
+            k = int(np.flatnonzero(depth <= 0)[0])
+            raise InputError(f"point {np.round(xyz[k], 4).tolist()} is behind the camera")
+        rvec, _ = cv2.Rodrigues(self.rotation)
+        uv, _ = cv2.projectPoints(xyz.reshape(-1, 1, 3), rvec, self.base_to_camera[:3, 3], self.K, self.dist)
+        return uv.reshape(-1, 2)
+
+    def to_dict(self) -> dict:
+        data = {"K": self.K.tolist(), "dist": self.dist.tolist(), "base_to_camera": self.base_to_camera.tolist(),
+                "table_z": self.table_z, "image_to_table": self.image_to_table.tolist()}
+        if self.image_size is not None:
+            data["image_size"] = list(self.image_size)
+        return data
 
     @classmethod
-    def load(cls, path: str | pathlib.Path) -> "Camera":
-        """Read ``camera.json``; a missing or malformed file is an InputError naming it."""
-        path = pathlib.Path(path)
-        if not path.is_file():
-            raise InputError(f"{path}: camera file not found (a demonstration folder needs camera.json)")
+    def _from_dict(cls, data: dict) -> "PinholeCamera":
+        missing = [key for key in ("K", "base_to_camera") if key not in data]
+        if missing:
+            raise InputError(f"a pinhole camera needs {missing} (and optionally dist, image_size)")
         try:
-            data = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as error:
-            raise InputError(f"{path}: not valid JSON: {error}") from None
-        return cls.from_dict(data, source=str(path))
-
-    def save(self, path: str | pathlib.Path) -> None:
-        """Write ``camera.json``."""
-        pathlib.Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+            return cls(K=np.asarray(data["K"], dtype=float),
+                       dist=np.asarray(data.get("dist", [0.0] * 5), dtype=float),
+                       base_to_camera=np.asarray(data["base_to_camera"], dtype=float),
+                       table_z=float(data.get("table_z", 0.0)), image_size=data.get("image_size"))
+        except (TypeError, ValueError) as error:
+            raise InputError(f"pinhole camera fields are not numbers of the right shape: {error}") from None
 
 
 def top_view_camera(origin_xy: tuple[float, float], metres_per_pixel: float,
-                    swap_axes: bool = True, table_z: float = 0.0) -> Camera:
+                    swap_axes: bool = True, table_z: float = 0.0) -> TopViewCamera:
     """An ideal top-view camera: pixel (0, 0) at table point ``origin_xy``.
 
     With ``swap_axes`` (the usual mounting over a UR5 table) image u runs along -y of the base and
@@ -136,13 +329,44 @@ def top_view_camera(origin_xy: tuple[float, float], metres_per_pixel: float,
         H = np.array([[0.0, -s, x0], [-s, 0.0, y0], [0.0, 0.0, 1.0]])
     else:
         H = np.array([[s, 0.0, x0], [0.0, s, y0], [0.0, 0.0, 1.0]])
-    return Camera(H, table_z)
+    return TopViewCamera(H, table_z)
+
+
+def look_at(eye: np.ndarray, target: np.ndarray, image_right: np.ndarray = (0.0, -1.0, 0.0)) -> np.ndarray:
+    """base_to_camera (4, 4) of a camera at ``eye`` (3,) looking at ``target`` (3,), base frame.
+
+    image_right : base direction (3,) the image's u axis leans towards (default -y: over a UR5
+        table, u along -y and v along -x, as :func:`top_view_camera` with ``swap_axes``)
+    """
+    eye, target, right = (np.asarray(v, dtype=float) for v in (eye, target, image_right))
+    forward = target - eye
+    forward /= np.linalg.norm(forward)
+    x_axis = right - (right @ forward) * forward
+    if np.linalg.norm(x_axis) < 1e-9:
+        raise InputError("image_right must not be parallel to the viewing direction")
+    x_axis /= np.linalg.norm(x_axis)
+    R = np.stack([x_axis, np.cross(forward, x_axis), forward])       # rows: camera axes in the base
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, -R @ eye
+    return T
+
+
+def _finite(value, shape: tuple[int, ...] | None, name: str) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if (shape is not None and array.shape != shape) or not np.all(np.isfinite(array)):
+        raise InputError(f"{name} must be a finite {'x'.join(map(str, shape or ('N',)))} array, got "
+                         f"{array.tolist()!r}")
+    return array
+
+
+def _points(points: np.ndarray, width: int, name: str) -> np.ndarray:
+    p = np.atleast_2d(np.asarray(points, dtype=float))
+    if p.ndim != 2 or p.shape[-1] != width:
+        raise InputError(f"{name} must have shape (N, {width}), got {p.shape}")
+    return p
 
 
 def _apply_homography(H: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Apply a homography. points : array, shape (N, 2) -> array, shape (N, 2)."""
-    p = np.atleast_2d(np.asarray(points, dtype=float))
-    if p.shape[-1] != 2:
-        raise InputError(f"points must have shape (N, 2), got {p.shape}")
-    h = p @ H[:, :2].T + H[:, 2]
+    h = points @ H[:, :2].T + H[:, 2]
     return h[:, :2] / h[:, 2:3]
