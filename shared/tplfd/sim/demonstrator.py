@@ -1,4 +1,4 @@
-"""The scripted demonstrator: a task's waypoints -> a recorded path (t, x, y, z, g).
+"""The scripted demonstrator: a task's waypoints -> a recorded path (t, x, y, z, g[, yaw]).
 
 Section 3.2: the user saves waypoints and the path is interpolated between them. Each segment
 between two waypoints is a minimum-jerk motion (at rest at both ends); a trace is followed along its
@@ -6,6 +6,14 @@ polyline with a minimum-jerk time law; the gripper changes state during a short 
 waypoint. A human demonstration varies (start by a few cm, the motion between the parts by
 1-3 cm, timing by about 5 %) but is precise where the tool works at the parts; the ideal path
 (``rng=None``) is the same without any variation: what a perfect reproduction gives.
+
+In a task with a gripper the path also carries the tool's yaw (column 5, :mod:`tplfd.sim.grip`):
+from the start it turns, while approaching, to grip the next part across its short side (the
+equivalent nearest the yaw it comes from: a cube on whichever face pair is nearer), keeps that
+yaw while lifting, and turns while carrying so as to set the part down aligned with its target.
+The yaw moves with each segment's minimum-jerk law. Its human variation (``yaw_noise`` at the
+parts, ``start_spread / 0.1`` rad at the start) is drawn from a generator of its own, seeded by
+the parts' poses, so that the positions are those of a position-only demonstrator.
 """
 
 from __future__ import annotations
@@ -15,6 +23,8 @@ import dataclasses
 import numpy as np
 
 from tplfd.errors import InputError
+from tplfd.sim.grip import grip_yaw, place_yaw
+from tplfd.sim.objects import part
 from tplfd.sim.tasks import Task
 
 
@@ -31,6 +41,8 @@ class DemonstratorConfig:
     approach_spread : std of the horizontal offset of a free (approach) waypoint, m
     timing_spread : relative spread of the demonstration's pace (uniform +-)
     precise_noise : std of the error at a precise waypoint, m
+    yaw_noise : std of the tool's yaw error at a precise waypoint, rad
+    yaw : record the tool's yaw (column 5) in a task with a gripper; False: the fixed orientation
     """
 
     rate_hz: float = 20.0
@@ -43,6 +55,8 @@ class DemonstratorConfig:
     approach_spread: float = 0.004
     timing_spread: float = 0.05
     precise_noise: float = 0.0003
+    yaw_noise: float = 0.003
+    yaw: bool = False
 
     def __post_init__(self) -> None:
         positive = {"rate_hz": self.rate_hz, "speed": self.speed, "min_segment_s": self.min_segment_s,
@@ -51,7 +65,8 @@ class DemonstratorConfig:
             if not value > 0:
                 raise InputError(f"DemonstratorConfig.{name} must be > 0, got {value}")
         spreads = {"dwell_s": self.dwell_s, "start_spread": self.start_spread,
-                   "approach_spread": self.approach_spread, "precise_noise": self.precise_noise}
+                   "approach_spread": self.approach_spread, "precise_noise": self.precise_noise,
+                   "yaw_noise": self.yaw_noise}
         for name, value in spreads.items():
             if value < 0:
                 raise InputError(f"DemonstratorConfig.{name} must be >= 0, got {value}")
@@ -80,16 +95,19 @@ def _along(polyline: np.ndarray, s: np.ndarray) -> np.ndarray:
 
 @dataclasses.dataclass
 class _Segment:
-    """One motion: a polyline (K, 3) followed with a min-jerk law over ``duration`` seconds."""
+    """One motion: a polyline (K, 3) followed with a min-jerk law over ``duration`` seconds, the
+    yaw turning from yaw[0] to yaw[1] with the same law."""
 
     polyline: np.ndarray
     duration: float
     bump: np.ndarray  # (3,) sideways deviation at mid-segment (zero for precise motions)
+    yaw: tuple[float, float] = (0.0, 0.0)
 
     def sample(self, tau: np.ndarray) -> np.ndarray:
-        """Positions at normalised times tau (N,) -> (N, 3)."""
+        """Positions and yaw at normalised times tau (N,) -> (N, 4)."""
         s = min_jerk(tau)
-        return _along(self.polyline, s) + np.sin(np.pi * s)[:, None] * self.bump
+        xyz = _along(self.polyline, s) + np.sin(np.pi * s)[:, None] * self.bump
+        return np.column_stack([xyz, self.yaw[0] + (self.yaw[1] - self.yaw[0]) * s])
 
 
 def _bump(direction: np.ndarray, rng: np.random.Generator, size: tuple[float, float]) -> np.ndarray:
@@ -123,18 +141,53 @@ def _knots(task: Task, poses: dict[str, np.ndarray], rng: np.random.Generator | 
     return knots
 
 
+def _yaw_rng(poses: dict[str, np.ndarray]) -> np.random.Generator:
+    """The yaw's own generator, seeded by the poses (it leaves the positions' generator alone)."""
+    values = np.concatenate([np.asarray(poses[name], dtype=float) for name in sorted(poses)])
+    return np.random.default_rng(np.frombuffer(values.tobytes(), dtype=np.uint32))
+
+
+def knot_yaws(task: Task, poses: dict[str, np.ndarray], rng: np.random.Generator | None = None,
+              config: DemonstratorConfig = DemonstratorConfig()) -> list[float] | None:
+    """The tool's yaw at each waypoint of ``task`` (module docstring), or None for a task without
+    a gripper.  rng : the yaw's variation, or None for the ideal yaws."""
+    gripper = [w.g for w in task.waypoints]
+    if not any(gripper):
+        return None
+    closes = [i for i in range(1, len(gripper)) if gripper[i] > gripper[i - 1]]
+    yaw = 0.0 if rng is None else rng.normal(0.0, config.start_spread / 0.1)
+    held, offset, out = None, 0.0, []
+    for i, waypoint in enumerate(task.waypoints):
+        frame = waypoint.frame
+        grips_next = next((task.waypoints[c].frame for c in closes if c >= i), None)
+        if held is None and frame is not None and frame == grips_next:
+            yaw = grip_yaw(part(task.kinds[frame]), poses[frame][2], yaw)
+        elif held is not None and frame not in (None, held):
+            yaw = place_yaw(part(task.kinds[held]), offset, poses[frame][2], yaw)
+        noisy = yaw + (rng.normal(0.0, config.yaw_noise) if rng is not None and waypoint.precise else 0.0)
+        if i in closes:
+            held, offset = frame, noisy - poses[frame][2]
+        elif i > 0 and gripper[i] < gripper[i - 1]:
+            held = None
+        out.append(noisy)
+    return out
+
+
 def demonstrate(task: Task, poses: dict[str, np.ndarray], rng: np.random.Generator | None = None,
                 config: DemonstratorConfig = DemonstratorConfig()) -> np.ndarray:
     """Record the path of ``task`` for parts at ``poses``.
 
     poses : dict name -> (3,) x, y, theta     the poses of the task's parts
     rng : numpy Generator, or None            the human variation; None gives the ideal path
-    returns : array, shape (T, 5)             t, x, y, z, g at config.rate_hz, t from 0
+    returns : array, shape (T, 5)             t, x, y, z, g at config.rate_hz, t from 0, or
+        (T, 6) with the tool's yaw last (rad) for a task with a gripper
     """
     missing = [p.name for p in task.parts if p.name not in poses]
     if missing:
         raise InputError(f"poses lack part(s) {missing} of task {task.name!r}")
     knots = _knots(task, poses, rng, config)
+    yaws = knot_yaws(task, poses, None if rng is None else _yaw_rng(poses), config) if config.yaw else None
+    knot_yaw = yaws if yaws is not None else [0.0] * len(knots)
     pace = 1.0 if rng is None else rng.uniform(1 - config.timing_spread, 1 + config.timing_spread)
 
     def jitter() -> float:
@@ -143,29 +196,31 @@ def demonstrate(task: Task, poses: dict[str, np.ndarray], rng: np.random.Generat
     segments: list[tuple[float, _Segment]] = []  # (start time, motion)
     switches: list[tuple[float, float]] = []  # (time, gripper state from then on)
     t, g, point = 0.0, knots[0][1], knots[0][0][-1]
-    for (points, g_next, precise), (_, _, precise_before) in zip(knots[1:], knots[:-1]):
+    for k, ((points, g_next, precise), (_, _, precise_before)) in enumerate(zip(knots[1:], knots[:-1])):
+        turn, hold = (knot_yaw[k], knot_yaw[k + 1]), (knot_yaw[k + 1], knot_yaw[k + 1])
         transfer = rng is not None and not precise and not precise_before
         bump = _bump(points[0] - point, rng, config.transfer_bump) if transfer else np.zeros(3)
         duration = max(config.min_segment_s, float(np.linalg.norm(points[0] - point)) / config.speed)
-        motions = [_Segment(np.vstack([point, points[0]]), duration * jitter(), bump)]
+        motions = [_Segment(np.vstack([point, points[0]]), duration * jitter(), bump, turn)]
         if len(points) > 1:  # a trace, followed at its own pace once reached
             length = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
             motions.append(_Segment(points, max(config.min_segment_s, length / config.trace_speed)
-                                    * jitter(), np.zeros(3)))
+                                    * jitter(), np.zeros(3), hold))
         if g_next != g:  # the gripper closes or opens at rest, halfway through a dwell
             rest = config.dwell_s * jitter()
-            motions.append(_Segment(np.vstack([points[-1], points[-1]]), rest, np.zeros(3)))
+            motions.append(_Segment(np.vstack([points[-1], points[-1]]), rest, np.zeros(3), hold))
             switches.append((t + sum(m.duration for m in motions) - 0.5 * rest, g_next))
             g = g_next
         for motion in motions:
             segments.append((t, motion))
             t += motion.duration
         point = points[-1]
-    return _sample(segments, switches, t, knots[0][1], config.rate_hz)
+    path = _sample(segments, switches, t, knots[0][1], config.rate_hz)
+    return path if yaws is not None else path[:, :5]
 
 
 def _sample(segments, switches, total: float, g0: float, rate_hz: float) -> np.ndarray:
-    """Sample the timeline at ``rate_hz`` -> (T, 5); the last sample is at ``total``.
+    """Sample the timeline at ``rate_hz`` -> (T, 6) t, x, y, z, g, yaw; the last sample is at ``total``.
 
     segments : [(start time, _Segment)] in order; switches : [(time, gripper state from then on)]
     """
@@ -176,11 +231,11 @@ def _sample(segments, switches, total: float, g0: float, rate_hz: float) -> np.n
         times[-1] = total
     starts = np.array([t0 for t0, _ in segments])
     which = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, len(segments) - 1)
-    xyz = np.empty((len(times), 3))
+    xyz_yaw = np.empty((len(times), 4))
     for k, (t0, segment) in enumerate(segments):
         mask = which == k
-        xyz[mask] = segment.sample((times[mask] - t0) / segment.duration)
+        xyz_yaw[mask] = segment.sample((times[mask] - t0) / segment.duration)
     g = np.full(len(times), g0, dtype=float)
     for t_switch, state in switches:
         g[times >= t_switch] = state
-    return np.column_stack([times, xyz, g])
+    return np.column_stack([times, xyz_yaw[:, :3], g, xyz_yaw[:, 3]])
