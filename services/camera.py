@@ -21,18 +21,14 @@ import logging
 import threading
 import time
 
-import cv2
 import numpy as np
 
 from tplfd.bus import messages
+from tplfd.bus.images import encode_image
 from tplfd.bus.keys import Keys
 from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
-from tplfd.errors import InputError
 from tplfd.sim import CellConfig, simulate_demos, simulate_scene
-
-SUFFIX_OF_ENCODING = {"image/png": ".png", "image/jpeg": ".jpg"}
-
 
 @dataclasses.dataclass
 class CameraState:
@@ -44,16 +40,6 @@ class CameraState:
     keys: Keys
     cell: CellConfig = dataclasses.field(default_factory=CellConfig)
     demo_images: tuple[tuple[str, int, int], list[np.ndarray]] | None = None
-
-
-def encode_image(image: np.ndarray, encoding: str) -> bytes:
-    """``image`` (H, W, 3) uint8 as PNG or JPEG bytes (``encoding`` "image/png" / "image/jpeg")."""
-    if encoding not in SUFFIX_OF_ENCODING:
-        raise InputError(f"image encoding {encoding!r} is not one of {', '.join(SUFFIX_OF_ENCODING)}")
-    ok, data = cv2.imencode(SUFFIX_OF_ENCODING[encoding], image)
-    if not ok:
-        raise InputError(f"an image of shape {image.shape} could not be encoded as {encoding}")
-    return data.tobytes()
 
 
 def image_id_of(request: messages.CaptureRequest) -> str:

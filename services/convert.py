@@ -11,7 +11,7 @@ from tplfd.bus.messages import NDArray
 from tplfd.errors import InputError
 from tplfd.motion import Trajectory
 from tplfd.model import LocatedFrames, TaskModel
-from tplfd.pipeline import Observation
+from tplfd.observation import Observation
 from tplfd.vision import Features
 from tplfd.vision.hands import HandDetection
 

@@ -4,7 +4,7 @@
 
 Subscribes ``demo/<task>/<n>`` (Demonstration: image id + path) and ``vision/features`` (what the
 vision service saw in each image). Answers ``learner/train`` (TrainRequest) by running the teach
-flow (grouping, TP-GMM, relevance; ``tplfd.pipeline.teach_from_observations``), saves the model as
+flow (grouping, TP-GMM, relevance; ``tplfd.teach_flow.teach_from_observations``), saves the model as
 ``<models>/<task>.model.json``, publishes it on ``learner/model/<task>`` (Model) and progress on
 ``learner/progress``. Models already in ``--models`` are published at start.
 """
@@ -25,7 +25,8 @@ from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
 from tplfd.errors import InputError
 from tplfd.model import saved_models
-from tplfd.pipeline import TeachConfig, teach_from_observations
+from tplfd.teach_config import TeachConfig
+from tplfd.teach_flow import teach_from_observations
 from tplfd.vision.camera import Camera
 from tplfd_services.convert import observation_of
 

@@ -29,7 +29,7 @@ from tplfd.bus.session import Bus, BusConfig, add_bus_arguments, bus_config_from
 from tplfd.errors import InputError
 from tplfd.motion import MotionConfig, UR5Kinematics, plan_trajectory
 from tplfd.model import TaskModel, saved_models
-from tplfd.pipeline import reproduce_from_poses
+from tplfd.reproduce_flow import reproduce_from_poses
 from tplfd_services.convert import located_of, path_message, trajectory_message
 
 

@@ -24,7 +24,8 @@ from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, RawSample, add_bus_arguments, bus_config_from_args, image_sample
 from tplfd.errors import InputError
 from tplfd.model import TaskModel
-from tplfd.pipeline import Observation, image_observation, localise
+from tplfd.observation import Observation, image_observation
+from tplfd.reproduce_flow import localise
 from tplfd.vision import VisionConfig
 from tplfd.vision.camera import Camera
 from tplfd.vision.image import decode_image

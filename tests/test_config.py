@@ -105,7 +105,7 @@ def test_build_names_the_table_of_a_value_of_the_wrong_type():
 
 
 def test_tplfd_config_prints_a_file_that_teach_reads_back_to_the_same_config(tmp_path, capsys):
-    from tplfd.pipeline import TeachConfig
+    from tplfd.teach_config import TeachConfig
 
     assert cli.main(["config", "--set", "gmm.fusion=gaussian", "--set", "relevance.seed=3"]) == 0
     path = write(tmp_path, capsys.readouterr().out)

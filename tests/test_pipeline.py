@@ -220,7 +220,7 @@ def test_reproduce_command_names_a_missing_model(folder, tmp_path, capsys):
 
 def test_one_lead_per_moving_part_merges_a_split_part_and_leaves_the_static_frames():
     from tplfd.learn import GroupingConfig
-    from tplfd.pipeline import _one_lead_per_moving_part
+    from tplfd.learn.selection import one_lead_per_moving_part
 
     rng = np.random.default_rng(0)
     centre = rng.uniform(0.3, 0.6, (5, 2))
@@ -231,6 +231,6 @@ def test_one_lead_per_moving_part_merges_a_split_part_and_leaves_the_static_fram
     table = np.tile([[0.5, 0.0]], (5, 1))                         # a static frame
     pos = np.stack([centre, centre + offset, other, table, table + [0.1, 0.0]], axis=1)
     ang = np.stack([turn, turn, rng.uniform(-1, 1, 5), np.zeros(5), np.zeros(5)], axis=1)
-    objects = [list(range(n)) for n in (10, 30, 20, 50, 40)]     # model sizes: the second frame is richer
-    keep = _one_lead_per_moving_part(pos, ang, objects, GroupingConfig())
+    sizes = np.array([10, 30, 20, 50, 40])                        # model sizes: the second frame is richer
+    keep = one_lead_per_moving_part(pos, ang, sizes, GroupingConfig())
     assert keep.tolist() == [1, 2, 3, 4]

@@ -7,7 +7,8 @@ Subpackages (the maths knows no bus):
     tplfd.sim      simulated work cell: scenes, tasks, scripted demonstrator, simulated UR5
     tplfd.bus      Zenoh key space, message types, service base
     tplfd.record   MCAP recording and replay
-    tplfd.pipeline the teach and reproduce flows, used by the CLI and the services
+    tplfd.teach_flow, tplfd.reproduce_flow  the two flows, used by the CLI and the services
+    tplfd.pipeline  both flows' public names under one import
 """
 
 __version__ = "0.1.0"

@@ -27,7 +27,9 @@ from tplfd.errors import InputError, TplfdError
 from tplfd.learn.align import align_demonstrations
 from tplfd.learn.metrics import d_all, d_end, d_start
 from tplfd.model import TaskModel
-from tplfd.pipeline import TeachConfig, TeachReport, reproduce, teach, tpgmr_path
+from tplfd.reproduce_flow import reproduce, tpgmr_path
+from tplfd.teach_config import TeachConfig
+from tplfd.teach_flow import TeachReport, teach
 from tplfd.sim import make_task, simulate_demos, simulate_scene
 from tplfd.sim.objects import part
 

@@ -183,6 +183,17 @@ def load_cell_config(path) -> CellConfig:
         raise InputError(f"cell file {path}: {error}") from None
 
 
+def default_cell_file() -> pathlib.Path:
+    """The cell file shipped with tplfd: deploy/cell.toml, packaged as ``tplfd/cell.toml``."""
+    return pathlib.Path(__file__).with_name("cell.toml")
+
+
+def with_options(cell: CellConfig, extra: dict[str, dict]) -> CellConfig:
+    """The cell with ``extra`` options ({service name: {option: value}}) merged into its services."""
+    services = tuple(dataclasses.replace(s, options={**s.options, **extra.get(s.name, {})}) for s in cell.services)
+    return dataclasses.replace(cell, services=services)
+
+
 class _Child:
     """One supervised process: its command, the running Popen, its restart history."""
 

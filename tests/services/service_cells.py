@@ -19,8 +19,7 @@ from typing import Callable, Iterator
 import pytest
 
 from tplfd.bus.session import Bus, BusConfig, RawSample
-from tplfd.commands.demo import with_options
-from tplfd.launch import Launcher, load_cell_config
+from tplfd.launch import Launcher, load_cell_config, with_options
 from tplfd.record.sample import teach_cell
 
 CELL_FILE = pathlib.Path(__file__).resolve().parents[2] / "deploy" / "cell.toml"

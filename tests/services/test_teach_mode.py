@@ -12,7 +12,7 @@ import pytest
 from tplfd.bus import messages as m
 from tplfd.bus.keys import Keys
 from tplfd.bus.session import Bus, BusConfig, open_session, wait_for_services
-from tplfd.commands.demo import pace_speed, teach_demonstration, teach_waypoints
+from tplfd.bus.client import pace_speed, teach_demonstration, teach_waypoints
 from tplfd.errors import BusError, InputError, TrajectoryError, UnreachableError
 from tplfd.sim import simulate_demos
 from tplfd.sim.robot import SimulatedUR5

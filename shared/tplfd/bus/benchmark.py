@@ -165,7 +165,9 @@ class _Arrivals:
 
 def image_to_trajectory(runs: int, teach_config: dict) -> None:
     """The end-to-end figure (see the module doc); ``teach_config`` for the one training."""
-    from tplfd.commands.demo import default_cell_file, publish_image, teach_over_bus, with_options
+    from tplfd.bus.client import publish_image
+    from tplfd.bus.simulated_cell import teach_over_bus
+    from tplfd.launch import default_cell_file, with_options
     from tplfd.launch import Launcher, load_cell_config
     from tplfd.record.sample import teach_cell
     from tplfd.sim import simulate_scene

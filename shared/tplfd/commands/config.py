@@ -6,7 +6,7 @@ X
 
 The tables are those ``--config`` reads ([teach], [vision], [gmm], [grouping], [relevance],
 [cut_in]); what each field means is in the docstring of its config class (TeachConfig in
-tplfd.pipeline, VisionConfig in tplfd.vision.config, the others in tplfd.learn.config).
+tplfd.teach_config, VisionConfig in tplfd.vision.config, the others in tplfd.learn.config).
 """
 
 from __future__ import annotations

@@ -44,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tplfd.demos import load_path_csv, read_image, write_path_csv
     from tplfd.model import TaskModel
-    from tplfd.pipeline import reproduce
+    from tplfd.reproduce_flow import reproduce
     from tplfd.vision.camera import Camera
 
     model = TaskModel.load(args.model)

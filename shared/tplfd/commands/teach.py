@@ -43,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def teach_config(args: argparse.Namespace):
     """The TeachConfig of a command line: file, then --set, then the dedicated options."""
-    from tplfd.pipeline import TeachConfig
+    from tplfd.teach_config import TeachConfig
 
     assignments = list(args.set)
     if getattr(args, "relevant", None):
@@ -70,7 +70,7 @@ def _progress(stage: str, step: int, total: int, message: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from tplfd.demos import load_demo_folder
-    from tplfd.pipeline import teach
+    from tplfd.teach_flow import teach
 
     config = teach_config(args)
     demos = load_demo_folder(args.demo_dir)
@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
 def _plot(png: str, demos, model, report) -> None:
     """The first demonstration with its features, groups, relevant frames, paths and reproduction."""
     from tplfd.model import LocatedFrames
-    from tplfd.pipeline import reproduce_from_poses
+    from tplfd.reproduce_flow import reproduce_from_poses
     from tplfd.plot import plot_teach
 
     diag, camera = report.diagnostics, demos.camera

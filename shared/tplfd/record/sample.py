@@ -5,7 +5,7 @@
 
 Starts a router on the endpoint unless one answers, launches the recorder, vision and learner of
 ``deploy/cell.toml`` (each its own process), teaches ``task`` from simulated demonstrations over the
-bus (``tplfd.commands.demo.teach_over_bus``: images as JPEG to keep the log small, demonstrations,
+bus (``tplfd.bus.simulated_cell.teach_over_bus``: images as JPEG to keep the log small, demonstrations,
 train request) and stops them. The log then holds the demonstrations, images, features, the train
 request and reply, the learner's progress and the model; replay it with ``tplfd replay``.
 """
@@ -19,8 +19,9 @@ import sys
 import tempfile
 
 from tplfd.bus.session import Bus
-from tplfd.commands.demo import default_cell_file, teach_over_bus, with_options
+from tplfd.bus.simulated_cell import teach_over_bus
 from tplfd.errors import BusError, TplfdError
+from tplfd.launch import Launcher, default_cell_file, load_cell_config, with_options
 
 SAMPLE = pathlib.Path(__file__).resolve().parents[3] / "recordings" / "sample_teach.mcap"
 TEACH_SERVICES = ("recorder", "vision", "learner")
@@ -42,8 +43,6 @@ def record_teach_session(out: pathlib.Path, task: str = "pick_place", n_demos: i
     teach_config : overrides sent with the train request (default: the paper's settings, no hand
         frame, as the hand detector's weights may be absent)
     """
-    from tplfd.launch import Launcher, load_cell_config
-
     cell = load_cell_config(cell_file or default_cell_file())
     if endpoint:
         cell = dataclasses.replace(cell, bus=dataclasses.replace(cell.bus, endpoint=endpoint))

@@ -1,0 +1,198 @@
+"""A client of the cell's services over the bus: capture an image, teach a demonstration in the
+robot's teach mode, send the robot home, publish an image, and watch what the services publish
+(errors, features, robot state).
+
+    with Bus(BusConfig()) as bus:
+        image = capture(bus, messages.CaptureRequest(task="glue", scene="new"), timeout_s=30.0)
+        robot = RobotWatch(bus)
+        print(robot.wait_for_state(timeout_s=5.0).tool_position)
+
+The benchmarks, the sample recordings, the demo (:mod:`tplfd.bus.simulated_cell`) and the tests use
+it; every function takes an open :class:`~tplfd.bus.session.Bus`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import threading
+import time
+
+import numpy as np
+
+from tplfd.bus import messages
+from tplfd.bus.images import encode_image
+from tplfd.bus.session import Bus
+from tplfd.errors import BusError, InputError, TplfdError
+
+TEACH_PERIOD = 0.1   # s: the scripted demonstrator saves a way point every 0.1 s of its path
+
+
+def say(line: str) -> None:
+    """A progress line of the demo on stderr."""
+    print(f"[demo] {line}", file=sys.stderr, flush=True)
+
+
+def capture(bus: Bus, request: messages.CaptureRequest, timeout_s: float) -> messages.CameraImage:
+    """Ask the camera service to capture a scene (it publishes the image on ``camera/image``)."""
+    return bus.query(bus.keys.camera_capture(), request, messages.CameraImage, timeout_s=timeout_s)
+
+
+def go_home(bus: Bus, timeout_s: float) -> None:
+    """Send the robot home (``robot/command``) and wait until it is there and idle."""
+    watch = RobotWatch(bus)
+    try:
+        bus.publish(bus.keys.robot_command(), messages.RobotCommand(command="home"))
+        watch.wait_for_motion(timeout_s)
+    finally:
+        watch.close()
+
+
+def teach_waypoints(path: np.ndarray, period: float = TEACH_PERIOD) -> np.ndarray:
+    """The way points a user saves while moving the arm along ``path``: one every ``period`` s,
+    the last point, and at each gripper change the point before it (old state) and after it (new
+    state; the arm is at rest there). Section 3.2: the user saves way points, the path is
+    interpolated between them.
+
+    path : array, shape (T, 5)      t, x, y, z, g; t increasing
+    returns : array, shape (K, 4)   x, y, z, g of the way points in order
+    """
+    path = np.asarray(path, dtype=float)
+    if path.ndim != 2 or path.shape[1] != 5 or len(path) < 2:
+        raise InputError(f"path must have shape (T, 5) with T >= 2, got {path.shape}")
+    if not (np.isfinite(period) and period > 0):
+        raise InputError(f"period must be a finite number of seconds > 0, got {period!r}")
+    t, closed = path[:, 0], path[:, 4] >= 0.5
+    changes = np.flatnonzero(np.diff(closed)) + 1
+    rows = np.unique(np.r_[np.searchsorted(t, np.arange(t[0], t[-1], period)), changes - 1, changes,
+                           len(t) - 1])
+    return np.column_stack([path[rows, 1:4], closed[rows].astype(float)])
+
+
+def pace_speed(waypoints: np.ndarray, period: float) -> float:
+    """A tool speed (m/s) so fast that ``Teacher.path`` spaces the way points (K, 4) by its pause
+    (``period``) alone: the taught path then keeps the demonstration's pace."""
+    gaps = np.linalg.norm(np.diff(waypoints[:, :3], axis=0), axis=1)
+    return 2.0 * max(float(gaps.max(initial=0.0)), 1e-3) / period
+
+
+def teach_demonstration(bus: Bus, task: str, index: int, image: messages.CameraImage,
+                        waypoints: np.ndarray, timeout_s: float, period: float = TEACH_PERIOD
+                        ) -> messages.TeachReply:
+    """Teach demonstration ``index`` of ``task`` in the scene of ``image`` on the robot: move to
+    each way point (K, 4: x, y, z, g), set the gripper where it changes, save; end (the path
+    ``period`` s from one way point to the next, see :func:`pace_speed`).
+
+    returns : the robot's reply to "end" (the key of the Demonstration it published). On a
+    rejected step the demonstration is cancelled and the BusError (with the robot's reason) raised.
+    """
+    def send(command: str, **fields) -> messages.TeachReply:
+        return bus.query(bus.keys.robot_teach(), messages.TeachCommand(command=command, **fields),
+                         messages.TeachReply, timeout_s=timeout_s)
+
+    send("begin", task=task, index=index, image_id=image.image_id, camera=image.camera)
+    try:
+        gripper = None
+        for *point, g in waypoints:
+            send("move_to", point=point)
+            if g != gripper:
+                send("set_gripper", gripper=float(g))
+                gripper = g
+            send("save")
+        return send("end", speed=pace_speed(waypoints, period), pause=period)
+    except TplfdError:
+        with contextlib.suppress(TplfdError):
+            send("cancel")
+        raise
+
+
+def publish_image(bus: Bus, image_id: str, image: np.ndarray, camera: dict,
+                  encoding: str = "image/png") -> None:
+    """Publish ``image`` (H, W, 3) uint8 on ``camera/image``, encoded as PNG or JPEG."""
+    data = encode_image(image, encoding)
+    meta = messages.CameraImage(image_id=image_id, width=image.shape[1], height=image.shape[0],
+                                encoding=encoding, stamp=time.time(), camera=camera)
+    bus.publish_image(data, meta)
+
+
+class ErrorWatch:
+    """Prints every Error a service publishes while the demo runs, and keeps them."""
+
+    def __init__(self, bus: Bus) -> None:
+        self.errors: list[messages.Error] = []
+        self._subscriber = bus.subscribe(bus.keys.errors(), self._on_sample)
+
+    def _on_sample(self, sample) -> None:
+        error = messages.decode(sample.payload, messages.Error)
+        self.errors.append(error)
+        say(f"error from {error.service} on {error.key}: {error.reason}")
+
+
+class FeatureWatch:
+    """Which image ids the vision service has published features for."""
+
+    def __init__(self, bus: Bus, errors: ErrorWatch) -> None:
+        self._seen: set[str] = set()
+        self._errors = errors
+        self._changed = threading.Condition()
+        self._subscriber = bus.subscribe(bus.keys.vision_features(), self._on_sample)
+
+    def _on_sample(self, sample) -> None:
+        message = messages.decode(sample.payload, messages.ImageFeatures)
+        with self._changed:
+            self._seen.add(message.image_id)
+            self._changed.notify_all()
+
+    def wait_for(self, image_ids: list[str], timeout_s: float) -> None:
+        def vision_failed() -> bool:
+            return any(e.service == "vision" for e in self._errors.errors)
+
+        deadline = time.monotonic() + timeout_s
+        with self._changed:
+            while not (set(image_ids) <= self._seen or vision_failed()) and time.monotonic() < deadline:
+                self._changed.wait(0.2)
+            if not set(image_ids) <= self._seen:
+                raise BusError(f"vision published no features for {sorted(set(image_ids) - self._seen)}"
+                               + (" (it reported errors, see above)" if vision_failed() else f" within {timeout_s} s"))
+
+
+class RobotWatch:
+    """The robot's streamed state: the last one, and the tool positions during a motion."""
+
+    def __init__(self, bus: Bus) -> None:
+        self.last: messages.RobotState | None = None
+        self._trace: list[list[float]] = []
+        self._states: list[str] = []
+        self._changed = threading.Condition()
+        self._subscriber = bus.subscribe(bus.keys.robot_state(), self._on_sample)
+
+    def close(self) -> None:
+        self._subscriber.undeclare()
+
+    def _on_sample(self, sample) -> None:
+        state = messages.decode(sample.payload, messages.RobotState)
+        with self._changed:
+            self.last = state
+            self._states.append(state.status)
+            if state.status == "moving":
+                self._trace.append(list(state.tool_position))
+            self._changed.notify_all()
+
+    def wait_for_state(self, timeout_s: float) -> messages.RobotState:
+        with self._changed:
+            if not self._changed.wait_for(lambda: self.last is not None, timeout_s):
+                raise BusError(f"no robot state on robot/state within {timeout_s} s")
+            return self.last
+
+    def wait_for_motion(self, timeout_s: float) -> np.ndarray:
+        """Wait until the robot has moved and is idle again; the tool trace (N, 3)."""
+        with self._changed:
+            started = self._changed.wait_for(lambda: "moving" in self._states, 10.0)
+            if not started:
+                raise BusError("the robot did not start moving within 10 s of the plan")
+            done = self._changed.wait_for(lambda: self.last.status in ("idle", "stopped", "fault"), timeout_s)
+            if not done or self.last.status != "idle":
+                raise BusError(f"the robot did not finish the trajectory (status {self.last.status!r})")
+            return np.array(self._trace + [list(self.last.tool_position)], float).reshape(-1, 3)
+
+

@@ -1,0 +1,174 @@
+"""The simulated cell driven over the bus: demonstrations fed from the simulator, taught over the
+bus, a new scene planned and executed on the simulated UR5 (what ``tplfd demo`` runs).
+
+    with Bus(cell.bus) as bus:
+        result = run_demo(bus, "glue", n_demos=5, seed=0, teach_config={}, feed=CellFeed())
+
+Two feeds of demonstrations: :class:`CellFeed` as on the real cell (the camera service captures,
+the robot's teach mode records), :class:`SimulatorFeed` straight from the simulator (no camera
+service, no teach mode).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import time
+
+import numpy as np
+
+from tplfd.bus import messages
+from tplfd.bus.client import (TEACH_PERIOD, ErrorWatch, FeatureWatch, RobotWatch, capture, go_home,
+                              publish_image, say, teach_demonstration, teach_waypoints)
+from tplfd.bus.session import Bus, wait_for_services
+
+SERVICES = ("recorder", "robot", "vision", "learner", "planner")   # what every feed needs
+
+
+@dataclasses.dataclass
+class DemoResult:
+    """What one demo run produced and measured (lengths in metres, times in seconds)."""
+
+    task: str
+    train_summary: dict
+    path: np.ndarray
+    truth: np.ndarray
+    errors: dict
+    executed: np.ndarray            # (N, 3) tool positions streamed by the robot while it moved
+    end_error: float                # final tool point vs the path's end
+    duration: float                 # trajectory duration
+    timings: dict
+    scene: np.ndarray               # the new scene's image (H, W, 3)
+    camera: object                  # its Camera
+    frames_xy: np.ndarray           # (Q, 2) the relevant frames localised in it
+    rejected: list = dataclasses.field(default_factory=list)   # Errors the services published
+    recording: pathlib.Path | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulatorFeed:
+    """Demonstrations and scenes published by the demo itself, straight from the simulator: each
+    demonstration's image on ``camera/image`` and its path on ``demo/<task>/<n>`` (no camera
+    service, no teach mode: a teach log without a robot, the service tests)."""
+
+    services: tuple[str, ...] = ()
+
+    def demonstrate(self, bus: Bus, task: str, n_demos: int, seed: int, encoding: str,
+                    timeout_s: float) -> tuple[object, list[str]]:
+        """Publish the demonstrations; returns (Camera, image ids)."""
+        from tplfd.sim import simulate_demos
+
+        camera, images, paths, _ = simulate_demos(task, n_demos, seed)
+        bus.wait_for_subscribers(bus.keys.camera_image())
+        image_ids = [f"{task}-demo-{seed}-{n}" for n in range(n_demos)]
+        for n, (image_id, image, path) in enumerate(zip(image_ids, images, paths)):
+            publish_image(bus, image_id, image, camera.to_dict(), encoding)
+            bus.publish(bus.keys.demo(task, n), messages.Demonstration(
+                task=task, index=n, image_id=image_id, path=path.tolist(), camera=camera.to_dict()))
+        return camera, image_ids
+
+    def show_scene(self, bus: Bus, task: str, seed: int, index: int, camera: dict, timeout_s: float) -> str:
+        """Publish new scene ``index``; returns its image id."""
+        from tplfd.sim import simulate_scene
+
+        image_id = f"{task}-scene-{seed}-{index}"
+        publish_image(bus, image_id, simulate_scene(task, seed, index)[0], camera)
+        return image_id
+
+
+@dataclasses.dataclass(frozen=True)
+class CellFeed:
+    """Demonstrations taught as on the real cell: the camera service captures each scene and the
+    scripted demonstrator drives the robot's teach mode through way points of its path (one
+    every ``period`` s and the gripper changes); the robot publishes the demonstration. The robot
+    goes home after the last one."""
+
+    period: float = TEACH_PERIOD
+    services: tuple[str, ...] = ("camera",)
+
+    def demonstrate(self, bus: Bus, task: str, n_demos: int, seed: int, encoding: str,
+                    timeout_s: float) -> tuple[object, list[str]]:
+        """Capture and teach every demonstration; returns (Camera, image ids)."""
+        from tplfd.sim import simulate_demos
+
+        camera, _, paths, _ = simulate_demos(task, n_demos, seed)   # the demonstrator's hand
+        image_ids = []
+        for n, path in enumerate(paths):
+            request = messages.CaptureRequest(task=task, seed=seed, scene="demo", index=n,
+                                              n_demos=n_demos, encoding=encoding)
+            image = capture(bus, request, timeout_s)
+            teach_demonstration(bus, task, n, image, teach_waypoints(path, self.period), timeout_s,
+                                self.period)
+            image_ids.append(image.image_id)
+        go_home(bus, timeout_s)
+        return camera, image_ids
+
+    def show_scene(self, bus: Bus, task: str, seed: int, index: int, camera: dict, timeout_s: float) -> str:
+        """Capture new scene ``index`` with the camera service; returns its image id."""
+        request = messages.CaptureRequest(task=task, seed=seed, scene="new", index=index)
+        return capture(bus, request, timeout_s).image_id
+
+
+def teach_over_bus(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
+                   timeout_s: float = 600.0, encoding: str = "image/png",
+                   errors: "ErrorWatch | None" = None, feed: "SimulatorFeed | CellFeed" = SimulatorFeed()):
+    """Demonstrate ``task`` over the bus from ``feed`` and ask the learner to train on them.
+
+    Images go as PNG or JPEG (``encoding``); once vision has published features for every
+    demonstration image, a TrainRequest with ``teach_config`` goes to ``learner/train``. Vision,
+    the learner and the feed's services must be up.
+    errors : the watch that collects what the services reject (a new one if None)
+
+    returns : (TrainReply, Camera) the learner's answer and the simulated camera
+    """
+    features = FeatureWatch(bus, errors or ErrorWatch(bus))
+    camera, image_ids = feed.demonstrate(bus, task, n_demos, seed, encoding, timeout_s)
+    features.wait_for(image_ids, timeout_s)
+    say(f"{n_demos} demonstrations published and seen by vision; training ...")
+    reply = bus.query(bus.keys.train(), messages.TrainRequest(task=task, config=teach_config),
+                      messages.TrainReply, timeout_s=timeout_s)
+    return reply, camera
+
+
+def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
+             timeout_s: float = 600.0, feed: "SimulatorFeed | CellFeed" = SimulatorFeed()) -> DemoResult:
+    """Teach ``task`` over the bus from ``feed``, plan a new scene, execute it; the services
+    (``SERVICES`` and the feed's) must be up."""
+    from tplfd.evaluate import compare_to_truth
+    from tplfd.sim import simulate_scene
+
+    keys = bus.keys
+    timings: dict[str, float] = {}
+    wait_for_services(bus, SERVICES + feed.services, timeout_s=30.0)
+    errors = ErrorWatch(bus)
+
+    clock = time.perf_counter()
+    reply, camera = teach_over_bus(bus, task, n_demos, seed, teach_config, timeout_s, errors=errors, feed=feed)
+    timings["teach"] = time.perf_counter() - clock
+    robot = RobotWatch(bus)   # from here: the teach moves are not the reproduction
+    say(f"model trained ({timings['teach']:.1f} s): relevant frames {reply.summary.get('relevant')}")
+
+    clock = time.perf_counter()
+    scene, truth, _ = simulate_scene(task, seed, index=0)
+    features = FeatureWatch(bus, errors)
+    image_id = feed.show_scene(bus, task, seed, 0, camera.to_dict(), timeout_s)
+    features.wait_for([image_id], timeout_s)   # vision has the scene before the planner asks for it
+    robot.wait_for_state(timeout_s=10.0)
+    plan = bus.query(keys.plan(), messages.PlanRequest(task=task, image_id=image_id),
+                     messages.PlanReply, timeout_s=timeout_s)
+    timings["plan"] = time.perf_counter() - clock
+    say(f"planned ({timings['plan']:.1f} s): {len(plan.path.points)} path points, "
+        f"trajectory {plan.trajectory.duration:.1f} s; executing on the simulated UR5 ...")
+    clock = time.perf_counter()
+    executed = robot.wait_for_motion(timeout_s=plan.trajectory.duration + 30.0)
+    timings["execute"] = time.perf_counter() - clock
+    path = np.asarray(plan.path.points, float)
+    end_error = float(np.linalg.norm(executed[-1] - path[-1, 1:4])) if len(executed) else float("nan")
+    return DemoResult(task=task, train_summary=reply.summary, path=path, truth=truth,
+                      errors=compare_to_truth(path, truth, camera.table_z), executed=executed,
+                      end_error=end_error, duration=float(plan.trajectory.duration), timings=timings,
+                      scene=scene, camera=camera,
+                      frames_xy=np.array([f.position for f in plan.frames], float).reshape(-1, 2),
+                      rejected=list(errors.errors))
+
+

@@ -1,0 +1,34 @@
+"""What vision sees in one image (section 3.3): its features and hands, the input of both flows."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+
+from tplfd.vision import Features, VisionConfig, detect_features
+from tplfd.vision.hands import HandDetection, make_hand_detector
+
+
+@dataclasses.dataclass
+class Observation:
+    """What vision sees in one image: features, and hands (best first)."""
+
+    features: Features
+    hands: list[HandDetection]
+
+
+def image_observation(image: np.ndarray, vision: VisionConfig, source: str,
+                      with_hands: bool = True) -> Observation:
+    """Features (section 3.3) and, when asked, hand detections of one image (H, W, 3) uint8."""
+    features = detect_features(image, vision, source=source)
+    hands = _hand_detector(vision.hand_detector).detect(image) if with_hands else []
+    return Observation(features, sorted(hands, key=lambda h: -h.confidence))
+
+
+@functools.lru_cache(maxsize=4)
+def _hand_detector(name: str):
+    """One detector per name and process: loading its weights costs more than a detection."""
+    return make_hand_detector(name)
+

@@ -1,0 +1,121 @@
+"""The reproduce flow (Figure 4, right): a new image -> the relevant frames located -> the path.
+
+    path, located = reproduce(model, new_image, start=(0.4, 0.0, 0.3))
+
+The vision service runs :func:`tplfd.observation.image_observation` and :func:`localise`, the
+planner :func:`reproduce_from_poses`; :func:`reproduce` does both in one process. A path is an array
+(T, 5) with columns t, x, y, z, g in the robot base frame (metres, seconds, gripper 0 open /
+1 closed).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from tplfd.errors import FrameNotFoundError, InputError
+from tplfd.learn import TPGMM, frames_from_poses
+from tplfd.learn.cutin import cut_in
+from tplfd.learn.smoothing import smoothest_path
+from tplfd.learn.transfer import transfer_frame, transfer_points
+from tplfd.model import LocatedFrames, TaskModel
+from tplfd.observation import Observation, image_observation
+from tplfd.vision import Camera, VisionConfig, locate
+from tplfd.vision.hands import best_hand
+
+
+def localise(model: TaskModel, observation: Observation, camera: Camera | None = None) -> LocatedFrames:
+    """Find the model's relevant frames in a new image (section 3.7); FrameNotFoundError if one is missing."""
+    camera = camera or model.camera
+    names, pos, ang, support = [], [], [], []
+    vision = VisionConfig(**{**model.config.get("vision", {}), "detector": model.detector})
+    for spec in model.frames:
+        if spec.kind == "hand":
+            hand = best_hand(observation.hands)
+            if hand is None:
+                raise FrameNotFoundError(f"the hand frame is not found in {observation.features.source}: "
+                                         "no hand detected")
+            centre = np.array([[(hand.box[0] + hand.box[2]) / 2, (hand.box[1] + hand.box[3]) / 2]])
+            p, a, n = camera.pixel_to_table(centre)[0], 0.0, int(round(100 * hand.confidence))
+        else:
+            p, a, n = locate(spec.object_model, observation.features, camera, vision)
+        names.append(spec.name)
+        pos.append(p)
+        ang.append(a)
+        support.append(n)
+    return LocatedFrames(names, np.array(pos).reshape(-1, 2), np.array(ang), np.array(support))
+
+
+def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequence[float] | None = None,
+                         approach_distance: float = 0.07) -> np.ndarray:
+    """TP-GMR path (eqs. 17-24) for the located frames, then the cut-in from ``start`` (section 3.8).
+
+    start : (3,) the robot's current tool point, or None for no cut-in
+    returns : array, shape (T', 5), columns t, x, y, z, g (g binarised at 0.5)
+    """
+    if located.names != [f.name for f in model.frames]:
+        raise InputError(f"located frames {located.names} do not match the model's {[f.name for f in model.frames]}")
+    A, b = frames_from_poses(located.pos, located.ang)
+    path = tpgmr_path(model.tpgmm, A, b, model.duration, model.n_points, model.smoothing_accel,
+                      frames=np.arange(len(model.frames)))
+    points = transfer_points(path) if model.transfer_frame else None
+    if points is not None:                # the grasp and release of the visual frames' path
+        A_t, b_t = transfer_frame(*points)
+        path = tpgmr_path(model.tpgmm, np.concatenate([A, A_t[None]]), np.concatenate([b, b_t[None]]),
+                          model.duration, model.n_points, model.smoothing_accel)
+    if start is None:
+        return path
+    start = np.asarray(start, dtype=float)
+    if start.shape != (3,) or not np.all(np.isfinite(start)):
+        raise InputError(f"start must be a finite point (x, y, z), got {start.tolist()}")
+    latest = cut_in_limit(path, located.pos, model.camera.table_z, approach_distance)
+    return cut_in(path, start, latest=latest)
+
+
+def tpgmr_path(tpgmm: TPGMM, A: np.ndarray, b: np.ndarray, duration: float, n_points: int,
+               smoothing_accel: float = 0.0, frames: np.ndarray | None = None) -> np.ndarray:
+    """The TP-GMR path (eqs. 17-24) of the model's frames (all, or those named by ``frames``), sampled
+    on ``n_points`` over ``duration``, smoothed within its Gaussians when ``smoothing_accel`` > 0
+    (m/s^2, tplfd.learn.smoothing).
+
+    A : array, shape (Q, 5, 5);  b : array, shape (Q, 5), the poses of the Q frames used
+    returns : array, shape (n_points, 5), columns t, x, y, z, g (g binarised at 0.5)
+    """
+    t = np.linspace(0.0, duration, n_points)
+    mu, sigma = tpgmm.reproduce(A, b, t, frames=frames)
+    if smoothing_accel > 0:
+        mu = smoothest_path(mu, sigma, t, smoothing_accel)
+    path = np.column_stack([t, mu])
+    path[:, 4] = (path[:, 4] > 0.5).astype(float)
+    return path
+
+
+def cut_in_limit(path: np.ndarray, frame_pos: np.ndarray, table_z: float, approach_distance: float) -> int:
+    """Last index the cut-in may take: before the first gripper event, the first point within
+    ``approach_distance`` of the table, or of a relevant frame's origin (section 3.8's rule would
+    otherwise skip the grasp)."""
+    candidates = [len(path) - 1]
+    events = np.flatnonzero(np.diff(path[:, 4]) != 0)
+    if events.size:
+        candidates.append(int(events[0]))
+    near_table = np.flatnonzero(path[:, 3] - table_z < approach_distance)
+    if near_table.size:
+        candidates.append(int(near_table[0]))
+    if len(frame_pos):
+        frame_xyz = np.column_stack([frame_pos, np.full(len(frame_pos), table_z)])
+        dist = np.linalg.norm(path[:, None, 1:4] - frame_xyz[None], axis=-1).min(axis=1)
+        near_frame = np.flatnonzero(dist < approach_distance)
+        if near_frame.size:
+            candidates.append(int(near_frame[0]))
+    return max(0, min(candidates))
+
+
+def reproduce(model: TaskModel, image: np.ndarray, start: Sequence[float] | None = None,
+              camera: Camera | None = None, source: str = "new image") -> tuple[np.ndarray, LocatedFrames]:
+    """New image -> path: features, localisation of the relevant frames, TP-GMR, cut-in."""
+    vision = VisionConfig(**{**model.config.get("vision", {}), "detector": model.detector})
+    needs_hand = any(f.kind == "hand" for f in model.frames)
+    observation = image_observation(image, vision, source, with_hands=needs_hand)
+    located = localise(model, observation, camera)
+    return reproduce_from_poses(model, located, start), located

@@ -1,0 +1,108 @@
+"""The teach flow's configuration: one config per stage (paper defaults, section 3) and the flow's own
+settings, read from a TOML file's tables (``tplfd teach --config``, ``tplfd config``)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from tplfd import config as config_files
+from tplfd.errors import InputError
+from tplfd.learn import CutInConfig, GMMConfig, GroupingConfig, RelevanceConfig
+from tplfd.vision import VisionConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class TeachConfig:
+    """Everything the teach flow needs, one config per stage (paper defaults, section 3).
+
+    n_points : samples per resampled demonstration (T of the TP-GMM data)
+    n_relevant : nbRelev of Algorithm 2 (paper: 2), or "auto": the smallest number of frames whose
+        reproduction cost (eq. 14, averaged over the demonstrations) is within ``auto_tolerance``
+        of the best over 1..``auto_max`` frames
+    relevance_method : "rl" (Algorithm 2), "exact" (score every combination), or "auto": exact
+        when C(P, nbRelev) * M reproductions cost no more than Algorithm 2's iterTot, else "rl"
+    relevance_cost : "task" (default): eq. 14 over the whole path averaged with eq. 14 where the
+        tool works (at the parts, around the gripper switches: tplfd.learn.align.where_the_path_matters);
+        "path": eq. 14 alone, the paper's. Over the whole path alone the start, which lies in the
+        robot base frame, made the static table frame beat the hand in a hand-over; at the working
+        points alone any clutter frame ties with the table on a one-part task
+    components : how K of the reproducing model (the relevant frames) is chosen when
+        ``gmm.n_components`` is "auto": "held_out" (leave-one-demonstration-out error at the parts,
+        tplfd.learn.held_out) or "bic" (as for the all-frames model that Algorithm 2 uses)
+    hands : "auto" (a hand frame when a hand is found in every demonstration), "off", "require"
+    work_height : the tool works at the parts below this height above the table, metres: the key
+        events of the alignment (tplfd.learn.align) and the cut-in's approach rule
+    smoothing_accel : m/s^2; the reproduced path is the one of least acceleration within TP-GMR's
+        Gaussians (tplfd.learn.smoothing), this acceleration costing as much as one standard
+        deviation off the mean; 0: TP-GMR's mean as it is. Of 0.3, 0.5 and 1.0 tried on 6 simulated
+        task-seeds, 0.5 lowered both the error at the parts and the path's length on all six
+        (docs/accuracy.md)
+    transfer_frame : when every demonstration grasps and then releases, the reproducing TP-GMM also
+        gets the transfer frame (grasp to release, tplfd.learn.transfer), acting from the lift above
+        the grasp to the arrival above the release (``work_height``), so that the path between the
+        parts heads for the release instead of the demonstrations' average direction
+    """
+
+    vision: VisionConfig = VisionConfig()
+    # Task paths with ~10 segments and pauses need many Gaussians: with at most 8 the corners at
+    # the grasp are cut by ~7 mm; K up to 40 (BIC-chosen) brings them under 2 mm (see the README).
+    gmm: GMMConfig = GMMConfig(auto_range=(4, 40))
+    grouping: GroupingConfig = GroupingConfig()
+    relevance: RelevanceConfig = RelevanceConfig()
+    cut_in: CutInConfig = CutInConfig()
+    n_points: int = 200
+    n_relevant: int | str = 2
+    auto_max: int = 4
+    auto_tolerance: float = 0.1
+    relevance_method: str = "auto"
+    relevance_cost: str = "task"
+    components: str = "held_out"
+    hands: str = "auto"
+    work_height: float = 0.07
+    smoothing_accel: float = 0.5
+    transfer_frame: bool = True
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.n_points, int) and self.n_points >= 10):
+            raise InputError(f"n_points must be an int >= 10, got {self.n_points!r}")
+        if not (self.n_relevant == "auto" or (isinstance(self.n_relevant, int) and self.n_relevant >= 1)):
+            raise InputError(f"n_relevant must be an int >= 1 or 'auto', got {self.n_relevant!r}")
+        if self.relevance_method not in ("auto", "rl", "exact"):
+            raise InputError(f"relevance_method must be 'auto', 'rl' or 'exact', got {self.relevance_method!r}")
+        if self.relevance_cost not in ("task", "path"):
+            raise InputError(f"relevance_cost must be 'task' or 'path', got {self.relevance_cost!r}")
+        if self.components not in ("held_out", "bic"):
+            raise InputError(f"components must be 'held_out' or 'bic', got {self.components!r}")
+        if self.hands not in ("auto", "off", "require"):
+            raise InputError(f"hands must be 'auto', 'off' or 'require', got {self.hands!r}")
+        if not (isinstance(self.auto_max, int) and self.auto_max >= 1):
+            raise InputError(f"auto_max must be an int >= 1, got {self.auto_max!r}")
+        if not (isinstance(self.smoothing_accel, (int, float)) and np.isfinite(self.smoothing_accel)
+                and self.smoothing_accel >= 0):
+            raise InputError(f"smoothing_accel must be a finite number >= 0 (m/s^2), got {self.smoothing_accel!r}")
+        if not isinstance(self.transfer_frame, bool):
+            raise InputError(f"transfer_frame must be true or false, got {self.transfer_frame!r}")
+
+    @classmethod
+    def from_tables(cls, tables: dict) -> "TeachConfig":
+        """From a TOML-like dict: tables vision, gmm, grouping, relevance, cut_in, and [teach]."""
+        defaults = cls()
+        stages = ("vision", "gmm", "grouping", "relevance", "cut_in")
+        unknown = sorted(set(tables) - set(stages) - {"teach"})
+        if unknown:
+            raise InputError(f"unknown config table(s) {unknown}; known: {sorted(stages) + ['teach']}")
+        parts = {name: config_files.build(getattr(defaults, name), tables.get(name), name) for name in stages}
+        teach_table = dict(tables.get("teach", {}))
+        clash = sorted(set(teach_table) & set(stages))
+        if clash:
+            raise InputError(f"[teach] cannot set {clash}: use their own tables")
+        try:
+            return cls(**parts, **teach_table)
+        except TypeError as error:
+            raise InputError(f"[teach]: {error}") from None
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+

@@ -1,0 +1,237 @@
+"""The teach flow (Figure 4, left): demonstration images and paths -> a task model.
+
+    model, report = teach(demos, TeachConfig())                 # demos: tplfd.demos.DemoSet
+    model.save("model.json")
+
+The learner service runs :func:`teach_from_observations` on what the vision service saw
+(:func:`tplfd.observation.image_observation` per image); :func:`teach` does both in one process.
+Demonstrations of any lengths are put on one time axis by their key events (gripper switches,
+work-height crossings: :mod:`tplfd.learn.align`) with ``TeachConfig.n_points`` samples and the mean
+duration, so that the TP-GMM sees M paths of equal length (section 3.5).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from tplfd.errors import InputError
+from tplfd.learn import TPGMM, GMMConfig, frames_from_poses
+from tplfd.learn.align import align_demonstrations, where_the_path_matters
+from tplfd.learn.grouping import group_redundant
+from tplfd.learn.held_out import held_out_components
+from tplfd.learn.selection import mean_cost, one_lead_per_moving_part, relevant_frames
+from tplfd.learn.transfer import transfer_frame, transfer_points, transfer_window
+from tplfd.model import FrameSpec, TaskModel
+from tplfd.observation import Observation, image_observation
+from tplfd.teach_config import TeachConfig
+from tplfd.vision import Camera, build_object_model, candidate_frames, match_across
+from tplfd.vision.hands import best_hand
+
+log = logging.getLogger(__name__)
+
+Progress = Callable[[str, int, int, str], None]      # (stage, step, total, message)
+
+
+@dataclasses.dataclass
+class TeachReport:
+    """Numbers of one teach run, printed by the CLI and published by the learner.
+
+    diagnostics (arrays, not serialised): data (M, T, 5) the aligned demonstrations; frame_pos
+    (M, F, 2) every tracked frame, labels (F,) their groups; lead_pos (M, P, 2), lead_ang (M, P) the
+    lead frames (+ the hand last), A (M, P, 5, 5), b (M, P, 5) their TP-GMM frames,
+    all_frames_model the TP-GMM on all P; relevant_index (Q,) the chosen ones among P,
+    relevant_pos (M, Q, 2), relevant_ang (M, Q); features_uv per demonstration
+    """
+
+    features: list[int]
+    tracked: int
+    groups: int
+    leads: list[int]
+    relevant: list[int]
+    hand_frame: bool
+    n_components: int
+    em_converged: bool
+    em_steps: int
+    in_sample: dict
+    timings: dict
+    diagnostics: dict = dataclasses.field(default_factory=dict, repr=False)
+
+    def to_dict(self) -> dict:
+        """The numbers, JSON-serialisable (without the arrays of ``diagnostics``)."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if k != "diagnostics"}
+
+    def lines(self) -> list[str]:
+        return [
+            f"features per demonstration: {self.features}",
+            f"frames matched in all demonstrations: {self.tracked}",
+            f"groups of redundant frames: {self.groups}; lead frames: {len(self.leads)}"
+            + (" + the hand" if self.hand_frame else ""),
+            f"relevant frames: {self.relevant}",
+            f"TP-GMM: {self.n_components} Gaussians, EM converged={self.em_converged} in {self.em_steps} steps",
+            "reproduction of the demonstrations (mean over demos, mm): "
+            + ", ".join(f"{k} {v * 1000:.1f}" for k, v in self.in_sample.items()),
+            "timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in self.timings.items()),
+        ]
+
+
+def teach(demos, config: TeachConfig = TeachConfig(), task: str = "task",
+          progress: Progress | None = None) -> tuple[TaskModel, TeachReport]:
+    """The whole training flow of Figure 4 from a DemoSet (images, paths, camera)."""
+    observations = []
+    t0 = time.perf_counter()
+    for m, (image, name) in enumerate(zip(demos.images, demos.names)):
+        observations.append(image_observation(image, config.vision, name, config.hands != "off"))
+        _report(progress, "features", m + 1, len(demos.images), f"{name}: {len(observations[-1].features.uv)} features")
+    features_time = time.perf_counter() - t0
+    model, report = teach_from_observations(observations, demos.paths, demos.camera, config, task, progress)
+    report.timings = {"features": features_time, **report.timings}
+    return model, report
+
+
+def teach_from_observations(observations: Sequence[Observation], paths: Sequence[np.ndarray], camera: Camera,
+                            config: TeachConfig = TeachConfig(), task: str = "task",
+                            progress: Progress | None = None) -> tuple[TaskModel, TeachReport]:
+    """Teach from the vision of each demonstration image and the demonstrated paths."""
+    if len(observations) != len(paths):
+        raise InputError(f"{len(observations)} images but {len(paths)} paths: one image per demonstration")
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+    data, _ = align_demonstrations(paths, config.n_points, camera.table_z, config.work_height)
+    features = [o.features for o in observations]
+
+    tracks = match_across(features, config.vision)                                 # section 3.3
+    frames = candidate_frames(features, tracks, camera)
+    timings["matching"] = time.perf_counter() - clock
+    _report(progress, "matching", 1, 1, f"{len(frames)} frames matched in all demonstrations")
+
+    clock = time.perf_counter()
+    g = config.grouping
+    labels, leads = group_redundant(frames.pos, frames.ang, frames.conf, config=g)  # Alg. 1
+    timings["grouping"] = time.perf_counter() - clock
+    _report(progress, "grouping", 1, 1, f"{labels.max() + 1} groups, {len(leads)} lead frames")
+
+    # Each lead frame's pose in each demonstration by the rigid fit of its whole object, the same fit
+    # that localises it in a new scene (section 3.7): a single keypoint's orientation is ~10 deg off,
+    # which moves a grasp 5 cm from the frame's origin by ~9 mm.
+    clock = time.perf_counter()
+    objects = [build_object_model(features, tracks, np.flatnonzero(labels == labels[lead]), int(lead), camera,
+                                  config.vision, name=f"frame {lead}") for lead in leads]
+    timings["object models"] = time.perf_counter() - clock
+    pos = np.stack([o.demo_poses[:, :2] for o in objects], axis=1)                  # (M, P, 2)
+    ang = np.stack([o.demo_poses[:, 2] for o in objects], axis=1)                   # (M, P)
+    keep = one_lead_per_moving_part(pos, ang, np.array([len(o) for o in objects]), config.grouping)
+    leads, objects, pos, ang = leads[keep], [objects[i] for i in keep], pos[:, keep], ang[:, keep]
+    oriented = np.ones(len(leads), dtype=bool)
+    hand_pos = _hand_positions(observations, camera, config.hands)
+    if hand_pos is not None:                                                       # section 3.3, hands
+        pos = np.concatenate([pos, hand_pos[:, None]], axis=1)
+        ang = np.concatenate([ang, np.zeros((len(paths), 1))], axis=1)
+        oriented = np.r_[oriented, False]
+    if isinstance(config.n_relevant, int) and config.n_relevant > pos.shape[1]:
+        raise InputError(f"n_relevant={config.n_relevant} but only {pos.shape[1]} lead frames were found")
+    A, b = frames_from_poses(pos, ang)
+
+    clock = time.perf_counter()
+    stage_progress = _stage(progress, "tpgmm")
+    all_frames = _fit(data, A, b, oriented, config.gmm, stage_progress)            # section 3.5
+    timings["tpgmm all frames"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    cost_mask = where_the_path_matters(data, camera.table_z, config.work_height) if config.relevance_cost == "task" else None
+    relevant = relevant_frames(all_frames, data, A, b, cost_mask, config.n_relevant, config.relevance,  # Alg. 2
+                               config.relevance_method, config.auto_max, config.auto_tolerance,
+                               _stage(progress, "relevance"))
+    timings["relevance"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    A_model, b_model, oriented_model = A[:, relevant], b[:, relevant], oriented[relevant]
+    transfer = config.transfer_frame and _transfer_frames(data)
+    if transfer:                                                                   # tplfd.learn.transfer
+        A_model, b_model = (np.concatenate([x, y[:, None]], axis=1) for x, y in zip((A_model, b_model), transfer))
+        oriented_model = np.r_[oriented_model, True]
+    window = transfer_window(data, camera.table_z, config.work_height) if transfer else None
+    windows = {len(relevant): window} if window is not None else {}
+    gmm = _reproduction_gmm(data, A_model, b_model, oriented_model, windows, camera.table_z, config)
+    tpgmm = _fit(data, A_model, b_model, oriented_model, gmm, stage_progress)
+    for frame, (start, end) in windows.items():
+        tpgmm.set_window(frame, start, end)
+    specs = [FrameSpec("hand", "hand", None) if q == len(leads) else FrameSpec(objects[q].name, "object", objects[q])
+             for q in relevant]
+    timings["tpgmm relevant frames"] = time.perf_counter() - clock
+
+    in_sample = {"all frames d_all": mean_cost(all_frames, data, A, b, np.arange(A.shape[1])),
+                 "relevant frames d_all": mean_cost(tpgmm, data, A_model, b_model, np.arange(A_model.shape[1]))}
+    report = TeachReport(features=[len(f.uv) for f in features], tracked=len(frames),
+                         groups=int(labels.max() + 1), leads=[int(x) for x in leads],
+                         relevant=[s.name for s in specs], hand_frame=hand_pos is not None,
+                         n_components=tpgmm.n_components, em_converged=tpgmm.report.converged,
+                         em_steps=tpgmm.report.n_steps, in_sample=in_sample, timings=timings,
+                         diagnostics={"frame_pos": frames.pos, "labels": labels, "data": data,
+                                      "lead_pos": pos, "lead_ang": ang, "relevant_index": relevant,
+                                      "A": A, "b": b, "all_frames_model": all_frames,
+                                      "model_A": A_model, "model_b": b_model,
+                                      "relevant_pos": pos[:, relevant], "relevant_ang": ang[:, relevant],
+                                      "features_uv": [f.uv for f in features]})
+    model = TaskModel(task=task, camera=camera, frames=specs, tpgmm=tpgmm,
+                      duration=float(data[0, -1, 0]), n_points=config.n_points,
+                      detector=config.vision.detector, config=config.to_dict(),
+                      summary=report.to_dict(), transfer_frame=bool(transfer))
+    return model, report
+
+
+def _transfer_frames(data: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The transfer frame of every demonstration, A (M, 5, 5) and b (M, 5), or None if one has no
+    grasp followed by a release (tplfd.learn.transfer).  data : (M, T, 5), aligned."""
+    points = [transfer_points(path) for path in data]
+    if any(p is None for p in points):
+        return None
+    frames = [transfer_frame(*p) for p in points]
+    return np.stack([f[0] for f in frames]), np.stack([f[1] for f in frames])
+
+
+def _reproduction_gmm(data, A, b, oriented, windows, table_z: float, config: TeachConfig) -> GMMConfig:
+    """The GMM settings of the model that reproduces: K by held-out demonstrations, scored where the
+    tool works at the parts (``TeachConfig.components``; see tplfd.learn.held_out)."""
+    if config.gmm.n_components != "auto" or config.components != "held_out" or len(data) < 3:
+        return config.gmm
+    at_parts = data[:, :, 3] - table_z < config.work_height                         # (M, T)
+    k, _ = held_out_components(data, A, b, oriented, at_parts, config.gmm, windows)
+    return dataclasses.replace(config.gmm, n_components=k)
+
+
+def _fit(data, A, b, oriented, gmm: GMMConfig, progress) -> TPGMM:
+    return TPGMM(config=gmm).fit(data, A, b, oriented, progress=progress)
+
+
+def _hand_positions(observations: Sequence[Observation], camera: Camera, mode: str) -> np.ndarray | None:
+    """Table position (M, 2) of the best hand in each demonstration, or None (section 3.3)."""
+    if mode == "off":
+        return None
+    best = [best_hand(o.hands) for o in observations]
+    if any(h is None for h in best):
+        if mode == "require":
+            missing = [o.features.source for o, h in zip(observations, best) if h is None]
+            raise InputError(f"hands='require' but no hand was found in {missing}")
+        return None
+    centres = np.array([[(h.box[0] + h.box[2]) / 2, (h.box[1] + h.box[3]) / 2] for h in best])
+    return camera.pixel_to_table(centres)
+
+
+def _report(progress: Progress | None, stage: str, step: int, total: int, message: str) -> None:
+    log.info("%s %d/%d: %s", stage, step, total, message)
+    if progress is not None:
+        progress(stage, step, total, message)
+
+
+def _stage(progress: Progress | None, stage: str):
+    """Adapt a teach-flow progress callback to the learn callbacks (step, total, message)."""
+    if progress is None:
+        return None
+    return lambda step, total, message: progress(stage, step, total, message)
+
+
