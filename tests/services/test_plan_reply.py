@@ -6,7 +6,7 @@ import time
 
 from tplfd.bus import messages as m
 from tplfd.bus.session import Bus
-from tplfd.commands.demo import publish_image
+from tplfd.bus.client import publish_image
 from tplfd.model import TaskModel
 from tplfd.sim import simulate_scene
 
