@@ -14,7 +14,9 @@ and its command-line options. Each service runs as ``sys.executable -m MODULE --
 :class:`~tplfd.bus.messages.Error` on ``tplfd/<cell>/launch/error``) and restarted after a backoff
 that doubles with each recent restart, at most ``max_restarts_per_minute`` times in any 60 s;
 after that it is reported as failed and left down. Stopping sends SIGTERM to every child, waits
-``stop_timeout_s`` and sends SIGKILL to what is left; the router it started goes last.
+``stop_timeout_s`` and sends SIGKILL to what is left, in three waves: first the services that
+produce, then (after ``drain_s``, so that their last samples reach it) the services marked
+``stop_last`` (the recorder), then the router it started.
 """
 
 from __future__ import annotations
@@ -56,15 +58,18 @@ class SupervisorConfig:
     max_restarts_per_minute : restarts of one service allowed in any 60 s before it is left down
     stop_timeout_s : how long SIGTERM may take before SIGKILL
     startup_timeout_s : how long the router it starts may take to answer
+    drain_s : on stop, the time between the producers' exit and the stop of the ``stop_last``
+        services, for the producers' last samples to reach them
     """
 
     restart_backoff_s: float = 0.5
     max_restarts_per_minute: int = 5
     stop_timeout_s: float = 5.0
     startup_timeout_s: float = 10.0
+    drain_s: float = 0.3
 
     def __post_init__(self) -> None:
-        for name in ("restart_backoff_s", "stop_timeout_s", "startup_timeout_s"):
+        for name in ("restart_backoff_s", "stop_timeout_s", "startup_timeout_s", "drain_s"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or isinstance(value, bool) or not value >= 0:
                 raise InputError(f"supervisor.{name} must be a number >= 0, got {value!r}")
@@ -81,6 +86,7 @@ class ServiceSpec:
     options : command-line options, ``{"state-rate": 100}`` -> ``--state-rate 100``; ``true`` is a
         bare flag, ``false`` leaves it out, a list repeats the option
     publishes, subscribes : key suffixes under ``tplfd/<cell>/`` (documentation only)
+    stop_last : stopped after the others have exited and their last samples arrived (a recorder)
     """
 
     name: str
@@ -88,6 +94,7 @@ class ServiceSpec:
     options: dict[str, Any] = dataclasses.field(default_factory=dict)
     publishes: tuple[str, ...] = ()
     subscribes: tuple[str, ...] = ()
+    stop_last: bool = False
 
     def __post_init__(self) -> None:
         check_segment(self.name, "service name")
@@ -146,14 +153,22 @@ def _table(section: Any, where: str, known: set[str]) -> dict[str, Any]:
 
 
 def _service_spec(name: str, section: Any) -> ServiceSpec:
-    section = _table(section, f"[services.{name}]", {"module", "options", "publishes", "subscribes"})
+    section = _table(section, f"[services.{name}]", {"module", "options", "publishes", "subscribes",
+                                                     "stop_last"})
     if "module" not in section:
         raise InputError(f"[services.{name}] has no module (e.g. module = \"tplfd_services.{name}\")")
     return ServiceSpec(name=name, module=section["module"],
                        options=_table(section.get("options", {}), f"[services.{name}.options]",
                                       set(section.get("options", {}))),
                        publishes=tuple(section.get("publishes", ())),
-                       subscribes=tuple(section.get("subscribes", ())))
+                       subscribes=tuple(section.get("subscribes", ())),
+                       stop_last=_flag(section.get("stop_last", False), f"[services.{name}] stop_last"))
+
+
+def _flag(value: Any, where: str) -> bool:
+    if not isinstance(value, bool):
+        raise InputError(f"{where} must be true or false, got {value!r}")
+    return value
 
 
 def load_cell_config(path) -> CellConfig:
@@ -285,15 +300,20 @@ class Launcher:
         return sorted(name for name, child in self._children.items() if child.failed)
 
     def stop(self) -> None:
-        """SIGTERM every child (services first, the router last), SIGKILL after the timeout."""
+        """SIGTERM every child, SIGKILL after the timeout: the producing services first, then
+        (after ``drain_s``) the ``stop_last`` ones (the recorder), the router last."""
         self._stopping.set()
         if self._monitor is not None:
             self._monitor.join()
         if self._liveliness is not None:
             self._liveliness.undeclare()
             self._liveliness = None
-        services = [c for name, c in self._children.items() if name != ROUTER]
-        self._terminate(services)
+        last = {spec.name for spec in self.specs if spec.stop_last}
+        producers = [c for name, c in self._children.items() if name != ROUTER and name not in last]
+        self._terminate(producers)
+        if producers and last:
+            time.sleep(self.config.supervisor.drain_s)
+        self._terminate([c for name, c in self._children.items() if name in last])
         if self._bus is not None:
             self._bus.close()
             self._bus = None

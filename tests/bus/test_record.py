@@ -8,6 +8,7 @@ import threading
 import time
 
 import pytest
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
@@ -66,6 +67,8 @@ def test_recorder_holds_every_published_sample_with_schema_and_foxglove_views(bu
         schemas = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values() if c.schema_id}
         views = {channel.topic: decoded for _, channel, _, decoded in
                  reader.iter_decoded_messages(topics=[t for t in schemas if t.startswith("/foxglove/")])}
+        holding_image = [channel.topic for _, channel, msg in reader.iter_messages() if IMAGE in msg.data]
+    assert holding_image == ["/foxglove/tplfd/test/camera/image"]   # the image's bytes are stored once
     assert schemas["tplfd/test/sample/RobotState"] == "tplfd.RobotState/1"
     assert schemas["tplfd/test/camera/image#attachment"] == "tplfd.CameraImage/1"
     image = views["/foxglove/tplfd/test/camera/image"]
@@ -98,7 +101,7 @@ def test_recording_rotates_by_size_and_keeps_every_sample(bus_config, tmp_path):
             bus.publish(key, robot_state(t=float(i)))
         wait_until(lambda: recorder.writer.message_count == 60)
     files = recorder.writer.files
-    assert len(files) > 2 and files[0].name == "rot-0000.mcap"
+    assert len(files) > 2 and files[0].name == "rot.mcap" and files[1].name == "rot_1.mcap"
     times = [m.decode(s.payload).t for f in files for s in read_samples(f)]
     assert times == [float(i) for i in range(60)]
 
@@ -136,6 +139,19 @@ def test_killed_recorder_leaves_a_readable_file(bus_config, tmp_path):
     assert recorder.returncode == -signal.SIGKILL
     times = [m.decode(s.payload).t for s in read_samples(out)]
     assert times == [float(i) for i in range(200)]
+    with open(out, "rb") as stream, pytest.raises(McapError):   # unfinished: the official reader fails
+        list(make_reader(stream).iter_messages())
+
+    recovered = subprocess.run([sys.executable, "-m", "tplfd.cli", "record", "--recover", str(out)],
+                               capture_output=True, text=True, timeout=60)
+    assert recovered.returncode == 0, recovered.stderr
+    assert "400 messages" in recovered.stdout and "ended unfinished" in recovered.stdout
+    with open(out, "rb") as stream:
+        reader = make_reader(stream)
+        states = [m.decode(msg.data).t for _, channel, msg in reader.iter_messages()
+                  if channel.topic == "tplfd/test/robot/state"]
+        assert reader.get_summary().statistics.message_count == 400   # with the Foxglove views
+    assert states == [float(i) for i in range(200)]
 
 
 def test_replay_republishes_every_recorded_sample(bus_config, tmp_path):
@@ -198,3 +214,21 @@ def test_sigterm_stops_the_recorder_cleanly_with_a_complete_file(bus_config, tmp
     assert summary is not None   # finished: the summary section is written
     assert summary.statistics.message_count == 2   # the sample and its Foxglove view
     assert [s.key for s in read_samples(out)] == ["tplfd/test/robot/state"]
+
+
+def test_a_recording_never_overwrites_a_file_it_goes_on_in_the_series(bus_config, tmp_path):
+    out = tmp_path / "run.mcap"
+    for n in (3, 5, 2):
+        with Recorder(bus_config, RecordConfig(out=str(out), foxglove=False)) as recorder, Bus(bus_config) as bus:
+            bus.wait_for_subscribers(bus.keys.robot_state())
+            for i in range(n):
+                bus.publish(bus.keys.robot_state(), robot_state(t=float(i)))
+            wait_until(lambda: recorder.writer.message_count == n)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.mcap", "run_1.mcap", "run_2.mcap"]
+    assert [len(list(read_samples(tmp_path / name))) for name in ("run.mcap", "run_1.mcap", "run_2.mcap")] == [3, 5, 2]
+
+
+def test_a_bad_recover_is_named(tmp_path):
+    missing = subprocess.run([sys.executable, "-m", "tplfd.cli", "record", "--recover", str(tmp_path / "no.mcap")],
+                             capture_output=True, text=True, timeout=60)
+    assert missing.returncode != 0 and "no.mcap" in missing.stderr and "Traceback" not in missing.stderr

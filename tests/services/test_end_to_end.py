@@ -6,6 +6,7 @@ import collections
 import json
 
 import numpy as np
+from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from mcap.reader import make_reader
 
 from tplfd.bus import messages as m
@@ -62,18 +63,29 @@ def test_the_path_cuts_in_from_the_robots_tool_point_and_the_robot_ran_what_was_
     np.testing.assert_allclose(trajectory.q[0], before[-1].q, atol=1e-6)   # planned from the robot's joints
 
 
+def as_bus_samples(records):
+    """(key, publish time, bytes) of every recorded sample: an image is stored once, as the
+    Foxglove CompressedImage whose channel metadata names its key (decoded here with protobuf)."""
+    for channel, message in records:
+        if "zenoh_key" in channel.metadata:
+            yield channel.metadata["zenoh_key"], message.publish_time, CompressedImage.FromString(message.data).data
+        elif not channel.topic.startswith("/"):
+            yield channel.topic, message.publish_time, message.data
+
+
 def test_the_recording_holds_every_key_and_every_sample_the_bus_carried(taught_session):
     summary, records = read_with_mcap(taught_session.recording)
     assert summary is not None and summary.statistics.message_count == len(records)  # a complete file
-    in_file = collections.Counter(fingerprint(c.topic, msg.publish_time, msg.data) for c, msg in records)
-    seen = taught_session.seen
+    in_file = collections.Counter(fingerprint(*sample) for sample in as_bus_samples(records))
+    status = f"{KEY}/recorder/status"                          # the recorder does not record its own status
+    seen = [s for s in taught_session.seen if s.key != status]
     carried = collections.Counter(fingerprint(s.key, s.publish_time_ns, s.payload) for s in seen)
     carried.update(fingerprint(s.key + ATTACHMENT_SUFFIX, s.publish_time_ns, s.attachment)
                    for s in seen if s.attachment is not None)
     assert carried - in_file == collections.Counter()         # nothing the bus carried is missing
 
-    bus_topics = collections.Counter(c.topic for c, _ in records
-                                     if not c.topic.startswith("/") and not c.topic.endswith(ATTACHMENT_SUFFIX))
+    bus_topics = collections.Counter(key for key, _, _ in as_bus_samples(records)
+                                     if not key.endswith(ATTACHMENT_SUFFIX))
     seen_keys = collections.Counter(s.key for s in seen)
     assert set(bus_topics) == set(seen_keys)                  # every key that was published
     state = f"{KEY}/robot/state"
@@ -88,7 +100,10 @@ def test_the_recording_holds_every_key_and_every_sample_the_bus_carried(taught_s
             "planner/plan/reply", "robot/state")}
     assert flow <= set(bus_topics)
     assert bus_topics[f"{KEY}/camera/image"] == N_DEMOS + 1 == bus_topics[f"{KEY}/vision/features"]
-    assert f"/foxglove/{KEY}/camera/image" in {c.topic for c, _ in records}   # pictures for Foxglove
+    topics = {c.topic for c, _ in records}
+    assert f"/foxglove/{KEY}/camera/image" in topics and f"{KEY}/camera/image" not in topics   # stored once
+    image_bytes = sum(len(msg.data) for c, msg in records if c.topic.endswith("camera/image"))
+    assert image_bytes < 1.01 * sum(len(s.payload) for s in seen if s.key == f"{KEY}/camera/image")
 
 
 def test_every_json_sample_in_the_recording_decodes_from_its_embedded_schema(taught_session):

@@ -68,4 +68,6 @@ def example_messages() -> list[m.Message]:
         m.CaptureRequest(task="pick_place", seed=0, scene="demo", index=0),
         m.Error(service="planner", key="tplfd/cell1/planner/plan", reason="unknown task 'x'",
                 input_summary='{"schema":"tplfd.PlanRequest/1","task":"x",...}', stamp=3.0),
+        m.RecorderStatus(recording=True, file="recordings/cell1_2.mcap", messages=120345,
+                         not_recorded=0, gaps=1, stamp=4.0),
     ]

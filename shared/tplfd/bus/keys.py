@@ -103,6 +103,10 @@ class Keys:
         """Rejected inputs of ``service``, each with a reason a person can read."""
         return self._key(check_segment(service, "service"), "error")
 
+    def status(self, service: str) -> str:
+        """Periodic status of ``service``, e.g. ``tplfd/cell1/recorder/status``."""
+        return self._key(check_segment(service, "service"), "status")
+
     def errors(self) -> str:
         """Pattern of every service's error key."""
         return self._key("*", "error")

@@ -515,10 +515,29 @@ class Error(Message, tag="tplfd.Error/1"):
     stamp: float = 0.0
 
 
+class RecorderStatus(Message, tag="tplfd.RecorderStatus/1"):
+    """What a recorder is doing, published every second on ``recorder/status``.
+
+    recording : whether it writes now (false after a write failure, until a retry can write)
+    file : the file it writes ("" while it cannot)
+    messages, not_recorded : samples written so far, samples that came while it could not write
+    gaps : gaps in the recording it noticed (each also a ``tplfd.gap`` metadata record)
+    problem : why it is not recording ("" while it records)
+    """
+
+    recording: bool
+    file: str
+    messages: int
+    not_recorded: int
+    gaps: int
+    problem: str = ""
+    stamp: float = 0.0
+
+
 MESSAGE_TYPES: tuple[type[Message], ...] = (
     CameraImage, Demonstration, ImageFeatures, FramePose, Frames, TrainRequest, TrainReply, Model,
     Progress, LocaliseRequest, LocaliseReply, Path, Trajectory, PlanRequest, PlanReply, RobotState,
-    RobotCommand, TeachCommand, TeachReply, CaptureRequest, Error)
+    RobotCommand, TeachCommand, TeachReply, CaptureRequest, Error, RecorderStatus)
 BY_NAME: dict[str, type[Message]] = {}
 for _type in MESSAGE_TYPES:
     BY_NAME[_type.schema_name().split("/")[0]] = _type

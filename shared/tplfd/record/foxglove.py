@@ -1,12 +1,16 @@
 """Foxglove views of bus samples, so a log opens in Foxglove as pictures, 3D paths and poses.
 
-    camera/image                  -> foxglove.CompressedImage   (the PNG/JPEG bytes as they are)
+    camera/image                  -> foxglove.CompressedImage   (the PNG/JPEG bytes as they are:
+                                                                  the sample's only copy in the log)
     demo/<task>/<n>, planner/path -> foxglove.SceneUpdate       (the path as a LinePrimitive)
     robot/state                   -> foxglove.FrameTransform    (base -> tool)
     vision/frames, localise reply -> foxglove.PosesInFrame      (frame origins and orientations)
 
 on topic ``/foxglove/<key>``; frame ids ``base`` (robot base, metres) and ``camera``. A sample
-that does not decode has no view (it is still recorded as it came).
+that does not decode has no view (it is still recorded as it came). A view that carries the
+sample's bytes unchanged (:func:`carries_payload`) replaces the sample in the log, its channel
+metadata naming the key and encoding (``KEY_METADATA``, ``ENCODING_METADATA``), and
+:func:`payload_of` gives the bytes back. A new view is one more branch in :func:`views`.
 """
 
 from __future__ import annotations
@@ -34,8 +38,21 @@ from tplfd.errors import InputError
 BASE_FRAME = "base"
 CAMERA_FRAME = "camera"
 TOPIC_PREFIX = "/foxglove/"
+KEY_METADATA = "zenoh_key"
+ENCODING_METADATA = "zenoh_encoding"
 _PATH_COLOURS = {messages.Demonstration: Color(r=0.2, g=0.5, b=1.0, a=1.0),
                  messages.Path: Color(r=1.0, g=0.4, b=0.1, a=1.0)}
+
+
+def carries_payload(sample: RawSample) -> bool:
+    """Whether the view of ``sample`` holds its payload unchanged (images), so that the log needs
+    no other copy of it."""
+    return sample.encoding.split(";")[0] in messages.IMAGE_ENCODINGS
+
+
+def payload_of(view: bytes) -> bytes:
+    """The sample's payload carried by a recorded view (see :func:`carries_payload`)."""
+    return CompressedImage.FromString(view).data
 
 
 def views(sample: RawSample) -> Iterator[tuple[str, object]]:
@@ -44,7 +61,7 @@ def views(sample: RawSample) -> Iterator[tuple[str, object]]:
     stamp.FromNanoseconds(sample.publish_time_ns or sample.received_ns)
     topic = TOPIC_PREFIX + sample.key
     mime = sample.encoding.split(";")[0]
-    if mime in messages.IMAGE_ENCODINGS:
+    if carries_payload(sample):
         yield topic, CompressedImage(timestamp=stamp, frame_id=CAMERA_FRAME, data=sample.payload,
                                      format=mime.split("/")[1])
         return

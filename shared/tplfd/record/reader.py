@@ -21,6 +21,7 @@ from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
 
 from tplfd.errors import InputError
+from tplfd.record import foxglove
 from tplfd.record.writer import ATTACHMENT_SUFFIX
 
 log = logging.getLogger(__name__)
@@ -70,20 +71,23 @@ def _records(path: str | pathlib.Path) -> Iterator[tuple[Channel, Message]]:
 
 def read_samples(path: str | pathlib.Path, keys: str | None = None) -> Iterator[RecordedSample]:
     """The bus samples of a log in write (= receive) order, optionally filtered by a key
-    expression; Foxglove views are skipped, attachments joined to their samples."""
+    expression; Foxglove views are skipped (but those that carry a sample's bytes: the sample),
+    attachments joined to their samples."""
     wanted = key_filter(keys)
     pending: tuple[int, bytes] | None = None   # (sequence, data) of the last attachment
     for channel, message in _records(path):
-        topic = channel.topic
+        topic, payload = channel.topic, message.data
         if topic.startswith("/"):
-            continue
-        if topic.endswith(ATTACHMENT_SUFFIX):
+            if foxglove.KEY_METADATA not in channel.metadata:
+                continue
+            topic, payload = channel.metadata[foxglove.KEY_METADATA], foxglove.payload_of(payload)
+        elif topic.endswith(ATTACHMENT_SUFFIX):
             pending = (message.sequence, message.data)
             continue
         attachment = pending[1] if pending is not None and pending[0] == message.sequence else None
         pending = None
         if wanted(topic):
-            yield RecordedSample(key=topic, payload=message.data,
+            yield RecordedSample(key=topic, payload=payload,
                                  encoding=channel.metadata.get("zenoh_encoding", channel.message_encoding),
                                  attachment=attachment, log_time_ns=message.log_time,
                                  publish_time_ns=message.publish_time)

@@ -1,49 +1,108 @@
 """The recorder: a service that writes every sample of ``tplfd/<cell>/**`` to MCAP.
 
     with Recorder(BusConfig(), RecordConfig(out="recordings/run.mcap")) as recorder:
-        ...                              # everything published meanwhile is in the file
-    recorder.writer.files                # the file(s) written
+        ...                              # everything published meanwhile is in the file(s)
+    recorder.writer.files                # the files written (a series: run.mcap, run_1.mcap, ...)
 
-Its liveliness token is ``tplfd/<cell>/alive/recorder``; a sample that cannot be written is
-reported on ``tplfd/<cell>/recorder/error`` and recording goes on.
+Its liveliness token is ``tplfd/<cell>/alive/recorder``; it publishes a
+:class:`~tplfd.bus.messages.RecorderStatus` every second on ``tplfd/<cell>/recorder/status``.
+Problems go to ``tplfd/<cell>/recorder/error``, one message each, and the recorder stays up: a
+write failure (full disk, read-only folder; retried with a bounded backoff, recording again in a
+new file of the series), a gap it could not record (:mod:`tplfd.record.gaps`; also a ``tplfd.gap``
+metadata record in the file), a previous file of the series that it could not recover. On start
+it recovers the previous file of its series if that was left unfinished (a killed recorder).
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import threading
+import time
+from dataclasses import dataclass
 
-from tplfd.bus.service import Service
+import zenoh
+
+from tplfd.bus import messages
+from tplfd.bus.service import Publication, Service
 from tplfd.bus.session import BusConfig, RawSample
+from tplfd.record.gaps import GapDetector
 from tplfd.record.reader import key_filter
-from tplfd.record.writer import RecordConfig, RotatingWriter
+from tplfd.record.writer import RecordConfig, SeriesWriter
+
+log = logging.getLogger(__name__)
+STATUS_PERIOD_S = 1.0
 
 
-def write_sample(sample: RawSample, writer: RotatingWriter) -> None:
-    """The recorder's handler: one sample into the log."""
-    writer.write(sample)
+@dataclass
+class RecorderState:
+    """What the recorder's handlers share."""
+
+    writer: SeriesWriter
+    gaps: GapDetector
+    session: zenoh.Session
+    status_key: str
+    gap_count: int = 0
+    last_status: float = 0.0
 
 
-def flush_tick(writer: RotatingWriter) -> None:
-    """The recorder's tick: flush what waited longer than the flush period."""
-    writer.flush_if_due()
+def write_sample(sample: RawSample, state: RecorderState) -> None:
+    """The recorder's handler: one sample into the log (but its own status, which says nothing
+    that the file does not show)."""
+    if sample.key == state.status_key:
+        return
+    state.gaps.on_sample(sample.key, sample.publish_time_ns)
+    state.writer.write(sample)
+
+
+def recorder_tick(state: RecorderState) -> list[Publication]:
+    """The recorder's tick: flush (or retry after a failure), report new gaps, and the status
+    every ``STATUS_PERIOD_S``."""
+    state.writer.flush_if_due()
+    info = state.session.info
+    connected = bool(info.routers_zid() or info.peers_zid())
+    for gap in state.gaps.on_tick(time.time_ns(), time.monotonic_ns(), connected):
+        state.gap_count += 1
+        state.writer.add_gap(gap)
+        state.writer.report(gap.reason())
+    if time.monotonic() - state.last_status < STATUS_PERIOD_S:
+        return []
+    state.last_status = time.monotonic()
+    writer = state.writer
+    status = messages.RecorderStatus(recording=writer.recording, file=str(writer.current or ""),
+                                     messages=writer.message_count, not_recorded=writer.not_recorded,
+                                     gaps=state.gap_count, problem=writer.failure, stamp=time.time())
+    return [Publication(state.status_key, status)]
 
 
 class Recorder:
-    """Records ``keys`` (default: the whole cell) into ``record_config.out``; a context manager."""
+    """Records ``keys`` (default: the whole cell) into the series of ``record_config.out``; a
+    context manager.
+
+    streams : keys of periodic streams whose silences are gaps (default: ``robot/state``)
+    """
 
     def __init__(self, bus_config: BusConfig, record_config: RecordConfig, keys: str | None = None,
-                 name: str = "recorder") -> None:
+                 name: str = "recorder", streams: tuple[str, ...] | None = None) -> None:
         keys = keys or bus_config.keys.everything()
         key_filter(keys)  # a clear InputError for a bad expression, before anything opens
-        self.writer = RotatingWriter(record_config)
+        self.service = Service(name, bus_config)
         try:
-            self.service = Service(name, bus_config, state=self.writer)
+            self.writer = SeriesWriter(record_config, report=self._report)
         except BaseException:
-            self.writer.close()
+            self.service.close()
             raise
+        streams = (bus_config.keys.robot_state(),) if streams is None else streams
+        self.service.state = RecorderState(self.writer, GapDetector(record_config.gap_s, streams),
+                                           self.service.bus.session, bus_config.keys.status(name))
         self.service.on_message(keys, RawSample, write_sample)
-        self.service.every(record_config.flush_period_s / 2, flush_tick)
+        self.service.every(min(record_config.flush_period_s, record_config.gap_s) / 4, recorder_tick)
+
+    def _report(self, reason: str) -> None:
+        try:
+            self.service.publish_error(self.service.name, reason)
+        except Exception:   # the session is closing: the log line is all there is
+            log.warning("%s (not published: the session is closed)", reason)
 
     def run_forever(self, stop: threading.Event | None = None) -> None:
         """Record until ``stop`` is set (None: until SIGINT / SIGTERM), then close the file with
@@ -65,19 +124,25 @@ class Recorder:
         self.close()
 
 
-def add_record_arguments(parser: argparse.ArgumentParser) -> None:
+def add_record_arguments(parser: argparse.ArgumentParser, out_required: bool = True) -> None:
     """The recording options shared by this service and ``tplfd record``."""
-    parser.add_argument("--out", required=True, metavar="FILE.mcap", help="the MCAP file to write")
+    parser.add_argument("--out", required=out_required, metavar="FILE.mcap",
+                        help="the first file of the recording's series; never overwritten: if it "
+                             "exists, the next free FILE_1.mcap, FILE_2.mcap, ...")
     parser.add_argument("--keys", default=None, metavar="EXPR",
                         help="key expression to record (default: tplfd/<cell>/**)")
-    parser.add_argument("--rotate-mb", type=float, default=None, help="new file after this many MB")
-    parser.add_argument("--rotate-s", type=float, default=None, help="new file after this many seconds")
+    parser.add_argument("--rotate-mb", type=float, default=None,
+                        help="next file of the series after this many MB")
+    parser.add_argument("--rotate-s", type=float, default=None,
+                        help="next file of the series after this many seconds")
     parser.add_argument("--flush-s", type=float, default=0.5, metavar="S",
                         help="flush to disk at least every S seconds (what a crash may lose; default 0.5)")
+    parser.add_argument("--gap-s", type=float, default=1.0, metavar="S",
+                        help="report a gap when robot/state or the recorder itself stalls longer (default 1)")
     parser.add_argument("--no-foxglove", action="store_true", help="skip the Foxglove views")
 
 
 def record_config_from_args(args: argparse.Namespace) -> RecordConfig:
     return RecordConfig(out=args.out, foxglove=not args.no_foxglove, flush_period_s=args.flush_s,
                         rotate_bytes=None if args.rotate_mb is None else int(args.rotate_mb * 1e6),
-                        rotate_s=args.rotate_s)
+                        rotate_s=args.rotate_s, gap_s=args.gap_s)
