@@ -63,6 +63,9 @@ def main(argv: list[str] | None = None) -> int:
     except TplfdError as error:
         print(f"tplfd {name}: error: {error}", file=sys.stderr)
         return 2
+    except OSError as error:    # a file that could not be read or written: its name is in the error
+        print(f"tplfd {name}: error: {error}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         return 130
 

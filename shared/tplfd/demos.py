@@ -222,8 +222,21 @@ def _read_pairs(path: str | pathlib.Path, prefix: str, path_prefix: str, what: s
     if not pairs:
         raise InputError(f"{folder}: no {what} (expected {prefix}_01.png + {path_prefix}_01.csv, ...)")
     stems, image_files, path_files = (list(column) for column in zip(*pairs))
-    return (folder, camera, stems, image_files, path_files,
-            [read_image(file) for file in image_files], [load_path_csv(file) for file in path_files])
+    images = [read_image(file) for file in image_files]
+    _check_same_size(images, image_files)
+    return (folder, camera, stems, image_files, path_files, images,
+            [load_path_csv(file) for file in path_files])
+
+
+def _check_same_size(images: list[np.ndarray], files: list[pathlib.Path]) -> None:
+    """InputError naming the first image of another size than the first one: every image of a
+    folder comes from its one camera (camera.json), so another size is another camera."""
+    height, width = images[0].shape[:2]
+    for image, file in zip(images[1:], files[1:]):
+        if image.shape[:2] != (height, width):
+            raise InputError(f"{file}: an image of {image.shape[1]}x{image.shape[0]} pixels, but "
+                             f"{files[0].name} is {width}x{height}: the images of a folder come from "
+                             "its one camera (camera.json)")
 
 
 def load_demo_folder(path: str | pathlib.Path) -> DemoSet:

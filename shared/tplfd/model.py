@@ -10,6 +10,7 @@ import pathlib
 
 import numpy as np
 
+from tplfd import limits
 from tplfd.errors import InputError
 from tplfd.learn import TPGMM
 from tplfd.vision import Camera, ObjectModel
@@ -70,28 +71,44 @@ class TaskModel:
             found = data.get("format") if isinstance(data, dict) else type(data).__name__
             raise InputError(f"{source}: not a tplfd model (format {found!r}, expected {MODEL_FORMAT!r})")
         try:
+            tpgmm = TPGMM.from_dict(data["tpgmm"])
+        except InputError as error:
+            raise InputError(f"{source}: tpgmm section: {error}") from None
+        except KeyError:
+            raise InputError(f"{source}: model field missing: 'tpgmm'") from None
+        try:
             frames = [FrameSpec(f["name"], f["kind"],
                                 None if f["object_model"] is None
                                 else ObjectModel.from_dict(f["object_model"], f"{source}: {f['name']}"))
                       for f in data["frames"]]
             return cls(task=str(data["task"]), camera=Camera.from_dict(data["camera"], f"{source}: camera"),
-                       frames=frames, tpgmm=TPGMM.from_dict(data["tpgmm"]),
+                       frames=frames, tpgmm=tpgmm,
                        duration=float(data["duration"]), n_points=int(data["n_points"]),
                        detector=str(data["detector"]), config=data.get("config", {}),
                        summary=data.get("summary", {}), transfer_frame=bool(data.get("transfer_frame", False)))
-        except (KeyError, TypeError) as error:
-            raise InputError(f"{source}: model field missing or malformed: {error}") from None
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as error:
+            if isinstance(error, InputError):
+                raise
+            raise InputError(f"{source}: model field missing or malformed: {type(error).__name__}: "
+                             f"{error}") from None
 
     def save(self, path: str | pathlib.Path) -> None:
-        pathlib.Path(path).write_text(json.dumps(self.to_dict()) + "\n")
+        try:
+            pathlib.Path(path).write_text(json.dumps(self.to_dict()) + "\n")
+        except OSError as error:
+            raise InputError(f"{path}: cannot write the model: {error.strerror}") from None
 
     @classmethod
     def load(cls, path: str | pathlib.Path) -> "TaskModel":
         path = pathlib.Path(path)
         try:
-            data = json.loads(path.read_text())
+            limits.check_count(str(path), path.stat().st_size, limits.MAX_LARGE_MESSAGE_BYTES, "bytes")
+            data = json.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise InputError(f"{path}: model file not found (train one with `tplfd teach`)") from None
+        except UnicodeDecodeError as error:
+            raise InputError(f"{path}: not a model file (not UTF-8 text: byte {error.start} is "
+                             f"0x{error.object[error.start]:02x})") from None
         except (OSError, json.JSONDecodeError) as error:
             raise InputError(f"{path}: not a readable model file: {error}") from None
         return cls.from_dict(data, str(path))

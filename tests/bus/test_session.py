@@ -69,3 +69,22 @@ def test_waiting_for_subscribers_that_never_come_is_a_bus_error(bus_config):
     with Bus(bus_config) as bus:
         with pytest.raises(BusError, match="nothing subscribes to .*robot/state"):
             bus.wait_for_subscribers(bus.keys.robot_state(), timeout_s=0.05)
+
+
+def test_a_service_started_with_a_zenoh_config_file_says_it_is_on_the_files_endpoint(bus_config, tmp_path, caplog):
+    import logging
+    import threading
+
+    from tplfd.bus.service import Service
+
+    file = tmp_path / "service.json5"
+    file.write_text('{ mode: "client", connect: { endpoints: ["%s"] } }' % bus_config.endpoint)
+    config = BusConfig(zenoh_config=str(file), cell="test")      # endpoint left at the default 7447
+    assert config.endpoint != bus_config.endpoint
+    stop = threading.Event()
+    stop.set()
+    with caplog.at_level(logging.INFO, logger="tplfd.bus.service"):
+        Service("vision", config).run_forever(stop)
+    said = [r.getMessage() for r in caplog.records if "service up" in r.getMessage()]
+    assert said == [f"vision service up: client connecting to {bus_config.endpoint} ({file})"]
+    assert BusConfig(endpoint=bus_config.endpoint).where() == f"client connecting to {bus_config.endpoint}"

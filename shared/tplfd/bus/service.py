@@ -174,7 +174,7 @@ class Service:
         if stop is None:
             stop = threading.Event()
             stop_on_signals(stop)
-        log.info("%s service up on %s", self.name, self.bus.config.endpoint)
+        log.info("%s service up: %s", self.name, self.bus.config.where())
         try:
             while not (stop.is_set() or self._stop.wait(0.1)):
                 pass

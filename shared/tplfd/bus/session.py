@@ -100,6 +100,26 @@ class BusConfig:
         return config
 
 
+    def where(self) -> str:
+        """Where this process joins the bus, read from the Zenoh config it opens (the file's
+        endpoints when a ``zenoh_config`` file gives them), e.g. "client connecting to
+        tls/host:7447 (deploy/service.json5)"."""
+        config = self.zenoh()
+        ends = {verb: _endpoint_list(config.get_json(f"{key}/endpoints"), self.mode)
+                for verb, key in (("connecting to", "connect"), ("listening on", "listen"))}
+        text = " and ".join(f"{verb} {', '.join(found)}" for verb, found in ends.items() if found)
+        source = f" ({self.zenoh_config})" if self.zenoh_config else ""
+        return f"{self.mode} {text or 'with no endpoint'}{source}"
+
+
+def _endpoint_list(text: str, mode: str) -> list[str]:
+    """Endpoints of a Zenoh ``*/endpoints`` value in ``mode``: a list, or a list per mode."""
+    value = json.loads(text)
+    if isinstance(value, dict):
+        value = value.get(mode)
+    return [str(e) for e in value or []]
+
+
 def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     """The bus options every command shares: --endpoint, --mode, --cell, --zenoh-config."""
     group = parser.add_argument_group("bus")

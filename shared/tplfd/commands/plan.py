@@ -15,6 +15,7 @@ import argparse
 import dataclasses
 
 from tplfd.errors import InputError
+from tplfd.outputs import check_output_file
 from tplfd.motion.config import MotionConfig
 from tplfd.demos import load_path_csv
 from tplfd.motion.files import save_trajectory
@@ -45,6 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_output_file(args.out, "--out")
+    check_output_file(args.plot, "--plot")
     path = load_path_csv(args.path)
     try:
         config = dataclasses.replace(MotionConfig(), tool_offset=args.tool_offset,

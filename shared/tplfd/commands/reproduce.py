@@ -44,9 +44,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tplfd.demos import load_path_csv, read_image, write_path_csv
     from tplfd.model import TaskModel
+    from tplfd.outputs import check_output_file
     from tplfd.reproduce_flow import reproduce
     from tplfd.vision.camera import Camera
 
+    for path, option in ((args.out, "--out"), (args.frames_out, "--frames-out"), (args.plot, "--plot")):
+        check_output_file(path, option)
     model = TaskModel.load(args.model)
     image = read_image(pathlib.Path(args.image))
     camera = Camera.load(args.camera) if args.camera else model.camera

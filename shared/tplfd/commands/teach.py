@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from tplfd import config as config_files
+from tplfd.outputs import check_output_file
 
 
 def add_config_arguments(parser: argparse.ArgumentParser) -> None:
@@ -72,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
     from tplfd.demos import load_demo_folder
     from tplfd.teach_flow import teach
 
+    check_output_file(args.model, "--model")
+    check_output_file(args.plot, "--plot")
     config = teach_config(args)
     demos = load_demo_folder(args.demo_dir)
     task = args.task or pathlib.Path(args.demo_dir).resolve().name
