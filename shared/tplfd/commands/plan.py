@@ -46,7 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    check_output_file(args.out, "--out")
+    check_output_file(args.out, "--out", create_folder=True)   # TRAJ.csv may go to a new folder
     check_output_file(args.plot, "--plot")
     path = load_path_csv(args.path)
     try:
