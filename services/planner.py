@@ -10,7 +10,8 @@ point (section 3.8), plans the jerk-limited joint trajectory from the robot's jo
 ``planner/path`` (Path) and ``planner/trajectory`` (Trajectory), and sends ``robot/command`` execute
 unless the robot is not at rest (moving, teaching, fault) or ``--no-execute``: the PlanReply says
 whether it was sent (``executed``) and why not.
-A path the UR5 cannot follow is answered on the error key and nothing is sent to the robot.
+A path the UR5 cannot follow or that leaves the cell's workspace is answered on the error key
+(naming the row and the reason) and nothing is sent to the robot.
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ from tplfd.bus import messages
 from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import Bus, BusConfig, add_bus_arguments, bus_config_from_args
 from tplfd.errors import InputError
+from tplfd.hw.safety import check_path_in_workspace
+from tplfd.hw.workspace import Workspace
 from tplfd.motion import MotionConfig, UR5Kinematics, plan_trajectory
 from tplfd.model import TaskModel, saved_models
 from tplfd.reproduce_flow import reproduce_from_poses
@@ -35,13 +38,14 @@ from tplfd_services.convert import located_of, path_message, trajectory_message
 
 @dataclasses.dataclass
 class PlannerState:
-    """Models by task, the robot's last state, the motion settings."""
+    """Models by task, the robot's last state, the motion settings, the cell's workspace."""
 
     motion: MotionConfig
     models: dict[str, TaskModel] = dataclasses.field(default_factory=dict)
     robot: messages.RobotState | None = None
     execute: bool = True
     kinematics: UR5Kinematics | None = None
+    workspace: Workspace = dataclasses.field(default_factory=Workspace)
 
 
 def on_model(message: messages.Model, state: PlannerState) -> None:
@@ -66,6 +70,7 @@ def on_plan(request: messages.PlanRequest, state: PlannerState, bus: Bus, timeou
     located = located_of(model, reply.frames)
     start = state.robot.tool_position if request.start is None else request.start
     path = reproduce_from_poses(model, located, start=np.asarray(start, float))
+    check_path_in_workspace(path[:, 1:4], state.workspace, what=f"the path of {request.task!r}")
     if state.kinematics is None:
         state.kinematics = UR5Kinematics.from_config(state.motion)
     trajectory = plan_trajectory(path, state.motion, q_start=np.asarray(state.robot.q, float),

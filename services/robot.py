@@ -45,6 +45,7 @@ from tplfd.bus.keys import Keys
 from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
 from tplfd.errors import InputError, TplfdError, TrajectoryError
+from tplfd.hw.safety import check_path_in_workspace, gripper_closed
 from tplfd.sim.robot import (Command, Execute, Home, RobotConfig, SetGripper, SimulatedUR5, Stop,
                              make_robot)
 from tplfd.sim.robot import RobotState as SimState
@@ -100,13 +101,6 @@ def robot_command(command: messages.RobotCommand, robot: SimulatedUR5) -> Comman
     if command.command == "set_gripper":
         return SetGripper(closed=gripper_closed(command.gripper, "RobotCommand.gripper"))
     return Stop() if command.command == "stop" else Home()
-
-
-def gripper_closed(value: float, what: str) -> bool:
-    """Whether a wire gripper value (0 open .. 1 closed) closes; InputError outside [0, 1]."""
-    if not 0.0 <= value <= 1.0:
-        raise InputError(f"{what} must lie in [0, 1] (0 open, 1 closed), got {value}")
-    return value >= 0.5
 
 
 def state_message(state: SimState, stopped: bool = False, teaching: bool = False) -> messages.RobotState:
@@ -190,6 +184,8 @@ def demonstration_publication(session: TeachSession, end: messages.TeachCommand,
     """The Demonstration of the saved way points, on ``demo/<task>/<index>``."""
     begin = session.begin
     path = session.teacher.path(speed=end.speed, rate=end.rate, pause=end.pause)
+    check_path_in_workspace(path[:, 1:4], session.teacher.robot.config.workspace,
+                            what=f"the demonstration {begin.index} of {begin.task!r}")
     return Publication(keys.demo(begin.task, begin.index), messages.Demonstration(
         task=begin.task, index=begin.index, image_id=begin.image_id, path=path, camera=begin.camera))
 

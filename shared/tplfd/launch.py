@@ -172,7 +172,8 @@ def _flag(value: Any, where: str) -> bool:
 
 
 def load_cell_config(path) -> CellConfig:
-    """Read a cell file (TOML: ``[bus]``, ``[supervisor]``, ``[services.NAME]``).
+    """Read a cell file (TOML: ``[bus]``, ``[supervisor]``, ``[services.NAME]``; its
+    ``[workspace]`` is read by :func:`tplfd.hw.workspace.load_workspace`).
 
     Raises InputError naming the file and the problem (unreadable, not TOML, unknown keys,
     invalid values).
@@ -185,7 +186,7 @@ def load_cell_config(path) -> CellConfig:
     except tomllib.TOMLDecodeError as error:
         raise InputError(f"cell file {path}: not valid TOML: {error}") from None
     try:
-        _table(document, "the file", {"bus", "supervisor", "services"})
+        _table(document, "the file", {"bus", "supervisor", "services", "workspace"})
         bus_fields = {"endpoint", "mode", "cell", "zenoh_config", "connect_timeout_s"}
         bus = BusConfig(**_table(document.get("bus", {}), "[bus]", bus_fields))
         supervisor_fields = {f.name for f in dataclasses.fields(SupervisorConfig)}

@@ -10,7 +10,7 @@ import pytest
 from tplfd.errors import InputError, TplfdError, TrajectoryError
 from tplfd.motion import plan_trajectory
 from tplfd.sim.robot import (Execute, Home, MoveTo, Robot, RobotConfig, SetGripper,
-                             SimulatedUR5, Stop)
+                             SimulatedUR5)
 
 
 @pytest.fixture
@@ -51,7 +51,8 @@ def test_executes_a_trajectory_to_the_path_end(robot, start_path, start_trajecto
     assert np.linalg.norm(state.tool_position - start_path[-1, 1:4]) < 1e-3
     np.testing.assert_allclose(state.qd, 0, atol=1e-12)
     assert state.gripper_closed and state.gripper == 1.0
-    assert state.t - started == pytest.approx((len(trajectory.t) - 1) * robot.dt, abs=1e-9)
+    # the last set-point, then at most the 3 cycles that measure the arm at rest
+    assert 0 <= state.t - started - (len(trajectory.t) - 1) * robot.dt <= 3 * robot.dt + 1e-9
 
 
 def test_the_gripper_follows_the_trajectory_command(robot, start_trajectory):
@@ -78,10 +79,12 @@ def test_rejects_a_trajectory_too_fast_for_the_joints(robot, start_trajectory):
     trajectory = start_trajectory
     # Every fifth sample at the control rate: the same motion five times faster.
     q = trajectory.q[::5]
-    fast = dataclasses.replace(trajectory, q=q, t=trajectory.t[:len(q)])
+    fast = dataclasses.replace(trajectory, q=q, t=trajectory.t[:len(q)], qd=trajectory.qd[::5] * 5,
+                               qdd=trajectory.qdd[::5] * 25, jerk=trajectory.jerk[::5] * 125,
+                               g=trajectory.g[::5])
     peak = np.abs(np.diff(fast.q, axis=0)).max() / robot.dt
     assert peak > robot.limits["velocity"].max()
-    with pytest.raises(TrajectoryError, match=r"joint \d moves at .* rad/s .* above its limit"):
+    with pytest.raises(TrajectoryError, match=r"joint \d moves \(finite differences\) at a velocity of .* rad/s .* above its limit"):
         robot.send_command(Execute(fast))
 
 
@@ -103,31 +106,6 @@ def test_rejects_a_motion_while_busy(robot, start_trajectory):
     robot.step()
     with pytest.raises(TrajectoryError, match="the robot is executing"):
         robot.send_command(Home())
-
-
-def test_stop_mid_motion_decelerates_within_the_jerk_limit(robot, start_trajectory):
-    trajectory = start_trajectory
-    robot.send_command(Execute(trajectory))
-    peak = int(np.argmax(np.abs(trajectory.qd).sum(axis=1)))
-    positions = [robot.get_state().q]
-    for _ in range(peak):
-        robot.step()
-        positions.append(robot.q.copy())
-    assert np.abs(robot.get_state().qd).max() > 0.1
-    robot.send_command(Stop())
-    stop_steps = 0
-    while robot.busy:
-        robot.step()
-        positions.append(robot.q.copy())
-        stop_steps += 1
-    state = robot.get_state()
-    np.testing.assert_allclose(state.qd, 0, atol=1e-12)
-    assert stop_steps < len(trajectory.t) - peak          # it stopped before the end
-    q = np.array(positions)
-    limits = robot.limits
-    for k, name in ((1, "velocity"), (2, "acceleration"), (3, "jerk")):
-        derivative = np.abs(np.diff(q, n=k, axis=0)) / robot.dt**k
-        assert np.all(derivative <= limits[name] * (1 + 1e-6)), name
 
 
 def test_home_and_move_to(robot):

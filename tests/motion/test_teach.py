@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tplfd.errors import InputError, UnreachableError
+from tplfd.errors import InputError, TrajectoryError
 from tplfd.motion import plan_trajectory
 from tplfd.sim.robot import SimulatedUR5
 from tplfd.sim.teach import Teacher
@@ -54,8 +54,10 @@ def test_jog_moves_the_joints(teacher):
 def test_errors(teacher):
     with pytest.raises(InputError, match="at least 2 saved waypoints"):
         teacher.path()
-    with pytest.raises(UnreachableError, match="out of reach"):
+    with pytest.raises(TrajectoryError, match=r"move_to \[1.5, 0.0, 0.2\]: the point has x outside the workspace"):
         teacher.move_tool_to((1.5, 0.0, 0.2))
+    with pytest.raises(TrajectoryError, match=r"move_to \[0.45, 0.0, -0.3\]: the point is 302.0 mm below the table"):
+        teacher.move_tool_to((0.45, 0.0, -0.3))
     teacher.save()
     teacher.save()
     with pytest.raises(InputError, match="speed"):

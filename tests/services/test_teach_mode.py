@@ -13,7 +13,7 @@ from tplfd.bus import messages as m
 from tplfd.bus.keys import Keys
 from tplfd.bus.session import Bus, BusConfig, open_session, wait_for_services
 from tplfd.bus.client import pace_speed, teach_demonstration, teach_waypoints
-from tplfd.errors import BusError, InputError, TrajectoryError, UnreachableError
+from tplfd.errors import BusError, InputError, TrajectoryError
 from tplfd.sim import simulate_demos
 from tplfd.sim.robot import SimulatedUR5
 from tplfd_services.robot import RobotServiceState, handle_command, handle_teach
@@ -26,7 +26,7 @@ WAYPOINTS = np.array([[0.40, 0.00, 0.28, 0], [0.50, 0.10, 0.10, 0], [0.50, 0.10,
 IMAGE = m.CameraImage(image_id="scene-7", width=960, height=720, encoding="image/png", stamp=0.0,
                       camera={"image_to_table": [[0.0, -1e-3, 0.75], [-1e-3, 0.0, 0.35], [0, 0, 1]],
                               "table_z": 0.0})
-UNREACHABLE = [2.0, 0.0, 0.2]   # 2 m from the base: beyond the UR5's reach
+UNREACHABLE = [2.0, 0.0, 0.2]   # 2 m from the base: beyond the UR5's reach and the workspace
 
 
 @pytest.fixture
@@ -109,10 +109,25 @@ def test_end_with_fewer_than_two_waypoints_is_refused_and_the_demonstration_stay
 def test_an_unreachable_point_is_refused_the_arm_stays_and_teaching_goes_on(state):
     begin(state)
     where = state.robot.get_state().tool_position
-    with pytest.raises(UnreachableError, match="out of reach"):
+    with pytest.raises(TrajectoryError, match="x outside the workspace"):
         teach(state, "move_to", point=UNREACHABLE)
     np.testing.assert_allclose(state.robot.get_state().tool_position, where)
     assert teach(state, "save").reply.waypoints == 1
+
+
+def test_a_point_below_the_table_is_refused_and_no_demonstration_goes_there(state):
+    begin(state)
+    teach(state, "save")
+    where = state.robot.get_state().tool_position
+    with pytest.raises(TrajectoryError, match=r"move_to \[0.45, 0.0, -0.3\]: the point is 302.0 mm below the table"):
+        teach(state, "move_to", point=[0.45, 0.0, -0.3])
+    np.testing.assert_allclose(state.robot.get_state().tool_position, where)
+    with pytest.raises(TrajectoryError, match=r"at \d+ % of it the tool point .* below the table"):
+        teach(state, "jog", dq=[0.0, 0.6, 0.0, 0.0, 0.0, 0.0])   # the shoulder down: the tool into the table
+    teach(state, "move_to", point=[0.45, 0.0, 0.01])
+    teach(state, "save")
+    path = np.asarray(teach(state, "end").publish[0].message.path)
+    assert path[:, 3].min() >= state.robot.config.workspace.floor
 
 
 def test_a_jog_beyond_the_joint_limits_is_refused_and_the_arm_stays(state):
@@ -216,13 +231,13 @@ def test_bad_teach_commands_are_answered_on_the_error_key_and_the_robot_goes_on(
     with pytest.raises(BusError, match="without a demonstration"):
         send("end")
     send("begin", task="pick_place", index=0, image_id="scene-0")
-    with pytest.raises(BusError, match="out of reach"):
+    with pytest.raises(BusError, match="outside the workspace"):
         send("move_to", point=UNREACHABLE)
     send("save")
     with pytest.raises(BusError, match="at least 2 saved waypoints, got 1"):
         send("end")
     reasons = [errors.wait_for(lambda e, text=text: text in e.reason).key for text in
-               ("without a demonstration", "out of reach", "at least 2 saved waypoints")]
+               ("without a demonstration", "outside the workspace", "at least 2 saved waypoints")]
     assert reasons == [bus.keys.robot_teach()] * 3
     send("move_to", point=[0.45, 0.05, 0.2])
     assert send("save").waypoints == 2 and send("end").demo_key == bus.keys.demo("pick_place", 0)

@@ -6,7 +6,9 @@
 PATH.csv has the header t,x,y,z,g (robot base frame, m; the tool point, pointing down; g 0 open,
 1 closed). TRAJ.csv gets t,q1..q6,x,y,z,g sampled at the control rate, and TRAJ.json beside it
 the limits used, the duration, its lower bound and the maximum path deviation. A path the UR5
-cannot follow exits with status 2, naming the path row and the reason, and writes nothing.
+cannot follow, or one that leaves the cell's workspace (the ``[workspace]`` table of
+``--cell-config``, default the simulated cell's: above the table, within reach), exits with
+status 2, naming the path row and the reason, and writes nothing.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ import argparse
 import dataclasses
 
 from tplfd.errors import InputError
+from tplfd.hw.safety import check_path_in_workspace
+from tplfd.hw.workspace import load_workspace
 from tplfd.outputs import check_output_file
 from tplfd.motion.config import MotionConfig
 from tplfd.demos import load_path_csv
@@ -43,6 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tolerance", type=float, default=defaults.path_tolerance * 1e3,
                         help="path tolerance, mm")
     parser.add_argument("--plot", metavar="PNG", help="also draw joints and tool path")
+    parser.add_argument("--cell-config", metavar="CELL.toml",
+                        help="the cell file whose [workspace] the path must stay in (default: the "
+                             "simulated cell's workspace)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -54,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
                                      rate=args.rate, path_tolerance=args.tolerance / 1e3)
     except InputError as error:
         raise InputError(f"bad option: {error}") from None
+    check_path_in_workspace(path[:, 1:4], load_workspace(args.cell_config), what=f"{args.path}: path")
     trajectory = plan_trajectory(path, config)
     csv_path, json_path = save_trajectory(trajectory, args.out)
     if args.plot:

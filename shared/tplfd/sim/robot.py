@@ -26,14 +26,17 @@ import numpy as np
 import ruckig
 
 from tplfd.errors import InputError, TplfdError, TrajectoryError
+from tplfd.hw.safety import SafetyGuard
+from tplfd.hw.workspace import Workspace
 from tplfd.motion.config import MotionConfig
 from tplfd.motion.kinematics import HOME_Q, UR5Kinematics, as_configuration
 from tplfd.motion.ruckig_call import calculate
 from tplfd.motion.trajectory import Trajectory
 
 ROBOT_TYPES = ("sim",)
-START_TOLERANCE = 1e-3   # rad: how far a trajectory may start from the robot's configuration
-LIMIT_SLACK = 1e-6       # relative slack on the velocity limit for rounding
+# backward differences over q_k, q_k-1, q_k-2, q_k-3, exact for a cubic: q'(t_k) dt, q''(t_k) dt^2
+VELOCITY_STENCIL = np.array([11.0, -18.0, 9.0, -2.0]) / 6.0
+ACCELERATION_STENCIL = np.array([2.0, -5.0, 4.0, -1.0])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,11 +44,13 @@ class RobotConfig:
     """The robot: ``type`` "sim" (the simulated UR5; a real driver would add its own type).
 
     motion : the limits, tool, control rate and gripper time.
+    workspace : where the tool point may go (every motion is checked against it).
     home : (6,) rad, the home configuration (elbow up, tool down above the table).
     """
 
     type: str = "sim"
     motion: MotionConfig = dataclasses.field(default_factory=MotionConfig)
+    workspace: Workspace = dataclasses.field(default_factory=Workspace)
     home: tuple[float, ...] = tuple(HOME_Q)
 
     def __post_init__(self) -> None:
@@ -133,19 +138,23 @@ class SimulatedUR5:
 
     Each cycle the joints move to the commanded set-point with the velocity clipped to the
     limits, and the positions clipped to the joint range; the tool pose is forward kinematics.
+    The velocity and acceleration it reports are measured (finite differences of its positions
+    over the cycle, as encoders give them), never a trajectory's claims; a stop brakes from them.
+    Every command is checked by :class:`tplfd.hw.safety.SafetyGuard` before it moves the arm.
     """
 
     def __init__(self, config: RobotConfig | None = None) -> None:
         self.config = config or RobotConfig()
         motion = self.config.motion
         self.kinematics = UR5Kinematics.from_config(motion)
+        self.guard = SafetyGuard(motion, self.config.workspace, self.kinematics)
         self.limits = motion.limits.arrays()
         self.dt = motion.dt
         self.connected = False
         self.t = 0.0
         self.q = np.array(self.config.home, dtype=float)
-        self.qd = np.zeros(6)
-        self.qdd = np.zeros(6)
+        self.qd, self.qdd = np.zeros(6), np.zeros(6)   # measured (:meth:`_measure`)
+        self._history = np.repeat(self.q[None], len(VELOCITY_STENCIL), axis=0)   # q now, 1, 2, 3 back
         self.gripper = 0.0
         self.gripper_closed = False
         self.mode = "idle"
@@ -172,7 +181,7 @@ class SimulatedUR5:
         self._require_connected()
         if isinstance(command, Execute):
             self._reject_if_busy(command)
-            self._check_trajectory(command.trajectory)
+            self.guard.check_trajectory(command.trajectory, self.q, self.qd)
             self._trajectory, self._index, self.mode = command.trajectory, 0, "executing"
         elif isinstance(command, Stop):
             if self.busy:
@@ -182,8 +191,8 @@ class SimulatedUR5:
             self.gripper_closed = bool(command.closed)
         elif isinstance(command, (MoveTo, Home)):
             self._reject_if_busy(command)
-            target = self._check_target(self.config.home if isinstance(command, Home)
-                                        else command.q)
+            target = self.guard.check_joint_move(
+                self.q, self.config.home if isinstance(command, Home) else command.q)
             self._start_online(control=ruckig.ControlInterface.Position, target=target)
             self.mode = "moving"
         else:
@@ -205,17 +214,30 @@ class SimulatedUR5:
         return self.mode != "idle"
 
     def step(self) -> None:
-        """Advance one control cycle."""
+        """Advance one control cycle; the robot is idle once a motion is done and at rest."""
         self._require_connected()
-        if self.mode == "executing":
+        if self.mode == "executing" and self._trajectory is not None:
             self._step_trajectory()
-        elif self.mode in ("stopping", "moving"):
+        elif self.mode in ("stopping", "moving") and self._otg is not None:
             self._step_online()
+        self._measure()
+        if self.busy and self._trajectory is None and self._otg is None and not self.qd.any():
+            self.mode = "idle"
         gripper_time = self.config.motion.gripper_time
         travel = self.dt / gripper_time if gripper_time else 1.0
         target = 1.0 if self.gripper_closed else 0.0
         self.gripper += float(np.clip(target - self.gripper, -travel, travel))
         self.t += self.dt
+
+    def _measure(self) -> None:
+        """The velocity and acceleration now from the last four positions (backward differences
+        exact for cubics, which jerk-limited motion is between its switching times)."""
+        self._history = np.vstack([self.q[None], self._history[:-1]])
+        if np.all(self._history == self.q):   # still for four positions: at rest, exactly
+            self.qd, self.qdd = np.zeros(6), np.zeros(6)
+        else:
+            self.qd = VELOCITY_STENCIL @ self._history / self.dt
+            self.qdd = ACCELERATION_STENCIL @ self._history / self.dt**2
 
     def _servo(self, q_set: np.ndarray) -> None:
         """Move towards the set-point within the velocity and position limits."""
@@ -229,19 +251,21 @@ class SimulatedUR5:
         self._index += 1
         k = self._index
         self._servo(trajectory.q[k])
-        self.qd, self.qdd = trajectory.qd[k], trajectory.qdd[k]
         self.gripper_closed = bool(trajectory.g[k] >= 0.5)
         if k == len(trajectory.t) - 1:
-            self.mode, self._trajectory = "idle", None
+            self._trajectory = None   # idle once at rest
 
     def _start_online(self, control: ruckig.ControlInterface, target: np.ndarray | None = None
                       ) -> None:
-        """Set up Ruckig's online loop from the current state: to rest (velocity interface) or
-        to ``target`` at rest (position interface)."""
+        """Set up Ruckig's online loop from the measured state: to rest (velocity interface) or
+        to ``target`` at rest (position interface, phase-synchronised: a straight line in joint
+        space, the line the guard checked)."""
         inp = ruckig.InputParameter(6)
         inp.control_interface = control
+        inp.synchronization = ruckig.Synchronization.Phase
         inp.current_position, inp.current_velocity = list(self.q), list(self.qd)
-        inp.current_acceleration = list(self.qdd)
+        acceleration = self.limits["acceleration"]
+        inp.current_acceleration = list(np.clip(self.qdd, -acceleration, acceleration))
         inp.target_velocity, inp.target_acceleration = [0.0] * 6, [0.0] * 6
         if target is not None:
             inp.target_position = list(target)
@@ -258,11 +282,9 @@ class SimulatedUR5:
             raise TrajectoryError(f"Ruckig failed while {mode}: {result}")
         out = self._output
         self._servo(np.asarray(out.new_position))
-        self.qd, self.qdd = np.asarray(out.new_velocity), np.asarray(out.new_acceleration)
         out.pass_to_input(self._input)
         if result == ruckig.Result.Finished:
-            self.mode, self._otg = "idle", None
-            self.qd, self.qdd = np.zeros(6), np.zeros(6)
+            self._otg = None   # idle once at rest
 
     # -- checks ---------------------------------------------------------------------------------
 
@@ -277,45 +299,6 @@ class SimulatedUR5:
         if self.busy:
             raise TrajectoryError(f"rejected {type(command).__name__}: the robot is {self.mode}; "
                                   f"send Stop and wait until idle first")
-
-    def _check_target(self, q) -> np.ndarray:
-        q = as_configuration(q, "target q")
-        self._check_positions(q[None], "the target")
-        return q
-
-    def _check_positions(self, Q: np.ndarray, what: str) -> None:
-        low = Q < self.limits["position_lower"]
-        high = Q > self.limits["position_upper"]
-        if np.any(low | high):
-            k, j = np.argwhere(low | high)[0]
-            raise TrajectoryError(
-                f"rejected {what}: joint {j + 1} at {Q[k, j]:.4f} rad (sample {k}) is outside "
-                f"[{self.limits['position_lower'][j]:.4f}, {self.limits['position_upper'][j]:.4f}]")
-
-    def _check_trajectory(self, trajectory: Trajectory) -> None:
-        """Reject a trajectory at another rate, away from the robot, or breaking its limits."""
-        t, q = np.asarray(trajectory.t, dtype=float), np.asarray(trajectory.q, dtype=float)
-        if len(t) < 2 or q.shape != (len(t), 6):
-            raise TrajectoryError(f"rejected the trajectory: needs >= 2 samples of 6 joints, "
-                                  f"got t {t.shape}, q {q.shape}")
-        steps = np.diff(t)
-        if not np.allclose(steps, self.dt, rtol=1e-6, atol=1e-9):
-            raise TrajectoryError(f"rejected the trajectory: it is sampled every "
-                                  f"{steps.min():.6f}..{steps.max():.6f} s, the robot runs at "
-                                  f"{self.config.motion.rate:g} Hz ({self.dt:.6f} s)")
-        gap = np.abs(q[0] - self.q)
-        if gap.max() > START_TOLERANCE:
-            raise TrajectoryError(f"rejected the trajectory: it starts {gap.max():.4f} rad away "
-                                  f"from the robot (joint {int(gap.argmax()) + 1}); plan it from "
-                                  f"the robot's configuration")
-        self._check_positions(q, "the trajectory")
-        velocity = np.abs(np.diff(q, axis=0)) / steps[:, None]
-        excess = velocity / self.limits["velocity"]
-        if excess.max() > 1 + LIMIT_SLACK:
-            k, j = np.unravel_index(np.argmax(excess), excess.shape)
-            raise TrajectoryError(f"rejected the trajectory: joint {j + 1} moves at "
-                                  f"{velocity[k, j]:.4f} rad/s at t={t[k]:.3f} s, above its "
-                                  f"limit {self.limits['velocity'][j]:.4f} rad/s")
 
 
 def make_robot(config: RobotConfig) -> Robot:

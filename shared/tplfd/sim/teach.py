@@ -50,8 +50,13 @@ class Teacher:
     def move_tool_to(self, point) -> np.ndarray:
         """Move the tool point to ``point`` (3,) m with the tool orientation; returns q (6,).
 
-        Raises UnreachableError if the IK has no solution there.
+        Raises TrajectoryError if the point or the move leaves the robot's workspace,
+        UnreachableError if the IK has no solution there.
         """
+        point = as_points(np.reshape(point, (1, -1)), "point")[0]
+        found = self.robot.config.workspace.first_outside(point[None])
+        if found is not None:
+            raise TrajectoryError(f"rejected move_to {np.round(point, 4).tolist()}: the point {found[1]}")
         q = self.kinematics.ik(point, self.robot.get_state().q)
         self._move(q)
         return self.robot.get_state().q
