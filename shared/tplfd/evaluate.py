@@ -30,7 +30,7 @@ from tplfd.model import TaskModel
 from tplfd.reproduce_flow import reproduce, tpgmr_path
 from tplfd.teach_config import TeachConfig
 from tplfd.teach_flow import TeachReport, teach
-from tplfd.sim import make_task, simulate_demos, simulate_scene
+from tplfd.sim import CellConfig, make_task, simulate_demos, simulate_scene
 from tplfd.sim.objects import part
 
 METRICS = ("d_all", "d_start", "d_end", "parts", "grasp_release")
@@ -188,12 +188,14 @@ Progress = Callable[[str], None]
 
 
 def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5,
-                  config: TeachConfig = TeachConfig(), progress: Progress | None = None) -> SeedResult:
-    """Simulate seed ``seed`` of a task in memory, teach with ``config``, reproduce and compare."""
+                  config: TeachConfig = TeachConfig(), progress: Progress | None = None,
+                  cell: CellConfig = CellConfig()) -> SeedResult:
+    """Simulate seed ``seed`` of a task in memory (in the cell ``cell``: its look, table, light),
+    teach with ``config``, reproduce and compare."""
     if n_scenes < 1:
         raise InputError(f"n_scenes must be at least 1, got {n_scenes}")
     task = make_task(task_name)
-    camera, images, paths, demo_poses = simulate_demos(task_name, n_demos, seed)
+    camera, images, paths, demo_poses = simulate_demos(task_name, n_demos, seed, cell)
     demos = DemoSet(camera, images, paths, [f"demo_{m + 1:02d}" for m in range(n_demos)], [], [])
     clock = time.perf_counter()
     model, report = teach(demos, config, task=task_name)
@@ -206,7 +208,7 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
                     f"on {relevant_parts}")
     scenes, reproduce_time = [], 0.0
     for k in range(n_scenes):
-        image, truth, scene_poses = simulate_scene(task_name, seed, k)
+        image, truth, scene_poses = simulate_scene(task_name, seed, k, cell)
         clock = time.perf_counter()
         try:
             path, located = reproduce(model, image, camera=camera, source=f"scene {k + 1}")

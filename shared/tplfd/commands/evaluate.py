@@ -4,6 +4,7 @@
     tplfd evaluate all --seeds 0,1,2 --demos 5 --scenes 5 --markdown accuracy.md
     tplfd evaluate all --seeds 0,1,2,3,4,5,6 --jobs 2 --json numbers.json    # docs/accuracy.md
     tplfd evaluate glue bolt --relevant auto --detector orb --set gmm.auto_range=[4,20]
+    tplfd evaluate sort_boards bolt --look plain --table stone       # parts of one matte colour each
 
 For each task and seed the demonstrations and the new scenes are simulated in memory (the seeds of
 ``tplfd sim``), a model is taught with the default TeachConfig (changed only by the options given),
@@ -47,6 +48,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", metavar="FILE", help="write every seed's numbers to this JSON file")
     parser.add_argument("--jobs", type=int, default=1,
                         help="task-seeds evaluated at once, each in its own process (default 1)")
+    parser.add_argument("--look", choices=("textured", "plain", "mixed"), default="textured",
+                        help="the simulated parts' look (default textured; plain: one matte colour each)")
+    parser.add_argument("--table", choices=("wood", "stone", "brick"), default="wood",
+                        help="the simulated table top (default wood)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     add_config_arguments(parser)
 
@@ -59,13 +64,13 @@ def _evaluate(job: tuple):
     """One task-seed (a module-level function, so that a process pool can run it)."""
     from tplfd.evaluate import evaluate_seed
 
-    task, seed, n_demos, n_scenes, config, quiet = job
-    return evaluate_seed(task, seed, n_demos, n_scenes, config, None if quiet else _say)
+    task, seed, n_demos, n_scenes, config, cell, quiet = job
+    return evaluate_seed(task, seed, n_demos, n_scenes, config, None if quiet else _say, cell)
 
 
 def run(args: argparse.Namespace) -> int:
     from tplfd.evaluate import summarise_task, table_lines
-    from tplfd.sim import TASKS
+    from tplfd.sim import TASKS, CellConfig
 
     tasks = list(TASKS) if args.task == ["all"] else args.task
     unknown = [t for t in tasks if t not in TASKS]
@@ -78,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise InputError(f"--jobs must be at least 1, got {args.jobs}")
     config = teach_config(args)
-    jobs = [(task, seed, args.demos, args.scenes, config, args.quiet) for task in tasks for seed in args.seeds]
+    cell = CellConfig(look=args.look, table=args.table)
+    jobs = [(task, seed, args.demos, args.scenes, config, cell, args.quiet) for task in tasks for seed in args.seeds]
     if args.jobs == 1:
         done = [_evaluate(job) for job in jobs]
     else:

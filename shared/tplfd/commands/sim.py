@@ -2,6 +2,7 @@
 
     tplfd sim pick_place --out demos/pick_place --demos 5 --scenes 10 --seed 0
     tplfd sim glue --out demos/glue --set cell.noise_sigma=4 --set demonstrator.start_spread=0.05
+    tplfd sim sort_boards --out demos/plain --look plain --table stone    # parts of one colour each
     tplfd teach demos/pick_place --model pick_place.model
 
 Tasks: glue, pick_place, sort_boards, handover, battery_holder, battery_in_holder,
@@ -23,9 +24,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenes", type=int, default=10,
                         help="number of new scenes with their true paths (default 10)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--look", choices=("textured", "plain", "mixed"),
+                        help="the parts' look (default textured; plain: one matte colour per part)")
+    parser.add_argument("--table", choices=("wood", "stone", "brick"), help="the table top (default wood)")
     parser.add_argument("--config", help="TOML file with [cell] and [demonstrator] tables")
     parser.add_argument("--set", action="append", default=[], metavar="STAGE.FIELD=VALUE",
                         help="override one config value, e.g. cell.noise_sigma=3 (repeatable)")
+
+
+def look_overrides(args: argparse.Namespace) -> list[str]:
+    """``--look`` and ``--table`` as ``cell.`` overrides (they win over the config file)."""
+    return [f'cell.{name}="{value}"' for name in ("look", "table")
+            if (value := getattr(args, name, None)) is not None]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -36,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--demos must be at least 1, got {args.demos}")
     if args.scenes < 0:
         raise InputError(f"--scenes must be >= 0, got {args.scenes}")
-    tables = apply_overrides(load_toml(args.config), args.set)
+    tables = apply_overrides(load_toml(args.config), args.set + look_overrides(args))
     unknown = sorted(set(tables) - {"cell", "demonstrator"})
     if unknown:
         raise InputError(f"tplfd sim knows the config tables [cell] and [demonstrator], not {unknown}")

@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 
 from tplfd.errors import InputError
-from tplfd.sim import textures as tx
+from tplfd.sim import looks, textures as tx
 
 Texture = Callable[[tuple[int, int], np.random.Generator], np.ndarray]
 
@@ -308,9 +308,10 @@ def part(name: str) -> Part:
 
 
 @functools.lru_cache(maxsize=64)
-def part_texture(name: str, metres_per_pixel: float) -> tuple[np.ndarray, np.ndarray]:
+def part_texture(name: str, metres_per_pixel: float, look: str = "textured") -> tuple[np.ndarray, np.ndarray]:
     """The look of part ``name`` at the camera's resolution.
 
+    look : "textured", "plain" or "mixed" (:mod:`tplfd.sim.looks`); a plain part keeps its outline
     returns : texture (h, w, 3) uint8 BGR, alpha (h, w) float32 in [0, 1]; columns along the
         part's +x, rows along its -y (read-only, cached)
     """
@@ -321,6 +322,8 @@ def part_texture(name: str, metres_per_pixel: float) -> tuple[np.ndarray, np.nda
     h = max(4, int(round(spec.width / metres_per_pixel)))
     drawn = spec.texture((h, w), np.random.default_rng(spec.seed))
     texture = np.ascontiguousarray(drawn[:, :, :3])
+    if looks.is_plain(name, spec.seed, look):
+        texture = looks.plain_texture(name, (h, w), np.random.default_rng(spec.seed))
     if drawn.shape[2] == 4:  # the texture carries its own outline
         alpha = drawn[:, :, 3].astype(np.float32) / 255
     elif spec.shape == "disc":

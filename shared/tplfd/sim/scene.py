@@ -17,10 +17,10 @@ import cv2
 import numpy as np
 
 from tplfd.errors import InputError
+from tplfd.sim import looks
 from tplfd.sim.hand import draw_hand
 from tplfd.sim.objects import part, part_texture
 from tplfd.sim.optics import PlaneMaps, cell_camera, plane_maps, visible_bounds
-from tplfd.sim.textures import table_texture
 from tplfd.vision.camera import Camera, top_view_camera
 
 PROJECTIONS = ("pinhole", "top_view")
@@ -47,6 +47,10 @@ class CellConfig:
     camera_azimuth_deg : the side it leans from (direction from the view's centre to the camera, from +x)
     camera_focal_px : fx = fy, pixels
     camera_distortion : OpenCV distortion coefficients (k1, k2, p1, p2, k3)
+    look : the parts' look, "textured", "plain" (one matte colour each) or "mixed" (tplfd.sim.looks)
+    table : the table top, "wood", "stone" or "brick"
+    scene_light : spread of the light between scenes: brightness x (1 +- it), colour temperature
+        +- half of it
     """
 
     image_size: tuple[int, int] = (720, 960)
@@ -63,8 +67,14 @@ class CellConfig:
     camera_azimuth_deg: float = 200.0
     camera_focal_px: float = 1200.0
     camera_distortion: tuple[float, ...] = (-0.05, 0.01, 0.0, 0.0, 0.0)
+    look: str = "textured"
+    table: str = "wood"
+    scene_light: float = 0.1
 
     def __post_init__(self) -> None:
+        looks.check_look(self.look, self.table)
+        if not 0 <= self.scene_light < 0.5:
+            raise InputError(f"scene_light must be in [0, 0.5), got {self.scene_light}")
         H, W = self.image_size
         if H < 32 or W < 32:
             raise InputError(f"image_size must be at least 32x32 pixels, got {self.image_size!r}")
@@ -108,7 +118,7 @@ def _table(config: CellConfig) -> np.ndarray:
              int(np.ceil((y_max - maps.p0[..., 1].min()) / s)) + 2)
     if config.projection == "top_view":   # the texture's frame is the image itself, as it always was
         x_max, y_max, shape = *config.origin_xy, config.image_size
-    texture = table_texture(shape, config.table_seed).astype(np.float32)
+    texture = looks.table_look(config.table, shape, config.table_seed).astype(np.float32)
     frame = top_view_camera((x_max, y_max), s)
     table = _remap(texture, frame.table_to_pixel(maps.p0.reshape(-1, 2)).reshape(maps.p0.shape),
                    cv2.BORDER_REFLECT)
@@ -151,7 +161,7 @@ class _Layer:
 def _part_layer(kind: str, pose: np.ndarray, config: CellConfig, maps: PlaneMaps) -> _Layer | None:
     """Part ``kind`` at ``pose`` (x, y, theta) drawn through the camera, or None if out of view."""
     spec = part(kind)
-    texture, alpha = part_texture(kind, config.metres_per_pixel)
+    texture, alpha = part_texture(kind, config.metres_per_pixel, config.look)
     size = (spec.length, spec.width)
     window = _window(spec, pose, config, maps)
     if window is None:
@@ -278,6 +288,6 @@ def _light_and_noise(canvas: np.ndarray, rng: np.random.Generator, config: CellC
     ramp = (direction[0] * (uu / W - 0.5) + direction[1] * (vv / H - 0.5))
     vignette = ((uu / W - 0.5) ** 2 + (vv / H - 0.5) ** 2)
     gain = (1.0 + config.light_variation * (rng.uniform(-1, 1) + ramp) - 0.15 * vignette)
-    image = canvas.astype(np.float32) * gain[:, :, None]
+    image = looks.scene_light(canvas.astype(np.float32) * gain[:, :, None], rng, config.scene_light)
     image += rng.normal(0.0, config.noise_sigma, image.shape).astype(np.float32)
     return np.clip(image, 0, 255).astype(np.uint8)

@@ -1,0 +1,141 @@
+"""Sub-pixel alignment of a part's outline to its edge in an image (a rigid motion of the table plane).
+
+The outline is a closed polygon in the part's frame (metres) with outward normals. At a pose
+(x, y, theta) each outline point is projected into the image and the image is sampled along its
+normal; the edge is where the colour distance to the part's colour rises fastest (a parabola through
+the steepest step gives it to a fraction of a pixel). The pose then moves to minimise the
+point-to-tangent distances of the outline to those edge points (Gauss-Newton on x, y, theta, with
+Tukey weights), searching +-4 px, then +-2, then +-1.5. A disc has no orientation: theta stays.
+
+The colour distance is measured on the image at the table's light, to the part's own median colour,
+so the table's texture, its mortar lines and a soft shadow beside the part do not pull the fit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import cv2
+import numpy as np
+
+from tplfd.vision.camera import Camera
+from tplfd.vision.table_look import LitImage
+
+SEARCH_PX = (4.0, 2.0, 1.5, 1.5)
+MIN_STEP = 12.0            # least colour-distance rise (grey levels per pixel) that counts as the edge
+
+
+@dataclasses.dataclass(frozen=True)
+class EdgeFit:
+    """A fitted pose and how well the outline found its edge.
+
+    pose : array, shape (3,)   x, y, theta on the table
+    seen : float               fraction of the outline points that found an edge within 1.5 px
+    rms_px : float             rms distance of those points to their edge, pixels
+    offsets : array, shape (N,) each outline point's distance to its edge along its outward normal
+                               at the fitted pose, metres (nan where no edge was found)
+    """
+
+    pose: np.ndarray
+    seen: float
+    rms_px: float
+    offsets: np.ndarray
+
+
+def outline_normals(points: np.ndarray) -> np.ndarray:
+    """Unit outward normals (N, 2) of a closed polygon (N, 2) (either winding)."""
+    tangent = np.roll(points, -1, axis=0) - np.roll(points, 1, axis=0)
+    normal = np.column_stack([tangent[:, 1], -tangent[:, 0]])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True) + 1e-12
+    centre = points.mean(axis=0)
+    if np.mean(np.sum((points - centre) * normal, axis=1)) < 0:
+        normal = -normal
+    return normal
+
+
+def _place(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    return points @ np.array([[c, s], [-s, c]]) + pose[:2]
+
+
+def fit_outline(lit: LitImage, colour: np.ndarray, points: np.ndarray, pose: np.ndarray, camera: Camera,
+                oriented: bool = True, measure_px: float = 1.5) -> EdgeFit:
+    """Align an outline to its part's edge.
+
+    lit : the image at the table's light
+    colour : array, shape (3,)              the part's median colour at that light
+    points : array, shape (N, 2)            the outline in the part's frame, metres
+    pose : array, shape (3,)                starting pose (x, y, theta), within a few pixels
+    oriented : False for a disc (theta is not fitted)
+    measure_px : how far from the fitted outline ``EdgeFit.offsets`` looks for each point's edge
+    """
+    pose = np.asarray(pose, dtype=float).copy()
+    normals = outline_normals(points)
+    pad = max(max(SEARCH_PX), measure_px) + 3
+    distance, origin = _distance_window(lit, colour, _place(points, pose), camera, pad)
+    metres_px = camera.metres_per_pixel(camera.table_to_pixel(pose[None, :2]))
+    for search in SEARCH_PX:
+        world, n_world, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, search)
+        tukey = np.where(ok, np.clip(1 - (residual / (search * metres_px)) ** 2, 0, None) ** 2, 0.0)
+        lever = np.column_stack([-(world[:, 1] - pose[1]), world[:, 0] - pose[0]])
+        J = np.column_stack([n_world, np.sum(n_world * lever, axis=1)])[:, :3 if oriented else 2]
+        if tukey.sum() < 3 * J.shape[1]:
+            break
+        Jw = J * tukey[:, None]
+        delta = np.linalg.solve(Jw.T @ J + 1e-12 * np.eye(J.shape[1]), Jw.T @ residual)
+        pose[:len(delta)] += delta
+    _, _, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, 1.5)
+    seen = ok & (np.abs(residual) <= 1.5 * metres_px)
+    rms = float(np.sqrt(np.mean((residual[seen] / metres_px) ** 2))) if seen.any() else np.inf
+    if measure_px != 1.5:
+        _, _, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, measure_px)
+    offsets = np.where(ok & (np.abs(residual) <= measure_px * metres_px), residual, np.nan)
+    return EdgeFit(pose, float(np.mean(seen)), rms, offsets)
+
+
+def _measure(distance, origin, points, normals, pose, camera: Camera, metres_px: float, search: float):
+    """The outline at ``pose`` and its points' distances to their edges within ``search`` px.
+
+    returns : world (N, 2), outward normals (N, 2), residual (N,) metres along them, found (N,) bool
+    """
+    world = _place(points, pose)
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    n_world = normals @ np.array([[c, s], [-s, c]])
+    uv = camera.table_to_pixel(world)
+    d = camera.table_to_pixel(world + metres_px * n_world) - uv
+    d /= np.linalg.norm(d, axis=1, keepdims=True) + 1e-12
+    offsets, ok = _edge_offsets(distance, uv - origin, d, search)
+    edge_xy = camera.pixel_to_table(uv + offsets[:, None] * d)
+    return world, n_world, np.sum((edge_xy - world) * n_world, axis=1), ok
+
+
+def _distance_window(lit: LitImage, colour: np.ndarray, world: np.ndarray, camera: Camera,
+                     pad: float) -> tuple[np.ndarray, np.ndarray]:
+    """Colour distance to ``colour`` (h, w) float32 in the window around the projected outline."""
+    uv = camera.table_to_pixel(world)
+    H, W = lit.shape[:2]
+    u0, v0 = (np.floor(uv.min(axis=0) - pad - 2).astype(int)).clip(0)
+    u1, v1 = np.ceil(uv.max(axis=0) + pad + 2).astype(int)
+    u1, v1 = min(W, u1), min(H, v1)
+    window = lit.window(u0, v0, max(u0 + 1, u1), max(v0 + 1, v1)) - np.asarray(colour, np.float32)
+    return np.sqrt((window * window).sum(axis=2)).astype(np.float32), np.array([u0, v0], float)
+
+
+def _edge_offsets(distance: np.ndarray, uv: np.ndarray, direction: np.ndarray,
+                  search: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sub-pixel offset (N,) along each direction of the steepest rise of ``distance``, and which
+    points found one (N,) bool."""
+    steps = np.arange(-search - 0.5, search + 0.51, 0.5)
+    samples = uv[:, None, :] + steps[None, :, None] * direction[:, None, :]      # (N, S, 2)
+    values = cv2.remap(distance, samples[..., 0].astype(np.float32), samples[..., 1].astype(np.float32),
+                       cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)        # (N, S)
+    rise = (values[:, 2:] - values[:, :-2]) / 1.0                                # per pixel, at steps[1:-1]
+    k = np.argmax(rise, axis=1)
+    n = np.arange(len(k))
+    best = rise[n, k]
+    inner = (k > 0) & (k < rise.shape[1] - 1)
+    left, right = rise[n, np.maximum(k - 1, 0)], rise[n, np.minimum(k + 1, rise.shape[1] - 1)]
+    curvature = left - 2 * best + right
+    shift = np.where(inner & (curvature < 0), 0.5 * (left - right) / np.where(curvature < 0, curvature, -1), 0.0)
+    offsets = steps[1:-1][k] + 0.5 * np.clip(shift, -0.5, 0.5)
+    return offsets, inner & (best >= MIN_STEP)

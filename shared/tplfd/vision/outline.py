@@ -1,0 +1,370 @@
+"""Outline frames: candidate frames from the parts' outlines, for parts without texture.
+
+At teach time (:func:`outline_frames`) the table's look is learnt from the demonstrations
+(:mod:`tplfd.vision.table_look`), the matte regions that stand on it are described (area, length and
+width from second moments, fill of the minimum-area rectangle, skew along the long axis, colour at
+the table's light) and matched across the demonstrations by size and colour (an assignment per
+demonstration). A region's symmetry sets its frame's orientation: a disc has none (an
+orientation-less frame, a ring Gaussian in the TP-GMM), a square is the same under 90 deg (the
+minimum-area rectangle's angle modulo 90 deg), a rectangle under 180 deg (the long axis), an outline
+with a heavier end under none (the long axis towards the skew). Under a symmetry the angle taken is
+the one nearest the demonstrations' mean. The pose is then aligned sub-pixel to the part's edge
+(:mod:`tplfd.vision.edge_fit`) with the outline of the first demonstration as the template, whose
+frame is the frame of the part.
+
+In a new scene (:func:`locate_outline`) the regions of the image are described the same way; the
+one that matches the part's size and colour is taken, unless another matches about as well
+(ambiguous: an error naming both places) or none does (an error naming the nearest region and why it
+differs); the edge fit must see most of the outline (a part partly covered, or touching another so
+that their regions merge, is reported, never silently mislocated).
+"""
+
+from __future__ import annotations
+
+import base64
+import dataclasses
+import math
+
+import cv2
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from tplfd.errors import FrameNotFoundError, InputError
+from tplfd.vision.camera import Camera
+from tplfd.vision.edge_fit import fit_outline, outline_normals
+from tplfd.vision.table_look import LitImage, fit_light, learn_table, regions
+
+COARSE = 4                 # the regions are found at 1/COARSE of the image's resolution
+MATTE_SPREAD = 12.0        # grey-level deviation under which a region is matte (a plain part)
+MATCH_COST = 3.0           # a region matches a part below this cost (:func:`match_cost`)
+AMBIGUOUS_MARGIN = 1.0     # a second region this close to the best cost makes a fit ambiguous
+MIN_SEEN = 0.6             # the edge fit must find the edge along this fraction of the outline
+MIN_AREA_M2 = 2.5e-4       # smallest region considered, m^2 (a 16 mm square)
+OUTLINE_POINTS = 240
+TEMPLATE_ROUNDS = 2        # times the template outline is moved to the demonstrations' edges
+
+
+@dataclasses.dataclass(frozen=True)
+class Shape:
+    """One region described on the table.
+
+    centre : (2,) metres;  angle : radians, the frame's orientation under ``period`` (raw: not yet
+    brought near a reference);  area : m^2;  length, width : sqrt(12 x second moments) along the
+    long and short axes, metres;  fill : area / minimum-area rectangle;  skew : third moment along
+    the long axis / sigma^3;  rect_angle : the minimum-area rectangle's angle;  colour : (3,) BGR at
+    the table's light;  region : the pixels
+    """
+
+    centre: np.ndarray
+    axis_angle: float
+    area: float
+    length: float
+    width: float
+    fill: float
+    skew: float
+    rect_angle: float
+    colour: np.ndarray
+    matte: bool
+    touches_border: bool
+    region: object
+
+    @property
+    def period(self) -> float:
+        """The outline's symmetry: 0 a disc (no orientation), pi/2 a square, pi a rectangle, 2 pi none."""
+        return symmetry_period(self.length / self.width, self.fill, self.skew)
+
+    def angle(self, period: float) -> float:
+        """The frame's orientation under ``period`` (any representative)."""
+        if period == 0:
+            return 0.0
+        if period < math.pi:
+            return self.rect_angle
+        if period > math.pi and self.skew < 0:
+            return self.axis_angle + math.pi
+        return self.axis_angle
+
+
+def symmetry_period(aspect: float, fill: float, skew: float) -> float:
+    """0 (disc), pi/2 (square), pi (rectangle, mirror), 2 pi (none) from a region's moments."""
+    if aspect < 1.15:
+        return 0.0 if fill < 0.86 else math.pi / 2
+    return 2 * math.pi if abs(skew) > 0.2 else math.pi
+
+
+def nearest_angle(angle: float, period: float, reference: float) -> float:
+    """The angle equal to ``angle`` under ``period`` that is nearest ``reference`` (0 for a disc)."""
+    if period == 0:
+        return 0.0
+    return reference + (angle - reference + period / 2) % period - period / 2
+
+
+def describe(region, camera: Camera, scale: float = 1.0) -> Shape:
+    """The :class:`Shape` of a region whose pixels are at ``scale`` times the camera's pixels."""
+    uv = region.pixels() * scale + 0.5 * (scale - 1)
+    xy = camera.pixel_to_table(uv)
+    centre = xy.mean(axis=0)
+    metres_px = camera.metres_per_pixel(uv.mean(axis=0)) * scale
+    area = len(xy) * metres_px ** 2
+    d = xy - centre
+    values, vectors = np.linalg.eigh(d.T @ d / len(d))
+    major = vectors[:, 1]
+    along = d @ major
+    sigma = math.sqrt(max(values[1], 1e-12))
+    (_, _), (w, h), _ = cv2.minAreaRect(xy.astype(np.float32))
+    rect = cv2.boxPoints(cv2.minAreaRect(xy.astype(np.float32)))
+    edge = rect[1] - rect[0]
+    rect_area = max((w + metres_px) * (h + metres_px), 1e-12)
+    return Shape(centre=centre, axis_angle=math.atan2(major[1], major[0]), area=area,
+                 length=math.sqrt(12 * max(values[1], 0)), width=math.sqrt(12 * max(values[0], 1e-12)),
+                 fill=area / rect_area, skew=float(np.mean(along ** 3)) / sigma ** 3,
+                 rect_angle=math.atan2(edge[1], edge[0]), colour=np.asarray(region.colour, float),
+                 matte=region.colour_spread <= MATTE_SPREAD, touches_border=region.touches_border, region=region)
+
+
+def match_cost(shape: Shape, area: float, length: float, width: float, colour: np.ndarray) -> float:
+    """How unlike a part (area, length, width, colour) a region is: ~1 per 15 % of size or 25 grey levels."""
+    return (abs(math.log(shape.area / area)) / 0.15 + abs(math.log(shape.length / length)) / 0.15
+            + abs(math.log(shape.width / width)) / 0.15 + float(np.linalg.norm(shape.colour - colour)) / 25.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """One image seen for outlines: at the table's light, and its regions' shapes."""
+
+    lit: LitImage
+    shapes: list[Shape]
+
+
+def see(image: np.ndarray, table_coarse: np.ndarray, camera: Camera) -> Scene:
+    """The regions of ``image`` (H, W, 3) uint8 against the table look at 1/COARSE resolution."""
+    image = np.asarray(image)
+    H, W = image.shape[:2]
+    if image.ndim != 3 or image.shape[2] != 3 or table_coarse.shape != (math.ceil(H / COARSE),
+                                                                        math.ceil(W / COARSE), 3):
+        raise InputError(f"image {image.shape} does not match the table look {table_coarse.shape} "
+                         f"(1/{COARSE} of the image the model was taught with)")
+    small = _shrink(image)
+    light = fit_light(small, table_coarse)
+    v, u = np.mgrid[0:small.shape[0], 0:small.shape[1]]
+    found = regions(small, table_coarse, min_area_px=int(MIN_AREA_M2 / (camera.metres_per_pixel() * COARSE) ** 2),
+                    gain=light.gain(u, v))
+    shapes = [describe(r, camera, COARSE) for r in found]
+    return Scene(LitImage(image, light.at_scale(COARSE)), shapes)
+
+
+def _shrink(image: np.ndarray) -> np.ndarray:
+    H, W = image.shape[:2]
+    return cv2.resize(image, (math.ceil(W / COARSE), math.ceil(H / COARSE)), interpolation=cv2.INTER_AREA)
+
+
+@dataclasses.dataclass(frozen=True)
+class OutlineModel:
+    """What is needed to find a part by its outline in a new scene.
+
+    name : how messages name it;  colour : (3,) BGR at the table's light;  area (m^2), length,
+    width (m): its size;  period : its symmetry (0, pi/2, pi, 2 pi);  reference : the mean
+    orientation of the demonstrations (angles are taken nearest it);  outline : (N, 2) in its frame,
+    metres;  demo_poses : (M, 3) its pose in each demonstration;  table : (h, w, 3) uint8, the
+    table's look at 1/COARSE resolution
+    """
+
+    name: str
+    colour: np.ndarray
+    area: float
+    length: float
+    width: float
+    period: float
+    reference: float
+    outline: np.ndarray
+    demo_poses: np.ndarray
+    table: np.ndarray
+
+    @property
+    def oriented(self) -> bool:
+        return self.period != 0
+
+    def __len__(self) -> int:
+        return len(self.outline)
+
+    def cost(self, shape: Shape) -> float:
+        return match_cost(shape, self.area, self.length, self.width, self.colour)
+
+    def to_dict(self) -> dict:
+        """Plain JSON types; the table look as a base64 PNG."""
+        ok, png = cv2.imencode(".png", self.table)
+        return {"name": self.name, "colour": self.colour.tolist(), "area": self.area, "length": self.length,
+                "width": self.width, "period": self.period, "reference": self.reference,
+                "outline": self.outline.tolist(), "demo_poses": self.demo_poses.tolist(),
+                "table_png": base64.b64encode(png.tobytes()).decode("ascii")}
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "outline model") -> "OutlineModel":
+        """Inverse of :meth:`to_dict`; malformed data is an InputError naming ``source``."""
+        keys = ("name", "colour", "area", "length", "width", "period", "reference", "outline", "demo_poses",
+                "table_png")
+        missing = [k for k in keys if not isinstance(data, dict) or k not in data]
+        if missing:
+            raise InputError(f"{source}: outline model lacks {missing}")
+        try:
+            table = cv2.imdecode(np.frombuffer(base64.b64decode(data["table_png"]), np.uint8), cv2.IMREAD_COLOR)
+            model = cls(str(data["name"]), np.asarray(data["colour"], float).reshape(3), float(data["area"]),
+                        float(data["length"]), float(data["width"]), float(data["period"]),
+                        float(data["reference"]), np.asarray(data["outline"], float).reshape(-1, 2),
+                        np.asarray(data["demo_poses"], float).reshape(-1, 3), table)
+        except (TypeError, ValueError, cv2.error) as error:
+            raise InputError(f"{source}: outline model is malformed: {error}") from None
+        if table is None or len(model.outline) < 8 or min(model.area, model.length, model.width) <= 0:
+            raise InputError(f"{source}: outline model needs a table image, >= 8 outline points and a size")
+        return model
+
+
+@dataclasses.dataclass(frozen=True)
+class OutlineFrames:
+    """P outline frames in M demonstrations: pos (M, P, 2), ang (M, P), oriented (P,), models (P)."""
+
+    pos: np.ndarray
+    ang: np.ndarray
+    oriented: np.ndarray
+    models: list[OutlineModel]
+
+    def __len__(self) -> int:
+        return len(self.models)
+
+
+def outline_frames(images, camera: Camera) -> OutlineFrames:
+    """Outline frames of the matte parts that move across the demonstration images (M, H, W, 3)."""
+    images = [np.asarray(im) for im in images]
+    table = np.clip(_shrink(learn_table(images)), 0, 255).astype(np.uint8)
+    scenes = [see(im, table, camera) for im in images]
+    shapes = [[s for s in sc.shapes if s.matte and not s.touches_border] for sc in scenes]
+    tracks = _match_across(shapes)
+    models, pos, ang = [], [], []
+    for p, track in enumerate(tracks):
+        seen = [shapes[m][k] for m, k in enumerate(track)]
+        model = _model(f"outline {p}", seen, scenes, table, camera)
+        if model is None:
+            continue
+        models.append(model)
+        pos.append(model.demo_poses[:, :2])
+        ang.append(model.demo_poses[:, 2])
+    m_count = len(images)
+    return OutlineFrames(pos=np.stack(pos, axis=1) if pos else np.zeros((m_count, 0, 2)),
+                         ang=np.stack(ang, axis=1) if ang else np.zeros((m_count, 0)),
+                         oriented=np.array([m.oriented for m in models], dtype=bool), models=models)
+
+
+def _match_across(shapes: list[list[Shape]]) -> list[list[int]]:
+    """Regions matched across all demonstrations, by size and colour: one index per demonstration."""
+    reference = shapes[0]
+    if not reference:
+        return []
+    assigned = np.full((len(reference), len(shapes)), -1)
+    assigned[:, 0] = np.arange(len(reference))
+    for m in range(1, len(shapes)):
+        if not shapes[m]:
+            return []
+        cost = np.array([[match_cost(b, a.area, a.length, a.width, a.colour) for b in shapes[m]] for a in reference])
+        rows, cols = linear_sum_assignment(cost)
+        good = cost[rows, cols] < MATCH_COST
+        assigned[rows[good], m] = cols[good]
+    return [list(row) for row in assigned if (row >= 0).all()]
+
+
+def _model(name: str, seen: list[Shape], scenes: list[Scene], table: np.ndarray, camera: Camera) -> OutlineModel | None:
+    """The outline model of one matched region; None when it does not move (part of the table)."""
+    centres = np.array([s.centre for s in seen])
+    if np.linalg.norm(centres - centres.mean(axis=0), axis=1).max() < 0.005:
+        return None
+    periods = [s.period for s in seen]
+    period = max(set(periods), key=periods.count)
+    raw = np.array([s.angle(period) for s in seen])
+    reference = _mean_angle(raw, period)
+    poses = np.column_stack([centres, [nearest_angle(a, period, reference) for a in raw]])
+    outline = _template(seen[0], poses[0], camera, period)
+    for _ in range(TEMPLATE_ROUNDS):     # the outline moved to the edges the demonstrations show
+        fitted = [fit_outline(sc.lit, s.colour, outline, pose, camera, period != 0, measure_px=1.5 * COARSE)
+                  for sc, s, pose in zip(scenes, seen, poses)]
+        offsets = np.array([f.offsets for f in fitted])                     # (M, N)
+        found = np.isfinite(offsets).sum(axis=0) >= max(2, len(seen) // 2)
+        shift = np.zeros(len(outline))
+        shift[found] = np.nanmedian(offsets[:, found], axis=0)
+        outline = outline + shift[:, None] * outline_normals(outline)
+        poses = np.array([f.pose for f in fitted])
+    fitted = [fit_outline(sc.lit, s.colour, outline, pose, camera, period != 0)
+              for sc, s, pose in zip(scenes, seen, poses)]
+    poses = np.array([f.pose for f in fitted])
+    poses[:, 2] = [nearest_angle(a, period, reference) for a in poses[:, 2]]
+    colour = np.median([s.colour for s in seen], axis=0)
+    return OutlineModel(name=name, colour=colour, area=float(np.median([s.area for s in seen])),
+                        length=float(np.median([s.length for s in seen])),
+                        width=float(np.median([s.width for s in seen])), period=period, reference=reference,
+                        outline=outline, demo_poses=poses, table=table)
+
+
+def _mean_angle(angles: np.ndarray, period: float) -> float:
+    """Circular mean of angles defined modulo ``period`` (0: none)."""
+    if period == 0:
+        return 0.0
+    k = 2 * math.pi / period
+    return float(np.angle(np.exp(1j * k * angles).sum()) / k)
+
+
+def _template(shape: Shape, pose: np.ndarray, camera: Camera, period: float) -> np.ndarray:
+    """The outline (N, 2) in the part's frame: a circle for a disc, else the region's contour."""
+    if period == 0:
+        radius = math.sqrt(shape.area / math.pi)
+        t = np.linspace(0, 2 * math.pi, OUTLINE_POINTS, endpoint=False)
+        return radius * np.column_stack([np.cos(t), np.sin(t)])
+    region = shape.region
+    mask = np.pad(region.mask.astype(np.uint8), 1)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    contour = max(contours, key=len)[:, 0, :].astype(float) - 1 + region.box
+    uv = contour * COARSE + 0.5 * (COARSE - 1)
+    xy = _resample(camera.pixel_to_table(uv), OUTLINE_POINTS)
+    xy += 0.5 * COARSE * camera.metres_per_pixel() * outline_normals(xy)     # pixel centres -> the edge
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return (xy - pose[:2]) @ np.array([[c, -s], [s, c]])
+
+
+def _resample(points: np.ndarray, n: int) -> np.ndarray:
+    """A closed polygon resampled to ``n`` points evenly along its length."""
+    closed = np.vstack([points, points[:1]])
+    length = np.r_[0, np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))]
+    at = np.linspace(0, length[-1], n, endpoint=False)
+    return np.column_stack([np.interp(at, length, closed[:, k]) for k in range(2)])
+
+
+def locate_outline(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[np.ndarray, float, int]:
+    """The part's frame in a new scene by its outline (section 3.7 for a part without features).
+
+    returns : position (2,) table metres, orientation (radians; 0 for a disc), outline points that
+        found the edge.  Raises FrameNotFoundError naming the part when no region matches its size and
+        colour, when two do about equally, or when its edge is seen along too little of its outline.
+    """
+    size = f"{model.length * 1e3:.0f} x {model.width * 1e3:.0f} mm"
+    if not scene.shapes:
+        raise FrameNotFoundError(f"{model.name} not found: nothing stands on the table")
+    costs = np.array([model.cost(s) for s in scene.shapes])
+    order = np.argsort(costs)
+    best = scene.shapes[order[0]]
+    if costs[order[0]] >= MATCH_COST:
+        ratio = best.area / model.area
+        why = ("touching another part, or a second part on it?" if ratio > 1.2 else
+               "partly covered?" if ratio < 0.8 else "another colour")
+        raise FrameNotFoundError(f"{model.name} not found: no region of its size ({size}) and colour; the "
+                                 f"nearest, at ({best.centre[0]:.3f}, {best.centre[1]:.3f}) m, has {ratio:.2f}x its "
+                                 f"area and colour {np.round(best.colour).astype(int).tolist()} vs "
+                                 f"{np.round(model.colour).astype(int).tolist()} ({why})")
+    if len(order) > 1 and costs[order[1]] < costs[order[0]] + AMBIGUOUS_MARGIN:
+        other = scene.shapes[order[1]]
+        raise FrameNotFoundError(f"{model.name} is ambiguous: two regions match its size ({size}) and colour, at "
+                                 f"({best.centre[0]:.3f}, {best.centre[1]:.3f}) and "
+                                 f"({other.centre[0]:.3f}, {other.centre[1]:.3f}) m")
+    angle = nearest_angle(best.angle(model.period), model.period, model.reference)
+    fit = fit_outline(scene.lit, best.colour, model.outline, np.r_[best.centre, angle], camera, model.oriented)
+    if fit.seen < MIN_SEEN:
+        raise FrameNotFoundError(f"{model.name} not found: its edge is seen along {fit.seen:.0%} of its outline "
+                                 f"at ({fit.pose[0]:.3f}, {fit.pose[1]:.3f}) m (partly covered, or touching "
+                                 f"another part?)")
+    angle = nearest_angle(fit.pose[2], model.period, model.reference)
+    return fit.pose[:2].copy(), float(angle), int(round(fit.seen * len(model)))
