@@ -1,0 +1,129 @@
+"""Outline frames of plain parts: the table learnt, regions matched, poses sub-pixel, bad scenes named."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+from scipy.ndimage import binary_dilation
+
+from tplfd.errors import FrameNotFoundError, InputError
+from tplfd.sim import CellConfig, Task, make_task, render_scene, simulate_demos, simulate_scene
+from tplfd.vision.outline import OutlineModel, locate_outline, outline_frames, see
+from tplfd.vision.table_look import foreground, learn_table
+from tplfd.sim.scene import label_image
+
+PLAIN = CellConfig(look="plain")
+
+
+@pytest.fixture(scope="module")
+def plain_pick_place():
+    camera, images, _, poses = simulate_demos("pick_place", 5, 0, PLAIN)
+    return camera, images, poses, outline_frames(images, camera)
+
+
+def _part_of(model: OutlineModel, demo_poses: list[dict]):
+    """The scene item a model rides on, its offset in that item's frame and its angle offset."""
+    best = None
+    for name in demo_poses[0]:
+        truth = np.array([d[name] for d in demo_poses])
+        d = model.demo_poses[:, :2] - truth[:, :2]
+        c, s = np.cos(truth[:, 2]), np.sin(truth[:, 2])
+        local = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
+        spread = np.linalg.norm(local - local.mean(axis=0), axis=1).max()
+        if best is None or spread < best[1]:
+            turn = np.angle(np.exp(1j * (model.demo_poses[:, 2] - truth[:, 2])))
+            best = (name, spread, local.mean(axis=0), turn)
+    return best
+
+
+def _angle_gap(a: float, b: float, period: float) -> float:
+    if period == 0:
+        return 0.0
+    return abs((a - b + period / 2) % period - period / 2)
+
+
+def test_the_table_is_learnt_where_parts_covered_it_in_most_demonstrations(plain_pick_place):
+    camera, images, poses, _ = plain_pick_place
+    table = learn_table(images)
+    empty = Task("empty", "nothing on the table", (), ())
+    bare = render_scene(empty, {}, np.random.default_rng(0), PLAIN).astype(float)
+    task = make_task("pick_place")
+    covered = np.stack([label_image(task, p, PLAIN) >= 0 for p in poses]).sum(axis=0)
+    most = covered >= 3
+    assert most.sum() > 500                                   # the box lay here in 3 of 5 demonstrations
+    ratio = np.log1p(table[most]) - np.log1p(bare[most])
+    assert np.median(np.abs(ratio - np.median(ratio))) < 0.05
+    image, _, scene = simulate_scene("pick_place", 0, 1, PLAIN)
+    truth = label_image(task, scene, PLAIN) >= 0
+    fg = foreground(image, table)
+    assert (fg & truth).sum() > 0.97 * truth.sum()
+    near = binary_dilation(truth, iterations=3)              # the parts' soft edges
+    assert (fg & ~near).sum() < 0.03 * truth.sum()               # a few small stray regions
+
+
+def test_outline_frames_ride_on_the_parts_with_their_symmetry(plain_pick_place):
+    _, _, poses, frames = plain_pick_place
+    found = {}
+    for model in frames.models:
+        name, spread, _, turn = _part_of(model, poses)
+        assert spread < 0.5e-3, (model.name, name)            # fixed on its part within 0.5 mm
+        assert all(_angle_gap(t, turn[0], model.period) < np.radians(0.5) for t in turn), model.name
+        found[name] = model
+    assert {"cube", "box"} <= set(found)
+    assert found["cube"].period == pytest.approx(np.pi / 2) and found["box"].period == pytest.approx(np.pi)
+    assert found["clutter_tape"].period == 0 and not found["clutter_tape"].oriented
+    assert frames.pos.shape == (5, len(frames), 2) and frames.oriented.tolist() == [m.oriented for m in frames.models]
+
+
+def test_parts_are_located_in_new_scenes_within_half_a_millimetre(plain_pick_place):
+    camera, _, poses, frames = plain_pick_place
+    for k in range(2):
+        image, _, scene = simulate_scene("pick_place", 0, k, PLAIN)
+        seen = see(image, frames.models[0].table, camera)
+        for model in frames.models:
+            name, _, offset, turn = _part_of(model, poses)
+            pos, ang, support = locate_outline(model, seen, camera)
+            x, y, theta = scene[name]
+            expected = np.array([x, y]) + np.array([[np.cos(theta), -np.sin(theta)],
+                                                    [np.sin(theta), np.cos(theta)]]) @ offset
+            assert np.linalg.norm(pos - expected) < 0.5e-3, (k, name)
+            assert _angle_gap(ang, theta + turn[0], model.period) < np.radians(0.5), (k, name)
+            assert support > 0.6 * len(model)
+
+
+def test_a_missing_or_ambiguous_part_is_named(plain_pick_place):
+    camera, _, poses, frames = plain_pick_place
+    cube = next(m for m in frames.models if _part_of(m, poses)[0] == "cube")
+    task = make_task("pick_place")
+    _, _, scene = simulate_scene("pick_place", 0, 0, PLAIN)
+    without = Task("no_cube", "the cube is gone", task.parts[1:], (), task.clutter)
+    image = render_scene(without, scene, np.random.default_rng(1), PLAIN)
+    with pytest.raises(FrameNotFoundError, match=f"{cube.name} not found: no region of its size"):
+        locate_outline(cube, see(image, cube.table, camera), camera)
+    twins = Task("twins", "two cubes", (task.parts[0], dataclasses.replace(task.parts[0], name="cube_2")), ())
+    two = {"cube": np.array([0.36, -0.1, 0.3]), "cube_2": np.array([0.42, 0.15, -0.2])}
+    image = render_scene(twins, two, np.random.default_rng(1), PLAIN)
+    with pytest.raises(FrameNotFoundError, match=f"{cube.name} is ambiguous: two regions"):
+        locate_outline(cube, see(image, cube.table, camera), camera)
+    touching = {"cube": np.array([0.40, 0.0, 0.0]), "cube_2": np.array([0.40, 0.044, 0.0])}
+    image = render_scene(twins, touching, np.random.default_rng(1), PLAIN)
+    with pytest.raises(FrameNotFoundError, match="touching another part"):
+        locate_outline(cube, see(image, cube.table, camera), camera)
+
+
+def test_outline_model_round_trips_and_rejects_malformed_data(plain_pick_place):
+    camera, images, _, frames = plain_pick_place
+    model = frames.models[0]
+    back = OutlineModel.from_dict(json.loads(json.dumps(model.to_dict())), "m.json")
+    np.testing.assert_array_equal(back.table, model.table)
+    np.testing.assert_allclose(back.outline, model.outline)
+    image, _, _ = simulate_scene("pick_place", 0, 0, PLAIN)
+    seen = see(image, back.table, camera)
+    np.testing.assert_allclose(locate_outline(back, seen, camera)[0], locate_outline(model, seen, camera)[0])
+    data = model.to_dict()
+    del data["outline"]
+    with pytest.raises(InputError, match="m.json: outline model lacks"):
+        OutlineModel.from_dict(data, "m.json")
+    with pytest.raises(InputError, match="does not match the table look"):
+        see(image[:100], model.table, camera)
