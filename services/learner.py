@@ -38,6 +38,7 @@ class LearnerState:
     models_dir: pathlib.Path
     demos: dict[str, dict[int, messages.Demonstration]] = dataclasses.field(default_factory=dict)
     features: dict[str, messages.ImageFeatures] = dataclasses.field(default_factory=dict)
+    features_capacity: int = 32      # features kept of images no demonstration refers to (~1.5 MB each)
     progress: object = None          # callable(task) -> progress callback, set by main
 
 
@@ -53,7 +54,14 @@ def on_demonstration(demo: messages.Demonstration, state: LearnerState) -> None:
 
 
 def on_features(features: messages.ImageFeatures, state: LearnerState) -> None:
+    """Keep the features of an image: those of the demonstrations' images always, of the others
+    the latest ``state.features_capacity`` (an image stream must not fill the memory)."""
+    state.features.pop(features.image_id, None)
     state.features[features.image_id] = features
+    needed = {demo.image_id for held in state.demos.values() for demo in held.values()}
+    spare = [image_id for image_id in state.features if image_id not in needed]
+    for image_id in spare[:max(0, len(spare) - state.features_capacity)]:
+        del state.features[image_id]
 
 
 def on_train(request: messages.TrainRequest, state: LearnerState, keys) -> Answer:

@@ -4,7 +4,8 @@
 
 Subscribes ``camera/image`` (PNG/JPEG bytes with a CameraImage attachment): detects the features
 and hands of the image (section 3.3) and publishes them on ``vision/features`` (ImageFeatures);
-keeps the last images in a cache. Answers ``vision/localise`` (LocaliseRequest: an image id or an
+keeps the last images in a cache. Latest image wins: when images come faster than they are
+detected (30 Hz), the older waiting ones are shed and the shedding reported on ``vision/error``. Answers ``vision/localise`` (LocaliseRequest: an image id or an
 inline image, and the model's frames) with the frames' poses in that image (section 3.7).
 """
 
@@ -20,7 +21,7 @@ import cv2
 import numpy as np
 
 from tplfd.bus import messages
-from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
+from tplfd.bus.service import LATEST, Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, RawSample, add_bus_arguments, bus_config_from_args, image_sample
 from tplfd.errors import InputError
 from tplfd.model import TaskModel
@@ -90,7 +91,8 @@ def main(bus_config: BusConfig, vision: VisionConfig, hands: bool = True) -> Non
     state = VisionState(vision, hands)
     with Service("vision", bus_config, state) as service:
         keys = service.keys
-        service.on_message(keys.camera_image(), RawSample, lambda s, st: on_image(s, st, keys))
+        # latest image wins: under a camera faster than detection, older waiting images are shed
+        service.on_message(keys.camera_image(), RawSample, lambda s, st: on_image(s, st, keys), policy=LATEST)
         service.on_query(keys.localise(), messages.LocaliseRequest, on_localise)
         service.run_forever(stop)
 

@@ -153,3 +153,43 @@ def test_a_failing_tick_is_reported_and_ticking_goes_on(service, bus_config):
 def test_bad_service_name_is_refused(bus_config):
     with pytest.raises(InputError, match="service 'a/b'"):
         Service("a/b", bus_config)
+
+
+def test_a_latest_wins_subscription_sheds_what_a_slow_handler_cannot_take_and_reports_it(bus_config):
+    import re
+    import time
+
+    from tplfd.bus.service import LATEST
+
+    handled, kept = [], []
+
+    def slow(sample: RawSample, _state) -> None:
+        handled.append(int(sample.payload))
+        time.sleep(0.05)
+
+    def keep(message: m.RobotState, _state) -> None:
+        kept.append(message.t)
+
+    with Service("vision", bus_config) as service, Bus(bus_config) as client:
+        images, states = bus_config.keys.camera_image(), bus_config.keys.robot_state()
+        service.on_message(images, RawSample, slow, policy=LATEST)
+        service.on_message(states, m.RobotState, keep)            # the default: every sample kept
+        errors = Collector(client, bus_config.keys.error("vision"))
+        client.wait_for_subscribers(images)
+        for i in range(60):
+            client.publish_bytes(images, str(i).encode(), "text/plain")
+            client.publish(states, robot_state(t=float(i)))
+        deadline = time.monotonic() + 10.0
+        while not (len(kept) == 60 and handled and handled[-1] == 59) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        service.drain(timeout_s=10.0)
+        shed = service.shed(images)
+        assert handled[-1] == 59 and handled == sorted(handled)     # in order, the latest handled
+        assert shed > 0 and len(handled) + shed == 60              # each one handled or shed
+        assert kept == [float(i) for i in range(60)]               # the other key lost nothing
+        assert service.shed(states) == 0
+        errors.wait(1)
+        time.sleep(0.2)
+        reports = [e for e in errors.items if "shed" in e.reason]
+        told = sum(int(re.search(r"shed (\d+) sample", e.reason)[1]) for e in reports)
+        assert told == shed and all(e.key == images and "latest wins" in e.reason for e in reports)

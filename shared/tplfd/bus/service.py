@@ -23,10 +23,17 @@ are handled in arrival order on one worker thread, so a slow handler never block
 Samples and queries are queued on Zenoh's network thread itself (:func:`in_arrival_order`): with
 zenoh-python's default, each subscriber and queryable calls back on a thread of its own, and a
 train query sent after the last ImageFeatures could overtake it on its way into the queue.
+
+Queue policy, per subscription (:class:`QueuePolicy`): by default every sample is kept until it is
+handled (demonstrations, features: never dropped); ``LATEST`` keeps only the newest sample of the
+key waiting, so a handler slower than its input (vision under 30 Hz images) works on the latest
+image and memory stays bounded. A shed sample is let go at once (its bytes freed) and reported on
+the service's error key, at most once a second per key, with the number shed.
 """
 
 from __future__ import annotations
 
+import collections
 import logging
 import queue
 import signal
@@ -69,6 +76,55 @@ class Answer:
     publish: tuple[Publication, ...] | list[Publication] = field(default_factory=tuple)
 
 
+@dataclass(frozen=True)
+class QueuePolicy:
+    """How a subscription's samples wait for its handler.
+
+    latest : None keeps every sample until it is handled; n keeps only the n newest waiting (an
+        older one is shed when a newer one arrives, and the shedding reported)
+    """
+
+    latest: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.latest is not None and not (isinstance(self.latest, int) and self.latest >= 1):
+            raise InputError(f"QueuePolicy.latest must be None or a whole number >= 1, got {self.latest!r}")
+
+
+KEEP_ALL = QueuePolicy()
+LATEST = QueuePolicy(latest=1)
+SHED_REPORT_PERIOD_S = 1.0
+
+
+class _Slot:
+    """One sample waiting in the work queue; ``sample`` is None once it was shed."""
+
+    __slots__ = ("sample",)
+
+    def __init__(self, sample: RawSample) -> None:
+        self.sample: RawSample | None = sample
+
+
+class _Shedding:
+    """The samples of one latest-wins subscription waiting, and what was shed and not yet told."""
+
+    def __init__(self, latest: int) -> None:
+        self.latest = latest
+        self.waiting: collections.deque[_Slot] = collections.deque()
+        self.shed = 0                # shed since the last report
+        self.total = 0               # shed in all
+        self.last_summary = ""
+        self.reported_at = 0.0
+
+    def add(self, slot: _Slot) -> None:
+        self.waiting.append(slot)
+        while len(self.waiting) > self.latest:
+            old = self.waiting.popleft()
+            self.last_summary, old.sample = old.sample.summary(80), None
+            self.shed += 1
+            self.total += 1
+
+
 Handler = Callable[[Any, Any], Iterable[Publication] | None]
 QueryHandler = Callable[[Any, Any], "Answer | messages.Message"]
 
@@ -102,6 +158,8 @@ class Service:
         self.bus = Bus(config)
         self._lock = threading.Lock()
         self._work: queue.Queue = queue.Queue()
+        self._shedding_lock = threading.Lock()
+        self._shedding: dict[str, _Shedding] = {}
         self._stop = threading.Event()
         self._entities: list = [self.bus.session.liveliness().declare_token(self.keys.alive(name))]
         self._threads = [threading.Thread(target=self._work_loop, name=f"{name}-worker", daemon=True)]
@@ -109,14 +167,21 @@ class Service:
 
     # -- wiring ---------------------------------------------------------------------------------
     def on_message(self, key: str, message_type: type[messages.Message] | type[RawSample],
-                   handler: Handler) -> None:
-        """Call ``handler(message, state)`` for every sample on ``key``.
+                   handler: Handler, policy: QueuePolicy = KEEP_ALL) -> None:
+        """Call ``handler(message, state)`` for the samples on ``key``: every one (``KEEP_ALL``,
+        the default) or the latest ones when the handler is slower than they come (``LATEST``).
 
         message_type : the expected message class, or RawSample to get the sample undecoded
         (images: see :func:`tplfd.bus.session.image_sample`).
         """
+        shedding = None if policy.latest is None else self._shedding.setdefault(key, _Shedding(policy.latest))
+
         def enqueue(sample: zenoh.Sample) -> None:
-            self._work.put((self._handle_sample, (RawSample.from_zenoh(sample), message_type, handler)))
+            slot = _Slot(RawSample.from_zenoh(sample))
+            if shedding is not None:
+                with self._shedding_lock:
+                    shedding.add(slot)
+            self._work.put((self._handle_slot, (slot, key, shedding, message_type, handler)))
         self._entities.append(self.bus.session.declare_subscriber(key, in_arrival_order(enqueue)))
 
     def on_query(self, key: str, request_type: type[messages.Message], handler: QueryHandler) -> None:
@@ -181,6 +246,11 @@ class Service:
         finally:
             self.close()
 
+    def shed(self, key: str) -> int:
+        """How many samples of ``key`` were shed so far (0 for a key that keeps all)."""
+        with self._shedding_lock:
+            return self._shedding[key].total if key in self._shedding else 0
+
     def stop(self) -> None:
         self._stop.set()
 
@@ -213,6 +283,30 @@ class Service:
         while (item := self._work.get()) is not None:
             function, args = item
             function(*args)
+
+    def _handle_slot(self, slot: _Slot, key: str, shedding: _Shedding | None, message_type: type,
+                     handler: Handler) -> None:
+        """Handle a waiting sample unless it was shed; report what was shed, once a second."""
+        if shedding is not None:
+            with self._shedding_lock:
+                if slot in shedding.waiting:
+                    shedding.waiting.remove(slot)
+                sample, shed, summary = slot.sample, shedding.shed, shedding.last_summary
+                # once a second, and when the burst is over (nothing more waiting)
+                due = shed and (time.monotonic() - shedding.reported_at >= SHED_REPORT_PERIOD_S
+                                or not shedding.waiting)
+                if due:
+                    shedding.shed, shedding.reported_at = 0, time.monotonic()
+            if due:
+                self._run("shedding", key, summary, lambda: self._report_shedding(key, shed, shedding.latest))
+        else:
+            sample = slot.sample
+        if sample is not None:
+            self._handle_sample(sample, message_type, handler)
+
+    def _report_shedding(self, key: str, shed: int, latest: int) -> None:
+        raise InputError(f"shed {shed} sample(s) of {key}: they came faster than the handler works; "
+                         f"the latest {latest} waiting is kept (queue policy: latest wins)")
 
     def _handle_sample(self, sample: RawSample, message_type: type, handler: Handler) -> None:
         def call() -> None:

@@ -1,0 +1,62 @@
+"""Bounded queues: a real vision process under a 30 Hz camera works on the latest image and
+reports what it shed; the learner keeps the features its demonstrations need and a bounded rest."""
+
+import re
+import time
+
+import numpy as np
+
+from tplfd.bus import messages as m
+from tplfd.bus.client import publish_image
+from tplfd.bus.session import Bus
+from tplfd.sim import simulate_scene
+from tplfd_services.learner import LearnerState, on_demonstration, on_features
+
+from service_cells import CELL, SEED, TASK, BusTap, launched_cell
+
+KEY = f"tplfd/{CELL}"
+CAMERA = {"image_to_table": [[0.0, -0.00073, 0.75], [-0.00073, 0.0, 0.35], [0.0, 0.0, 1.0]], "table_z": 0.0}
+
+
+def test_vision_under_a_30_hz_camera_sheds_older_images_reports_it_and_keeps_the_latest(tmp_path):
+    scene, _, _ = simulate_scene(TASK, SEED, index=0)
+    n = 60
+    with launched_cell(tmp_path, services=("vision",)) as cell, Bus(cell.bus_config) as bus:
+        tap = BusTap(bus, f"{KEY}/vision/**")
+        bus.wait_for_subscribers(bus.keys.camera_image())
+        pid = cell.launcher.pid("vision")
+        start = time.monotonic()
+        for i in range(n):                       # 2 s at 30 Hz
+            publish_image(bus, f"frame-{i}", scene, CAMERA)
+            time.sleep(max(0.0, start + (i + 1) / 30.0 - time.monotonic()))
+
+        def seen() -> list[str]:
+            return [m.decode(s.payload, m.ImageFeatures).image_id for s in tap.on(f"{KEY}/vision/features")]
+
+        def shed() -> int:
+            return sum(int(re.search(r"shed (\d+) sample", e.reason)[1])
+                       for e in (m.decode(s.payload, m.Error) for s in tap.on(f"{KEY}/vision/error"))
+                       if "latest wins" in e.reason)
+        assert tap.wait_for(lambda _: f"frame-{n - 1}" in seen() and len(seen()) + shed() == n, timeout_s=60.0), \
+            (len(seen()), shed())
+        assert shed() > 0                                          # it could not keep up, and said so
+        ids = [int(i.split("-")[1]) for i in seen()]
+        assert ids == sorted(ids)                                  # in order, the latest one done
+        assert cell.launcher.pid("vision") == pid and cell.launcher.restarts("vision") == 0
+        tap.close()
+
+
+def features(image_id: str) -> m.ImageFeatures:
+    empty = {name: m.NDArray.from_numpy(np.zeros(shape, np.float32))
+             for name, shape in (("uv", (0, 2)), ("angle", (0,)), ("response", (0,)), ("size", (0,)),
+                                 ("descriptors", (0, 128)))}
+    return m.ImageFeatures(image_id=image_id, detector="sift", **empty)
+
+
+def test_the_learner_keeps_the_features_of_its_demonstrations_and_a_bounded_rest(tmp_path):
+    state = LearnerState(tmp_path, features_capacity=4)
+    on_demonstration(m.Demonstration(task=TASK, index=0, image_id="image-1", path=[[0, 0.4, 0, 0.2, 0], [1, 0.4, 0, 0.2, 0]],
+                                     camera=CAMERA), state)
+    for i in range(20):
+        on_features(features(f"image-{i}"), state)
+    assert list(state.features) == ["image-1", "image-16", "image-17", "image-18", "image-19"]
