@@ -18,6 +18,7 @@ from tplfd.errors import TplfdError
 COMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("tplfd.commands.sim", "render a simulated task: demonstrations and new scenes"),
     "teach": ("tplfd.commands.teach", "train a model from a folder of demonstrations"),
+    "calibrate": ("tplfd.commands.calibrate", "calibrate the camera from ChArUco board images: camera.json"),
     "config": ("tplfd.commands.config", "print the teach configuration in effect as TOML"),
     "reproduce": ("tplfd.commands.reproduce", "reproduce a path for a new scene image"),
     "evaluate": ("tplfd.commands.evaluate", "accuracy on simulated tasks: teach, reproduce, compare"),

@@ -4,10 +4,13 @@
     tplfd sim glue --out demos/glue --set cell.noise_sigma=4 --set demonstrator.start_spread=0.05
     tplfd sim sort_boards --out demos/plain --look plain --table stone    # parts of one colour each
     tplfd teach demos/pick_place --model pick_place.model
+    tplfd sim pick_place --out demos/pp_ideal --set cell.projection=top_view   # the ideal camera
+    tplfd sim calibration --out calib --views 12     # ChArUco board images for `tplfd calibrate`
 
 Tasks: glue, pick_place, sort_boards, handover, battery_holder, battery_in_holder,
-battery_contact, bolt. The same seed writes the same files. A config file (--config) may hold
-the tables [cell] (tplfd.sim.CellConfig) and [demonstrator] (tplfd.sim.DemonstratorConfig).
+battery_contact, bolt; "calibration" renders the ChArUco board scene instead
+(tplfd.sim.board: slanted views, the board on the table, touched corners). The same seed
+writes the same files. A config file (--config) may hold the tables [cell] (tplfd.sim.CellConfig) and [demonstrator] (tplfd.sim.DemonstratorConfig).
 """
 
 from __future__ import annotations
@@ -27,6 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--look", choices=("textured", "plain", "mixed"),
                         help="the parts' look (default textured; plain: one matte colour per part)")
     parser.add_argument("--table", choices=("wood", "stone", "brick"), help="the table top (default wood)")
+    parser.add_argument("--views", type=int, default=12,
+                        help="calibration: slanted views of the board (default 12)")
     parser.add_argument("--config", help="TOML file with [cell] and [demonstrator] tables")
     parser.add_argument("--set", action="append", default=[], metavar="STAGE.FIELD=VALUE",
                         help="override one config value, e.g. cell.noise_sigma=3 (repeatable)")
@@ -52,6 +57,11 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"tplfd sim knows the config tables [cell] and [demonstrator], not {unknown}")
     cell = build(CellConfig(), tables.get("cell"), "cell")
     demonstrator = build(DemonstratorConfig(), tables.get("demonstrator"), "demonstrator")
+    if args.task == "calibration":
+        from tplfd.sim.board import simulate_calibration
+
+        print(simulate_calibration(args.out, n_views=args.views, seed=args.seed, config=cell))
+        return 0
     print(simulate(args.task, args.out, n_demos=args.demos, n_scenes=args.scenes, seed=args.seed,
                    cell=cell, demonstrator=demonstrator))
     return 0

@@ -1,0 +1,116 @@
+"""tplfd calibrate on simulated ChArUco images: the goals (reprojection < 0.3 px, table < 0.5 mm) and
+the errors that name the image or the touched point, with nothing written."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from tplfd.calibration import board_from_touches, board_on_table, read_touched
+from tplfd.cli import main
+from tplfd.errors import InputError
+from tplfd.sim import CellConfig
+from tplfd.sim.board import simulate_calibration
+from tplfd.vision.board import BoardSpec
+from tplfd.vision.camera import Camera, PinholeCamera
+
+CELL = CellConfig(projection="pinhole")
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    out = tmp_path_factory.mktemp("calibration")
+    simulate_calibration(out, n_views=6, seed=3, config=CELL)
+    return out
+
+
+def _table_error(calibrated: Camera, truth: Camera, xy_range) -> float:
+    """Worst distance (m) between the two cameras' table points over pixels that see ``xy_range``."""
+    grid = np.stack(np.meshgrid(np.linspace(*xy_range[0], 15), np.linspace(*xy_range[1], 15)), -1).reshape(-1, 2)
+    uv = truth.table_to_pixel(grid)
+    return float(np.linalg.norm(calibrated.pixel_to_table(uv) - grid, axis=1).max())
+
+
+def _run(folder, *args, capsys):
+    code = main(["calibrate", str(folder / "table.png"), *args, "--board", str(folder / "board.json")])
+    return code, capsys.readouterr()
+
+
+def _figure(text: str, label: str) -> float:
+    line = next(line for line in text.splitlines() if line.startswith(label))
+    return float(line.split("reprojection ")[1].split()[0]) if "reprojection" in line else \
+        float(line.split(": ")[1].split()[0])
+
+
+def test_calibration_from_views_and_touched_corners_meets_the_goals(folder, capsys):
+    out = folder / "calibrated.json"
+    code, printed = _run(folder, *sorted(map(str, folder.glob("view_*.png"))), "--touched",
+                         str(folder / "touched.csv"), "--out", str(out), capsys=capsys)
+    assert code == 0, printed.err
+    assert _figure(printed.out, "intrinsics") < 0.3
+    assert _figure(printed.out, "pose over the table") < 0.3
+    assert _figure(printed.out, "table points") < 0.5
+    calibrated, truth = Camera.load(out), Camera.load(folder / "camera.json")
+    assert isinstance(calibrated, PinholeCamera) and calibrated.image_size == (960, 720)
+    assert abs(calibrated.K[0, 0] - truth.K[0, 0]) < 3.0
+    assert _table_error(calibrated, truth, [(0.3, 0.65), (-0.2, 0.2)]) < 0.5e-3
+
+
+def test_calibration_with_fixed_intrinsics_and_a_given_origin(folder, capsys):
+    placement = json.loads((folder / "placement.json").read_text())
+    out = folder / "fixed.json"
+    x, y = placement["origin_xy"]
+    code, printed = _run(folder, "--intrinsics", str(folder / "camera.json"), "--out", str(out),
+                         f"--board-origin={x},{y},{placement['theta']}", capsys=capsys)
+    assert code == 0, printed.err
+    assert "intrinsics:" not in printed.out
+    assert _table_error(Camera.load(out), Camera.load(folder / "camera.json"), [(0.25, 0.7), (-0.3, 0.3)]) < 0.3e-3
+
+
+def test_a_board_not_found_or_cut_off_is_named_and_nothing_written(folder, tmp_path, capsys):
+    blank = cv2.imread(str(folder / "table.png"))
+    blank[:] = 128
+    cv2.imwrite(str(tmp_path / "blank.png"), blank)
+    table = cv2.imread(str(folder / "table.png"))
+    placement = json.loads((folder / "placement.json").read_text())
+    near_origin = board_on_table(placement["origin_xy"], placement["theta"], 0.0) @ [0.06, 0.06, 0.0, 1.0]
+    u, v = np.round(Camera.load(folder / "camera.json").table_to_pixel(near_origin[None, :2])[0]).astype(int)
+    cut = np.full_like(table, 128)                     # only the board's first squares left in view
+    cut[v - 80:v + 80, u - 80:u + 80] = table[v - 80:v + 80, u - 80:u + 80]
+    cv2.imwrite(str(tmp_path / "cut.png"), cut)
+    for image, message in (("blank.png", "no ChArUco board"), ("cut.png", "board corners found")):
+        out = tmp_path / "camera.json"
+        code = main(["calibrate", str(tmp_path / image), "--intrinsics", str(folder / "camera.json"),
+                     "--board-origin", "0.3,0.1,0", "--out", str(out)])
+        err = capsys.readouterr().err
+        assert code == 2 and image in err and message in err
+        assert not out.exists()
+
+
+def test_intrinsics_need_three_views(folder, tmp_path, capsys):
+    code = main(["calibrate", str(folder / "table.png"), str(folder / "view_01.png"), "--board-origin", "0.3,0.1,0",
+                 "--out", str(tmp_path / "camera.json")])
+    assert code == 2 and "at least 3 views" in capsys.readouterr().err
+    assert not (tmp_path / "camera.json").exists()
+
+
+def test_inconsistent_touched_points_are_named(folder, tmp_path, capsys):
+    ids, points = read_touched(folder / "touched.csv")
+    spec = BoardSpec()
+    _, residuals = board_from_touches(spec, ids, points)
+    assert residuals.max() < 1e-3
+    moved = points.copy()
+    moved[2, 0] += 0.005
+    with pytest.raises(InputError, match=f"touched point 3 \\(corner {ids[2]}\\) lies"):
+        board_from_touches(spec, ids, moved)
+    with pytest.raises(InputError, match="lie on one line"):
+        board_from_touches(spec, np.array([0, 1, 2]), points[:3])
+    with pytest.raises(InputError, match="do not exist"):
+        board_from_touches(spec, np.array([0, 7, 999]), points[:3])
+    lines = (folder / "touched.csv").read_text().splitlines()
+    (tmp_path / "bad.csv").write_text("\n".join(lines[:2] + ["5,0.3,nan,0.0"]) + "\n")
+    code = main(["calibrate", str(folder / "table.png"), "--intrinsics", str(folder / "camera.json"),
+                 "--touched", str(tmp_path / "bad.csv"), "--out", str(tmp_path / "camera.json")])
+    assert code == 2 and "bad.csv: row 3" in capsys.readouterr().err
+    assert not (tmp_path / "camera.json").exists()
