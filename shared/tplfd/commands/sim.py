@@ -10,7 +10,8 @@
 Tasks: glue, pick_place, sort_boards, handover, battery_holder, battery_in_holder,
 battery_contact, bolt; "calibration" renders the ChArUco board scene instead
 (tplfd.sim.board: slanted views, the board on the table, touched corners). The same seed
-writes the same files. A config file (--config) may hold the tables [cell] (tplfd.sim.CellConfig) and [demonstrator] (tplfd.sim.DemonstratorConfig).
+writes the same files. A config file (--config) may hold the tables [cell]
+(tplfd.sim.CellConfig) and [demonstrator] (tplfd.sim.DemonstratorConfig).
 """
 
 from __future__ import annotations
