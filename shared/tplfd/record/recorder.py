@@ -16,25 +16,26 @@ it recovers the previous file of its series if that was left unfinished (a kille
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import threading
 import time
-from dataclasses import dataclass
 
 import zenoh
 
 from tplfd.bus import messages
 from tplfd.bus.service import Publication, Service
 from tplfd.bus.session import BusConfig, RawSample
-from tplfd.record.gaps import GapDetector
+from tplfd.record.gaps import Gap, GapDetector
 from tplfd.record.reader import key_filter
 from tplfd.record.writer import RecordConfig, SeriesWriter
 
 log = logging.getLogger(__name__)
 STATUS_PERIOD_S = 1.0
+REPORT_WAIT_S = 5.0
 
 
-@dataclass
+@dataclasses.dataclass
 class RecorderState:
     """What the recorder's handlers share."""
 
@@ -42,8 +43,10 @@ class RecorderState:
     gaps: GapDetector
     session: zenoh.Session
     status_key: str
-    gap_count: int = 0
+    own_keys: tuple[str, ...]                             # its status and error keys
     last_status: float = 0.0
+    last_foreign_ns: int = 0                              # receive time of the last sample of others
+    unreported: list[Gap] = dataclasses.field(default_factory=list)
 
 
 def write_sample(sample: RawSample, state: RecorderState) -> None:
@@ -51,6 +54,8 @@ def write_sample(sample: RawSample, state: RecorderState) -> None:
     that the file does not show)."""
     if sample.key == state.status_key:
         return
+    if sample.key not in state.own_keys:
+        state.last_foreign_ns = sample.received_ns
     state.gaps.on_sample(sample.key, sample.publish_time_ns)
     state.writer.write(sample)
 
@@ -62,8 +67,14 @@ def recorder_tick(state: RecorderState) -> list[Publication]:
     info = state.session.info
     connected = bool(info.routers_zid() or info.peers_zid())
     for gap in state.gaps.on_tick(time.time_ns(), time.monotonic_ns(), connected):
-        state.gap_count += 1
         state.writer.add_gap(gap)
+        state.unreported.append(gap)
+    # reported once samples of others arrive again (the session is back: a report published
+    # while it is still re-establishing is lost), or after REPORT_WAIT_S whatever comes
+    due = [gap for gap in state.unreported if state.last_foreign_ns > gap.end_ns
+           or time.time_ns() - gap.end_ns > REPORT_WAIT_S * 1e9]
+    for gap in due:
+        state.unreported.remove(gap)
         state.writer.report(gap.reason())
     if time.monotonic() - state.last_status < STATUS_PERIOD_S:
         return []
@@ -71,7 +82,7 @@ def recorder_tick(state: RecorderState) -> list[Publication]:
     writer = state.writer
     status = messages.RecorderStatus(recording=writer.recording, file=str(writer.current or ""),
                                      messages=writer.message_count, not_recorded=writer.not_recorded,
-                                     gaps=state.gap_count, problem=writer.failure, stamp=time.time())
+                                     gaps=writer.gap_count, problem=writer.failure, stamp=time.time())
     return [Publication(state.status_key, status)]
 
 
@@ -94,7 +105,8 @@ class Recorder:
             raise
         streams = (bus_config.keys.robot_state(),) if streams is None else streams
         self.service.state = RecorderState(self.writer, GapDetector(record_config.gap_s, streams),
-                                           self.service.bus.session, bus_config.keys.status(name))
+                                           self.service.bus.session, bus_config.keys.status(name),
+                                           own_keys=(bus_config.keys.status(name), self.service.error_key))
         self.service.on_message(keys, RawSample, write_sample)
         self.service.every(min(record_config.flush_period_s, record_config.gap_s) / 4, recorder_tick)
 

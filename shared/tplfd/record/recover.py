@@ -32,7 +32,8 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class Recovery:
     """What :func:`recover` wrote: the file, its message / channel / metadata / attachment
-    counts, and why the source ended (``"complete"`` or the reader's error at the cut)."""
+    counts, why the source ended (``"complete"`` or the reader's error at the cut) and the log
+    time of its last message (ns since the epoch; 0 if none)."""
 
     path: pathlib.Path
     messages: int
@@ -40,6 +41,7 @@ class Recovery:
     metadata: int
     attachments: int
     ended: str
+    last_log_ns: int
 
 
 def is_complete(path: str | pathlib.Path) -> bool:
@@ -78,11 +80,11 @@ def recover(source: str | pathlib.Path, out: str | pathlib.Path | None = None,
     return Recovery(target, *recovery)
 
 
-def _copy_records(source: pathlib.Path, reading, writer: Writer) -> tuple[int, int, int, int, str]:
+def _copy_records(source: pathlib.Path, reading, writer: Writer) -> tuple[int, int, int, int, str, int]:
     """Every complete data record of ``reading`` into ``writer`` (finished); the counts."""
     schemas: dict[int, int] = {0: 0}
     channels: dict[int, int] = {}
-    counts = {"messages": 0, "metadata": 0, "attachments": 0}
+    counts = {"messages": 0, "metadata": 0, "attachments": 0, "last_log": 0}
     started, ended = False, "complete"
     try:
         for record in StreamReader(reading, skip_magic=False).records:
@@ -104,6 +106,7 @@ def _copy_records(source: pathlib.Path, reading, writer: Writer) -> tuple[int, i
                 writer.add_message(channels[record.channel_id], record.log_time, record.data,
                                    record.publish_time, record.sequence)
                 counts["messages"] += 1
+                counts["last_log"] = max(counts["last_log"], record.log_time)
             elif isinstance(record, Metadata):
                 writer.add_metadata(record.name, record.metadata)
                 counts["metadata"] += 1
@@ -117,4 +120,5 @@ def _copy_records(source: pathlib.Path, reading, writer: Writer) -> tuple[int, i
     if not started:
         writer.start()
     writer.finish()
-    return counts["messages"], len(channels), counts["metadata"], counts["attachments"], ended
+    return (counts["messages"], len(channels), counts["metadata"], counts["attachments"], ended,
+            counts["last_log"])

@@ -215,6 +215,7 @@ def _attachment_encoding(attachment: bytes) -> str:
 
 
 Report = Callable[[str], None]
+FIRST_SAMPLE_WAIT_S = 5.0
 
 
 class SeriesWriter:
@@ -225,6 +226,7 @@ class SeriesWriter:
         its error key); called with the writer's lock held, so it must not call back into it
     files : the paths written so far, in order
     message_count : samples written; not_recorded : samples that arrived while it could not write
+    gap_count : gaps recorded (:meth:`add_gap` and its own write failures)
     failure : why it is not recording now ("" while it records)
     """
 
@@ -234,12 +236,15 @@ class SeriesWriter:
         self.files: list[pathlib.Path] = []
         self.message_count = 0
         self.not_recorded = 0
+        self.gap_count = 0
         self.failure = ""
         self.recoveries: list[threading.Thread] = []
         self._lock = threading.Lock()
         self._file: McapSampleWriter | None = None
         self._pending_gaps: list[Gap] = []
         self._unfinished: list[pathlib.Path] = []
+        self._first_log_ns = 0
+        self._first_written = threading.Event()
         self._failed_at_ns = 0
         self._retry_delay = config.retry_s
         self._retry_at = 0.0
@@ -247,7 +252,7 @@ class SeriesWriter:
         with self._lock:
             self._open()
         if previous and not is_complete(previous[-1]):
-            self._recover_in_background(previous[-1])
+            self._recover_in_background(previous[-1], gap_since_its_end=True)
 
     @property
     def recording(self) -> bool:
@@ -265,6 +270,9 @@ class SeriesWriter:
                 return
             try:
                 self._file.write(sample)
+                if not self._first_log_ns:
+                    self._first_log_ns = sample.received_ns or time.time_ns()
+                    self._first_written.set()
                 self.message_count += 1
                 if self._rotation_due():
                     self._file.close()
@@ -280,6 +288,7 @@ class SeriesWriter:
         """Record a gap in the current file (or the next one, while it cannot write)."""
         with self._lock:
             self._pending_gaps.append(gap)
+            self.gap_count += 1
             if self._file is not None:
                 self._write_gaps()
 
@@ -328,6 +337,7 @@ class SeriesWriter:
             self.report(f"recording again in {self._file.path} after {gap.duration_s:.1f} s; "
                         f"{unrecorded} samples were not recorded meanwhile")
             self._pending_gaps.append(gap)
+            self.gap_count += 1
             self.failure = ""
             self._retry_delay = self.config.retry_s
             for path in self._unfinished:
@@ -358,8 +368,12 @@ class SeriesWriter:
                     f"of the series can be written (retrying every {self.config.retry_s:g} to "
                     f"{self.config.max_retry_s:g} s)")
 
-    def _recover_in_background(self, path: pathlib.Path) -> None:
-        """Rewrite the unfinished ``path`` as a complete file, without holding up the recording."""
+    def _recover_in_background(self, path: pathlib.Path, gap_since_its_end: bool = False) -> None:
+        """Rewrite the unfinished ``path`` as a complete file, without holding up the recording.
+
+        gap_since_its_end : ``path`` was left by a recorder that stopped unexpectedly before this
+            one started: record the time between its last message and now as a gap
+        """
         def run() -> None:
             try:
                 recovery = recover(path)
@@ -368,6 +382,13 @@ class SeriesWriter:
                             f"`tplfd record --recover {path}` when there is room")
                 return
             log.info("recovered %s: %d messages (%s)", path, recovery.messages, recovery.ended)
+            if gap_since_its_end and recovery.last_log_ns:
+                self._first_written.wait(FIRST_SAMPLE_WAIT_S)   # the gap ends where this file begins
+                gap = Gap(recovery.last_log_ns, self._first_log_ns or time.time_ns(), cause=(
+                    f"no recorder ran: the previous one stopped unexpectedly, leaving {path.name} "
+                    f"unfinished (recovered: {recovery.messages} messages)"))
+                self.report(gap.reason())
+                self.add_gap(gap)
         thread = threading.Thread(target=run, name=f"recover-{path.name}", daemon=True)
         self.recoveries.append(thread)
         thread.start()
