@@ -97,6 +97,16 @@ def test_bad_bytes_raise_an_input_error_naming_the_problem(data, reason):
         m.decode(data)
 
 
+@pytest.mark.parametrize("cls", m.MESSAGE_TYPES, ids=lambda cls: cls.__name__)
+def test_a_message_without_its_schema_field_is_refused_whatever_type_is_expected(cls):
+    bare = b'{"command": "set_gripper", "gripper": 1}'   # a RobotCommand but for its schema
+    with pytest.raises(InputError, match="message has no 'schema' field"):
+        m.decode(bare, cls)
+    with pytest.raises(InputError, match="message has no 'schema' field"):
+        m.decode(bare)
+    assert m.decode(b'{"schema": "tplfd.RobotCommand/1",' + bare[1:], m.RobotCommand).gripper == 1.0
+
+
 def test_decoding_the_wrong_type_names_both():
     with pytest.raises(InputError, match="expected a tplfd.PlanRequest/1 message here, got tplfd.RobotState/1"):
         m.decode(GOOD, m.PlanRequest)

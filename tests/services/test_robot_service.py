@@ -188,6 +188,11 @@ def test_bad_commands_are_answered_on_the_error_key_and_the_service_goes_on(bus)
     rejected = errors.wait_for(lambda e: "above its limit" in e.reason)
     assert rejected.service == "robot" and rejected.key == bus.keys.robot_command()
 
+    bus.publish_bytes(bus.keys.robot_command(), b'{"command": "set_gripper", "gripper": 1}', "application/json")
+    assert "no 'schema' field" in errors.wait_for(lambda e: "schema" in e.reason).reason
+    refused_at = states.items[-1].t
+    states.wait_for(lambda s: s.t > refused_at + 0.7)             # longer than the gripper takes
+    assert all(s.gripper == 0.0 for s in list(states.items))      # the bare command did nothing
     bus.publish(bus.keys.robot_command(), m.RobotCommand(command="set_gripper", gripper=1.0))
     assert states.wait_for(lambda s: s.gripper == 1.0).status == "idle"
 

@@ -550,7 +550,6 @@ LARGE_TYPES: tuple[type[Message], ...] = (
 M = TypeVar("M", bound=Message)
 _ENCODER = msgspec.json.Encoder()
 _ANY_DECODER = msgspec.json.Decoder(Union[MESSAGE_TYPES])  # type: ignore[valid-type]
-_DECODERS = {cls: msgspec.json.Decoder(cls) for cls in MESSAGE_TYPES}
 
 
 def encode(message: Message) -> bytes:
@@ -575,12 +574,14 @@ def decode(data: bytes | bytearray | memoryview | str, expected: type[M] | None 
     decoding), malformed JSON, no ``schema`` field, an unknown type, a version this tplfd does not
     read, the wrong type for ``expected``, an invalid field or one over its limit.
     """
-    decoder = _ANY_DECODER if expected is None else _DECODERS[expected]
     _check_bytes(len(data), expected)
     try:
-        message = decoder.decode(data)
+        # a union of tagged structs requires the tag (a decoder of one struct would not)
+        message = _ANY_DECODER.decode(data)
     except msgspec.DecodeError as error:
         raise _explain(data, expected, error) from None
+    if expected is not None and not isinstance(message, expected):
+        raise InputError(f"expected a {expected.schema_name()} message here, got {message.schema_name()}")
     if expected is None:
         _check_bytes(len(data), type(message))
     return message
