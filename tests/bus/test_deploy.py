@@ -1,8 +1,11 @@
-"""The deploy/ Zenoh configs load, and the network router's access control lets only the
-planner publish robot commands: checked on a real router with mutual TLS and certificates made by
-openssl (the shipped files with their placeholders filled in), and with user/password identities
-standing in for the certificates' common names."""
+"""The deploy/ Zenoh configs load, and the network router's access control holds per key: only the
+planner publishes robot commands, only the robot its state, errors, teach logs and demonstrations,
+every identity only its own keys; only the teacher moves the arm through teach mode and only the
+robot answers there. Checked on a real router with mutual TLS and certificates made by openssl (the
+shipped files with their placeholders filled in), and with user/password identities standing in for
+the certificates' common names."""
 
+import contextlib
 import json
 import pathlib
 import shutil
@@ -40,7 +43,8 @@ def acl_router(endpoint: str, tmp_path: pathlib.Path) -> zenoh.Config:
     for subject in acl["subjects"]:
         subject["usernames"], subject["cert_common_names"] = subject["cert_common_names"], None
     users = tmp_path / "users.txt"
-    users.write_text("".join(f"{name}:secret\n" for name in acl["subjects"][0]["usernames"]))
+    names = sorted({name for subject in acl["subjects"] for name in subject["usernames"]})
+    users.write_text("".join(f"{name}:secret\n" for name in names))
     config = zenoh.Config()
     for key, value in {"mode": "router", "listen/endpoints": [endpoint], "scouting/multicast/enabled": False,
                        "transport/auth/usrpwd/dictionary_file": str(users), "access_control": acl}.items():
@@ -101,6 +105,8 @@ def test_unknown_user_is_refused(loopback_endpoint, tmp_path):
 
 # --------------------------------------------------------------------------- mutual TLS
 SERVER_NAME = "localhost"      # the router's certificate names it; clients verify it
+IDENTITIES = ["tplfd-robot", "tplfd-planner", "tplfd-vision", "tplfd-learner", "tplfd-camera",
+              "tplfd-recorder", "tplfd-operator", "tplfd-teacher"]
 
 
 def _openssl(*args: str, cwd: pathlib.Path) -> None:
@@ -126,7 +132,7 @@ def certificates(tmp_path_factory) -> pathlib.Path:
     if shutil.which("openssl") is None:
         pytest.skip("openssl is not installed: no certificates can be made for the TLS tests")
     folder = tmp_path_factory.mktemp("certs")
-    make_certificates(folder, [SERVER_NAME, "tplfd-robot", "tplfd-planner", "tplfd-vision"])
+    make_certificates(folder, [SERVER_NAME, *IDENTITIES])
     make_certificates(folder / "other", ["tplfd-planner"], ca="other-ca")   # a CA the router does not trust
     return folder
 
@@ -178,3 +184,125 @@ def test_a_certificate_of_another_ca_gets_no_link(certificates, loopback_endpoin
             assert robot.session.info.routers_zid()            # the router itself is fine
         with pytest.raises(BusError, match="no Zenoh router answers"):
             Bus(forged)
+
+
+# --------------------------------------------------------------------------- per key, over mutual TLS
+# key (under tplfd/<cell>/) -> the one identity whose publications on it get through
+OWNER = {
+    "robot/command": "tplfd-planner",
+    "robot/state": "tplfd-robot",
+    "robot/error": "tplfd-robot",
+    "robot/teach/request": "tplfd-robot",
+    "robot/teach/reply": "tplfd-robot",
+    "demo/pick_place/0": "tplfd-robot",
+    "alive/robot": "tplfd-robot",            # its own key (a put there is no token: see below)
+    "planner/trajectory": "tplfd-planner",
+    "planner/plan/reply": "tplfd-planner",
+    "vision/features": "tplfd-vision",
+    "vision/localise/reply": "tplfd-vision",
+    "learner/model/pick_place": "tplfd-learner",
+    "camera/image": "tplfd-camera",
+    "recorder/error": "tplfd-recorder",
+    "launch/error": "tplfd-operator",
+}
+
+
+class Collector:
+    """A session (camera identity) that keeps every sample of the cell, each payload naming its
+    sender, and answers ``camera/capture``: a sender's query there arrives after its puts (one
+    link, in order), so once answered, every put of that sender that got through is in."""
+
+    def __init__(self, bus: Bus) -> None:
+        self.received: set[tuple[str, str]] = set()
+        self.done: set[str] = set()
+        self._lock = threading.Lock()
+        self._entities = [bus.session.declare_subscriber(f"tplfd/{bus.keys.cell}/**", self._on_sample),
+                          bus.session.declare_queryable(bus.keys.camera_capture(), self._on_query)]
+
+    def _on_sample(self, sample) -> None:
+        with self._lock:
+            self.received.add((str(sample.key_expr).split("/", 2)[2], sample.payload.to_bytes().decode()))
+
+    def _on_query(self, query) -> None:
+        with self._lock:
+            self.done.add(query.payload.to_bytes().decode())
+        query.reply(query.key_expr, b"done")
+
+    def close(self) -> None:
+        for entity in self._entities:
+            entity.undeclare()
+
+
+def test_over_mutual_tls_each_key_gets_through_only_from_its_owner(certificates, loopback_endpoint, tmp_path):
+    port = _port(loopback_endpoint)
+    with zenoh.open(tls_router(port, certificates)), contextlib.ExitStack() as stack:
+        collector = Collector(stack.enter_context(Bus(tls_client(port, "tplfd-camera", certificates, tmp_path))))
+        senders = {name: stack.enter_context(Bus(tls_client(port, name, certificates, tmp_path)))
+                   for name in IDENTITIES}
+        for name, bus in senders.items():
+            for key in OWNER:
+                bus.session.put(f"tplfd/{bus.keys.cell}/{key}", name.encode())
+            replies = list(bus.session.get(bus.keys.camera_capture(), payload=name.encode(), timeout=5.0))
+            assert [reply.ok.payload.to_bytes() for reply in replies] == [b"done"], name
+        collector.close()
+    assert collector.done == set(IDENTITIES)
+    expected = set(OWNER.items())
+    forged = sorted(collector.received - expected)
+    lost = sorted(expected - collector.received)
+    assert not forged and not lost, f"got through from others: {forged}; refused from their owner: {lost}"
+
+
+def test_over_mutual_tls_only_the_teacher_moves_the_arm_in_teach_mode_and_only_the_robot_answers(
+        certificates, loopback_endpoint, tmp_path):
+    port = _port(loopback_endpoint)
+    asked: list[tuple[str, str]] = []
+
+    def answer_as(name):
+        def on_query(query):
+            asked.append((name, query.payload.to_bytes().decode()))
+            query.reply(query.key_expr, name.encode())
+        return on_query
+
+    with zenoh.open(tls_router(port, certificates)), contextlib.ExitStack() as stack:
+        clients = {name: stack.enter_context(Bus(tls_client(port, name, certificates, tmp_path)))
+                   for name in IDENTITIES}
+        teach_key = clients["tplfd-robot"].keys.robot_teach()
+        # the robot, and a forged teach-mode answerer (its own session: a session's own queries
+        # reach its own queryables without the router)
+        forger = stack.enter_context(Bus(tls_client(port, "tplfd-vision", certificates, tmp_path)))
+        for name, bus in (("tplfd-robot", clients["tplfd-robot"]), ("forged tplfd-vision", forger)):
+            stack.callback(bus.session.declare_queryable(teach_key, answer_as(name)).undeclare)
+        answers = {name: sorted(reply.ok.payload.to_bytes().decode()
+                                for reply in bus.session.get(teach_key, payload=name.encode(), timeout=1.0)
+                                if reply.ok is not None)
+                   for name, bus in clients.items() if name != "tplfd-robot"}
+    assert answers == {name: ["tplfd-robot"] if name == "tplfd-teacher" else [] for name in answers}
+    assert asked == [("tplfd-robot", "tplfd-teacher")]
+
+
+def test_over_mutual_tls_a_forged_answer_to_the_planner_s_localise_query_is_refused(
+        certificates, loopback_endpoint, tmp_path):
+    """The planner moves the arm to where vision says the parts are: nobody else may answer."""
+    port = _port(loopback_endpoint)
+    with zenoh.open(tls_router(port, certificates)), contextlib.ExitStack() as stack:
+        clients = {name: stack.enter_context(Bus(tls_client(port, name, certificates, tmp_path)))
+                   for name in ("tplfd-planner", "tplfd-vision", "tplfd-camera", "tplfd-operator")}
+        key = clients["tplfd-planner"].keys.localise()
+        for name in ("tplfd-vision", "tplfd-camera", "tplfd-operator"):
+            queryable = clients[name].session.declare_queryable(
+                key, lambda query, name=name: query.reply(query.key_expr, name.encode()))
+            stack.callback(queryable.undeclare)
+        replies = list(clients["tplfd-planner"].session.get(key, timeout=2.0))
+    assert [reply.ok.payload.to_bytes() for reply in replies if reply.ok is not None] == [b"tplfd-vision"]
+
+
+def test_over_mutual_tls_only_a_service_itself_holds_its_liveliness_token(certificates, loopback_endpoint, tmp_path):
+    port = _port(loopback_endpoint)
+    with zenoh.open(tls_router(port, certificates)), contextlib.ExitStack() as stack:
+        clients = {name: stack.enter_context(Bus(tls_client(port, name, certificates, tmp_path)))
+                   for name in ("tplfd-robot", "tplfd-vision", "tplfd-operator")}
+        keys = clients["tplfd-operator"].keys
+        for name, alive in (("tplfd-vision", keys.alive("robot")), ("tplfd-vision", keys.alive("vision")),
+                            ("tplfd-robot", keys.alive("planner"))):   # the last two: not theirs
+            stack.callback(clients[name].session.liveliness().declare_token(alive).undeclare)
+        assert clients["tplfd-operator"].alive_services(timeout_s=1.0) == ["vision"]
