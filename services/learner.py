@@ -44,8 +44,8 @@ class LearnerState:
 
 def on_demonstration(demo: messages.Demonstration, state: LearnerState) -> None:
     """Keep a demonstration (a later one with the same task and index replaces it)."""
-    path = np.asarray(demo.path, dtype=float)
-    if path.ndim != 2 or path.shape[1] != 5 or len(path) < 2 or not np.all(np.isfinite(path)):
+    path = demo.array()
+    if len(path) < 2 or not np.all(np.isfinite(path)):
         raise InputError(f"demonstration {demo.task}/{demo.index}: path must be a finite (T>=2, 5) array "
                          f"of t, x, y, z, g, got shape {path.shape}")
     if demo.camera is None:
@@ -83,7 +83,7 @@ def on_train(request: messages.TrainRequest, state: LearnerState, keys) -> Answe
     camera = Camera.from_dict(demos[0].camera, f"demonstration {request.task}/{indices[0]}: camera")
     observations = [observation_of(state.features[d.image_id]) for d in demos]
     progress = state.progress(request.task) if state.progress else None
-    model, report = teach_from_observations(observations, [np.asarray(d.path, float) for d in demos], camera,
+    model, report = teach_from_observations(observations, [d.array() for d in demos], camera,
                                             config, task=request.task, progress=progress)
     state.models_dir.mkdir(parents=True, exist_ok=True)
     model.save(state.models_dir / f"{request.task}.model.json")

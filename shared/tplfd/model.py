@@ -13,6 +13,7 @@ import numpy as np
 from tplfd import limits
 from tplfd.errors import InputError
 from tplfd.learn import TPGMM
+from tplfd.learn.yaw import YawEncoding
 from tplfd.vision import Camera, ObjectModel
 
 MODEL_FORMAT = "tplfd.model/1"
@@ -41,6 +42,7 @@ class TaskModel:
     summary : what teach found (numbers for people), not needed to reproduce
     transfer_frame : the TP-GMM has one more frame after ``frames``: the transfer frame
         (tplfd.learn.transfer), placed by a first TP-GMR pass with the visual frames
+    yaw : how the TP-GMM carries the tool's yaw (tplfd.learn.yaw), None for a position-only model
     """
 
     task: str
@@ -53,6 +55,7 @@ class TaskModel:
     config: dict
     summary: dict
     transfer_frame: bool = False
+    yaw: YawEncoding | None = None
 
     @property
     def smoothing_accel(self) -> float:
@@ -63,7 +66,8 @@ class TaskModel:
         return {"format": MODEL_FORMAT, "task": self.task, "camera": self.camera.to_dict(),
                 "frames": [f.to_dict() for f in self.frames], "tpgmm": self.tpgmm.to_dict(),
                 "duration": self.duration, "n_points": self.n_points, "detector": self.detector,
-                "config": self.config, "summary": self.summary, "transfer_frame": self.transfer_frame}
+                "config": self.config, "summary": self.summary, "transfer_frame": self.transfer_frame,
+                "yaw": None if self.yaw is None else self.yaw.to_dict()}
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "model") -> "TaskModel":
@@ -85,7 +89,8 @@ class TaskModel:
                        frames=frames, tpgmm=tpgmm,
                        duration=float(data["duration"]), n_points=int(data["n_points"]),
                        detector=str(data["detector"]), config=data.get("config", {}),
-                       summary=data.get("summary", {}), transfer_frame=bool(data.get("transfer_frame", False)))
+                       summary=data.get("summary", {}), transfer_frame=bool(data.get("transfer_frame", False)),
+                       yaw=None if data.get("yaw") is None else YawEncoding.from_dict(data["yaw"]))
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as error:
             if isinstance(error, InputError):
                 raise

@@ -16,9 +16,10 @@ import numpy as np
 
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.learn import TPGMM, frames_from_poses
-from tplfd.learn.cutin import cut_in
+from tplfd.learn.cutin import cut_in, cut_in_index
 from tplfd.learn.smoothing import smoothest_path
 from tplfd.learn.transfer import transfer_frame, transfer_points
+from tplfd.learn.yaw import turn_from
 from tplfd.model import LocatedFrames, TaskModel
 from tplfd.observation import Observation, image_observation
 from tplfd.vision import Camera, VisionConfig, locate
@@ -51,26 +52,35 @@ def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequen
                          approach_distance: float = 0.07) -> np.ndarray:
     """TP-GMR path (eqs. 17-24) for the located frames, then the cut-in from ``start`` (section 3.8).
 
-    start : (3,) the robot's current tool point, or None for no cut-in
-    returns : array, shape (T', 5), columns t, x, y, z, g (g binarised at 0.5)
+    start : (3,) the robot's current tool point, or (4,) with its yaw (rad), or None for no cut-in
+    returns : array, shape (T', 5), columns t, x, y, z, g (g binarised at 0.5), or (T', 6) with the
+        tool's yaw last for a model that learnt it (tplfd.learn.yaw)
     """
     if located.names != [f.name for f in model.frames]:
         raise InputError(f"located frames {located.names} do not match the model's {[f.name for f in model.frames]}")
     A, b = frames_from_poses(located.pos, located.ang)
+    frames = model.yaw.frames if model.yaw else (lambda *ab: ab)
+    A, b = frames(A, b)
     path = tpgmr_path(model.tpgmm, A, b, model.duration, model.n_points, model.smoothing_accel,
                       frames=np.arange(len(model.frames)))
     points = transfer_points(path) if model.transfer_frame else None
     if points is not None:                # the grasp and release of the visual frames' path
-        A_t, b_t = transfer_frame(*points)
+        A_t, b_t = frames(*transfer_frame(*points))
         path = tpgmr_path(model.tpgmm, np.concatenate([A, A_t[None]]), np.concatenate([b, b_t[None]]),
                           model.duration, model.n_points, model.smoothing_accel)
+    if model.yaw:
+        path = model.yaw.path(path)
     if start is None:
         return path
     start = np.asarray(start, dtype=float)
-    if start.shape != (3,) or not np.all(np.isfinite(start)):
-        raise InputError(f"start must be a finite point (x, y, z), got {start.tolist()}")
+    if start.shape not in ((3,), (4,)) or not np.all(np.isfinite(start)):
+        raise InputError(f"start must be a finite point (x, y, z) or (x, y, z, yaw), got {start.tolist()}")
     latest = cut_in_limit(path, located.pos, model.camera.table_z, approach_distance)
-    return cut_in(path, start, latest=latest)
+    joined = cut_in(path, start[:3], latest=latest)
+    if model.yaw and start.size == 4:     # the new segment turns the tool from the robot's yaw
+        n_new = len(joined) - len(path) + cut_in_index(path[:, 1:4], start[:3], latest)
+        joined[:, 5] = turn_from(joined[:, 5], start[3], n_new)
+    return joined
 
 
 def tpgmr_path(tpgmm: TPGMM, A: np.ndarray, b: np.ndarray, duration: float, n_points: int,
@@ -79,8 +89,9 @@ def tpgmr_path(tpgmm: TPGMM, A: np.ndarray, b: np.ndarray, duration: float, n_po
     on ``n_points`` over ``duration``, smoothed within its Gaussians when ``smoothing_accel`` > 0
     (m/s^2, tplfd.learn.smoothing).
 
-    A : array, shape (Q, 5, 5);  b : array, shape (Q, 5), the poses of the Q frames used
-    returns : array, shape (n_points, 5), columns t, x, y, z, g (g binarised at 0.5)
+    A : array, shape (Q, 1+D, 1+D);  b : array, shape (Q, 1+D), the poses of the Q frames used
+    returns : array, shape (n_points, 1+D), columns t, x, y, z, g (g binarised at 0.5), then the
+        yaw's (cos, sin) for a model with yaw
     """
     t = np.linspace(0.0, duration, n_points)
     mu, sigma = tpgmm.reproduce(A, b, t, frames=frames)

@@ -43,6 +43,8 @@ class TeachConfig:
         gets the transfer frame (grasp to release, tplfd.learn.transfer), acting from the lift above
         the grasp to the arrival above the release (``work_height``), so that the path between the
         parts heads for the release instead of the demonstrations' average direction
+    yaw : learn the tool's yaw when the demonstrations carry it (tplfd.learn.yaw); false: the
+        position-only model of the paper, the tool at its fixed orientation
     """
 
     vision: VisionConfig = VisionConfig()
@@ -63,6 +65,7 @@ class TeachConfig:
     work_height: float = 0.07
     smoothing_accel: float = 0.5
     transfer_frame: bool = True
+    yaw: bool = True
 
     def __post_init__(self) -> None:
         if not (isinstance(self.n_points, int) and self.n_points >= 10):
@@ -84,6 +87,8 @@ class TeachConfig:
             raise InputError(f"smoothing_accel must be a finite number >= 0 (m/s^2), got {self.smoothing_accel!r}")
         if not isinstance(self.transfer_frame, bool):
             raise InputError(f"transfer_frame must be true or false, got {self.transfer_frame!r}")
+        if not isinstance(self.yaw, bool):
+            raise InputError(f"yaw must be true or false, got {self.yaw!r}")
 
     @classmethod
     def from_tables(cls, tables: dict) -> "TeachConfig":

@@ -26,6 +26,7 @@ from tplfd.learn.grouping import group_redundant
 from tplfd.learn.held_out import held_out_components
 from tplfd.learn.selection import mean_cost, one_lead_per_moving_part, relevant_frames
 from tplfd.learn.transfer import transfer_frame, transfer_points, transfer_window
+from tplfd.learn.yaw import N_YAW_COLUMNS, learn_encoding
 from tplfd.model import FrameSpec, TaskModel
 from tplfd.observation import Observation, image_observation
 from tplfd.teach_config import TeachConfig
@@ -134,7 +135,12 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
         oriented = np.r_[oriented, False]
     if isinstance(config.n_relevant, int) and config.n_relevant > pos.shape[1]:
         raise InputError(f"n_relevant={config.n_relevant} but only {pos.shape[1]} lead frames were found")
+    # the tool's yaw relative to every oriented frame (tplfd.learn.yaw), or the position-only model
+    yaw = learn_encoding(data, ang[:, oriented]) if config.yaw and data.shape[2] == 6 else None
+    data = yaw.data(data) if yaw else data[..., :5]
     A, b = frames_from_poses(pos, ang)
+    if yaw:
+        A, b = yaw.frames(A, b)
 
     clock = time.perf_counter()
     stage_progress = _stage(progress, "tpgmm")
@@ -151,6 +157,8 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     clock = time.perf_counter()
     A_model, b_model, oriented_model = A[:, relevant], b[:, relevant], oriented[relevant]
     transfer = config.transfer_frame and _transfer_frames(data)
+    if transfer and yaw:
+        transfer = yaw.frames(*transfer)
     if transfer:                                                                   # tplfd.learn.transfer
         A_model, b_model = (np.concatenate([x, y[:, None]], axis=1) for x, y in zip((A_model, b_model), transfer))
         oriented_model = np.r_[oriented_model, True]
@@ -180,7 +188,7 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     model = TaskModel(task=task, camera=camera, frames=specs, tpgmm=tpgmm,
                       duration=float(data[0, -1, 0]), n_points=config.n_points,
                       detector=config.vision.detector, config=config.to_dict(),
-                      summary=report.to_dict(), transfer_frame=bool(transfer))
+                      summary=report.to_dict(), transfer_frame=bool(transfer), yaw=yaw)
     return model, report
 
 
@@ -200,12 +208,17 @@ def _reproduction_gmm(data, A, b, oriented, windows, table_z: float, config: Tea
     if config.gmm.n_components != "auto" or config.components != "held_out" or len(data) < 3:
         return config.gmm
     at_parts = data[:, :, 3] - table_z < config.work_height                         # (M, T)
-    k, _ = held_out_components(data, A, b, oriented, at_parts, config.gmm, windows)
+    k, _ = held_out_components(data, A, b, oriented, at_parts, config.gmm, windows, _n_yaw(data))
     return dataclasses.replace(config.gmm, n_components=k)
 
 
 def _fit(data, A, b, oriented, gmm: GMMConfig, progress) -> TPGMM:
-    return TPGMM(config=gmm).fit(data, A, b, oriented, progress=progress)
+    return TPGMM(config=gmm).fit(data, A, b, oriented, progress=progress, n_yaw=_n_yaw(data))
+
+
+def _n_yaw(data: np.ndarray) -> int:
+    """The yaw's columns in the TP-GMM data (M, T, 5 or 7): t, x, y, z, g[, cos, sin]."""
+    return N_YAW_COLUMNS if data.shape[-1] == 5 + N_YAW_COLUMNS else 0
 
 
 def _hand_positions(observations: Sequence[Observation], camera: Camera, mode: str) -> np.ndarray | None:

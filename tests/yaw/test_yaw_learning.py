@@ -38,7 +38,7 @@ def _demos(n, order, seed, turns=True):
 
 
 def _fit(data, pos, ang, order):
-    A, b = with_yaw(*frames_from_poses(pos, ang), ang, order)
+    A, b = with_yaw(*frames_from_poses(pos, ang), order)
     x = np.concatenate([data[..., :5], encode(data[..., 5], order)], axis=-1)
     return TPGMM(n_components=8).fit(x, A, b, n_yaw=2), A, b
 
@@ -49,7 +49,7 @@ def test_yaw_follows_the_object_then_the_box_in_a_new_scene(order):
     assert symmetry_order(data[:, [48, 100], 5], ang) == order
     model, _, _ = _fit(data, pos, ang, order)
     new, new_pos, new_ang = _demos(1, order, seed=10 + order, turns=False)
-    A, b = with_yaw(*frames_from_poses(new_pos[0], new_ang[0]), new_ang[0], order)
+    A, b = with_yaw(*frames_from_poses(new_pos[0], new_ang[0]), order)
     mu, _ = model.reproduce(A, b, new[0, :, 0])
     yaw = decode(mu[:, 4:6], order, circular_mean(data[..., 5]))
     period = 2 * np.pi / order
@@ -77,7 +77,7 @@ def test_the_same_equivalent_in_every_scene():
     means = []
     for seed in range(20, 26):
         _, new_pos, new_ang = _demos(1, 4, seed=seed, turns=False)
-        A, b = with_yaw(*frames_from_poses(new_pos[0], new_ang[0]), new_ang[0], 4)
+        A, b = with_yaw(*frames_from_poses(new_pos[0], new_ang[0]), 4)
         mu, _ = model.reproduce(A, b, data[0, :, 0])
         means.append(decode(mu[:, 4:6], 4, reference).mean())
     assert np.all(np.abs(np.array(means) - reference) <= np.pi / 4 + 1e-9)
@@ -85,7 +85,7 @@ def test_the_same_equivalent_in_every_scene():
 
 def test_ring_frames_carry_no_yaw():
     data, pos, ang = _demos(5, 2, seed=5)
-    A, b = with_yaw(*frames_from_poses(pos, ang * [1, 0]), ang * [1, 0], 2)
+    A, b = with_yaw(*frames_from_poses(pos, ang * [1, 0]), 2)
     x = np.concatenate([data[..., :5], encode(data[..., 5], 2)], axis=-1)
     model = TPGMM(n_components=6).fit(x, A, b, oriented=np.array([True, False]), n_yaw=2)
     assert model._mix.mu[1].shape[-1] == 4                        # t, r, z, g: no yaw columns

@@ -61,6 +61,25 @@ def _array(value: Any, shape: tuple[int | None, ...], what: str, max_rows: int |
     return array.tolist()
 
 
+def _yaw(value: list | None, n_rows: int, what: str) -> list | None:
+    """The optional yaw column of a path: ``n_rows`` finite angles (rad), no jump over pi between
+    rows (a continuous yaw), or None."""
+    if value is None:
+        return None
+    yaw = np.asarray(_array(value, (n_rows,), what), dtype=float)
+    jumps = np.flatnonzero(np.abs(np.diff(yaw)) > np.pi)
+    if jumps.size:
+        raise InputError(f"{what} jumps by more than pi between rows {jumps[0]} and {jumps[0] + 1} "
+                         f"({yaw[jumps[0]]:.4f} -> {yaw[jumps[0] + 1]:.4f} rad): send it unwrapped")
+    return yaw.tolist()
+
+
+def _with_yaw(points: list, yaw: list | None) -> np.ndarray:
+    """A path array (T, 5), or (T, 6) with the yaw last."""
+    array = np.asarray(points, dtype=float).reshape(-1, len(PATH_COLUMNS))
+    return array if yaw is None else np.column_stack([array, yaw])
+
+
 def _shape_text(shape: tuple[int | None, ...]) -> str:
     lengths = ["N" if n is None else str(n) for n in shape]
     return "(" + ", ".join(lengths) + ("," if len(shape) == 1 else "") + ")"
@@ -146,6 +165,8 @@ class Demonstration(Message, tag="tplfd.Demonstration/1"):
 
     path : array, shape (T, 5)   columns t, x, y, z, g (seconds, metres in the robot base frame,
                                   gripper 0 open .. 1 closed)
+    yaw : array, shape (T,) | None  the tool's yaw about the vertical at each row (rad, from the
+                                  fixed tool orientation, continuous); None: the fixed orientation
     image : bytes | None          the encoded image (PNG/JPEG) if carried inline
     """
 
@@ -156,15 +177,21 @@ class Demonstration(Message, tag="tplfd.Demonstration/1"):
     camera: dict[str, Any] | None = None
     image: bytes | None = None
     image_encoding: Literal["image/png", "image/jpeg"] | None = None
+    yaw: list[float] | None = None
 
     def __post_init__(self) -> None:
         self.path = _array(self.path, (None, len(PATH_COLUMNS)), "Demonstration.path", limits.MAX_PATH_POINTS)
+        self.yaw = _yaw(self.yaw, len(self.path), "Demonstration.yaw")
         if self.image is not None:
             limits.check_count("Demonstration.image", len(self.image), limits.MAX_IMAGE_BYTES, "bytes")
         if self.index < 0:
             raise InputError(f"Demonstration.index must be >= 0, got {self.index}")
         if (self.image is None) != (self.image_encoding is None):
             raise InputError("Demonstration.image and image_encoding go together: set both or neither")
+
+    def array(self) -> np.ndarray:
+        """The path as an array (T, 5), or (T, 6) with the yaw last."""
+        return _with_yaw(self.path, self.yaw)
 
 
 class ImageFeatures(Message, tag="tplfd.ImageFeatures/1"):
@@ -298,16 +325,24 @@ class Path(Message, tag="tplfd.Path/1"):
     """A Cartesian path of the tool, columns t, x, y, z, g.
 
     points : array, shape (T, 5)
+    yaw : array, shape (T,) | None   the tool's yaw about the vertical at each row (rad, from the
+                                     fixed tool orientation, continuous); None: the fixed orientation
     """
 
     task: str
     points: list[list[float]]
     columns: list[str] = msgspec.field(default_factory=lambda: list(PATH_COLUMNS))
+    yaw: list[float] | None = None
 
     def __post_init__(self) -> None:
         if self.columns != list(PATH_COLUMNS):
             raise InputError(f"Path.columns must be {list(PATH_COLUMNS)}, got {self.columns}")
         self.points = _array(self.points, (None, len(PATH_COLUMNS)), "Path.points", limits.MAX_PATH_POINTS)
+        self.yaw = _yaw(self.yaw, len(self.points), "Path.yaw")
+
+    def array(self) -> np.ndarray:
+        """The path as an array (T, 5), or (T, 6) with the yaw last."""
+        return _with_yaw(self.points, self.yaw)
 
 
 class Trajectory(Message, tag="tplfd.Trajectory/1"):

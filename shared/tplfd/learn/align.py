@@ -39,13 +39,20 @@ def align_demonstrations(paths: Sequence[np.ndarray], n_points: int, table_z: fl
                          work_height: float = 0.07) -> tuple[np.ndarray, np.ndarray]:
     """Resample demonstrations on a common time, their key events aligned.
 
-    paths : M arrays, shape (T_m, 5), columns t, x, y, z, g, any lengths
-    returns : data : array, shape (M, n_points, 5), t = canonical phase * mean duration;
+    paths : M arrays, shape (T_m, 5), columns t, x, y, z, g, any lengths, or all (T_m, 6) with
+        the tool's yaw last (interpolated like the positions: it is continuous)
+    returns : data : array, shape (M, n_points, 5 or 6), t = canonical phase * mean duration;
               landmarks : array, shape (L,), the canonical phases of the aligned events (0 and 1 included)
     """
     if len(paths) < 2:
         raise InputError(f"teach needs at least 2 demonstrations, got {len(paths)}")
     checked = [_check_path(p, m) for m, p in enumerate(paths)]
+    widths = {p.shape[1] for p in checked}
+    if len(widths) > 1:
+        with_yaw = [m + 1 for m, p in enumerate(checked) if p.shape[1] == 6]
+        raise InputError(f"demonstrations {with_yaw} carry the tool's yaw and the others do not: "
+                         f"all or none must")
+    width = widths.pop()
     events = [key_events(p, table_z, work_height) for p in checked]
     per_demo = _common_events(events)
     landmarks_each = np.array([np.r_[0.0, e, 1.0] for e in per_demo])       # (M, L)
@@ -53,12 +60,12 @@ def align_demonstrations(paths: Sequence[np.ndarray], n_points: int, table_z: fl
     duration = float(np.mean([p[-1, 0] - p[0, 0] for p in checked]))
 
     grid = np.linspace(0.0, 1.0, n_points)
-    out = np.empty((len(checked), n_points, 5))
+    out = np.empty((len(checked), n_points, width))
     for m, path in enumerate(checked):
         own_phase = np.interp(grid, landmarks, landmarks_each[m])           # canonical -> own phase
         tau = (path[:, 0] - path[0, 0]) / (path[-1, 0] - path[0, 0])
         out[m, :, 0] = grid * duration
-        for c in range(1, 5):
+        for c in range(1, width):
             out[m, :, c] = np.interp(own_phase, tau, path[:, c])
     return out, landmarks
 
@@ -86,8 +93,9 @@ def _crossings(phase: np.ndarray, signal: np.ndarray) -> np.ndarray:
 
 def _check_path(path, m: int) -> np.ndarray:
     path = np.asarray(path, dtype=float)
-    if path.ndim != 2 or path.shape[1] != 5 or len(path) < 2:
-        raise InputError(f"demonstration {m + 1}: path must have shape (T>=2, 5), got {path.shape}")
+    if path.ndim != 2 or path.shape[1] not in (5, 6) or len(path) < 2:
+        raise InputError(f"demonstration {m + 1}: path must have shape (T>=2, 5) or (T>=2, 6) "
+                         f"with the yaw last, got {path.shape}")
     if not np.all(np.isfinite(path)):
         raise InputError(f"demonstration {m + 1}: path holds NaN or infinite values")
     if not np.all(np.diff(path[:, 0]) > 0):

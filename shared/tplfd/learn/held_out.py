@@ -25,17 +25,19 @@ from tplfd.learn.tpgmm import TPGMM
 
 
 def held_out_error(data: np.ndarray, A: np.ndarray, b: np.ndarray, oriented: np.ndarray, mask: np.ndarray,
-                   config: GMMConfig, windows: dict[int, tuple[float, float]] | None = None) -> float:
+                   config: GMMConfig, windows: dict[int, tuple[float, float]] | None = None,
+                   n_yaw: int = 0) -> float:
     """Mean leave-one-out reproduction error (x, y, z) over the masked points, metres.
 
     data : (M, T, 1+D);  A : (M, P, 1+D, 1+D);  b : (M, P, 1+D);  oriented : (P,) bool
     mask : (M, T) bool, the points scored (all points of a demonstration whose mask is empty)
     config : with an int ``n_components``
     windows : {frame: (start, end)}, the frames that act only over a time window (TPGMM.set_window)
+    n_yaw : TPGMM.fit's: 2 when the last two columns are the yaw's (tplfd.learn.yaw)
     """
     def fold_error(m: int) -> float:
         rest = np.arange(len(data)) != m
-        model = TPGMM(config=config).fit(data[rest], A[rest], b[rest], oriented)
+        model = TPGMM(config=config).fit(data[rest], A[rest], b[rest], oriented, n_yaw=n_yaw)
         for frame, (start, end) in (windows or {}).items():
             model.set_window(frame, start, end)
         mu, _ = model.reproduce(A[m], b[m], data[m, :, 0])
@@ -49,7 +51,8 @@ def held_out_error(data: np.ndarray, A: np.ndarray, b: np.ndarray, oriented: np.
 
 def held_out_components(data: np.ndarray, A: np.ndarray, b: np.ndarray, oriented: np.ndarray,
                         mask: np.ndarray, config: GMMConfig,
-                        windows: dict[int, tuple[float, float]] | None = None) -> tuple[int, dict[int, float]]:
+                        windows: dict[int, tuple[float, float]] | None = None,
+                        n_yaw: int = 0) -> tuple[int, dict[int, float]]:
     """K in ``config.auto_range`` with the smallest :func:`held_out_error`; (K, {K: error}).
 
     Needs at least 3 demonstrations (2 to fit, 1 held out).
@@ -62,7 +65,8 @@ def held_out_components(data: np.ndarray, A: np.ndarray, b: np.ndarray, oriented
 
     def score(k: int) -> float | None:
         try:
-            return held_out_error(data, A, b, oriented, mask, dataclasses.replace(config, n_components=k), windows)
+            return held_out_error(data, A, b, oriented, mask, dataclasses.replace(config, n_components=k),
+                                  windows, n_yaw)
         except InputError:          # too few points per time bin for this K
             return None
 

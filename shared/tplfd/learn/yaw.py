@@ -30,6 +30,8 @@ that spins the wrist by a quarter turn from one scene to the next.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from tplfd.errors import InputError
@@ -78,16 +80,16 @@ def encode(yaw: np.ndarray, order: int) -> np.ndarray:
     return np.stack([np.cos(order * yaw), np.sin(order * yaw)], axis=-1)
 
 
-def with_yaw(A: np.ndarray, b: np.ndarray, ang, order: int) -> tuple[np.ndarray, np.ndarray]:
+def with_yaw(A: np.ndarray, b: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
     """Frames (A, b) on the columns (t, x, y, z, g) extended by the yaw's two columns.
 
-    A : array, shape (..., 5, 5);  b : array, shape (..., 5);  ang : array, shape (...), the frames'
-    angles (rad; 0 for orientation-less frames, whose yaw block TP-GMM does not use)
-    Returns A : array, shape (..., 7, 7) with the block R(n ang) on the yaw columns, and
+    A : array, shape (..., 5, 5), x-y block a (scaled) rotation by the frame's angle (0 for
+    orientation-less frames, whose yaw block TP-GMM does not use);  b : array, shape (..., 5)
+    Returns A : array, shape (..., 7, 7) with the block R(n angle) on the yaw columns, and
     b : array, shape (..., 7), zero there (the yaw is relative to the frame's angle, not moved).
     """
     A, b = np.asarray(A, dtype=float), np.asarray(b, dtype=float)
-    ang = np.broadcast_to(np.asarray(ang, dtype=float), A.shape[:-2])
+    ang = np.arctan2(A[..., 2, 1], A[..., 1, 1])
     d = A.shape[-1]
     out_A = np.zeros((*A.shape[:-2], d + 2, d + 2))
     out_A[..., :d, :d] = A
@@ -116,3 +118,61 @@ def equivalent_error(yaw, target, period: float) -> np.ndarray:
     if period <= 0:
         return np.zeros_like(diff)
     return np.abs((diff + period / 2) % period - period / 2)
+
+
+@dataclasses.dataclass(frozen=True)
+class YawEncoding:
+    """How a model carries the yaw: the grip's symmetry order n and the demonstrations' mean yaw
+    (``reference``, rad), which picks the equivalent yaw in :func:`decode`."""
+
+    order: int
+    reference: float
+
+    def data(self, data: np.ndarray) -> np.ndarray:
+        """Paths (..., 6) t, x, y, z, g, yaw -> TP-GMM columns (..., 7) t, x, y, z, g, cos, sin."""
+        return np.concatenate([data[..., :5], encode(data[..., 5], self.order)], axis=-1)
+
+    def frames(self, A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`with_yaw` at this order: A (..., 5, 5), b (..., 5) -> (..., 7, 7), (..., 7)."""
+        return with_yaw(A, b, self.order)
+
+    def path(self, columns: np.ndarray) -> np.ndarray:
+        """TP-GMR's path (T, 7) t, x, y, z, g, cos, sin -> (T, 6) t, x, y, z, g, yaw."""
+        return np.column_stack([columns[:, :5], decode(columns[:, 5:7], self.order, self.reference)])
+
+    def to_dict(self) -> dict:
+        return {"order": self.order, "reference": self.reference}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "YawEncoding":
+        """From :meth:`to_dict`'s output; InputError if malformed."""
+        try:
+            order, reference = int(d["order"]), float(d["reference"])
+        except (KeyError, TypeError, ValueError) as error:
+            raise InputError(f"malformed yaw encoding {d!r}: {error}") from None
+        if order not in ORDERS or not np.isfinite(reference):
+            raise InputError(f"yaw encoding order must be one of {ORDERS} with a finite reference, got {d!r}")
+        return cls(order, reference)
+
+
+def learn_encoding(data: np.ndarray, frame_angles: np.ndarray) -> YawEncoding:
+    """The encoding of aligned demonstrations (M, T, 6) (yaw last) seen from oriented frames at
+    angles (M, P): the order at their gripper switches (:func:`symmetry_order`), the mean yaw."""
+    closed = (data[:, :, 4] > 0.5).mean(axis=0) > 0.5
+    switches = np.flatnonzero(np.diff(closed.astype(int))) + 1
+    order = symmetry_order(data[:, switches, 5], frame_angles)
+    return YawEncoding(order, circular_mean(data[..., 5]))
+
+
+def turn_from(yaw: np.ndarray, start: float, n_rows: int) -> np.ndarray:
+    """A path's yaw (T,) whose first ``n_rows`` (the cut-in from the robot) turn the tool from the
+    robot's yaw ``start`` to the path's the shortest way round (a smoothstep); the rest is moved by
+    whole turns, if need be, to go on from there (the same orientations)."""
+    yaw = np.asarray(yaw, dtype=float)
+    n_rows = int(np.clip(n_rows, 0, len(yaw) - 1))
+    target = yaw[n_rows]
+    delta = float(np.angle(np.exp(1j * (target - start))))
+    out = yaw + (start + delta - target)
+    u = np.arange(n_rows) / max(n_rows, 1)
+    out[:n_rows] = start + delta * u * u * (3 - 2 * u)
+    return out
