@@ -70,7 +70,7 @@ def handle_capture(request: messages.CaptureRequest, state: CameraState) -> Answ
         image, _, _ = simulate_scene(request.task, request.seed, request.index, state.cell)
     meta = messages.CameraImage(image_id=image_id, width=image.shape[1], height=image.shape[0],
                                 encoding=request.encoding, stamp=time.time(),
-                                camera=state.cell.camera.to_dict())
+                                camera=state.cell.camera.to_dict(), keep=True)   # asked for: never shed
     data = encode_image(image, request.encoding)
     return Answer(meta, publish=[Publication(state.keys.camera_image(), data, request.encoding, meta)])
 

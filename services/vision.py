@@ -5,7 +5,8 @@
 Subscribes ``camera/image`` (PNG/JPEG bytes with a CameraImage attachment): detects the features
 and hands of the image (section 3.3) and publishes them on ``vision/features`` (ImageFeatures);
 keeps the last images in a cache. Latest image wins: when images come faster than they are
-detected (30 Hz), the older waiting ones are shed and the shedding reported on ``vision/error``. Answers ``vision/localise`` (LocaliseRequest: an image id or an
+detected (30 Hz), the older waiting ones are shed and the shedding reported on ``vision/error``,
+but never an image whose CameraImage says ``keep`` (a demonstration's scene, a capture). Answers ``vision/localise`` (LocaliseRequest: an image id or an
 inline image, and the model's frames) with the frames' poses in that image (section 3.7).
 """
 
@@ -21,7 +22,7 @@ import cv2
 import numpy as np
 
 from tplfd.bus import messages
-from tplfd.bus.service import LATEST, Answer, Publication, Service, stop_on_signals
+from tplfd.bus.service import Answer, Publication, QueuePolicy, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, RawSample, add_bus_arguments, bus_config_from_args, image_sample
 from tplfd.errors import InputError
 from tplfd.model import TaskModel
@@ -50,6 +51,15 @@ class VisionState:
         self.images[image_id] = (image, camera, observation)
         while len(self.images) > self.capacity:
             self.images.popitem(last=False)
+
+
+def image_to_keep(sample: RawSample) -> bool:
+    """Whether an image sample must not be shed (its CameraImage says ``keep``); one that does
+    not decode is kept, so that its error is reported."""
+    try:
+        return image_sample(sample)[0].keep
+    except InputError:
+        return True
 
 
 def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:
@@ -92,7 +102,8 @@ def main(bus_config: BusConfig, vision: VisionConfig, hands: bool = True) -> Non
     with Service("vision", bus_config, state) as service:
         keys = service.keys
         # latest image wins: under a camera faster than detection, older waiting images are shed
-        service.on_message(keys.camera_image(), RawSample, lambda s, st: on_image(s, st, keys), policy=LATEST)
+        service.on_message(keys.camera_image(), RawSample, lambda s, st: on_image(s, st, keys),
+                           policy=QueuePolicy(latest=1, keep=image_to_keep))
         service.on_query(keys.localise(), messages.LocaliseRequest, on_localise)
         service.run_forever(stop)
 

@@ -26,8 +26,8 @@ def test_vision_under_a_30_hz_camera_sheds_older_images_reports_it_and_keeps_the
         bus.wait_for_subscribers(bus.keys.camera_image())
         pid = cell.launcher.pid("vision")
         start = time.monotonic()
-        for i in range(n):                       # 2 s at 30 Hz
-            publish_image(bus, f"frame-{i}", scene, CAMERA)
+        for i in range(n):                       # 2 s at 30 Hz, a stream, and one image to keep in it
+            publish_image(bus, f"frame-{i}", scene, CAMERA, keep=i == 20)
             time.sleep(max(0.0, start + (i + 1) / 30.0 - time.monotonic()))
 
         def seen() -> list[str]:
@@ -42,6 +42,7 @@ def test_vision_under_a_30_hz_camera_sheds_older_images_reports_it_and_keeps_the
         assert shed() > 0                                          # it could not keep up, and said so
         ids = [int(i.split("-")[1]) for i in seen()]
         assert ids == sorted(ids)                                  # in order, the latest one done
+        assert 20 in ids                                           # the image to keep was not shed
         assert cell.launcher.pid("vision") == pid and cell.launcher.restarts("vision") == 0
         tap.close()
 

@@ -107,11 +107,14 @@ def teach_demonstration(bus: Bus, task: str, index: int, image: messages.CameraI
 
 
 def publish_image(bus: Bus, image_id: str, image: np.ndarray, camera: dict,
-                  encoding: str = "image/png") -> None:
-    """Publish ``image`` (H, W, 3) uint8 on ``camera/image``, encoded as PNG or JPEG."""
+                  encoding: str = "image/png", keep: bool = True) -> None:
+    """Publish ``image`` (H, W, 3) uint8 on ``camera/image``, encoded as PNG or JPEG.
+
+    keep : vision must process it even if newer images come (False: a stream's image, latest wins)
+    """
     data = encode_image(image, encoding)
     meta = messages.CameraImage(image_id=image_id, width=image.shape[1], height=image.shape[0],
-                                encoding=encoding, stamp=time.time(), camera=camera)
+                                encoding=encoding, stamp=time.time(), camera=camera, keep=keep)
     bus.publish_image(data, meta)
 
 

@@ -147,6 +147,9 @@ class CameraImage(Message, tag="tplfd.CameraImage/1"):
     """Metadata of one camera image; the attachment of a ``camera/image`` sample.
 
     camera : dict   the camera calibration, ``{"image_to_table": 3x3, "table_z": float}``
+    keep : bool     an image that must be processed even when newer ones come (a demonstration's
+        scene, a capture on request); the others (a camera stream) are latest-wins: an image still
+        waiting when a newer one comes is shed
     """
 
     image_id: str
@@ -155,6 +158,7 @@ class CameraImage(Message, tag="tplfd.CameraImage/1"):
     encoding: Literal["image/png", "image/jpeg"]
     stamp: float
     camera: dict[str, Any] | None = None
+    keep: bool = False
 
     def __post_init__(self) -> None:
         limits.check_image_size(f"CameraImage {self.image_id!r}", self.width, self.height)

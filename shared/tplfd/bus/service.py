@@ -82,9 +82,12 @@ class QueuePolicy:
 
     latest : None keeps every sample until it is handled; n keeps only the n newest waiting (an
         older one is shed when a newer one arrives, and the shedding reported)
+    keep : samples for which ``keep(sample)`` is true are never shed (e.g. a demonstration's
+        image among a camera stream); called on Zenoh's thread, so it must be quick
     """
 
     latest: int | None = None
+    keep: Callable[[RawSample], bool] | None = None
 
     def __post_init__(self) -> None:
         if self.latest is not None and not (isinstance(self.latest, int) and self.latest >= 1):
@@ -178,7 +181,7 @@ class Service:
 
         def enqueue(sample: zenoh.Sample) -> None:
             slot = _Slot(RawSample.from_zenoh(sample))
-            if shedding is not None:
+            if shedding is not None and not (policy.keep and policy.keep(slot.sample)):
                 with self._shedding_lock:
                     shedding.add(slot)
             self._work.put((self._handle_slot, (slot, key, shedding, message_type, handler)))
