@@ -246,6 +246,7 @@ class SeriesWriter:
         self._first_log_ns = 0
         self._first_written = threading.Event()
         self._failed_at_ns = 0
+        self._flushed_ns = 0                 # wall time up to which the file is on disk
         self._retry_delay = config.retry_s
         self._retry_at = 0.0
         previous = series.series_files(config.out)
@@ -329,11 +330,14 @@ class SeriesWriter:
                 self._retry_at = time.monotonic() + self._retry_delay
             return
         self._opened = self._last_flush = time.monotonic()
+        self._flushed_ns = time.time_ns()
         self.files.append(self._file.path)
         if self.failure:
             unrecorded = self.not_recorded - self._not_recorded_at_failure
             gap = Gap(self._failed_at_ns, time.time_ns(), cause=(
-                f"the recorder could not write ({self.failure}): {unrecorded} samples not recorded"))
+                f"the recorder could not write ({self.failure}): {unrecorded} samples came while it "
+                f"could not, and those since its last flush before it are lost with the end of the "
+                f"unfinished file"))
             self.report(f"recording again in {self._file.path} after {gap.duration_s:.1f} s; "
                         f"{unrecorded} samples were not recorded meanwhile")
             self._pending_gaps.append(gap)
@@ -361,7 +365,7 @@ class SeriesWriter:
             self._file.abandon()
             self._file = None
         self.failure = f"cannot write {where}: {error.strerror or error}"
-        self._failed_at_ns = time.time_ns()
+        self._failed_at_ns = self._flushed_ns   # what came since the last flush is lost with the file's end
         self._not_recorded_at_failure = self.not_recorded
         self._retry_at = time.monotonic() + self._retry_delay
         self.report(f"recording stopped: {self.failure}; samples are not recorded until a new file "
@@ -394,8 +398,10 @@ class SeriesWriter:
         thread.start()
 
     def _flush(self) -> None:
+        now_ns = time.time_ns()
         self._file.flush()
         self._last_flush = time.monotonic()
+        self._flushed_ns = now_ns
 
     def _rotation_due(self) -> bool:
         config = self.config
