@@ -9,6 +9,11 @@ Subpackages (the maths knows no bus):
     tplfd.record   MCAP recording and replay
     tplfd.teach_flow, tplfd.reproduce_flow  the two flows, used by the CLI and the services
     tplfd.pipeline  both flows' public names under one import
+
+Outside the library (nothing above imports them):
+    tplfd.bench    the benchmarks of ``tplfd bench AREA`` (timings live there, never in tests)
+    tplfd.tools    the simulated cell driven over the bus (the demo), the sample recording, the
+                   hand detector's training
 """
 
 __version__ = "0.1.0"

@@ -14,7 +14,7 @@ import pathlib
 import pytest
 
 from tplfd.bus.session import Bus, RawSample
-from tplfd.bus.simulated_cell import DemoResult, run_demo
+from tplfd.tools.simulated_cell import DemoResult, run_demo
 
 from service_cells import N_DEMOS, SEED, TASK, TEACH_CONFIG, BusTap, launched_cell
 

@@ -20,7 +20,7 @@ import pytest
 
 from tplfd.bus.session import Bus, BusConfig, RawSample
 from tplfd.launch import Launcher, load_cell_config, with_options
-from tplfd.record.sample import teach_cell
+from tplfd.tools.sample_recording import teach_cell
 
 CELL_FILE = pathlib.Path(__file__).resolve().parents[2] / "deploy" / "cell.toml"
 CELL = "test"

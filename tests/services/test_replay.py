@@ -15,7 +15,7 @@ from tplfd.bus import messages as m
 from tplfd.bus.session import Bus, BusConfig, open_session
 from tplfd.record.reader import read_samples
 from tplfd.record.replay import ReplayConfig, replay
-from tplfd.record.sample import SAMPLE
+from tplfd.tools.sample_recording import SAMPLE
 
 from service_cells import CELL, N_DEMOS, TASK, BusTap, free_endpoint, launched_cell
 

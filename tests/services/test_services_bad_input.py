@@ -25,7 +25,7 @@ from tplfd import limits
 from tplfd.bus import messages as m
 from tplfd.bus.session import Bus
 from tplfd.bus.client import publish_image
-from tplfd.bus.simulated_cell import teach_over_bus
+from tplfd.tools.simulated_cell import teach_over_bus
 from tplfd.errors import BusError
 from tplfd.model import TaskModel
 from tplfd.record.reader import read_samples

@@ -7,7 +7,7 @@ robot's teach mode, send the robot home, publish an image, and watch what the se
         robot = RobotWatch(bus)
         print(robot.wait_for_state(timeout_s=5.0).tool_position)
 
-The benchmarks, the sample recordings, the demo (:mod:`tplfd.bus.simulated_cell`) and the tests use
+The benchmarks, the sample recordings, the demo (:mod:`tplfd.tools.simulated_cell`) and the tests use
 it; every function takes an open :class:`~tplfd.bus.session.Bus`.
 """
 

@@ -12,11 +12,11 @@ import argparse
 import importlib
 
 AREAS = {
-    "learn": "tplfd.learn.benchmark",
-    "vision": "tplfd.vision.benchmark",
-    "motion": "tplfd.motion.benchmark",
-    "bus": "tplfd.bus.benchmark",
-    "sim": "tplfd.sim.benchmark",
+    "learn": "tplfd.bench.learn",
+    "vision": "tplfd.bench.vision",
+    "motion": "tplfd.bench.motion",
+    "bus": "tplfd.bench.bus",
+    "sim": "tplfd.bench.sim",
 }
 
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from tplfd.bus.client import say
 from tplfd.bus.session import Bus
-from tplfd.bus.simulated_cell import SERVICES, CellFeed, DemoResult, run_demo
+from tplfd.tools.simulated_cell import SERVICES, CellFeed, DemoResult, run_demo
 from tplfd.errors import BusError
 
 

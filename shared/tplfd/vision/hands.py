@@ -5,7 +5,7 @@ One interface, :class:`HandDetector` (``detect(image) -> list[HandDetection]``),
 (``register_hand_detector("mine", factory)`` then ``VisionConfig(hand_detector="mine")``).
 
 The shipped detector, "cnn", is a small fully convolutional net (:mod:`tplfd.vision.hand_net`)
-trained on rendered hands by :mod:`tplfd.vision.train_hands`; its weights ``hand_detector.pt``
+trained on rendered hands by :mod:`tplfd.tools.train_hands`; its weights ``hand_detector.pt``
 ship inside the package and nothing is ever downloaded.  Its boxes, found at 320 px wide, are then
 re-measured at full resolution (:mod:`tplfd.vision.hand_refine`), as the hand frame is the box centre.  The paper uses YOLOv3; mediapipe 1.x
 ships no model and ultralytics ships no weights, hence our own.
@@ -88,7 +88,7 @@ class CnnHandDetector:
     """The shipped CNN hand detector: the net's boxes at 320 px, then each box re-measured at full
     resolution (:func:`tplfd.vision.hand_refine.refine_hand_box`).
 
-    weights : path of a file written by :mod:`tplfd.vision.train_hands`
+    weights : path of a file written by :mod:`tplfd.tools.train_hands`
     threshold : least confidence of a detection
     refine : parameters of the second stage, None keeps the net's boxes as they are
     """
@@ -128,7 +128,7 @@ def _load_net(weights: str):
     path = pathlib.Path(weights)
     if not path.is_file():
         raise InputError(f"{path}: hand detector weights not found (train them with "
-                         "`python -m tplfd.vision.train_hands --out PATH`)")
+                         "`python -m tplfd.tools.train_hands --out PATH`)")
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
         if data.get("input_width") != INPUT_WIDTH or data.get("stride") != STRIDE:

@@ -1,9 +1,9 @@
 """Train the shipped hand detector on rendered hands; seeded, on one CPU core.
 
-    python -m tplfd.vision.train_hands --out /tmp/stage1.pt --iterations 800 --seed 0
-    python -m tplfd.vision.train_hands --out /tmp/stage2.pt --init /tmp/stage1.pt \
+    python -m tplfd.tools.train_hands --out /tmp/stage1.pt --iterations 800 --seed 0
+    python -m tplfd.tools.train_hands --out /tmp/stage2.pt --init /tmp/stage1.pt \
         --iterations 1000 --seed 1 --max-lr 1e-3
-    python -m tplfd.vision.train_hands --out shared/tplfd/vision/hand_detector.pt \
+    python -m tplfd.tools.train_hands --out shared/tplfd/vision/hand_detector.pt \
         --init /tmp/stage2.pt --iterations 1000 --seed 2 --max-lr 5e-4
     # the three runs that made the shipped file (~12-15 min each on one loaded core)
 

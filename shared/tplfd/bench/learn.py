@@ -17,7 +17,7 @@ import warnings
 
 import numpy as np
 
-from tplfd.benchtools import best_time
+from tplfd.bench.timing import best_time
 from tplfd.learn.config import GMMConfig
 from tplfd.learn.grouping import group_redundant
 from tplfd.learn.relevance import select_relevant

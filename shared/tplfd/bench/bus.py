@@ -77,7 +77,7 @@ def echo(state: messages.RobotState, keys) -> list[Publication]:
 
 
 def serve_echo(endpoint: str) -> None:
-    """The second process of the latency benchmark (``python -m tplfd.bus.benchmark ENDPOINT``)."""
+    """The second process of the latency benchmark (``python -m tplfd.bench.bus ENDPOINT``)."""
     config = BusConfig(endpoint=endpoint, cell=CELL)
     service = Service("echo", config, state=config.keys)
     service.on_message(config.keys.robot_state() + "/ping", messages.RobotState, echo)
@@ -91,7 +91,7 @@ def _percentiles(values_s: list[float]) -> str:
 
 def latency(endpoint: str, n: int) -> None:
     config = BusConfig(endpoint=endpoint, cell=CELL)
-    with _process("tplfd.bus.benchmark", endpoint), Bus(config) as bus:
+    with _process("tplfd.bench.bus", endpoint), Bus(config) as bus:
         wait_for_services(bus, ["echo"], timeout_s=30)
         ping, pong = bus.keys.robot_state() + "/ping", bus.keys.robot_state() + "/pong"
         back = threading.Event()
@@ -166,10 +166,10 @@ class _Arrivals:
 def image_to_trajectory(runs: int, teach_config: dict) -> None:
     """The end-to-end figure (see the module doc); ``teach_config`` for the one training."""
     from tplfd.bus.client import publish_image
-    from tplfd.bus.simulated_cell import teach_over_bus
+    from tplfd.tools.simulated_cell import teach_over_bus
     from tplfd.launch import default_cell_file, with_options
     from tplfd.launch import Launcher, load_cell_config
-    from tplfd.record.sample import teach_cell
+    from tplfd.tools.sample_recording import teach_cell
     from tplfd.sim import simulate_scene
 
     with tempfile.TemporaryDirectory() as folder:

@@ -14,7 +14,7 @@ import time
 import numpy as np
 import ruckig
 
-from tplfd.benchtools import best_time
+from tplfd.bench.timing import best_time
 from tplfd.motion.config import MotionConfig
 from tplfd.motion.joint_path import JointPath, build_joint_path
 from tplfd.motion.kinematics import HOME_Q, UR5Kinematics

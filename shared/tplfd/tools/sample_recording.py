@@ -1,12 +1,12 @@
 """The sample log of a teach session (``recordings/sample_teach.mcap``), made reproducibly.
 
-    python -m tplfd.record.sample                                   # recordings/sample_teach.mcap
-    python -m tplfd.record.sample --out /tmp/teach.mcap --task glue --endpoint tcp/127.0.0.1:7500
+    python -m tplfd.tools.sample_recording                     # recordings/sample_teach.mcap
+    python -m tplfd.tools.sample_recording --out /tmp/teach.mcap --task glue --endpoint tcp/127.0.0.1:7500
 
 Starts a router on the endpoint unless one answers, launches the recorder, vision and learner of
 ``deploy/cell.toml`` (each its own process), teaches ``task`` from simulated demonstrations over the
-bus (``tplfd.bus.simulated_cell.teach_over_bus``: images as JPEG to keep the log small, demonstrations,
-train request) and stops them. The log then holds the demonstrations, images, features, the train
+bus (``tplfd.tools.simulated_cell.teach_over_bus``: images as JPEG to keep the log small,
+demonstrations, train request) and stops them. The log then holds the demonstrations, images, features, the train
 request and reply, the learner's progress and the model; replay it with ``tplfd replay``.
 """
 
@@ -19,7 +19,7 @@ import sys
 import tempfile
 
 from tplfd.bus.session import Bus
-from tplfd.bus.simulated_cell import teach_over_bus
+from tplfd.tools.simulated_cell import teach_over_bus
 from tplfd.errors import BusError, TplfdError
 from tplfd.launch import Launcher, default_cell_file, load_cell_config, with_options
 

@@ -1,6 +1,6 @@
 """Figures of the simulated cell: render and demonstration time per task, SIFT features per part.
 
-    python -m tplfd.sim.benchmark [--quick]
+    python -m tplfd.bench.sim [--quick]
 """
 
 from __future__ import annotations
