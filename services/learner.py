@@ -7,6 +7,10 @@ vision service saw in each image). Answers ``learner/train`` (TrainRequest) by r
 flow (grouping, TP-GMM, relevance; ``tplfd.teach_flow.teach_from_observations``), saves the model as
 ``<models>/<task>.model.json``, publishes it on ``learner/model/<task>`` (Model) and progress on
 ``learner/progress``. Models already in ``--models`` are published at start.
+
+Every demonstration, and the features of its image, is also stored in ``<models>/demonstrations``
+(:mod:`tplfd_services.learner_store`): a learner killed and restarted reloads them and trains as
+before; it says at start what it restored.
 """
 
 from __future__ import annotations
@@ -28,7 +32,11 @@ from tplfd.model import saved_models
 from tplfd.teach_config import TeachConfig
 from tplfd.teach_flow import teach_from_observations
 from tplfd.vision.camera import Camera
+from tplfd_services import learner_store
 from tplfd_services.convert import observation_of
+from tplfd_services.learner_store import LearnerStore
+
+log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass
@@ -40,6 +48,19 @@ class LearnerState:
     features: dict[str, messages.ImageFeatures] = dataclasses.field(default_factory=dict)
     features_capacity: int = 32      # features kept of images no demonstration refers to (~1.5 MB each)
     progress: object = None          # callable(task) -> progress callback, set by main
+    store: LearnerStore | None = None
+
+    def restore(self) -> str:
+        """Load the store's demonstrations and features; returns what was restored, in words."""
+        if self.store is None:
+            return "no store"
+        demos, features = self.store.load()
+        for demo in demos:
+            self.demos.setdefault(demo.task, {})[demo.index] = demo
+        self.features.update((f.image_id, f) for f in features)
+        held = ", ".join(f"{task} {sorted(held)}" for task, held in sorted(self.demos.items())) or "none"
+        return (f"restored from {self.store.folder}: {len(demos)} demonstrations ({held}), features of "
+                f"{len(features)} of their images")
 
 
 def on_demonstration(demo: messages.Demonstration, state: LearnerState) -> None:
@@ -51,6 +72,10 @@ def on_demonstration(demo: messages.Demonstration, state: LearnerState) -> None:
     if demo.camera is None:
         raise InputError(f"demonstration {demo.task}/{demo.index} has no camera (image_to_table, table_z)")
     state.demos.setdefault(demo.task, {})[demo.index] = demo
+    if state.store is not None:
+        state.store.save_demonstration(demo)
+        if demo.image_id in state.features:
+            state.store.save_features(state.features[demo.image_id])
 
 
 def on_features(features: messages.ImageFeatures, state: LearnerState) -> None:
@@ -59,6 +84,8 @@ def on_features(features: messages.ImageFeatures, state: LearnerState) -> None:
     state.features.pop(features.image_id, None)
     state.features[features.image_id] = features
     needed = {demo.image_id for held in state.demos.values() for demo in held.values()}
+    if state.store is not None and features.image_id in needed:
+        state.store.save_features(features)
     spare = [image_id for image_id in state.features if image_id not in needed]
     for image_id in spare[:max(0, len(spare) - state.features_capacity)]:
         del state.features[image_id]
@@ -105,10 +132,13 @@ def main(bus_config: BusConfig, models_dir: pathlib.Path) -> None:
     """Serve until SIGINT / SIGTERM."""
     stop = threading.Event()
     stop_on_signals(stop)
-    state = LearnerState(models_dir)
+    state = LearnerState(models_dir, store=LearnerStore(models_dir / learner_store.FOLDER))
+    restored = state.restore()
+    log.info("learner: %s", restored)
     with Service("learner", bus_config, state) as service:
         keys = service.keys
         state.progress = service.progress_callback
+        state.progress("all")("restore", 1, 1, restored)
         service.on_message(keys.demos(), messages.Demonstration, on_demonstration)
         service.on_message(keys.vision_features(), messages.ImageFeatures, on_features)
         service.on_query(keys.train(), messages.TrainRequest, lambda r, s: on_train(r, s, keys))

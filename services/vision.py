@@ -17,6 +17,7 @@ import collections
 import dataclasses
 import logging
 import threading
+import time
 
 import cv2
 import numpy as np
@@ -45,6 +46,7 @@ class VisionState:
     hands: bool = True
     capacity: int = 64
     images: collections.OrderedDict = dataclasses.field(default_factory=collections.OrderedDict)
+    started: str = dataclasses.field(default_factory=lambda: time.strftime("%H:%M:%S"))
 
     def remember(self, image_id: str, image: np.ndarray, camera: Camera | None,
                  observation: Observation) -> None:
@@ -85,7 +87,8 @@ def on_localise(request: messages.LocaliseRequest, state: VisionState) -> Answer
         _, camera, observation = state.images[request.image_id]
     else:
         raise InputError(f"image {request.image_id!r} is not among the last {state.capacity} images "
-                         "seen on camera/image; send it inline in the request")
+                         f"seen on camera/image since vision started at {state.started} (a restart "
+                         "empties the cache); send it again or inline in the request")
     if request.camera:
         camera = Camera.from_dict(request.camera, "LocaliseRequest.camera")
     located = localise(model, observation, camera)

@@ -125,7 +125,9 @@ def teach_over_bus(bus: Bus, task: str, n_demos: int, seed: int, teach_config: d
     camera, image_ids = feed.demonstrate(bus, task, n_demos, seed, encoding, timeout_s)
     features.wait_for(image_ids, timeout_s)
     say(f"{n_demos} demonstrations published and seen by vision; training ...")
-    reply = bus.query(bus.keys.train(), messages.TrainRequest(task=task, config=teach_config),
+    # these demonstrations only: a learner may hold more, restored from its store
+    reply = bus.query(bus.keys.train(), messages.TrainRequest(task=task, indices=list(range(n_demos)),
+                                                              config=teach_config),
                       messages.TrainReply, timeout_s=timeout_s)
     return reply, camera
 
