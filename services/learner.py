@@ -138,7 +138,8 @@ def main(bus_config: BusConfig, models_dir: pathlib.Path) -> None:
     with Service("learner", bus_config, state) as service:
         keys = service.keys
         state.progress = service.progress_callback
-        state.progress("all")("restore", 1, 1, restored)
+        if state.demos:    # something to go on with: said on the bus too (and recorded)
+            state.progress("all")("restore", 1, 1, restored)
         service.on_message(keys.demos(), messages.Demonstration, on_demonstration)
         service.on_message(keys.vision_features(), messages.ImageFeatures, on_features)
         service.on_query(keys.train(), messages.TrainRequest, lambda r, s: on_train(r, s, keys))
