@@ -56,3 +56,13 @@ def test_a_demonstration_image_of_another_size_is_refused_naming_the_file(folder
     assert f"{copy / 'demo_02.png'}: an image of {image.shape[1] // 2}x{image.shape[0] // 2} pixels, but " \
            f"demo_01.png is {image.shape[1]}x{image.shape[0]}" in err
     assert not (tmp_path / "m.json").exists()
+
+
+def test_a_start_out_of_the_workspace_is_refused_before_any_work(folder, tmp_path, capsys):
+    assert cli.main(["reproduce", str(tmp_path / "no-model.json"), str(folder / "scene_01.png"),
+                     "--out", str(tmp_path / "p.csv"), "--start", "5,5,5"]) == 2
+    err = capsys.readouterr().err
+    assert "--start 5,5,5: the tool point is above the workspace's top z = 0.6 m" in err
+    assert cli.main(["reproduce", str(tmp_path / "no-model.json"), str(folder / "scene_01.png"),
+                     "--out", str(tmp_path / "p.csv"), "--start", "5,5,0.3"]) == 2
+    assert "--start 5,5,0.3: the tool point has x outside the workspace's" in capsys.readouterr().err

@@ -30,6 +30,18 @@ def _point(text: str) -> tuple[float, float, float]:
     return values
 
 
+def _check_start(start: tuple[float, ...], cell_config: str | None) -> None:
+    """InputError unless the --start tool point lies in the cell's workspace (a start out of reach
+    would cut in from nowhere the robot can be)."""
+    from tplfd.errors import InputError
+    from tplfd.hw.workspace import load_workspace
+
+    found = load_workspace(cell_config).first_outside(np.asarray([start[:3]], dtype=float))
+    if found is not None:
+        raise InputError(f"--start {','.join(f'{v:g}' for v in start)}: the tool point {found[1]} "
+                         f"(the cell's workspace: --cell-config)")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", help="model file written by `tplfd teach`")
     parser.add_argument("image", help="top-view image of the new scene")
@@ -39,6 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--frames-out", metavar="JSON", help="write the localised frames")
     parser.add_argument("--truth", metavar="CSV", help="true path of the scene: print the errors")
     parser.add_argument("--plot", metavar="PNG", help="draw the scene, the frames and the path")
+    parser.add_argument("--cell-config", metavar="CELL.toml",
+                        help="the cell file whose [workspace] --start must lie in (default: the "
+                             "simulated cell's workspace)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -50,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
 
     for path, option in ((args.out, "--out"), (args.frames_out, "--frames-out"), (args.plot, "--plot")):
         check_output_file(path, option)
+    if args.start is not None:
+        _check_start(args.start, args.cell_config)
     model = TaskModel.load(args.model)
     image = read_image(pathlib.Path(args.image))
     camera = Camera.load(args.camera) if args.camera else model.camera
