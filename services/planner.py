@@ -27,7 +27,8 @@ import numpy as np
 from tplfd.bus import messages
 from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
 from tplfd.bus.session import Bus, BusConfig, add_bus_arguments, bus_config_from_args
-from tplfd.errors import InputError
+from tplfd.errors import InputError, TplfdError
+from tplfd.hw.cell import load_workspace
 from tplfd.hw.safety import check_path_in_workspace
 from tplfd.hw.workspace import Workspace
 from tplfd.motion import MotionConfig, UR5Kinematics, plan_trajectory
@@ -100,11 +101,12 @@ def why_not_execute(state: PlannerState) -> str:
 
 
 def main(bus_config: BusConfig, models_dir: pathlib.Path, motion: MotionConfig, execute: bool = True,
-         localise_timeout_s: float = 30.0) -> None:
-    """Serve until SIGINT / SIGTERM."""
+         localise_timeout_s: float = 30.0, workspace: Workspace | None = None) -> None:
+    """Serve until SIGINT / SIGTERM; ``workspace``: the cell's (default ``Workspace()``)."""
     stop = threading.Event()
     stop_on_signals(stop)
-    state = PlannerState(motion, {model.task: model for _, model in saved_models(models_dir)}, execute=execute)
+    state = PlannerState(motion, {model.task: model for _, model in saved_models(models_dir)}, execute=execute,
+                         workspace=workspace or Workspace())
     with Service("planner", bus_config, state) as service:
         keys = service.keys
         service.on_message(keys.learner_models(), messages.Model, on_model)
@@ -119,7 +121,15 @@ if __name__ == "__main__":
     parser.add_argument("--models", type=pathlib.Path, default=pathlib.Path("models"),
                         help="folder of trained models loaded at start (default ./models)")
     parser.add_argument("--no-execute", action="store_true", help="plan only; send nothing to the robot")
+    parser.add_argument("--cell-config", metavar="CELL.toml",
+                        help="the cell file whose [workspace] paths must stay in (default: the "
+                             "simulated cell's)")
     add_bus_arguments(parser)
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO)
-    main(bus_config_from_args(args), args.models, MotionConfig(), execute=not args.no_execute)
+    try:
+        workspace = load_workspace(args.cell_config)
+    except TplfdError as error:
+        parser.exit(2, f"planner: error: {error}\n")
+    main(bus_config_from_args(args), args.models, MotionConfig(), execute=not args.no_execute,
+         workspace=workspace)

@@ -1,32 +1,39 @@
-"""The robot service: the simulated UR5 on the bus, streaming its state, taking commands.
+"""The robot service: the cell's robot on the bus, streaming its state, taking commands.
 
     tplfd router &                                         # or: tplfd launch
     python -m tplfd_services.robot --state-rate 100        # Ctrl-C stops it
+    python -m tplfd_services.robot --cell-config deploy/cell.toml   # its [robot] and [workspace]
     tplfd echo tplfd/cell1/robot/state                     # watch it
+
+The robot is whatever :class:`tplfd.hw.robot.Robot` the cell file's ``[robot]`` names (default the
+simulated UR5, ``sim_ur5``); the service knows only the interface, so a real driver plugs in
+without touching it (docs/hardware.md). Every motion is checked by the interface before the arm
+moves (:mod:`tplfd.hw.safety`: the trajectory's times, positions against velocities, limits, start,
+gripper values, the cell's workspace).
 
 Subscribes to ``robot/command`` (:class:`~tplfd.bus.messages.RobotCommand`: execute a trajectory
 given inline, stop, set_gripper, home) and publishes ``robot/state``
-(:class:`~tplfd.bus.messages.RobotState`). A command the robot rejects (a trajectory off the
-robot, at another rate or breaking the joint limits; a move while busy or teaching; malformed
-JSON) is answered on ``robot/error`` with the reason, and the service goes on.
+(:class:`~tplfd.bus.messages.RobotState`). A command the robot rejects (an unsafe trajectory; a
+move while busy or teaching; malformed JSON) is answered on ``robot/error`` with the reason, and
+the service goes on.
 
 Teach mode (section 3.2) is the queryable ``robot/teach``
 (:class:`~tplfd.bus.messages.TeachCommand` -> :class:`~tplfd.bus.messages.TeachReply`): "begin" a
 demonstration (task, index, image id of its scene), "move_to" tool points or "jog" the joints,
 "set_gripper", "save" way points, then "end": the robot publishes ``demo/<task>/<index>``
 (:class:`~tplfd.bus.messages.Demonstration`, the path interpolated between the way points by
-:class:`tplfd.sim.teach.Teacher`). The state says "teaching" until the end (or "cancel"). A move
-in teach mode is done within the command, in simulated time (the simulated hand drags the arm
-at once); the real-time clock then restarts from the robot's time. A bad teach command (no
-"begin", fewer than 2 way points at "end", an unreachable point) is answered with the reason on
-the query and on ``robot/error``; the demonstration stays open.
+:class:`tplfd.sim.teach.Teacher`). The state says "teaching" until the end (or "cancel", which
+also stops a move under way). A move in teach mode runs on the robot's clock and is answered
+once done; meanwhile the service goes on (robot/state flows, a stop is taken) and other teach
+commands are refused until it is. A bad teach command (no "begin", fewer than 2 way points at
+"end", a point outside the workspace) is answered with the reason on the query and on
+``robot/error``; the demonstration stays open.
 
-Timing: the simulator is stepped at its control rate (500 Hz, ``MotionConfig.rate``) in real
-time: every tick advances it by as many control cycles as wall-clock time has passed. The state is
-published once per tick, at ``--state-rate`` Hz (default 100; up to the control rate). Measured on
-the 2-core machine with the recorder and router, 5 s: at 100 Hz the robot takes 6 % of a core,
-the recorder 3 %, the router 2 %; at 500 Hz 20 %, 11 % and 4 % (387 B per state, none lost). 500 Hz
-works, 100 Hz leaves the cores to vision and the learner.
+Timing: the robot runs its own clock (the simulator: a thread stepping it at the 500 Hz control
+rate with the wall clock, ``tplfd.hw.robots.SimUR5Config``); the state is published at
+``--state-rate`` Hz (default 100; up to the control rate). Measured on the 2-core machine with
+the recorder and router, 5 s (before the robot had its own clock): at 100 Hz the robot took 6 % of
+a core, the recorder 3 %, the router 2 %; at 500 Hz 20 %, 11 % and 4 % (387 B per state, none lost).
 """
 
 from __future__ import annotations
@@ -34,49 +41,40 @@ from __future__ import annotations
 import argparse
 import logging
 import threading
-import time
 from dataclasses import dataclass
-from typing import Callable
 
 from scipy.spatial.transform import Rotation
 
 from tplfd.bus import messages
 from tplfd.bus.keys import Keys
-from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
+from tplfd.bus.service import Answer, Later, Publication, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
 from tplfd.errors import InputError, TplfdError, TrajectoryError
+from tplfd.hw.cell import SERVICE_ROBOT, load_robot_config
+from tplfd.hw.robot import Command, Execute, Home, Robot, RobotConfig, RobotState, SetGripper, Stop
+from tplfd.hw.robots import make_robot
 from tplfd.hw.safety import check_path_in_workspace, gripper_closed
-from tplfd.sim.robot import (Command, Execute, Home, RobotConfig, SetGripper, SimulatedUR5, Stop,
-                             make_robot)
-from tplfd.sim.robot import RobotState as SimState
-from tplfd.sim.teach import Teacher
+from tplfd.sim.teach import MOVE_TIMEOUT, Teacher
 from tplfd_services.convert import trajectory_from_message
 
 DEFAULT_STATE_RATE = 100.0   # Hz
-MAX_CATCH_UP_S = 0.5         # at most this much simulated time per tick after a stall
-STATUS_OF_MODE = {"idle": "idle", "executing": "moving", "stopping": "moving", "moving": "moving"}
+STATUS_OF_MODE = {"idle": "idle", "executing": "moving", "stopping": "moving", "moving": "moving",
+                  "freedrive": "teaching"}
+TEACH_MOVES = ("move_to", "jog", "set_gripper")
 
 
 @dataclass
 class RobotServiceState:
-    """What the handlers share: the robot, the key space and the real-time clock.
+    """What the handlers share: the robot (running its own clock) and the key space.
 
-    clock : seconds of a monotonic clock (``time.monotonic``; a test gives its own)
-    started : the clock's time at which the simulated time 0 was
     stopped : whether the last command was a stop (status "stopped" once at rest)
     teaching : the demonstration being taught, None outside teach mode
     """
 
-    robot: SimulatedUR5
+    robot: Robot
     keys: Keys
-    clock: Callable[[], float] = time.monotonic
-    started: float | None = None
     stopped: bool = False
     teaching: "TeachSession | None" = None
-
-    def __post_init__(self) -> None:
-        if self.started is None:
-            self.started = self.clock()
 
     def state_publication(self) -> Publication:
         """The robot's state now, on ``robot/state``."""
@@ -93,9 +91,9 @@ class TeachSession:
     teacher: Teacher
 
 
-# -- conversions between the wire and the simulator ----------------------------------------------
-def robot_command(command: messages.RobotCommand, robot: SimulatedUR5) -> Command:
-    """The simulator's command of a wire command; InputError for a gripper outside [0, 1]."""
+# -- conversions between the wire and the robot interface ----------------------------------------
+def robot_command(command: messages.RobotCommand, robot: Robot) -> Command:
+    """The robot's command of a wire command; InputError for a gripper outside [0, 1]."""
     if command.command == "execute":
         return Execute(trajectory_from_message(command.trajectory, robot))
     if command.command == "set_gripper":
@@ -103,8 +101,8 @@ def robot_command(command: messages.RobotCommand, robot: SimulatedUR5) -> Comman
     return Stop() if command.command == "stop" else Home()
 
 
-def state_message(state: SimState, stopped: bool = False, teaching: bool = False) -> messages.RobotState:
-    """The wire RobotState of the simulator's state; quaternion (x, y, z, w)."""
+def state_message(state: RobotState, stopped: bool = False, teaching: bool = False) -> messages.RobotState:
+    """The wire RobotState of the robot's state; quaternion (x, y, z, w)."""
     status = "teaching" if teaching else STATUS_OF_MODE[state.mode]
     return messages.RobotState(t=state.t, q=state.q, qd=state.qd, tool_position=state.tool_position,
                                tool_quaternion=Rotation.from_matrix(state.tool_rotation).as_quat(),
@@ -129,13 +127,15 @@ def handle_command(command: messages.RobotCommand, state: RobotServiceState) -> 
 
 
 # -- teach mode (section 3.2) ------------------------------------------------------------------------
-def handle_teach(command: messages.TeachCommand, state: RobotServiceState) -> Answer:
+def handle_teach(command: messages.TeachCommand, state: RobotServiceState) -> Answer | Later:
     """Do one teach-mode step; the reply says where the tool is and how many way points are saved.
 
-    "end" publishes the Demonstration (path (T, 5): t, x, y, z, g, from ``Teacher.path``) on
-    ``demo/<task>/<index>`` and leaves teach mode. Raises InputError (no demonstration begun, one
-    already begun, fewer than 2 way points, bad path timing), UnreachableError (a point the IK
-    cannot reach) or TrajectoryError (a jog beyond the joint limits, the robot busy).
+    A move ("move_to", "jog", "set_gripper") is started here and answered once done (Later): the
+    service goes on meanwhile (robot/state flows, a stop is taken). "end" publishes the
+    Demonstration (path (T, 5): t, x, y, z, g, from ``Teacher.path``) on ``demo/<task>/<index>``
+    and leaves teach mode. Raises InputError (no demonstration begun, one already begun, fewer
+    than 2 way points, bad path timing), UnreachableError (a point the IK cannot reach) or
+    TrajectoryError (a point or move outside the workspace or the joint limits, the robot busy).
     """
     if command.command == "begin":
         begin_teaching(command, state)
@@ -143,25 +143,42 @@ def handle_teach(command: messages.TeachCommand, state: RobotServiceState) -> An
         raise InputError(f"teach command {command.command!r} without a demonstration: send "
                          f"'begin' (task, index, image_id) first")
     session = state.teaching
-    teacher, published = session.teacher, []
-    if command.command == "move_to":
-        teacher.move_tool_to(command.point)
-    elif command.command == "jog":
-        teacher.jog(command.dq)
-    elif command.command == "set_gripper":
-        teacher.set_gripper(gripper_closed(command.gripper, "TeachCommand.gripper"))
-    elif command.command == "save":
+    teacher = session.teacher
+    mode = state.robot.get_state().mode
+    if command.command == "cancel":
+        state.teaching = None
+        if mode in ("executing", "stopping", "moving"):
+            state.robot.send_command(Stop())
+        return teach_answer(command, state, session)
+    if command.command != "begin" and mode != "idle":
+        raise TrajectoryError(f"teach command {command.command!r} refused: the robot is {mode} "
+                              f"(wait for the reply of the last move, or send stop)")
+    if command.command in TEACH_MOVES:
+        if command.command == "move_to":
+            teacher.start_move_tool_to(command.point)
+        elif command.command == "jog":
+            teacher.start_jog(command.dq)
+        else:
+            teacher.start_gripper(gripper_closed(command.gripper, "TeachCommand.gripper"))
+        return Later(done=lambda s: s.robot.is_idle(), answer=lambda s: teach_answer(command, s, session),
+                     timeout_s=MOVE_TIMEOUT)
+    published = []
+    if command.command == "save":
         teacher.save()
     elif command.command == "end":
         published = [demonstration_publication(session, command, state.keys)]
-    if command.command in ("end", "cancel"):
         state.teaching = None
-    state.started = state.clock() - state.robot.t   # the moves ran in simulated time
+    return teach_answer(command, state, session, published)
+
+
+def teach_answer(command: messages.TeachCommand, state: RobotServiceState, session: "TeachSession",
+                 published: list[Publication] = ()) -> Answer:
+    """The TeachReply of ``command`` (where the tool is now), with ``published`` and the state."""
     tool = state.robot.get_state()
     reply = messages.TeachReply(
         command=command.command, task=session.begin.task, index=session.begin.index,
-        waypoints=len(teacher.waypoints), tool_position=tool.tool_position, gripper=tool.gripper,
-        demo_key=published[0].key if published else None,
+        waypoints=len(session.teacher.waypoints), tool_position=tool.tool_position,
+        gripper=tool.gripper, demo_key=published[0].key if published else None,
         samples=len(published[0].message.path) if published else 0)
     return Answer(reply, publish=[*published, state.state_publication()])
 
@@ -173,9 +190,10 @@ def begin_teaching(command: messages.TeachCommand, state: RobotServiceState) -> 
         begin = state.teaching.begin
         raise InputError(f"already teaching demonstration {begin.index} of {begin.task!r}: end "
                          f"or cancel it before beginning another")
-    if state.robot.busy:
-        raise TrajectoryError(f"cannot begin teaching: the robot is {state.robot.get_state().mode}; "
-                              f"stop it and wait until idle first")
+    mode = state.robot.get_state().mode
+    if mode != "idle":
+        raise TrajectoryError(f"cannot begin teaching: the robot is {mode}; stop it and wait "
+                              f"until idle first")
     state.teaching = TeachSession(command, Teacher(state.robot, state.robot.kinematics))
     state.stopped = False
 
@@ -191,21 +209,20 @@ def demonstration_publication(session: TeachSession, end: messages.TeachCommand,
 
 
 def tick(state: RobotServiceState) -> list[Publication]:
-    """Step the simulator up to the wall clock (control cycles of ``dt``) and publish its state."""
-    robot = state.robot
-    now = state.clock()
-    due = int(round((now - state.started) / robot.dt, 6)) - round(robot.t / robot.dt)
-    for _ in range(min(due, int(MAX_CATCH_UP_S / robot.dt))):
-        robot.step()
-    if due * robot.dt > MAX_CATCH_UP_S:  # after a stall, simulated time does not run after the clock
-        state.started = now - robot.t
+    """The robot's state now (the robot runs its own clock)."""
     return [state.state_publication()]
 
 
 def main(config: BusConfig, robot_config: RobotConfig | None = None,
          state_rate: float = DEFAULT_STATE_RATE) -> None:
-    """Serve the simulated UR5 until SIGINT / SIGTERM; state published at ``state_rate`` Hz."""
-    robot_config = robot_config or RobotConfig()
+    """Serve the cell's robot until SIGINT / SIGTERM; state published at ``state_rate`` Hz.
+
+    robot_config : the robot (default: the simulated UR5 on a realtime clock).
+    """
+    robot_config = robot_config or load_robot_config(None, SERVICE_ROBOT)
+    if getattr(robot_config, "clock", "realtime") != "realtime":
+        raise InputError(f"the robot service drives a robot on its own clock: [robot] clock must "
+                         f"be 'realtime', got {robot_config.clock!r}")
     if not 0 < state_rate <= robot_config.motion.rate:
         raise InputError(f"state rate {state_rate!r} Hz must lie in (0, {robot_config.motion.rate:g}] "
                          f"(the control rate)")
@@ -227,10 +244,14 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--state-rate", type=float, default=DEFAULT_STATE_RATE,
                         help=f"robot/state publications per second (default {DEFAULT_STATE_RATE:g})")
+    parser.add_argument("--cell-config", metavar="CELL.toml",
+                        help="the cell file whose [robot] (type, options) and [workspace] to use "
+                             "(default: the simulated UR5, realtime, the default workspace)")
     add_bus_arguments(parser)
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO)
     try:
-        main(bus_config_from_args(args), state_rate=args.state_rate)
+        robot = load_robot_config(args.cell_config, SERVICE_ROBOT)
+        main(bus_config_from_args(args), robot, state_rate=args.state_rate)
     except TplfdError as error:
         parser.exit(2, f"robot: error: {error}\n")

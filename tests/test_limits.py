@@ -76,9 +76,9 @@ def test_teach_end_with_a_rate_pause_or_speed_out_of_range_is_one_clear_error(fi
 
 def test_a_slow_teach_path_is_refused_before_its_samples_are_allocated(tmp_path):
     from tplfd.motion.kinematics import UR5Kinematics
-    from tplfd.sim.robot import RobotConfig, make_robot
+    from tplfd.hw.robots import SimUR5Config, make_robot
     from tplfd.sim.teach import Teacher
-    robot = make_robot(RobotConfig())
+    robot = make_robot(SimUR5Config())
     robot.connect()
     teacher = Teacher(robot, robot.kinematics)
     teacher.waypoints = [(np.array([0.4, 0.0, 0.3]), 0.0), (np.array([0.4, 0.3, 0.3]), 0.0)]

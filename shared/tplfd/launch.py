@@ -87,6 +87,8 @@ class ServiceSpec:
         bare flag, ``false`` leaves it out, a list repeats the option
     publishes, subscribes : key suffixes under ``tplfd/<cell>/`` (documentation only)
     stop_last : stopped after the others have exited and their last samples arrived (a recorder)
+    cell_file : the cell file, handed to the service as ``--cell-config FILE`` (set when its
+        table says ``cell_config = true``: it reads its devices, e.g. ``[robot]``, ``[workspace]``)
     """
 
     name: str
@@ -95,6 +97,7 @@ class ServiceSpec:
     publishes: tuple[str, ...] = ()
     subscribes: tuple[str, ...] = ()
     stop_last: bool = False
+    cell_file: str | None = None
 
     def __post_init__(self) -> None:
         check_segment(self.name, "service name")
@@ -119,6 +122,8 @@ class ServiceSpec:
             command += ["--mode", bus.mode]
         if bus.zenoh_config:
             command += ["--zenoh-config", bus.zenoh_config]
+        if self.cell_file:
+            command += ["--cell-config", self.cell_file]
         return command + self.arguments()
 
 
@@ -152,9 +157,10 @@ def _table(section: Any, where: str, known: set[str]) -> dict[str, Any]:
     return section
 
 
-def _service_spec(name: str, section: Any) -> ServiceSpec:
+def _service_spec(name: str, section: Any, cell_file: pathlib.Path) -> ServiceSpec:
     section = _table(section, f"[services.{name}]", {"module", "options", "publishes", "subscribes",
-                                                     "stop_last"})
+                                                     "stop_last", "cell_config"})
+    reads_cell = _flag(section.get("cell_config", False), f"[services.{name}] cell_config")
     if "module" not in section:
         raise InputError(f"[services.{name}] has no module (e.g. module = \"tplfd_services.{name}\")")
     return ServiceSpec(name=name, module=section["module"],
@@ -162,7 +168,8 @@ def _service_spec(name: str, section: Any) -> ServiceSpec:
                                       set(section.get("options", {}))),
                        publishes=tuple(section.get("publishes", ())),
                        subscribes=tuple(section.get("subscribes", ())),
-                       stop_last=_flag(section.get("stop_last", False), f"[services.{name}] stop_last"))
+                       stop_last=_flag(section.get("stop_last", False), f"[services.{name}] stop_last"),
+                       cell_file=str(cell_file.resolve()) if reads_cell else None)
 
 
 def _flag(value: Any, where: str) -> bool:
@@ -172,8 +179,8 @@ def _flag(value: Any, where: str) -> bool:
 
 
 def load_cell_config(path) -> CellConfig:
-    """Read a cell file (TOML: ``[bus]``, ``[supervisor]``, ``[services.NAME]``; its
-    ``[workspace]`` is read by :func:`tplfd.hw.workspace.load_workspace`).
+    """Read a cell file (TOML: ``[bus]``, ``[supervisor]``, ``[services.NAME]``; its devices,
+    ``[robot]`` and ``[workspace]``, are read by the services themselves: :mod:`tplfd.hw.cell`).
 
     Raises InputError naming the file and the problem (unreadable, not TOML, unknown keys,
     invalid values).
@@ -186,14 +193,14 @@ def load_cell_config(path) -> CellConfig:
     except tomllib.TOMLDecodeError as error:
         raise InputError(f"cell file {path}: not valid TOML: {error}") from None
     try:
-        _table(document, "the file", {"bus", "supervisor", "services", "workspace"})
+        _table(document, "the file", {"bus", "supervisor", "services", "workspace", "robot"})
         bus_fields = {"endpoint", "mode", "cell", "zenoh_config", "connect_timeout_s"}
         bus = BusConfig(**_table(document.get("bus", {}), "[bus]", bus_fields))
         supervisor_fields = {f.name for f in dataclasses.fields(SupervisorConfig)}
         supervisor = SupervisorConfig(**_table(document.get("supervisor", {}), "[supervisor]",
                                                supervisor_fields))
         sections = _table(document.get("services", {}), "[services]", set(document.get("services", {})))
-        services = tuple(_service_spec(name, section) for name, section in sections.items())
+        services = tuple(_service_spec(name, section, path) for name, section in sections.items())
         return CellConfig(bus, services, supervisor)
     except (InputError, TypeError) as error:
         raise InputError(f"cell file {path}: {error}") from None

@@ -9,13 +9,13 @@ import pytest
 
 from tplfd.errors import InputError, TplfdError, TrajectoryError
 from tplfd.motion import plan_trajectory
-from tplfd.sim.robot import (Execute, Home, MoveTo, Robot, RobotConfig, SetGripper,
-                             SimulatedUR5)
+from tplfd.hw.robots import SimUR5Config, robot_config
+from tplfd.sim.robot import Execute, Home, MoveTo, Robot, SetGripper, SimulatedUR5
 
 
 @pytest.fixture
 def robot():
-    robot = SimulatedUR5(RobotConfig())
+    robot = SimulatedUR5(SimUR5Config())
     robot.connect()
     try:
         yield robot
@@ -135,5 +135,5 @@ def test_a_disconnected_robot_refuses_commands():
 def test_unknown_commands_and_types_are_input_errors(robot):
     with pytest.raises(InputError, match="unknown robot command"):
         robot.send_command("go")
-    with pytest.raises(InputError, match="robot type 'rtde' is unknown"):
-        RobotConfig(type="rtde")
+    with pytest.raises(InputError, match=r"\[robot\]: robot type 'rtde' is unknown; known: \['sim_ur5'\]"):
+        robot_config({"type": "rtde"})

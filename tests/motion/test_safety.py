@@ -16,7 +16,7 @@ from tplfd.cli import main
 from tplfd.demos import write_path_csv
 from tplfd.errors import InputError, TrajectoryError
 from tplfd.hw import SafetyGuard, Workspace, check_path_in_workspace
-from tplfd.hw.workspace import load_workspace
+from tplfd.hw.cell import load_workspace
 from tplfd.motion import MotionConfig, plan_trajectory
 from tplfd.sim.robot import Execute, MoveTo, SimulatedUR5, Stop
 from tplfd_services.robot import RobotServiceState, handle_command

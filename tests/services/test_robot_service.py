@@ -15,7 +15,8 @@ from tplfd.errors import InputError, TrajectoryError
 from tplfd.motion import HOME_Q, plan_trajectory
 from tplfd.sim.robot import SimulatedUR5
 from tplfd_services.convert import trajectory_from_message, trajectory_message
-from tplfd_services.robot import MAX_CATCH_UP_S, RobotServiceState, handle_command, state_message, tick
+from tplfd.hw.robots import SimUR5Config
+from tplfd_services.robot import RobotServiceState, handle_command, state_message, tick
 
 
 def straight_path(robot: SimulatedUR5, offset) -> np.ndarray:
@@ -106,17 +107,24 @@ class Clock:
         return self.now
 
 
-def test_tick_steps_the_simulator_up_to_the_clock_and_not_after_a_stall():
-    robot = SimulatedUR5()
-    robot.connect()
+def test_the_realtime_robot_follows_its_clock_and_not_after_a_stall():
     clock = Clock()
-    state = RobotServiceState(robot, Keys("test"), clock=clock)
-    clock.now += 0.1
-    assert tick(state)[0].message.t == pytest.approx(0.1)
-    clock.now += 3.0                       # a 3 s stall: at most MAX_CATCH_UP_S is simulated
-    assert tick(state)[0].message.t == pytest.approx(0.1 + MAX_CATCH_UP_S)
-    clock.now += 0.02                      # and the clock is followed again from there
-    assert tick(state)[0].message.t == pytest.approx(0.12 + MAX_CATCH_UP_S)
+    config = SimUR5Config(clock="realtime", tick_s=0.005)
+    robot = SimulatedUR5(config, wall_clock=clock)
+    robot.connect()             # its own thread steps it with ``clock`` (which moves only when told)
+    try:
+        state = RobotServiceState(robot, Keys("test"))
+        clock.now += 0.1
+        robot.advance()
+        assert tick(state)[0].message.t == pytest.approx(0.1)
+        clock.now += 3.0                       # a 3 s stall: at most max_catch_up_s is simulated
+        robot.advance()
+        assert tick(state)[0].message.t == pytest.approx(0.1 + config.max_catch_up_s)
+        clock.now += 0.02                      # and the clock is followed again from there
+        robot.advance()
+        assert tick(state)[0].message.t == pytest.approx(0.12 + config.max_catch_up_s)
+    finally:
+        robot.disconnect()
 
 
 # -- the service process over a real router --------------------------------------------------------

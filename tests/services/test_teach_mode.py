@@ -5,12 +5,14 @@ way points of a demonstrator path, then the real robot process over a real route
 import contextlib
 import subprocess
 import sys
+import threading
 
 import numpy as np
 import pytest
 
 from tplfd.bus import messages as m
 from tplfd.bus.keys import Keys
+from tplfd.bus.service import Later
 from tplfd.bus.session import Bus, BusConfig, open_session, wait_for_services
 from tplfd.bus.client import pace_speed, teach_demonstration, teach_waypoints
 from tplfd.errors import BusError, InputError, TrajectoryError
@@ -37,7 +39,14 @@ def state() -> RobotServiceState:
 
 
 def teach(state: RobotServiceState, command: str, **fields):
-    return handle_teach(m.decode(m.encode(m.TeachCommand(command=command, **fields)), m.TeachCommand), state)
+    """The handler's answer; a move's (Later) once the stepped robot has done it."""
+    answer = handle_teach(m.decode(m.encode(m.TeachCommand(command=command, **fields)), m.TeachCommand), state)
+    if isinstance(answer, Later):
+        assert command in ("move_to", "jog", "set_gripper") and not answer.done(state)
+        state.robot.wait_until_idle(timeout=60.0)
+        assert answer.done(state)
+        answer = answer.answer(state)
+    return answer
 
 
 def begin(state: RobotServiceState, index: int = 3):
@@ -241,3 +250,35 @@ def test_bad_teach_commands_are_answered_on_the_error_key_and_the_robot_goes_on(
     assert reasons == [bus.keys.robot_teach()] * 3
     send("move_to", point=[0.45, 0.05, 0.2])
     assert send("save").waypoints == 2 and send("end").demo_key == bus.keys.demo("pick_place", 0)
+
+
+def test_robot_state_flows_during_a_teach_move_and_a_stop_cuts_it_short(robot_bus):
+    bus = robot_bus
+    states = Collector(bus, bus.keys.robot_state())
+
+    def send(command: str, **fields) -> m.TeachReply:
+        return bus.query(bus.keys.robot_teach(), m.TeachCommand(command=command, **fields),
+                         m.TeachReply, timeout_s=20.0)
+
+    start = np.asarray(send("begin", task="pick_place", index=0, image_id="scene-0").tool_position)
+    target = np.array([0.6, -0.25, 0.05])
+    reply = send("move_to", point=target)             # answered once the arm is there
+    np.testing.assert_allclose(reply.tool_position, target, atol=1e-6)
+    during = [s for s in list(states.items)
+              if min(np.linalg.norm(np.asarray(s.tool_position) - p) for p in (start, target)) > 0.01]
+    assert len(during) >= 10 and {s.status for s in during} == {"teaching"}   # states on the way
+    times = np.array([s.t for s in during])
+    assert np.all(np.diff(times) >= 0) and times[-1] - times[0] > 0.2     # the robot's clock ran
+
+    answered: list = []
+    before = {id(s) for s in list(states.items)}
+    mover = threading.Thread(target=lambda: answered.append(send("move_to", point=start)))
+    mover.start()
+    far = np.linalg.norm(start - target)
+    states.wait_for(lambda s: id(s) not in before
+                    and np.linalg.norm(np.asarray(s.tool_position) - target) > 0.2 * far)
+    bus.publish(bus.keys.robot_command(), m.RobotCommand(command="stop"))
+    mover.join(timeout=20.0)
+    stopped_at = np.asarray(answered[0].tool_position)
+    assert 0.2 * far < np.linalg.norm(stopped_at - target) < 0.9 * far   # stopped on the way
+    assert send("save").waypoints == 1                                    # teaching goes on

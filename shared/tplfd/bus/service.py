@@ -17,6 +17,8 @@ error reply for a query) while the service goes on::
 
 Every query answered is also published: its request on ``<query key>/request`` and its reply on
 ``<query key>/reply`` (errors on the error key), so a recording holds the request/reply traffic.
+A query handler that starts work taking time (a robot's teach-mode move) returns :class:`Later`:
+the query is answered once the work is done, and the service goes on meanwhile.
 
 Handlers and periodic ticks run one at a time (a single lock around ``state``); subscriptions
 are handled in arrival order on one worker thread, so a slow handler never blocks Zenoh's threads.
@@ -74,6 +76,20 @@ class Answer:
 
     reply: messages.Message
     publish: tuple[Publication, ...] | list[Publication] = field(default_factory=tuple)
+
+
+@dataclass(frozen=True)
+class Later:
+    """What a query handler returns to reply once the work it started is done, without holding
+    the service meanwhile (other samples, queries and ticks go on, e.g. a robot's state during a
+    move): ``done(state)`` is checked every ``poll_s`` under the state lock; once it holds,
+    ``answer(state)`` gives the reply (an Answer or a message; an exception is an error reply).
+    After ``timeout_s`` the query gets an error reply."""
+
+    done: Callable[[Any], bool]
+    answer: Callable[[Any], "Answer | messages.Message"]
+    timeout_s: float = 60.0
+    poll_s: float = 0.01
 
 
 @dataclass(frozen=True)
@@ -318,27 +334,63 @@ class Service:
         self._run("message", sample.key, sample.summary(), call)
 
     def _handle_query(self, query: zenoh.Query, key: str, request_type: type, handler: QueryHandler) -> None:
-        with query:
-            payload = b"" if query.payload is None else query.payload.to_bytes()
-            summary = RawSample(key, payload, "", None, None).summary()
+        payload = b"" if query.payload is None else query.payload.to_bytes()
+        summary = RawSample(key, payload, "", None, None).summary()
+        later: list[Later] = []
 
-            def call() -> None:
-                answer = handler(messages.decode(payload, request_type), self.state)
-                if isinstance(answer, messages.Message):
-                    answer = Answer(answer)
-                self.publish(answer.publish)
-                reply = messages.encode(answer.reply)
-                # logged before it is answered, so that a caller who has the reply finds it logged too
-                self.bus.publish_bytes(self.keys.query_log(key, "reply"), reply,
-                                       messages.encoding_of(answer.reply))
-                query.reply(key, reply, encoding=messages.encoding_of(answer.reply))
+        def reply_with(answer: Answer | messages.Message) -> None:
+            if isinstance(answer, messages.Message):
+                answer = Answer(answer)
+            self.publish(answer.publish)
+            reply = messages.encode(answer.reply)
+            # logged before it is answered, so that a caller who has the reply finds it logged too
+            self.bus.publish_bytes(self.keys.query_log(key, "reply"), reply,
+                                   messages.encoding_of(answer.reply))
+            query.reply(key, reply, encoding=messages.encoding_of(answer.reply))
 
-            # the request is echoed first, so that a log holds the traffic of queries too
-            self.bus.publish_bytes(self.keys.query_log(key, "request"), payload,
-                                   str(query.encoding or messages.JSON_ENCODING))
-            error = self._run("query", key, summary, call)
+        def call() -> None:
+            answer = handler(messages.decode(payload, request_type), self.state)
+            if isinstance(answer, Later):
+                later.append(answer)
+            else:
+                reply_with(answer)
+
+        # the request is echoed first, so that a log holds the traffic of queries too
+        self.bus.publish_bytes(self.keys.query_log(key, "request"), payload,
+                               str(query.encoding or messages.JSON_ENCODING))
+        error = self._run("query", key, summary, call)
+        if error is not None:
+            query.reply_err(messages.encode(error), encoding=messages.encoding_of(error))
+        if later:
+            threading.Thread(target=self._answer_later, args=(query, key, summary, later[0], reply_with),
+                             name=f"{self.name}-later", daemon=True).start()
+        else:
+            query.drop()
+
+    def _answer_later(self, query: zenoh.Query, key: str, summary: str, later: Later,
+                      reply_with: Callable[[Answer | messages.Message], None]) -> None:
+        """Reply to ``query`` once ``later.done`` holds (a thread of its own per query)."""
+        deadline = time.monotonic() + later.timeout_s
+        ready = False
+
+        def check() -> None:
+            nonlocal ready
+            ready = bool(later.done(self.state))
+            if not ready and time.monotonic() > deadline:
+                raise TplfdError(f"not done within {later.timeout_s:g} s")
+
+        try:
+            error = None
+            while not (ready or error or self._stop.is_set()):
+                error = self._run("query", key, summary, check)
+                if not (ready or error):
+                    self._stop.wait(later.poll_s)
+            if ready:
+                error = self._run("query", key, summary, lambda: reply_with(later.answer(self.state)))
             if error is not None:
                 query.reply_err(messages.encode(error), encoding=messages.encoding_of(error))
+        finally:
+            query.drop()
 
     def _run(self, what: str, key: str, summary: str, call: Callable[[], None]) -> messages.Error | None:
         """Run ``call`` under the state lock; on any exception publish an Error and return it."""

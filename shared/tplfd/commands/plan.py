@@ -18,7 +18,7 @@ import dataclasses
 
 from tplfd.errors import InputError
 from tplfd.hw.safety import check_path_in_workspace
-from tplfd.hw.workspace import load_workspace
+from tplfd.hw.cell import load_workspace
 from tplfd.outputs import check_output_file
 from tplfd.motion.config import MotionConfig
 from tplfd.demos import load_path_csv

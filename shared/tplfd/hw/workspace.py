@@ -5,15 +5,13 @@ around it), cut by the arm's reach (a sphere about the base origin) and kept cle
 own base column (``inner_radius`` about the base's z axis). Every motion, taught or planned, is
 checked against it (:mod:`tplfd.hw.safety`, ``tplfd plan``, the planner) and refused with the row
 and the reason if a tool point leaves it. Configured in the ``[workspace]`` table of
-``deploy/cell.toml``.
+``deploy/cell.toml`` (:func:`tplfd.hw.cell.load_workspace`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import pathlib
-import tomllib
 
 import numpy as np
 
@@ -124,17 +122,3 @@ class Workspace:
         except InputError as error:
             raise InputError(f"{where}: {error}") from None
 
-
-def load_workspace(cell_file=None) -> Workspace:
-    """The ``[workspace]`` table of a cell file (TOML, e.g. ``deploy/cell.toml``); the default
-    workspace if ``cell_file`` is None or has no such table. InputError naming the file."""
-    if cell_file is None:
-        return Workspace()
-    path = pathlib.Path(cell_file)
-    try:
-        document = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise InputError(f"cell file {path}: cannot read: {error.strerror}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-        raise InputError(f"cell file {path}: not valid TOML: {error}") from None
-    return Workspace.from_table(document.get("workspace"), f"cell file {path}: [workspace]")

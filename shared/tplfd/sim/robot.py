@@ -1,155 +1,68 @@
-"""The robot interface and the simulated UR5 that implements it.
+"""The simulated UR5: one implementation of :class:`tplfd.hw.robot.Robot` (physics only; the
+safety checks are the interface's, :mod:`tplfd.hw.safety`).
 
-A ``Robot`` is connected, asked for its state, sent commands and disconnected, inside
-``try/finally``::
-
-    robot = SimulatedUR5(RobotConfig())
+    robot = SimulatedUR5(SimUR5Config())          # clock "stepped": time moves by step()
     robot.connect()
     try:
         robot.send_command(Execute(plan_trajectory(path, q_start=robot.get_state().q)))
-        state = robot.wait_until_idle(timeout=30.0)
+        state = robot.wait_until_idle(timeout=30.0)   # steps until done
     finally:
         robot.disconnect()
 
-The simulator runs in simulated time: ``step()`` advances one control cycle, ``wait_until_idle``
-steps until the motion and the gripper are done. A real driver (e.g. RTDE with ``ur_rtde``)
-implements the same five methods in real time, so the planner never knows which one it drives.
+It runs its own clock. "stepped" (tests, benchmarks): ``step()`` advances one control cycle and
+``wait_until_idle`` steps until the motion and the gripper are done, as fast as the CPU allows.
+"realtime" (the robot service): a thread steps it at the control rate with the wall clock, as a
+controller runs, every ``tick_s`` by the whole cycles due; ``wait_until_idle`` then waits.
 """
 
 from __future__ import annotations
 
-import dataclasses
+import logging
 import math
-from typing import Protocol, Union, runtime_checkable
+import threading
+import time
+from typing import Callable
 
 import numpy as np
 import ruckig
 
-from tplfd.errors import InputError, TplfdError, TrajectoryError
-from tplfd.hw.safety import SafetyGuard
-from tplfd.hw.workspace import Workspace
-from tplfd.motion.config import MotionConfig
-from tplfd.motion.kinematics import HOME_Q, UR5Kinematics, as_configuration
+from tplfd.errors import TrajectoryError
+from tplfd.hw.robot import (Command, Execute, Freedrive, Home, MoveTo, Robot, RobotState,
+                            SetGripper, Stop)
+from tplfd.hw.robots import SimUR5Config
 from tplfd.motion.ruckig_call import calculate
 from tplfd.motion.trajectory import Trajectory
 
-ROBOT_TYPES = ("sim",)
+__all__ = ["Command", "Execute", "Freedrive", "Home", "MoveTo", "Robot", "RobotState", "SetGripper",
+           "SimUR5Config", "SimulatedUR5", "Stop"]
+
+log = logging.getLogger(__name__)
 # backward differences over q_k, q_k-1, q_k-2, q_k-3, exact for a cubic: q'(t_k) dt, q''(t_k) dt^2
 VELOCITY_STENCIL = np.array([11.0, -18.0, 9.0, -2.0]) / 6.0
 ACCELERATION_STENCIL = np.array([2.0, -5.0, 4.0, -1.0])
 
 
-@dataclasses.dataclass(frozen=True)
-class RobotConfig:
-    """The robot: ``type`` "sim" (the simulated UR5; a real driver would add its own type).
-
-    motion : the limits, tool, control rate and gripper time.
-    workspace : where the tool point may go (every motion is checked against it).
-    home : (6,) rad, the home configuration (elbow up, tool down above the table).
-    """
-
-    type: str = "sim"
-    motion: MotionConfig = dataclasses.field(default_factory=MotionConfig)
-    workspace: Workspace = dataclasses.field(default_factory=Workspace)
-    home: tuple[float, ...] = tuple(HOME_Q)
-
-    def __post_init__(self) -> None:
-        if self.type not in ROBOT_TYPES:
-            raise InputError(f"robot type {self.type!r} is unknown; known: {ROBOT_TYPES}")
-        home = as_configuration(self.home, "home")
-        limits = self.motion.limits.arrays()
-        if np.any(home < limits["position_lower"]) or np.any(home > limits["position_upper"]):
-            raise InputError(f"home {self.home} is outside the joint position limits")
-
-
-@dataclasses.dataclass(frozen=True)
-class RobotState:
-    """What a robot reports every control cycle.
-
-    t : s since connect; q, qd : (6,) rad, rad/s; tool_position : (3,) m in the base frame;
-    tool_rotation : (3, 3); gripper : 0 open .. 1 closed (measured); gripper_closed : the command;
-    mode : "idle", "executing", "stopping" or "moving" (a joint move such as home).
-    """
-
-    t: float
-    q: np.ndarray
-    qd: np.ndarray
-    tool_position: np.ndarray
-    tool_rotation: np.ndarray
-    gripper: float
-    gripper_closed: bool
-    mode: str
-
-    @property
-    def busy(self) -> bool:
-        return self.mode != "idle"
-
-
-@dataclasses.dataclass(frozen=True)
-class Execute:
-    """Follow a trajectory sampled at the robot's control rate, starting where the robot is."""
-    trajectory: Trajectory
-
-
-@dataclasses.dataclass(frozen=True)
-class Stop:
-    """Decelerate to rest within the jerk limits, from whatever the robot is doing."""
-
-
-@dataclasses.dataclass(frozen=True)
-class SetGripper:
-    """Close (True) or open (False) the gripper."""
-    closed: bool
-
-
-@dataclasses.dataclass(frozen=True)
-class MoveTo:
-    """A jerk-limited joint move to ``q`` (6,), at rest at both ends."""
-    q: tuple[float, ...]
-
-
-@dataclasses.dataclass(frozen=True)
-class Home:
-    """A joint move to the home configuration."""
-
-
-Command = Union[Execute, Stop, SetGripper, MoveTo, Home]
-
-
-@runtime_checkable
-class Robot(Protocol):
-    """The one robot interface: the simulated UR5 now, a real UR5 driver later."""
-
-    def connect(self) -> None: ...
-
-    def disconnect(self) -> None: ...
-
-    def get_state(self) -> RobotState: ...
-
-    def send_command(self, command: Command) -> None:
-        """Start a command; raises TrajectoryError (with the reason) for one the robot rejects."""
-
-    def wait_until_idle(self, timeout: float) -> RobotState:
-        """Block until the motion and the gripper are done or ``timeout`` s passed."""
-
-
-class SimulatedUR5:
-    """A UR5 in simulated time: a position servo at the control rate, like ``servoj``.
+class SimulatedUR5(Robot):
+    """A UR5 in simulation: a position servo at the control rate, like ``servoJ``.
 
     Each cycle the joints move to the commanded set-point with the velocity clipped to the
     limits, and the positions clipped to the joint range; the tool pose is forward kinematics.
-    The velocity and acceleration it reports are measured (finite differences of its positions
-    over the cycle, as encoders give them), never a trajectory's claims; a stop brakes from them.
-    Every command is checked by :class:`tplfd.hw.safety.SafetyGuard` before it moves the arm.
+    The velocity and acceleration it reports are measured (backward differences of its positions,
+    as encoders give them), never a trajectory's claims; a stop brakes from them.
+
+    config : a SimUR5Config (default: stepped clock).
+    wall_clock : seconds of the clock a realtime robot follows (``time.monotonic``; a test gives
+        its own).
     """
 
-    def __init__(self, config: RobotConfig | None = None) -> None:
-        self.config = config or RobotConfig()
-        motion = self.config.motion
-        self.kinematics = UR5Kinematics.from_config(motion)
-        self.guard = SafetyGuard(motion, self.config.workspace, self.kinematics)
-        self.limits = motion.limits.arrays()
-        self.dt = motion.dt
+    def __init__(self, config: SimUR5Config | None = None,
+                 wall_clock: Callable[[], float] = time.monotonic) -> None:
+        super().__init__(config or SimUR5Config())
+        self._wall_clock = wall_clock
+        self._lock = threading.RLock()
+        self._clock_stop = threading.Event()
+        self._clock_thread: threading.Thread | None = None
+        self._origin = 0.0         # wall-clock time at which the simulated time was 0
         self.connected = False
         self.t = 0.0
         self.q = np.array(self.config.home, dtype=float)
@@ -164,70 +77,125 @@ class SimulatedUR5:
         self._input: ruckig.InputParameter | None = None
         self._output = ruckig.OutputParameter(6)
 
-    # -- the Robot interface --------------------------------------------------------------------
+    # -- connection, state, clock ---------------------------------------------------------------
+    @property
+    def is_connected(self) -> bool:
+        return self.connected
+
+    @property
+    def realtime(self) -> bool:
+        return self.config.clock == "realtime"
 
     def connect(self) -> None:
-        self.connected = True
+        with self._lock:
+            self.connected = True
+            self._origin = self._wall_clock() - self.t
+        if self.realtime and self._clock_thread is None:
+            self._clock_stop.clear()
+            self._clock_thread = threading.Thread(target=self._run_clock, name="sim-ur5-clock",
+                                                  daemon=True)
+            self._clock_thread.start()
 
     def disconnect(self) -> None:
-        self.connected = False
+        self._clock_stop.set()
+        if self._clock_thread is not None:
+            self._clock_thread.join(timeout=5.0)
+            self._clock_thread = None
+        with self._lock:
+            self.connected = False
 
     def get_state(self) -> RobotState:
-        position, rotation = self.kinematics.fk(self.q)
-        return RobotState(self.t, self.q.copy(), self.qd.copy(), position, rotation,
-                          self.gripper, self.gripper_closed, self.mode)
-
-    def send_command(self, command: Command) -> None:
-        self._require_connected()
-        if isinstance(command, Execute):
-            self._reject_if_busy(command)
-            self.guard.check_trajectory(command.trajectory, self.q, self.qd)
-            self._trajectory, self._index, self.mode = command.trajectory, 0, "executing"
-        elif isinstance(command, Stop):
-            if self.busy:
-                self._start_online(control=ruckig.ControlInterface.Velocity)
-                self.mode = "stopping"
-        elif isinstance(command, SetGripper):
-            self.gripper_closed = bool(command.closed)
-        elif isinstance(command, (MoveTo, Home)):
-            self._reject_if_busy(command)
-            target = self.guard.check_joint_move(
-                self.q, self.config.home if isinstance(command, Home) else command.q)
-            self._start_online(control=ruckig.ControlInterface.Position, target=target)
-            self.mode = "moving"
-        else:
-            raise InputError(f"unknown robot command {command!r}; known: Execute, Stop, "
-                             f"SetGripper, MoveTo, Home")
+        with self._lock:
+            position, rotation = self.kinematics.fk(self.q)
+            return RobotState(self.t, self.q.copy(), self.qd.copy(), position, rotation,
+                              self.gripper, self.gripper_closed, self.mode)
 
     def wait_until_idle(self, timeout: float) -> RobotState:
-        self._require_connected()
-        for _ in range(int(math.ceil(timeout / self.dt))):
-            if not self.busy and self._gripper_settled():
-                break
-            self.step()
+        if not self.connected:
+            raise TrajectoryError("the simulated UR5 is not connected: call connect() first")
+        if self.realtime:
+            deadline = time.monotonic() + timeout
+            while not self.is_idle() and time.monotonic() < deadline:
+                time.sleep(self.config.tick_s)
+        else:
+            for _ in range(int(math.ceil(timeout / self.dt))):
+                if self.is_idle():
+                    break
+                self.step()
         return self.get_state()
 
-    # -- simulation -----------------------------------------------------------------------------
+    def is_idle(self) -> bool:
+        with self._lock:
+            return self.mode in ("idle", "freedrive") and self._gripper_settled()
 
+    def _run_clock(self) -> None:
+        while not self._clock_stop.wait(self.config.tick_s):
+            try:
+                self.advance()
+            except TrajectoryError:   # the motion was dropped (mode idle): the clock goes on
+                log.exception("simulated UR5: a control cycle failed")
+
+    def advance(self) -> None:
+        """Step the control cycles due by the wall clock; after a stall of more than
+        ``max_catch_up_s``, that much is simulated and the clock is followed again from there."""
+        with self._lock:
+            now = self._wall_clock()
+            due = int(round((now - self._origin) / self.dt, 6)) - round(self.t / self.dt)
+            for _ in range(min(due, int(self.config.max_catch_up_s / self.dt))):
+                self.step()
+            if due * self.dt > self.config.max_catch_up_s:
+                self._origin = now - self.t
+
+    # -- the primitives (checked by Robot.send_command first) -----------------------------------
+    def _servo(self, trajectory: Trajectory) -> None:
+        with self._lock:
+            self._trajectory, self._index, self.mode = trajectory, 0, "executing"
+
+    def _brake(self) -> None:
+        with self._lock:
+            self._start_online(control=ruckig.ControlInterface.Velocity)
+            self.mode = "stopping"
+
+    def _move_joints(self, q: np.ndarray) -> None:
+        with self._lock:
+            self._start_online(control=ruckig.ControlInterface.Position, target=q)
+            self.mode = "moving"
+
+    def _set_gripper(self, closed: bool) -> None:
+        with self._lock:
+            self.gripper_closed = closed
+
+    def _set_freedrive(self, on: bool) -> None:
+        """In the simulation nobody's hand moves a free arm: it stands where it is."""
+        with self._lock:
+            if on:
+                self.mode = "freedrive"
+            elif self.mode == "freedrive":
+                self.mode = "idle"
+
+    # -- simulation -----------------------------------------------------------------------------
     @property
     def busy(self) -> bool:
         return self.mode != "idle"
 
     def step(self) -> None:
         """Advance one control cycle; the robot is idle once a motion is done and at rest."""
-        self._require_connected()
-        if self.mode == "executing" and self._trajectory is not None:
-            self._step_trajectory()
-        elif self.mode in ("stopping", "moving") and self._otg is not None:
-            self._step_online()
-        self._measure()
-        if self.busy and self._trajectory is None and self._otg is None and not self.qd.any():
-            self.mode = "idle"
-        gripper_time = self.config.motion.gripper_time
-        travel = self.dt / gripper_time if gripper_time else 1.0
-        target = 1.0 if self.gripper_closed else 0.0
-        self.gripper += float(np.clip(target - self.gripper, -travel, travel))
-        self.t += self.dt
+        with self._lock:
+            if not self.connected:
+                raise TrajectoryError("the simulated UR5 is not connected: call connect() first")
+            if self.mode == "executing" and self._trajectory is not None:
+                self._step_trajectory()
+            elif self.mode in ("stopping", "moving") and self._otg is not None:
+                self._step_online()
+            self._measure()
+            if (self.mode in ("executing", "stopping", "moving") and self._trajectory is None
+                    and self._otg is None and not self.qd.any()):
+                self.mode = "idle"
+            gripper_time = self.config.motion.gripper_time
+            travel = self.dt / gripper_time if gripper_time else 1.0
+            target = 1.0 if self.gripper_closed else 0.0
+            self.gripper += float(np.clip(target - self.gripper, -travel, travel))
+            self.t += self.dt
 
     def _measure(self) -> None:
         """The velocity and acceleration now from the last four positions (backward differences
@@ -239,7 +207,7 @@ class SimulatedUR5:
             self.qd = VELOCITY_STENCIL @ self._history / self.dt
             self.qdd = ACCELERATION_STENCIL @ self._history / self.dt**2
 
-    def _servo(self, q_set: np.ndarray) -> None:
+    def _servo_towards(self, q_set: np.ndarray) -> None:
         """Move towards the set-point within the velocity and position limits."""
         velocity = np.clip((q_set - self.q) / self.dt, -self.limits["velocity"],
                            self.limits["velocity"])
@@ -250,7 +218,7 @@ class SimulatedUR5:
         trajectory = self._trajectory
         self._index += 1
         k = self._index
-        self._servo(trajectory.q[k])
+        self._servo_towards(trajectory.q[k])
         self.gripper_closed = bool(trajectory.g[k] >= 0.5)
         if k == len(trajectory.t) - 1:
             self._trajectory = None   # idle once at rest
@@ -278,29 +246,13 @@ class SimulatedUR5:
     def _step_online(self) -> None:
         result = self._otg.update(self._input, self._output)
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
-            mode, self.mode = self.mode, "idle"
+            mode, self.mode, self._otg = self.mode, "idle", None
             raise TrajectoryError(f"Ruckig failed while {mode}: {result}")
         out = self._output
-        self._servo(np.asarray(out.new_position))
+        self._servo_towards(np.asarray(out.new_position))
         out.pass_to_input(self._input)
         if result == ruckig.Result.Finished:
             self._otg = None   # idle once at rest
 
-    # -- checks ---------------------------------------------------------------------------------
-
     def _gripper_settled(self) -> bool:
         return self.gripper == (1.0 if self.gripper_closed else 0.0)
-
-    def _require_connected(self) -> None:
-        if not self.connected:
-            raise TplfdError("the simulated UR5 is not connected: call connect() first")
-
-    def _reject_if_busy(self, command: Command) -> None:
-        if self.busy:
-            raise TrajectoryError(f"rejected {type(command).__name__}: the robot is {self.mode}; "
-                                  f"send Stop and wait until idle first")
-
-
-def make_robot(config: RobotConfig) -> Robot:
-    """The robot of ``config.type``."""
-    return SimulatedUR5(config)

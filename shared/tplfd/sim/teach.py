@@ -17,9 +17,9 @@ from scipy.interpolate import PchipInterpolator
 from tplfd import limits
 from tplfd.errors import InputError, TrajectoryError
 from tplfd.motion.kinematics import UR5Kinematics, as_configuration, as_points
-from tplfd.sim.robot import MoveTo, Robot, SetGripper
+from tplfd.hw.robot import MoveTo, Robot, SetGripper
 
-MOVE_TIMEOUT = 60.0   # s of robot time for one jog or move
+MOVE_TIMEOUT = 60.0   # s for one jog, move or gripper change
 
 
 class Teacher:
@@ -34,21 +34,18 @@ class Teacher:
         self.kinematics = kinematics
         self.waypoints: list[tuple[np.ndarray, float]] = []
 
-    def _move(self, q: np.ndarray) -> None:
-        self.robot.send_command(MoveTo(tuple(q)))
+    def _wait(self, what: str) -> None:
         state = self.robot.wait_until_idle(MOVE_TIMEOUT)
         if state.busy:
-            raise TrajectoryError(f"the robot did not reach {np.round(q, 4).tolist()} within "
-                                  f"{MOVE_TIMEOUT} s")
+            raise TrajectoryError(f"the robot did not finish {what} within {MOVE_TIMEOUT} s")
 
-    def jog(self, dq) -> np.ndarray:
-        """Move the joints by ``dq`` (6,) rad; returns the new configuration (6,)."""
+    def start_jog(self, dq) -> None:
+        """Start moving the joints by ``dq`` (6,) rad; returns at once (the robot is "moving")."""
         q = self.robot.get_state().q + as_configuration(dq, "dq")
-        self._move(q)
-        return self.robot.get_state().q
+        self.robot.send_command(MoveTo(tuple(q)))
 
-    def move_tool_to(self, point) -> np.ndarray:
-        """Move the tool point to ``point`` (3,) m with the tool orientation; returns q (6,).
+    def start_move_tool_to(self, point) -> None:
+        """Start moving the tool point to ``point`` (3,) m in the tool orientation; returns at once.
 
         Raises TrajectoryError if the point or the move leaves the robot's workspace,
         UnreachableError if the IK has no solution there.
@@ -58,13 +55,29 @@ class Teacher:
         if found is not None:
             raise TrajectoryError(f"rejected move_to {np.round(point, 4).tolist()}: the point {found[1]}")
         q = self.kinematics.ik(point, self.robot.get_state().q)
-        self._move(q)
+        self.robot.send_command(MoveTo(tuple(q)))
+
+    def start_gripper(self, closed: bool) -> None:
+        """Start closing or opening the gripper; returns at once."""
+        self.robot.send_command(SetGripper(closed))
+
+    def jog(self, dq) -> np.ndarray:
+        """Move the joints by ``dq`` (6,) rad and wait; returns the new configuration (6,)."""
+        self.start_jog(dq)
+        self._wait("the jog")
+        return self.robot.get_state().q
+
+    def move_tool_to(self, point) -> np.ndarray:
+        """Move the tool point to ``point`` (3,) m and wait (see :meth:`start_move_tool_to`);
+        returns q (6,)."""
+        self.start_move_tool_to(point)
+        self._wait(f"the move to {np.round(np.asarray(point, dtype=float), 4).tolist()}")
         return self.robot.get_state().q
 
     def set_gripper(self, closed: bool) -> None:
         """Close or open the gripper and wait until it has."""
-        self.robot.send_command(SetGripper(closed))
-        self.robot.wait_until_idle(MOVE_TIMEOUT)
+        self.start_gripper(closed)
+        self._wait("the gripper")
 
     def save(self) -> int:
         """Save the current tool point and gripper command as a waypoint; returns its index."""

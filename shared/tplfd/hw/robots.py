@@ -1,0 +1,98 @@
+"""The robot types: one config class per type, registered by name; the factory imports a driver
+only when a robot of its type is made (a real driver's library need not be installed otherwise).
+
+    config = robot_config({"type": "sim_ur5", "clock": "realtime"}, workspace)   # [robot] of cell.toml
+    robot = make_robot(config)
+
+A new driver (e.g. ``ur_rtde``, docs/hardware.md) adds a config class here with
+``@register("ur5_rtde", "tplfd.hw.ur_rtde:RTDERobot")`` and its module implementing
+:class:`tplfd.hw.robot.Robot`; the robot service does not change.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from typing import Callable
+
+from tplfd.errors import InputError
+from tplfd.hw.robot import Robot, RobotConfig
+from tplfd.hw.workspace import Workspace
+
+_TYPES: dict[str, tuple[type[RobotConfig], str]] = {}   # type name -> (config class, "module:Class")
+CLOCKS = ("stepped", "realtime")
+
+
+def register(name: str, driver: str) -> Callable[[type[RobotConfig]], type[RobotConfig]]:
+    """Register a config class as robot type ``name``, driven by ``driver`` ("module:Class")."""
+    def decorate(cls: type[RobotConfig]) -> type[RobotConfig]:
+        _TYPES[name] = (cls, driver)
+        return cls
+    return decorate
+
+
+def robot_types() -> list[str]:
+    return sorted(_TYPES)
+
+
+def type_name(config: RobotConfig) -> str:
+    """The registered name of ``config``'s robot type."""
+    for name, (cls, _) in _TYPES.items():
+        if type(config) is cls:
+            return name
+    raise InputError(f"{type(config).__name__} is no registered robot type; known: {robot_types()}")
+
+
+@register("sim_ur5", "tplfd.sim.robot:SimulatedUR5")
+@dataclasses.dataclass(frozen=True)
+class SimUR5Config(RobotConfig):
+    """The simulated UR5 (:class:`tplfd.sim.robot.SimulatedUR5`).
+
+    clock : "stepped" (time moves only by ``step()`` and ``wait_until_idle``: tests, benchmarks) or
+        "realtime" (its own thread steps it at the control rate with the wall clock, as a
+        controller runs: the robot service).
+    tick_s : s, how often the realtime clock catches up (each time by whole control cycles).
+    max_catch_up_s : s, at most this much simulated time per tick after a stall (then the
+        simulated time does not run after the wall clock).
+    """
+
+    clock: str = "stepped"
+    tick_s: float = 0.01
+    max_catch_up_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.clock not in CLOCKS:
+            raise InputError(f"robot clock {self.clock!r} is unknown; known: {CLOCKS}")
+        for name in ("tick_s", "max_catch_up_s"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 10:
+                raise InputError(f"robot {name} must be a number in (0, 10] s, got {value!r}")
+
+
+def robot_config(table: dict | None, workspace: Workspace | None = None,
+                 where: str = "[robot]") -> RobotConfig:
+    """The config of a ``[robot]`` table: ``type`` (default "sim_ur5") and that type's options
+    (``home`` and the type's own fields); the cell's ``workspace``. InputError naming ``where``."""
+    table = dict(table or {})
+    name = table.pop("type", "sim_ur5")
+    if name not in _TYPES:
+        raise InputError(f"{where}: robot type {name!r} is unknown; known: {robot_types()}")
+    cls = _TYPES[name][0]
+    options = {f.name for f in dataclasses.fields(cls)} - {"motion", "workspace"}
+    unknown = sorted(set(table) - options)
+    if unknown:
+        raise InputError(f"{where}: unknown option(s) {unknown} of robot type {name!r}; known: "
+                         f"{sorted(options)}")
+    if isinstance(table.get("home"), list):
+        table["home"] = tuple(table["home"])
+    try:
+        return cls(workspace=workspace or Workspace(), **table)
+    except (InputError, TypeError) as error:
+        raise InputError(f"{where}: {error}") from None
+
+
+def make_robot(config: RobotConfig) -> Robot:
+    """The robot of ``config``'s type; its driver module is imported here, not before."""
+    module, _, cls = _TYPES[type_name(config)][1].partition(":")
+    return getattr(importlib.import_module(module), cls)(config)
