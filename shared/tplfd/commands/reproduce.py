@@ -34,7 +34,7 @@ def _check_start(start: tuple[float, ...], cell_config: str | None) -> None:
     """InputError unless the --start tool point lies in the cell's workspace (a start out of reach
     would cut in from nowhere the robot can be)."""
     from tplfd.errors import InputError
-    from tplfd.hw.workspace import load_workspace
+    from tplfd.hw.cell import load_workspace
 
     found = load_workspace(cell_config).first_outside(np.asarray([start[:3]], dtype=float))
     if found is not None:
