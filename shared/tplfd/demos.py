@@ -4,7 +4,9 @@
 
     DEMO_DIR/
       camera.json      {"image_to_table": 3x3 homography pixel (u, v, 1) -> table (x, y, 1), metres,
-                        "table_z": height of the table plane in the robot base frame}
+                        "table_z": height of the table plane in the robot base frame}, or a pinhole:
+                       {"K", "dist", "base_to_camera", "image_size", "table_z"} (tplfd.vision.camera;
+                       `tplfd calibrate` writes it)
       demo_01.png      top-view image of the scene at demonstration time (any OpenCV-readable image)
       demo_01.csv      the demonstrated path, header t,x,y,z,g (seconds, metres in the robot base
                        frame, gripper 0 open / 1 closed), at least two rows, time increasing; or

@@ -32,6 +32,7 @@ from tplfd.teach_config import TeachConfig
 from tplfd.teach_flow import TeachReport, teach
 from tplfd.sim import CellConfig, make_task, simulate_demos, simulate_scene
 from tplfd.sim.objects import part
+from tplfd.vision.camera import Camera
 
 METRICS = ("d_all", "d_start", "d_end", "parts", "grasp_release")
 TABLE = "table"        # a frame that does not move: the world frame
@@ -159,6 +160,7 @@ class SeedResult:
 
     relevant : names of the chosen frames;  relevant_parts / lead_parts : the part each rides on
     covers_task : every part the task's path is defined in carries a chosen frame
+    heights : the height (m above the table) inferred for each chosen frame, by the part it rides on
     in_sample : :func:`in_sample`;  scenes : per scene the :func:`compare_to_truth` errors plus
         "localisation" (largest distance of a located frame to where it should be, m), or
         {"error": message} when the scene could not be reproduced
@@ -172,6 +174,7 @@ class SeedResult:
     lead_parts: list[str]
     covers_task: bool
     n_components: int
+    heights: dict
     in_sample: dict
     scenes: list[dict]
     timings: dict
@@ -189,13 +192,18 @@ Progress = Callable[[str], None]
 
 def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5,
                   config: TeachConfig = TeachConfig(), progress: Progress | None = None,
-                  cell: CellConfig = CellConfig()) -> SeedResult:
-    """Simulate seed ``seed`` of a task in memory (in the cell ``cell``: its look, table, light),
-    teach with ``config``, reproduce and compare."""
+                  cell: CellConfig = CellConfig(), camera: Camera | None = None) -> SeedResult:
+    """Simulate seed ``seed`` of a task in memory (in the cell ``cell``: its camera, look, table,
+    light), teach with ``config``, reproduce and compare.
+
+    camera : the camera model vision uses (e.g. one ``tplfd calibrate`` wrote from the cell's board
+        images); default the cell's true camera
+    """
     if n_scenes < 1:
         raise InputError(f"n_scenes must be at least 1, got {n_scenes}")
     task = make_task(task_name)
-    camera, images, paths, demo_poses = simulate_demos(task_name, n_demos, seed, cell)
+    true_camera, images, paths, demo_poses = simulate_demos(task_name, n_demos, seed, cell)
+    camera = true_camera if camera is None else camera
     demos = DemoSet(camera, images, paths, [f"demo_{m + 1:02d}" for m in range(n_demos)], [], [])
     clock = time.perf_counter()
     model, report = teach(demos, config, task=task_name)
@@ -204,8 +212,10 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
     diag = report.diagnostics
     relevant_parts = frame_parts(diag["relevant_pos"], demo_poses, footprints)
     lead_parts = frame_parts(diag["lead_pos"], demo_poses, footprints)
+    heights = {part_name: report.heights[frame]["height"] for frame, part_name in zip(report.relevant, relevant_parts)}
     _tell(progress, f"{task_name} seed {seed}: taught in {teach_time:.1f} s, frames {report.relevant} "
-                    f"on {relevant_parts}")
+                    f"on {relevant_parts}, heights (mm) "
+                    + ", ".join(f"{name} {h * 1e3:.1f}" for name, h in heights.items()))
     scenes, reproduce_time = [], 0.0
     for k in range(n_scenes):
         image, truth, scene_poses = simulate_scene(task_name, seed, k, cell)
@@ -227,7 +237,7 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
     return SeedResult(task=task_name, seed=seed, relevant=list(report.relevant),
                       relevant_parts=relevant_parts, lead_parts=lead_parts,
                       covers_task=set(task.relevant) <= set(relevant_parts),
-                      n_components=report.n_components,
+                      n_components=report.n_components, heights=heights,
                       in_sample=in_sample(model, report, paths, camera.table_z, config.work_height),
                       scenes=scenes,
                       timings={"teach": teach_time, "reproduce": reproduce_time / max(n_ok, 1)})

@@ -22,14 +22,16 @@ log = logging.getLogger(__name__)
 
 @dataclasses.dataclass
 class FrameSpec:
-    """One relevant frame of a model: an object (found by its features) or the hand."""
+    """One relevant frame of a model: an object (found by its features) or the hand, seen on the
+    plane ``height`` metres above the table (inferred at teach time: tplfd.vision.heights)."""
 
     name: str
     kind: str                          # "object" | "hand"
-    object_model: ObjectModel | None   # for kind "object"
+    object_model: ObjectModel | None   # for kind "object" (its own ``height`` is the same)
+    height: float = 0.0
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "kind": self.kind,
+        return {"name": self.name, "kind": self.kind, "height": float(self.height),
                 "object_model": None if self.object_model is None else self.object_model.to_dict()}
 
 
@@ -83,7 +85,8 @@ class TaskModel:
         try:
             frames = [FrameSpec(f["name"], f["kind"],
                                 None if f["object_model"] is None
-                                else ObjectModel.from_dict(f["object_model"], f"{source}: {f['name']}"))
+                                else ObjectModel.from_dict(f["object_model"], f"{source}: {f['name']}"),
+                                float(f.get("height", 0.0)))
                       for f in data["frames"]]
             return cls(task=str(data["task"]), camera=Camera.from_dict(data["camera"], f"{source}: camera"),
                        frames=frames, tpgmm=tpgmm,

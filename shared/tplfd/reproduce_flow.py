@@ -38,7 +38,8 @@ def localise(model: TaskModel, observation: Observation, camera: Camera | None =
                 raise FrameNotFoundError(f"the hand frame is not found in {observation.features.source}: "
                                          "no hand detected")
             centre = np.array([[(hand.box[0] + hand.box[2]) / 2, (hand.box[1] + hand.box[3]) / 2]])
-            p, a, n = camera.pixel_to_table(centre)[0], 0.0, int(round(100 * hand.confidence))
+            p, a = camera.pixel_to_table(centre, camera.table_z + spec.height)[0], 0.0
+            n = int(round(100 * hand.confidence))
         else:
             p, a, n = locate(spec.object_model, observation.features, camera, vision)
         names.append(spec.name)

@@ -32,6 +32,7 @@ from tplfd.observation import Observation, image_observation
 from tplfd.teach_config import TeachConfig
 from tplfd.vision import Camera, build_object_model, candidate_frames, match_across
 from tplfd.vision.hands import best_hand
+from tplfd.vision.heights import frame_height, poses_at_height
 
 log = logging.getLogger(__name__)
 
@@ -60,6 +61,7 @@ class TeachReport:
     em_steps: int
     in_sample: dict
     timings: dict
+    heights: dict = dataclasses.field(default_factory=dict)
     diagnostics: dict = dataclasses.field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict:
@@ -73,6 +75,10 @@ class TeachReport:
             f"groups of redundant frames: {self.groups}; lead frames: {len(self.leads)}"
             + (" + the hand" if self.hand_frame else ""),
             f"relevant frames: {self.relevant}",
+            "heights of the relevant frames above the table (mm, inferred: tplfd.vision.heights): "
+            + (", ".join(f"{name} {h['height'] * 1e3:.1f} ({h['reason']}"
+                         + (f", spread {h['spread'] * 1e3:.2f} mm)" if h["instants"] else ")")
+                         for name, h in self.heights.items()) or "-"),
             f"TP-GMM: {self.n_components} Gaussians, EM converged={self.em_converged} in {self.em_steps} steps",
             "reproduction of the demonstrations (mean over demos, mm): "
             + ", ".join(f"{k} {v * 1000:.1f}" for k, v in self.in_sample.items()),
@@ -122,14 +128,26 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     clock = time.perf_counter()
     objects = [build_object_model(features, tracks, np.flatnonzero(labels == labels[lead]), int(lead), camera,
                                   config.vision, name=f"frame {lead}") for lead in leads]
-    timings["object models"] = time.perf_counter() - clock
     pos = np.stack([o.demo_poses[:, :2] for o in objects], axis=1)                  # (M, P, 2)
     ang = np.stack([o.demo_poses[:, 2] for o in objects], axis=1)                   # (M, P)
     keep = one_lead_per_moving_part(pos, ang, np.array([len(o) for o in objects]), config.grouping)
-    leads, objects, pos, ang = leads[keep], [objects[i] for i in keep], pos[:, keep], ang[:, keep]
+    leads, objects = leads[keep], [objects[i] for i in keep]
+    # each part's features back-projected on the plane of its top face (tplfd.vision.heights)
+    at_work = where_the_path_matters(data, camera.table_z, config.work_height).all(axis=0)
+    heights = [frame_height(camera, o.demo_poses, data[:, :, 1:4], at_work) for o in objects]
+    objects = [o if h.height == 0.0 else
+               build_object_model(features, tracks, np.flatnonzero(labels == labels[lead]), int(lead), camera,
+                                  config.vision, name=o.name, height=h.height)
+               for o, h, lead in zip(objects, heights, leads)]
+    timings["object models"] = time.perf_counter() - clock
+    pos = np.stack([o.demo_poses[:, :2] for o in objects], axis=1)                  # (M, P, 2)
+    ang = np.stack([o.demo_poses[:, 2] for o in objects], axis=1)                   # (M, P)
     oriented = np.ones(len(leads), dtype=bool)
     hand_pos = _hand_positions(observations, camera, config.hands)
     if hand_pos is not None:                                                       # section 3.3, hands
+        hand_poses = np.column_stack([hand_pos, np.zeros(len(hand_pos))])
+        heights.append(frame_height(camera, hand_poses, data[:, :, 1:4], at_work, oriented=False))
+        hand_pos = poses_at_height(camera, hand_poses, heights[-1].height)[:, :2]
         pos = np.concatenate([pos, hand_pos[:, None]], axis=1)
         ang = np.concatenate([ang, np.zeros((len(paths), 1))], axis=1)
         oriented = np.r_[oriented, False]
@@ -168,8 +186,8 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     tpgmm = _fit(data, A_model, b_model, oriented_model, gmm, stage_progress)
     for frame, (start, end) in windows.items():
         tpgmm.set_window(frame, start, end)
-    specs = [FrameSpec("hand", "hand", None) if q == len(leads) else FrameSpec(objects[q].name, "object", objects[q])
-             for q in relevant]
+    specs = [FrameSpec("hand", "hand", None, heights[q].height) if q == len(leads)
+             else FrameSpec(objects[q].name, "object", objects[q], heights[q].height) for q in relevant]
     timings["tpgmm relevant frames"] = time.perf_counter() - clock
 
     in_sample = {"all frames d_all": mean_cost(all_frames, data, A, b, np.arange(A.shape[1])),
@@ -179,6 +197,7 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
                          relevant=[s.name for s in specs], hand_frame=hand_pos is not None,
                          n_components=tpgmm.n_components, em_converged=tpgmm.report.converged,
                          em_steps=tpgmm.report.n_steps, in_sample=in_sample, timings=timings,
+                         heights={s.name: heights[q].to_dict() for s, q in zip(specs, relevant)},
                          diagnostics={"frame_pos": frames.pos, "labels": labels, "data": data,
                                       "lead_pos": pos, "lead_ang": ang, "relevant_index": relevant,
                                       "A": A, "b": b, "all_frames_model": all_frames,

@@ -146,7 +146,9 @@ class Message(msgspec.Struct, kw_only=True, tag_field="schema", forbid_unknown_f
 class CameraImage(Message, tag="tplfd.CameraImage/1"):
     """Metadata of one camera image; the attachment of a ``camera/image`` sample.
 
-    camera : dict   the camera calibration, ``{"image_to_table": 3x3, "table_z": float}``
+    camera : dict   the camera model, the layout of camera.json (tplfd.vision.camera): the top view
+        ``{"image_to_table": 3x3, "table_z": float}`` or a pinhole ``{"K", "dist", "base_to_camera",
+        "image_size", "table_z"}``
     keep : bool     an image that must be processed even when newer ones come (a demonstration's
         scene, a capture on request); the others (a camera stream) are latest-wins: an image still
         waiting when a newer one comes is shed

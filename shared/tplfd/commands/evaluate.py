@@ -5,6 +5,7 @@
     tplfd evaluate all --seeds 0,1,2,3,4,5,6 --jobs 2 --json numbers.json    # docs/accuracy.md
     tplfd evaluate glue bolt --relevant auto --detector orb --set gmm.auto_range=[4,20]
     tplfd evaluate sort_boards bolt --look plain --table stone       # parts of one matte colour each
+    tplfd evaluate glue --projection pinhole --camera-file calib/camera.json   # a calibrated camera
 
 For each task and seed the demonstrations and the new scenes are simulated in memory (the seeds of
 ``tplfd sim``), a model is taught with the default TeachConfig (changed only by the options given),
@@ -52,6 +53,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the simulated parts' look (default textured; plain: one matte colour each)")
     parser.add_argument("--table", choices=("wood", "stone", "brick"), default="wood",
                         help="the simulated table top (default wood)")
+    parser.add_argument("--projection", choices=("pinhole", "top_view"),
+                        help="the simulated camera (default the cell's: see tplfd.sim.CellConfig)")
+    parser.add_argument("--camera-file", metavar="CAMERA_JSON",
+                        help="teach and reproduce with this camera model (e.g. from `tplfd calibrate` on "
+                             "`tplfd sim calibration` images) instead of the cell's true one")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     add_config_arguments(parser)
 
@@ -64,13 +70,14 @@ def _evaluate(job: tuple):
     """One task-seed (a module-level function, so that a process pool can run it)."""
     from tplfd.evaluate import evaluate_seed
 
-    task, seed, n_demos, n_scenes, config, cell, quiet = job
-    return evaluate_seed(task, seed, n_demos, n_scenes, config, None if quiet else _say, cell)
+    task, seed, n_demos, n_scenes, config, cell, camera, quiet = job
+    return evaluate_seed(task, seed, n_demos, n_scenes, config, None if quiet else _say, cell, camera)
 
 
 def run(args: argparse.Namespace) -> int:
     from tplfd.evaluate import summarise_task, table_lines
     from tplfd.sim import TASKS, CellConfig
+    from tplfd.vision.camera import Camera
 
     tasks = list(TASKS) if args.task == ["all"] else args.task
     unknown = [t for t in tasks if t not in TASKS]
@@ -83,8 +90,11 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise InputError(f"--jobs must be at least 1, got {args.jobs}")
     config = teach_config(args)
-    cell = CellConfig(look=args.look, table=args.table)
-    jobs = [(task, seed, args.demos, args.scenes, config, cell, args.quiet) for task in tasks for seed in args.seeds]
+    cell = CellConfig(look=args.look, table=args.table,
+                      **({"projection": args.projection} if args.projection else {}))
+    camera = Camera.load(args.camera_file) if args.camera_file else None
+    jobs = [(task, seed, args.demos, args.scenes, config, cell, camera, args.quiet)
+            for task in tasks for seed in args.seeds]
     if args.jobs == 1:
         done = [_evaluate(job) for job in jobs]
     else:

@@ -51,8 +51,10 @@ class ObjectModel:
     ang : array, shape (K,)          model feature orientations in the lead frame, radians
     size : array, shape (K,)         keypoint sizes, pixels
     descriptors : array, shape (K, L)
-    demo_poses : array, shape (M, 3) the lead frame (x, y, angle) on the table in each
-                                     demonstration, by the rigid fit of the whole object
+    demo_poses : array, shape (M, 3) the lead frame (x, y, angle) on the plane of its features in
+                                     each demonstration, by the rigid fit of the whole object
+    height : float                   that plane's height above the table, metres (its features are
+                                     back-projected there: tplfd.vision.heights)
     """
 
     name: str
@@ -62,6 +64,7 @@ class ObjectModel:
     size: np.ndarray
     descriptors: np.ndarray
     demo_poses: np.ndarray
+    height: float = 0.0
 
     def __len__(self) -> int:
         return len(self.xy)
@@ -70,7 +73,8 @@ class ObjectModel:
         """Plain JSON types (lists, numbers, strings)."""
         return {"name": self.name, "detector": self.detector, "xy": self.xy.tolist(), "ang": self.ang.tolist(),
                 "size": self.size.tolist(), "descriptor_dtype": self.descriptors.dtype.name,
-                "descriptors": self.descriptors.tolist(), "demo_poses": self.demo_poses.tolist()}
+                "descriptors": self.descriptors.tolist(), "demo_poses": self.demo_poses.tolist(),
+                "height": float(self.height)}
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "object model") -> "ObjectModel":
@@ -85,17 +89,21 @@ class ObjectModel:
             size = np.asarray(data["size"], dtype=float)
             descriptors = np.asarray(data["descriptors"], dtype=np.dtype(data["descriptor_dtype"]))
             demo_poses = np.asarray(data["demo_poses"], dtype=float).reshape(-1, 3)
+            height = float(data.get("height", 0.0))
         except (TypeError, ValueError) as error:
             raise InputError(f"{source}: object model arrays are malformed: {error}") from None
         k = len(xy)
         if k == 0 or ang.shape != (k,) or size.shape != (k,) or descriptors.ndim != 2 or len(descriptors) != k:
             raise InputError(f"{source}: object model needs K >= 1 features with xy (K, 2), ang (K,), size (K,), "
                              f"descriptors (K, L); got {xy.shape}, {ang.shape}, {size.shape}, {descriptors.shape}")
-        return cls(str(data["name"]), str(data["detector"]), xy, ang, size, descriptors, demo_poses)
+        if not np.isfinite(height):
+            raise InputError(f"{source}: object model height must be finite, got {height}")
+        return cls(str(data["name"]), str(data["detector"]), xy, ang, size, descriptors, demo_poses, height)
 
 
 def build_object_model(features_list: list[Features], tracks: np.ndarray, members: np.ndarray, lead: int,
-                       camera: Camera, config: VisionConfig, name: str | None = None) -> ObjectModel:
+                       camera: Camera, config: VisionConfig, name: str | None = None,
+                       height: float = 0.0) -> ObjectModel:
     """Gather every demonstration feature that moves rigidly with a group of redundant frames.
 
     features_list : M Features, one per demonstration
@@ -103,6 +111,8 @@ def build_object_model(features_list: list[Features], tracks: np.ndarray, member
     members : array, shape (G,), int      the group's frames (rows of ``tracks``), lead included
     lead : int                            the group's lead frame (a row of ``tracks``)
     name : how messages name the object (default "frame <lead>")
+    height : height of the object's features above the table, metres: they are back-projected on
+        that plane (tplfd.vision.heights infers it)
 
     A demonstration whose tracks hopped to the twin half of a nearly symmetric part is placed by the
     model of the other demonstrations instead (see :func:`_consensus_motions`); one where that model
@@ -118,9 +128,10 @@ def build_object_model(features_list: list[Features], tracks: np.ndarray, member
     if lead not in members:
         raise InputError(f"lead {lead} is not one of the group's members {members.tolist()}")
     name = f"frame {lead}" if name is None else name
-    z = [to_complex(camera.pixel_to_table(f.uv)) for f in features_list]
-    th = [camera.angle_to_table(f.uv, f.angle) for f in features_list]
-    tol = _table_tolerance(camera, features_list[0], config)
+    plane = camera.table_z + height
+    z = [to_complex(camera.pixel_to_table(f.uv, plane)) for f in features_list]
+    th = [camera.angle_to_table(f.uv, f.angle, plane) for f in features_list]
+    tol = _table_tolerance(camera, features_list[0], config, plane)
 
     # The object's motion from demonstration 0 to each demonstration m: seeded by the group's tracks,
     # then refined on every feature matched between the two near the object (rigid fit on the table).
@@ -133,7 +144,7 @@ def build_object_model(features_list: list[Features], tracks: np.ndarray, member
     views = _Views(features_list, z, th, ref_members, tracks[members], tol, config)
     for m in range(m_count):
         views.place(m, motion[m])
-    changed = _consensus_motions(views, name, camera, config)
+    changed = _consensus_motions(views, name, camera, config, height)
 
     # The lead frame in object coordinates: its pose averaged over the demonstrations whose tracks the
     # consensus confirmed (a hopped lead keypoint sits on the twin place).
@@ -148,7 +159,7 @@ def build_object_model(features_list: list[Features], tracks: np.ndarray, member
     demo_poses = np.array([[*_as_xy(a * lead_b + b), wrap_angle(np.angle(a * lead_a))] for a, b in views.motion])
     model = ObjectModel(name=name, detector=features_list[0].detector, xy=np.stack([local.real, local.imag], axis=1),
                         ang=wrap_angle(obj_ang - np.angle(lead_a)), size=size, descriptors=descriptors,
-                        demo_poses=demo_poses)
+                        demo_poses=demo_poses, height=height)
     return dataclasses.replace(model, demo_poses=_relocated(model, features_list, camera, config))
 
 
@@ -235,7 +246,8 @@ class _Views:
         return np.stack([src, (self.offsets[rest][None, :] + ends)[same]])
 
 
-def _consensus_motions(views: _Views, name: str, camera: Camera, config: VisionConfig) -> np.ndarray:
+def _consensus_motions(views: _Views, name: str, camera: Camera, config: VisionConfig,
+                       height: float) -> np.ndarray:
     """Check each demonstration's motion against the model the other demonstrations give (section 3.7's
     multi-hypothesis fit at teach time); replace it where that fit is a distinct pose that clearly
     beats it.
@@ -258,7 +270,8 @@ def _consensus_motions(views: _Views, name: str, camera: Camera, config: VisionC
                       name, len(xy), views.features_list[m].source)
             continue
         others = ObjectModel(name=name, detector=views.features_list[m].detector, xy=np.stack([xy.real, xy.imag], 1),
-                             ang=ang, size=size, descriptors=descriptors, demo_poses=np.zeros((0, 3)))
+                             ang=ang, size=size, descriptors=descriptors, demo_poses=np.zeros((0, 3)),
+                             height=height)
         a, b = _refit(others, views.features_list[m], views.motion[m], camera, config, ambiguous)
         if not _same_pose(np.array([a]), np.array([b]), *views.motion[m], xy, views.tol)[0]:
             log.info("%s: the tracked pose in %s is replaced by the fit of the other demonstrations' model "
@@ -334,7 +347,8 @@ def locate(model: ObjectModel, features: Features, camera: Camera,
     """Find the object in a new image and place its lead frame.
 
     features : Features of the new image
-    returns : pos : array, shape (2,), table metres; ang : float, table radians; n_inliers : int
+    returns : pos : array, shape (2,), metres (base frame, on the plane of the object's features:
+        ``model.height`` above the table); ang : float, table radians; n_inliers : int
 
     Not found (too few model features agree on one pose) or ambiguous (a distinct pose explains
     nearly as many) is a FrameNotFoundError naming the object and the image.
@@ -358,12 +372,13 @@ def _fit_pose(model: ObjectModel, features: Features, camera: Camera, config: Vi
     if features.detector != model.detector:
         raise InputError(f"{model.name}: the model holds {model.detector} descriptors, but {features.source} "
                          f"has {features.detector} features; detect with the model's detector")
-    tol = _table_tolerance(camera, features, config)
+    plane = camera.table_z + model.height
+    tol = _table_tolerance(camera, features, config, plane)
     # Section 3.7: match the model's features in the new image, then fit the object's pose.
     k_idx, j_idx, distinctiveness = candidate_matches(model.descriptors, features.descriptors,
                                                       config.locate_candidates, config.locate_ratio)
-    z_new = to_complex(camera.pixel_to_table(features.uv))
-    th_new = camera.angle_to_table(features.uv, features.angle)
+    z_new = to_complex(camera.pixel_to_table(features.uv, plane))
+    th_new = camera.angle_to_table(features.uv, features.angle, plane)
     matches = _Matches(k_idx, to_complex(model.xy)[k_idx], z_new[j_idx], wrap_angle(th_new[j_idx] - model.ang[k_idx]),
                        features.size[j_idx] / model.size[k_idx])
     poses = _pose_modes(matches, np.argsort(distinctiveness, kind="stable")[:config.max_hypotheses], tol)
@@ -437,9 +452,9 @@ def _pose_modes(matches: _Matches, hyp: np.ndarray, tol: Tolerance) -> list[tupl
     return sorted(poses, key=lambda p: -p[2])
 
 
-def _table_tolerance(camera: Camera, features: Features, config: VisionConfig) -> Tolerance:
-    """The geometric tolerances in table metres, at the scale of the image."""
-    metres_per_px = camera.metres_per_pixel(np.median(features.uv, axis=0))
+def _table_tolerance(camera: Camera, features: Features, config: VisionConfig, plane: float) -> Tolerance:
+    """The geometric tolerances in metres on the plane at height ``plane``, at the scale of the image."""
+    metres_per_px = camera.metres_per_pixel(np.median(features.uv, axis=0), plane)
     return Tolerance(distance=config.geometric_threshold_px * metres_per_px,
                      angle=np.radians(config.angle_tolerance_deg), scale=config.scale_tolerance)
 
