@@ -118,3 +118,32 @@ def test_a_stopped_recorder_says_which_gap_it_could_not_record(tmp_path, pause_s
     assert outside_gaps(missing, gaps) == []
     print(f"paused {pause_s} s: published {len(published)}, recorded {len(recorded)}, missing "
           f"{len(missing)}; gaps {[g['cause'][:60] for g in gaps]}")
+
+
+def test_a_router_restart_is_a_reported_gap_and_every_hole_in_the_state_stream_lies_in_it(tmp_path):
+    config = BusConfig(endpoint=free_endpoint(), cell="test")
+    cell = dataclasses.replace(load_cell_config(CELL_FILE), bus=config)
+    out = tmp_path / "cell.mcap"
+    recorder = dataclasses.replace(cell.service("recorder"), options={"out": str(out), "flush-s": 0.1})
+    cell = dataclasses.replace(cell, services=(recorder, cell.service("robot")))
+    with open(tmp_path / "launch.log", "w") as output, Launcher(cell, output=output) as launcher:
+        assert launcher.wait_until_up(timeout_s=60.0) == ["recorder", "robot"]
+        time.sleep(1.0)
+        first = launcher.pid("router")
+        os.kill(first, signal.SIGKILL)
+        deadline = time.monotonic() + 30
+        while launcher.pid("router") in (None, first) or launcher.up() != ["recorder", "robot"]:
+            assert time.monotonic() < deadline, (tmp_path / "launch.log").read_text()[-2000:]
+            time.sleep(0.05)
+        time.sleep(2.0)
+    with open(out, "rb") as stream:
+        reader = make_reader(stream)
+        states = [msg.publish_time for _, channel, msg in reader.iter_messages()
+                  if channel.topic == "tplfd/test/robot/state"]
+        gaps = [dict(r.metadata) for r in reader.iter_metadata() if r.name == GAP_METADATA]
+    holes = [(a, b) for a, b in zip(states, states[1:]) if b - a > 1e9]  # silences > --gap-s (1 s)
+    assert holes and gaps                              # the restart cost samples, and it is said
+    spans = [(int(g["start_ns"]) - SLACK_NS, int(g["end_ns"]) + SLACK_NS) for g in gaps]
+    assert all(any(a <= start and end <= b for a, b in spans) for start, end in holes), (holes, gaps)
+    print(f"router restart: {len(states)} states recorded, holes {[(e - s) * 1e-9 for s, e in holes]} s, "
+          f"gaps: {[(g['duration_s'], g['cause'][:50]) for g in gaps]}")
