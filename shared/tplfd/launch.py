@@ -60,6 +60,8 @@ class SupervisorConfig:
     startup_timeout_s : how long the router it starts may take to answer
     drain_s : on stop, the time between the producers' exit and the stop of the ``stop_last``
         services, for the producers' last samples to reach them
+    drain_timeout_s : how long SIGTERM may take a ``stop_last`` service (a recorder writing its
+        backlog) before SIGKILL
     """
 
     restart_backoff_s: float = 0.5
@@ -67,9 +69,11 @@ class SupervisorConfig:
     stop_timeout_s: float = 5.0
     startup_timeout_s: float = 10.0
     drain_s: float = 0.3
+    drain_timeout_s: float = 60.0
 
     def __post_init__(self) -> None:
-        for name in ("restart_backoff_s", "stop_timeout_s", "startup_timeout_s", "drain_s"):
+        for name in ("restart_backoff_s", "stop_timeout_s", "startup_timeout_s", "drain_s",
+                     "drain_timeout_s"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or isinstance(value, bool) or not value >= 0:
                 raise InputError(f"supervisor.{name} must be a number >= 0, got {value!r}")
@@ -321,7 +325,8 @@ class Launcher:
         self._terminate(producers)
         if producers and last:
             time.sleep(self.config.supervisor.drain_s)
-        self._terminate([c for name, c in self._children.items() if name in last])
+        self._terminate([c for name, c in self._children.items() if name in last],
+                        self.config.supervisor.drain_timeout_s)
         if self._bus is not None:
             self._bus.close()
             self._bus = None
@@ -433,16 +438,18 @@ class Launcher:
         except Exception:  # the router is gone too: the output line is all there is
             log.exception("could not publish the crash of %s", child.name)
 
-    def _terminate(self, children: list[_Child]) -> None:
+    def _terminate(self, children: list[_Child], timeout_s: float | None = None) -> None:
+        """SIGTERM ``children``, SIGKILL those still up after ``timeout_s`` (default stop_timeout_s)."""
+        timeout_s = self.config.supervisor.stop_timeout_s if timeout_s is None else timeout_s
         running = [c for c in children if c.process is not None and c.process.poll() is None]
         for child in running:
             child.process.send_signal(signal.SIGTERM)
-        deadline = time.monotonic() + self.config.supervisor.stop_timeout_s
+        deadline = time.monotonic() + timeout_s
         for child in running:
             try:
                 child.process.wait(max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
-                self.report(f"{child.name} did not stop within {self.config.supervisor.stop_timeout_s} s "
+                self.report(f"{child.name} did not stop within {timeout_s:g} s "
                             f"of SIGTERM: SIGKILL")
                 child.process.kill()
                 child.process.wait()

@@ -74,6 +74,16 @@ def reasons(samples):
     return [m.decode(s.payload, m.Error).reason for s in samples]
 
 
+def test_launch_stops_the_robot_before_the_recorder_so_the_file_holds_every_state_to_the_last(tmp_path):
+    with recorder_and_robot(tmp_path) as cell:
+        assert cell.states.wait_for(lambda s: len(s) >= 200)
+    recorded, gaps = read_official(cell.out)
+    published = [s.publish_time_ns for s in cell.states.samples]
+    since_recording = [t for t in published if t >= recorded[0]]   # the recorder may start after the robot
+    assert len(since_recording) >= 200 and set(since_recording) <= set(recorded) and gaps == []
+    assert recorded[-1] == published[-1]                             # the robot's very last state
+
+
 def test_a_killed_recorder_goes_on_in_a_new_file_recovers_the_old_one_and_reports_the_gap(tmp_path):
     with recorder_and_robot(tmp_path) as cell:
         assert cell.states.wait_for(lambda s: len(s) >= 100)

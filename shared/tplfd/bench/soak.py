@@ -23,6 +23,7 @@ import threading
 import time
 
 import numpy as np
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from tplfd.bus import messages
@@ -148,6 +149,8 @@ def soak(minutes: float) -> None:
                 rss_end = {name: rss_mb(launcher.pid(name)) for name in names}
                 for tap in (states, images, features):
                     tap.close()
+            stopping = time.monotonic()
+        stop_s = time.monotonic() - stopping
         recorded = {"state": [], "image": []}
         log_latency = {"state": [], "image": []}
         for sample in read_samples(out):
@@ -155,13 +158,18 @@ def soak(minutes: float) -> None:
             if kind is not None:
                 recorded[kind].append(sample.publish_time_ns)
                 log_latency[kind].append(sample.log_time_ns - sample.publish_time_ns)
-        with open(out, "rb") as stream:
-            reader = make_reader(stream)
-            in_summary = reader.get_summary().statistics.message_count
-            gaps = [r for r in reader.iter_metadata() if r.name == GAP_METADATA]
+        stop_lines = [line for line in output.getvalue().splitlines() if "[launch]" in line]
+        try:
+            with open(out, "rb") as stream:
+                reader = make_reader(stream)
+                in_summary = reader.get_summary().statistics.message_count
+                gaps = [r for r in reader.iter_metadata() if r.name == GAP_METADATA]
+        except McapError as error:
+            raise RuntimeError(f"the recording is unfinished ({error}); the launcher said: {stop_lines}") from None
         size_mb = out.stat().st_size / 1e6
     _report(minutes, elapsed, len(png), results, states, images, features, image_ids, recorded,
             log_latency, gaps, in_summary, size_mb, rss_start, rss_end)
+    print(f"  the cell stopped in {stop_s:.1f} s (the recorder last, its backlog written)")
 
 
 def _report(minutes, elapsed, png, published, states, images, features, image_ids, recorded,

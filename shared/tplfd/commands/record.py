@@ -37,8 +37,8 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     stop_on_signals(stop)
     recorder = Recorder(bus_config_from_args(args), record_config_from_args(args), args.keys)
-    print(f"recording {args.keys or recorder.service.keys.everything()} to {recorder.writer.current} "
-          f"(Ctrl-C stops)", flush=True)
+    where = recorder.writer.current or f"{args.out} once it can be written ({recorder.writer.failure})"
+    print(f"recording {args.keys or recorder.service.keys.everything()} to {where} (Ctrl-C stops)", flush=True)
     recorder.run_forever(stop)
     print(f"{recorder.writer.message_count} samples in {', '.join(map(str, recorder.writer.files))}")
     return 0

@@ -24,7 +24,7 @@ import time
 import zenoh
 
 from tplfd.bus import messages
-from tplfd.bus.service import Publication, Service
+from tplfd.bus.service import Publication, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, RawSample
 from tplfd.record.gaps import Gap, GapDetector
 from tplfd.record.reader import key_filter
@@ -33,6 +33,7 @@ from tplfd.record.writer import RecordConfig, SeriesWriter
 log = logging.getLogger(__name__)
 STATUS_PERIOD_S = 1.0
 REPORT_WAIT_S = 5.0
+BACKLOG_TIMEOUT_S = 50.0   # within the launcher's drain_timeout_s (60 s)
 
 
 @dataclasses.dataclass
@@ -117,10 +118,20 @@ class Recorder:
             log.warning("%s (not published: the session is closed)", reason)
 
     def run_forever(self, stop: threading.Event | None = None) -> None:
-        """Record until ``stop`` is set (None: until SIGINT / SIGTERM), then close the file with
-        its summary."""
+        """Record until ``stop`` is set (None: until SIGINT / SIGTERM), write the backlog received
+        until then (at most ``BACKLOG_TIMEOUT_S``), then close the file with its summary."""
+        if stop is None:
+            stop = threading.Event()
+            stop_on_signals(stop)
+        drained = threading.Event()
+
+        def drain_then_stop() -> None:
+            stop.wait()
+            self.service.drain(BACKLOG_TIMEOUT_S)
+            drained.set()
+        threading.Thread(target=drain_then_stop, name="recorder-drain", daemon=True).start()
         try:
-            self.service.run_forever(stop)
+            self.service.run_forever(drained)
         finally:
             self.writer.close()
 
