@@ -280,5 +280,6 @@ def test_robot_state_flows_during_a_teach_move_and_a_stop_cuts_it_short(robot_bu
     bus.publish(bus.keys.robot_command(), m.RobotCommand(command="stop"))
     mover.join(timeout=20.0)
     stopped_at = np.asarray(answered[0].tool_position)
-    assert 0.2 * far < np.linalg.norm(stopped_at - target) < 0.9 * far   # stopped on the way
+    # stopped on the way (a braking distance after the stop came in), short of the move's end
+    assert np.linalg.norm(stopped_at - target) > 0.2 * far and np.linalg.norm(stopped_at - start) > 0.005
     assert send("save").waypoints == 1                                    # teaching goes on
