@@ -7,7 +7,7 @@ import time
 
 from tplfd.bus import messages as m
 from tplfd.bus.session import Bus
-from tplfd.bus.simulated_cell import teach_over_bus
+from tplfd.tools.simulated_cell import teach_over_bus
 
 from service_cells import CELL, SEED, TASK, TEACH_CONFIG, BusTap, launched_cell
 
