@@ -18,6 +18,7 @@ from tplfd.bus.service import Service
 from tplfd.bus.session import Bus, wait_for_services
 from tplfd.errors import InputError
 from tplfd.record.reader import read_samples, topic_counts
+from tplfd.record.recover import recover
 from tplfd.record.recorder import Recorder
 from tplfd.record.replay import ReplayConfig, replay
 from tplfd.record.writer import RecordConfig
@@ -232,3 +233,18 @@ def test_a_bad_recover_is_named(tmp_path):
     missing = subprocess.run([sys.executable, "-m", "tplfd.cli", "record", "--recover", str(tmp_path / "no.mcap")],
                              capture_output=True, text=True, timeout=60)
     assert missing.returncode != 0 and "no.mcap" in missing.stderr and "Traceback" not in missing.stderr
+
+
+def test_a_file_a_live_recorder_writes_is_neither_overwritten_nor_recovered(bus_config, tmp_path):
+    out = tmp_path / "live.mcap"
+    with Recorder(bus_config, RecordConfig(out=str(out))) as first:
+        with pytest.raises(InputError, match="being written by a running recorder"):
+            recover(out)
+        with Recorder(bus_config, RecordConfig(out=str(out))) as second, Bus(bus_config) as bus:
+            bus.wait_for_subscribers(bus.keys.robot_state())
+            bus.publish(bus.keys.robot_state(), robot_state())
+            wait_until(lambda: first.writer.message_count == second.writer.message_count == 1)
+        assert second.writer.files == [tmp_path / "live_1.mcap"]
+    for path in (out, tmp_path / "live_1.mcap"):   # both complete, each with the sample
+        with open(path, "rb") as stream:
+            assert make_reader(stream).get_summary().statistics.message_count == 2

@@ -25,6 +25,7 @@ from mcap.stream_reader import MAGIC_SIZE, StreamReader
 from mcap.writer import MCAP0_MAGIC as MAGIC, Writer
 
 from tplfd.errors import InputError
+from tplfd.record.series import in_use
 
 log = logging.getLogger(__name__)
 
@@ -68,6 +69,8 @@ def recover(source: str | pathlib.Path, out: str | pathlib.Path | None = None,
         raise InputError(f"recording {str(source)!r} does not exist")
     if target != source and target.exists():
         raise InputError(f"{str(target)!r} exists: recover writes a new file, it never overwrites one")
+    if in_use(source):
+        raise InputError(f"{str(source)!r} is being written by a running recorder: not recovered")
     temporary = target.with_name(f".{target.name}.recovering")
     try:
         with open(source, "rb") as reading, open(temporary, "wb") as writing:

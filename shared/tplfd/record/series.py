@@ -4,11 +4,14 @@ A recorder never overwrites a file. Each file it opens is the next free one of t
 ``--out`` name: a restarted recorder (killed, out of memory, relaunched), a second ``tplfd record
 --out NAME.mcap``, a rotation by size or time and a recording that starts again after a write
 failure all go on in a new file of the same series. Files are created exclusively (``O_EXCL``), so
-not even two recorders racing for a name overwrite each other.
+not even two recorders racing for a name overwrite each other. The file being written holds an
+exclusive advisory lock (``flock``) until it is closed or its process dies, so that no one
+recovers a file a live recorder still writes (:func:`in_use`).
 """
 
 from __future__ import annotations
 
+import fcntl
 import pathlib
 import re
 from typing import BinaryIO
@@ -47,6 +50,19 @@ def create_next(out: str | pathlib.Path) -> tuple[pathlib.Path, BinaryIO]:
     while True:
         path = file_name(out, index)
         try:
-            return path, open(path, "xb")
+            stream = open(path, "xb")
         except FileExistsError:   # created meanwhile by someone else: the next one
             index += 1
+            continue
+        fcntl.flock(stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)   # a new file: nobody else holds it
+        return path, stream
+
+
+def in_use(path: str | pathlib.Path) -> bool:
+    """Whether a live recorder writes ``path`` (it holds the file's lock)."""
+    try:
+        with open(path, "rb") as stream:
+            fcntl.flock(stream.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    return False

@@ -252,7 +252,7 @@ class SeriesWriter:
         previous = series.series_files(config.out)
         with self._lock:
             self._open()
-        if previous and not is_complete(previous[-1]):
+        if previous and not series.in_use(previous[-1]) and not is_complete(previous[-1]):
             self._recover_in_background(previous[-1], gap_since_its_end=True)
 
     @property
