@@ -77,6 +77,19 @@ def test_the_cut_in_starts_at_the_robot_and_keeps_the_grasp(taught):
     np.testing.assert_allclose(grasp(cut), grasp(plain), atol=1e-3)
 
 
+@pytest.mark.parametrize("start", ["demonstrations", (0.45, 0.1, 0.3), (0.3, -0.2, 0.25), (0.6, 0.2, 0.35)])
+def test_the_joined_path_keeps_the_demonstrations_pace_whatever_the_start(taught, demos, start):
+    model, _ = taught
+    image, _, _ = simulate_scene(TASK, SEED, 0)
+    _, located = reproduce(model, image)
+    demo_set, _ = demos
+    if start == "demonstrations":     # where the path rests: it crawled at 5.7x the demonstrations' time
+        start = np.mean([p[0, 1:4] for p in demo_set.paths], axis=0)
+    joined = reproduce_from_poses(model, located, start=start)
+    demo_time = np.mean([p[-1, 0] - p[0, 0] for p in demo_set.paths])
+    assert 0.7 <= (joined[-1, 0] - joined[0, 0]) / demo_time <= 1.5
+
+
 def test_the_models_smoothing_shortens_the_path_and_keeps_the_parts(taught):
     model, _ = taught
     image, truth, _ = simulate_scene(TASK, SEED, 0)

@@ -12,7 +12,7 @@ import numpy as np
 
 from tplfd import limits
 from tplfd.errors import InputError
-from tplfd.learn import TPGMM
+from tplfd.learn import TPGMM, CutInConfig
 from tplfd.learn.yaw import YawEncoding
 from tplfd.vision import Camera, ObjectModel
 
@@ -63,6 +63,16 @@ class TaskModel:
     def smoothing_accel(self) -> float:
         """TeachConfig.smoothing_accel the model was taught with (0: a model from before it existed)."""
         return float(self.config.get("smoothing_accel", 0.0))
+
+    @property
+    def work_height(self) -> float:
+        """TeachConfig.work_height the model was taught with, m (0.07: its default)."""
+        return float(self.config.get("work_height", 0.07))
+
+    @property
+    def cut_in(self) -> CutInConfig:
+        """The ``[cut_in]`` settings the model was taught with (the defaults for an older model)."""
+        return CutInConfig(**self.config.get("cut_in", {}))
 
     def to_dict(self) -> dict:
         return {"format": MODEL_FORMAT, "task": self.task, "camera": self.camera.to_dict(),

@@ -49,9 +49,11 @@ def localise(model: TaskModel, observation: Observation, camera: Camera | None =
     return LocatedFrames(names, np.array(pos).reshape(-1, 2), np.array(ang), np.array(support))
 
 
-def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequence[float] | None = None,
-                         approach_distance: float = 0.07) -> np.ndarray:
-    """TP-GMR path (eqs. 17-24) for the located frames, then the cut-in from ``start`` (section 3.8).
+def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequence[float] | None = None
+                         ) -> np.ndarray:
+    """TP-GMR path (eqs. 17-24) for the located frames, then the cut-in from ``start`` (section 3.8)
+    with the model's ``[cut_in]`` settings, never past the approach to the parts (the model's
+    ``work_height``: :func:`cut_in_limit`).
 
     start : (3,) the robot's current tool point, or (4,) with its yaw (rad), or None for no cut-in
     returns : array, shape (T', 5), columns t, x, y, z, g (g binarised at 0.5), or (T', 6) with the
@@ -76,8 +78,8 @@ def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequen
     start = np.asarray(start, dtype=float)
     if start.shape not in ((3,), (4,)) or not np.all(np.isfinite(start)):
         raise InputError(f"start must be a finite point (x, y, z) or (x, y, z, yaw), got {start.tolist()}")
-    latest = cut_in_limit(path, located.pos, model.camera.table_z, approach_distance)
-    joined = cut_in(path, start[:3], latest=latest)
+    latest = cut_in_limit(path, located.pos, model.camera.table_z, model.work_height)
+    joined = cut_in(path, start[:3], latest=latest, config=model.cut_in)
     if model.yaw and start.size == 4:     # the new segment turns the tool from the robot's yaw
         n_new = len(joined) - len(path) + cut_in_index(path[:, 1:4], start[:3], latest)
         joined[:, 5] = turn_from(joined[:, 5], start[3], n_new)

@@ -8,7 +8,7 @@ import pytest
 from tplfd.errors import InputError
 from tplfd.learn import (CutInConfig, GMMConfig, GroupingConfig, RelevanceConfig, cut_in, d_all,
                          d_end, d_start, frames_from_poses)
-from tplfd.learn.cutin import cut_in_index
+from tplfd.learn.cutin import cut_in_index, moving_speed
 
 
 def arc_path(n=101, duration=5.0):
@@ -67,13 +67,36 @@ def test_joined_path_is_smooth_keeps_timing_and_ends_at_the_end():
     assert angles.max() < naive[0]
 
 
-def test_new_segment_moves_at_the_local_speed():
+def test_new_segment_moves_at_the_paths_moving_speed():
     path, _, out, c, joint = cut_arc_from_above()
     seg = out[:joint + 1]
     speed_new = np.linalg.norm(np.diff(seg[:, 1:4], axis=0), axis=1).sum() / (seg[-1, 0] - seg[0, 0])
-    speed_path = np.linalg.norm(path[c + 1, 1:4] - path[c, 1:4]) / (path[c + 1, 0] - path[c, 0])
-    np.testing.assert_allclose(speed_new, speed_path, rtol=0.05)
+    np.testing.assert_allclose(speed_new, moving_speed(path[:, 0], path[:, 1:4]), rtol=0.05)
     np.testing.assert_allclose(seg[:, 4], path[c, 4])                           # gripper held
+
+
+def resting_path():
+    """A path that rests 2 s at its start, moves 0.5 m in 2 s, rests 1 s: (T, 5)."""
+    t = np.linspace(0.0, 5.0, 501)
+    s = np.clip((t - 2.0) / 2.0, 0.0, 1.0)
+    return np.column_stack([t, 0.3 + 0.5 * s, np.zeros_like(t), np.full_like(t, 0.2), np.zeros_like(t)])
+
+
+def test_moving_speed_is_the_speed_where_the_path_moves():
+    path = resting_path()
+    assert moving_speed(path[:, 0], path[:, 1:4]) == pytest.approx(0.25, rel=0.02)
+    assert moving_speed(path[:, 0], np.zeros((501, 3))) == 0.0
+
+
+@pytest.mark.parametrize("start", [(0.3, 0.001, 0.2), (0.3, 0.0, 0.25), (0.5, 0.3, 0.4), (0.2, -0.2, 0.1)])
+def test_a_cut_in_where_the_path_rests_keeps_the_paths_pace(start):
+    # the local speed at the cut-in point was ~0 there: the joined path crawled
+    path = resting_path()
+    out = cut_in(path, np.array(start))
+    joint = len(out) - (len(path) - cut_in_index(path[:, 1:4], np.array(start), len(path) - 1))
+    added = np.linalg.norm(np.diff(out[:joint + 1, 1:4], axis=0), axis=1).sum()
+    assert out[joint, 0] - out[0, 0] == pytest.approx(added / 0.25, rel=0.05, abs=1e-6)
+    assert 0.7 <= (out[-1, 0] - out[0, 0]) / (path[-1, 0] - path[0, 0]) <= 1.5
 
 
 def test_latest_bounds_the_cut_in():

@@ -10,8 +10,11 @@
    to O_c is sampled and put before the kept path O_c, ...: the path is tangent-continuous at the
    joint and ends where it ended.
 3. Timing: the new segment starts at the path's first time and lasts its arc length divided by the
-   path's local speed at O_c (never below ``CutInConfig.min_speed``), sampled at the path's local
-   time step; the kept points keep their durations between each other.
+   path's moving speed (:func:`moving_speed`: its mean speed where it moves, never below
+   ``CutInConfig.min_speed``), sampled at the path's local time step; the kept points keep their
+   durations between each other. (The paper leaves the timing open. The local speed at O_c was
+   used before: near zero where the path rests, so a start at the demonstrations' own start point
+   crawled for 27 s of a 31 s path, 5.7x the demonstrations' 5.5 s.)
 Columns after x, y, z (the gripper, ...) take their values at O_c along the new segment; callers
 pass ``latest`` (the first gripper event, the first approach to a relevant frame) so that the
 cut-in cannot skip the part of the task that matters.
@@ -39,6 +42,19 @@ def cut_in_index(points: np.ndarray, start: np.ndarray, latest: int) -> int:
         n = normal / np.linalg.norm(normal)
         dist2 = dist2 - (rel @ n) ** 2                # distance to a within the plane
     return int(np.argmin(dist2[:latest + 1]))
+
+
+def moving_speed(t: np.ndarray, points: np.ndarray, resting_fraction: float = 0.1) -> float:
+    """The path's pace: its mean speed over the steps where it moves (faster than
+    ``resting_fraction`` of its fastest step), m/s; 0 for a path that never moves.
+
+    t : (T,) times;  points : (T, 3) positions
+    """
+    step = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    dt = np.diff(t)
+    speed = step / dt
+    moving = speed > resting_fraction * speed.max() if speed.size and speed.max() > 0 else np.zeros(0, bool)
+    return float(step[moving].sum() / dt[moving].sum()) if moving.any() else 0.0
 
 
 def _next_distinct(points: np.ndarray, c: int) -> int | None:
@@ -106,9 +122,7 @@ def cut_in(path, start, latest: int | None = None, config: CutInConfig | None = 
     spline, chord, arc = _join(points, start, c, n)
     seg = slice(c, n + 1) if n is not None else slice(max(c - 1, 0), c + 1)
     dt_local = (t[seg][-1] - t[seg][0]) / max(len(t[seg]) - 1, 1)
-    speed = max(np.linalg.norm(points[seg][-1] - points[seg][0]) / (t[seg][-1] - t[seg][0]),
-                config.min_speed)
-    duration = arc / speed
+    duration = arc / max(moving_speed(t, points), config.min_speed)
     n_new = max(int(np.ceil(duration / dt_local)), 1)
     u = np.arange(n_new) / n_new                         # O_c itself (u = 1) is the kept path's first
     new = np.empty((n_new, path.shape[1]))
