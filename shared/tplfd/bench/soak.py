@@ -26,11 +26,16 @@ import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
+from tplfd.bench.bus import _free_endpoint
 from tplfd.bus import messages
+from tplfd.bus.client import encode_image
 from tplfd.bus.examples import robot_state
 from tplfd.bus.session import Bus, BusConfig, RawSample
+from tplfd.launch import Launcher, default_cell_file, load_cell_config, with_options
 from tplfd.record.gaps import GAP_METADATA
 from tplfd.record.reader import read_samples
+from tplfd.sim import simulate_scene
+from tplfd.tools.sample_recording import teach_cell
 
 STATE_HZ = 1000.0
 IMAGE_HZ = 30.0
@@ -91,12 +96,6 @@ def _percentiles(values_ns) -> str:
 
 def soak(minutes: float) -> None:
     """Run the soak for ``minutes`` and print its figures."""
-    from tplfd.bench.bus import _free_endpoint
-    from tplfd.bus.client import encode_image
-    from tplfd.launch import Launcher, default_cell_file, load_cell_config, with_options
-    from tplfd.record.sample import teach_cell
-    from tplfd.sim import simulate_scene
-
     scene, _, _ = simulate_scene("pick_place", 0, index=0)
     png = encode_image(scene, "image/png")
     with tempfile.TemporaryDirectory() as folder:
