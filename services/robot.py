@@ -31,9 +31,10 @@ commands are refused until it is. A bad teach command (no "begin", fewer than 2 
 
 Timing: the robot runs its own clock (the simulator: a thread stepping it at the 500 Hz control
 rate with the wall clock, ``tplfd.hw.robots.SimUR5Config``); the state is published at
-``--state-rate`` Hz (default 100; up to the control rate). Measured on the 2-core machine with
-the recorder and router, 5 s (before the robot had its own clock): at 100 Hz the robot took 6 % of
-a core, the recorder 3 %, the router 2 %; at 500 Hz 20 %, 11 % and 4 % (387 B per state, none lost).
+``--state-rate`` Hz (default 100; up to the control rate). Measured on the 2-core machine, 10 s
+with its own clock (load ~10 from other work): 7 % of a core at 100 Hz, 18 % at 500 Hz; before,
+with the recorder and router, the recorder took 3 % and 11 %, the router 2 % and 4 % (387 B per
+state, none lost).
 """
 
 from __future__ import annotations
