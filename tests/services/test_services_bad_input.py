@@ -266,3 +266,15 @@ def test_a_killed_service_is_restarted_and_the_pipeline_goes_on(live, service):
     after = live.plan(image_id)     # the restarted planner loaded the model from the models folder
     np.testing.assert_allclose(after.path.points, before.path.points, atol=1e-9)
     np.testing.assert_allclose(after.trajectory.q, before.trajectory.q, atol=1e-9)
+
+
+def test_a_plan_leaving_the_workspace_is_refused_with_the_row_and_the_reason(live):
+    """The planner checks the cut-in path against the cell's [workspace] (the launcher hands it
+    deploy/cell.toml): a start 0.7 m high is above the workspace's top."""
+    live.show_scene("scene-too-high", index=2)
+    since = len(live.errors("planner", f"{KEY}/planner/plan"))
+    request = m.PlanRequest(task=TASK, image_id="scene-too-high", start=[0.45, 0.0, 0.7])
+    with pytest.raises(BusError, match=r"the path of 'pick_place' row 0: the tool point \[0.45, 0.0, 0.7\] is "
+                                       r"above the workspace's top z = 0.6 m"):
+        live.bus.query(live.bus.keys.plan(), request, m.PlanReply, timeout_s=60.0)
+    assert "row 0" in live.error_of("planner", f"{KEY}/planner/plan", since).reason

@@ -12,7 +12,8 @@ safety checks are the interface's, :mod:`tplfd.hw.safety`).
 It runs its own clock. "stepped" (tests, benchmarks): ``step()`` advances one control cycle and
 ``wait_until_idle`` steps until the motion and the gripper are done, as fast as the CPU allows.
 "realtime" (the robot service): a thread steps it at the control rate with the wall clock, as a
-controller runs, every ``tick_s`` by the whole cycles due; ``wait_until_idle`` then waits.
+controller runs, every ``tick_s`` by the whole cycles due, and reading the state steps what is due
+first (so a state read at 500 Hz is a new one each time); ``wait_until_idle`` then waits.
 """
 
 from __future__ import annotations
@@ -105,7 +106,10 @@ class SimulatedUR5(Robot):
             self.connected = False
 
     def get_state(self) -> RobotState:
+        """The state now: a realtime robot first steps the cycles due by the wall clock."""
         with self._lock:
+            if self.realtime and self.connected:
+                self.advance()
             position, rotation = self.kinematics.fk(self.q)
             return RobotState(self.t, self.q.copy(), self.qd.copy(), position, rotation,
                               self.gripper, self.gripper_closed, self.mode)
