@@ -25,5 +25,9 @@ class TrajectoryError(TplfdError):
     """A trajectory that breaks the robot's limits or cannot be time-parametrised."""
 
 
+class ModelCheckError(TplfdError):
+    """A taught model that does not reproduce its own (held-out) demonstrations at the parts."""
+
+
 class BusError(TplfdError):
     """A failure of the message bus: no router, a query without answer, a closed session."""

@@ -165,6 +165,8 @@ class SeedResult:
         "localisation" (largest distance of a located frame to where it should be, m), or
         {"error": message} when the scene could not be reproduced
     timings : seconds: "teach", "reproduce" (mean per scene)
+    refused : why teach would have refused the model (it misses its held-out demonstrations), or None;
+        the scenes are reproduced anyway (``teach(force=True)``) to measure it
     """
 
     task: str
@@ -178,6 +180,7 @@ class SeedResult:
     in_sample: dict
     scenes: list[dict]
     timings: dict
+    refused: str | None = None
 
     @property
     def reproduced(self) -> list[dict]:
@@ -206,7 +209,7 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
     camera = true_camera if camera is None else camera
     demos = DemoSet(camera, images, paths, [f"demo_{m + 1:02d}" for m in range(n_demos)], [], [])
     clock = time.perf_counter()
-    model, report = teach(demos, config, task=task_name)
+    model, report = teach(demos, config, task=task_name, force=True)
     teach_time = time.perf_counter() - clock
     footprints = {name: (part(kind).length, part(kind).width) for name, kind in task.kinds.items()}
     diag = report.diagnostics
@@ -215,7 +218,8 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
     heights = {part_name: report.heights[frame]["height"] for frame, part_name in zip(report.relevant, relevant_parts)}
     _tell(progress, f"{task_name} seed {seed}: taught in {teach_time:.1f} s, frames {report.relevant} "
                     f"on {relevant_parts}, heights (mm) "
-                    + ", ".join(f"{name} {h * 1e3:.1f}" for name, h in heights.items()))
+                    + ", ".join(f"{name} {h * 1e3:.1f}" for name, h in heights.items())
+                    + "".join(f"; teach would refuse: {w}" for w in report.warnings))
     scenes, reproduce_time = [], 0.0
     for k in range(n_scenes):
         image, truth, scene_poses = simulate_scene(task_name, seed, k, cell)
@@ -240,7 +244,8 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
                       n_components=report.n_components, heights=heights,
                       in_sample=in_sample(model, report, paths, camera.table_z, config.work_height),
                       scenes=scenes,
-                      timings={"teach": teach_time, "reproduce": reproduce_time / max(n_ok, 1)})
+                      timings={"teach": teach_time, "reproduce": reproduce_time / max(n_ok, 1)},
+                      refused=report.warnings[0] if report.warnings else None)
 
 
 def summarise_task(results: Sequence[SeedResult]) -> dict:
@@ -251,6 +256,7 @@ def summarise_task(results: Sequence[SeedResult]) -> dict:
     scene_count = sum(len(r.scenes) for r in results)
     row = {"task": results[0].task, "seeds": len(results), "scenes": scene_count,
            "reproduced": len(rows), "frames found": sum(r.covers_task for r in results),
+           "refused": sum(r.refused is not None for r in results),
            "relevant parts": sorted({"+".join(r.relevant_parts) for r in results})}
     for key in ("parts", "grasp_release", "d_all", "d_end", "d_start", "localisation"):
         values = [s[key] for s in rows]
@@ -274,14 +280,15 @@ def table_lines(rows: Sequence[dict]) -> list[str]:
 
     lines = ["New scenes (mm, mean / worst over scenes and seeds):", "",
              "| task | seeds | reproduced | relevant parts found | chosen frames ride on | parts | "
-             "grasp/release | d_all | d_end | d_start | frame localisation | teach s | reproduce s |",
-             "|---" * 13 + "|"]
+             "grasp/release | d_all | d_end | d_start | frame localisation | teach s | reproduce s | "
+             "teach refused |",
+             "|---" * 14 + "|"]
     for r in rows:
         lines.append(f"| {r['task']} | {r['seeds']} | {r['reproduced']}/{r['scenes']} | "
                      f"{r['frames found']}/{r['seeds']} | {', '.join(r['relevant parts'])} | "
                      + " | ".join(mean_max(r, k) for k in ("parts", "grasp_release", "d_all", "d_end",
                                                            "d_start", "localisation"))
-                     + f" | {r['teach_s']:.1f} | {r['reproduce_s']:.2f} |")
+                     + f" | {r['teach_s']:.1f} | {r['reproduce_s']:.2f} | {r['refused']}/{r['seeds']} |")
     lines += ["", "Demonstrations reproduced from their own frames (mm, mean over demos and seeds), "
               "all lead frames vs the relevant frames:", "",
               "| task | d_all all | d_all relevant | parts all | parts relevant | "

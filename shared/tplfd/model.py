@@ -15,6 +15,7 @@ from tplfd.errors import InputError
 from tplfd.learn import TPGMM, CutInConfig
 from tplfd.learn.yaw import YawEncoding
 from tplfd.vision import Camera, ObjectModel
+from tplfd.vision.outline import OutlineModel
 
 MODEL_FORMAT = "tplfd.model/1"
 log = logging.getLogger(__name__)
@@ -22,12 +23,13 @@ log = logging.getLogger(__name__)
 
 @dataclasses.dataclass
 class FrameSpec:
-    """One relevant frame of a model: an object (found by its features) or the hand, seen on the
-    plane ``height`` metres above the table (inferred at teach time: tplfd.vision.heights)."""
+    """One relevant frame of a model: an object (found by its features), a part found by its outline
+    (tplfd.vision.outline), or the hand, seen on the plane ``height`` metres above the table (inferred
+    at teach time: tplfd.vision.heights; 0 for an outline, fitted on the table plane)."""
 
     name: str
-    kind: str                          # "object" | "hand"
-    object_model: ObjectModel | None   # for kind "object" (its own ``height`` is the same)
+    kind: str                                        # "object" | "outline" | "hand"
+    object_model: ObjectModel | OutlineModel | None  # for kinds "object" and "outline"
     height: float = 0.0
 
     def to_dict(self) -> dict:
@@ -95,7 +97,8 @@ class TaskModel:
         try:
             frames = [FrameSpec(f["name"], f["kind"],
                                 None if f["object_model"] is None
-                                else ObjectModel.from_dict(f["object_model"], f"{source}: {f['name']}"),
+                                else (OutlineModel if f["kind"] == "outline" else ObjectModel).from_dict(
+                                    f["object_model"], f"{source}: {f['name']}"),
                                 float(f.get("height", 0.0)))
                       for f in data["frames"]]
             return cls(task=str(data["task"]), camera=Camera.from_dict(data["camera"], f"{source}: camera"),

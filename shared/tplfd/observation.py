@@ -13,10 +13,12 @@ from tplfd.vision.hands import HandDetection, make_hand_detector
 
 @dataclasses.dataclass
 class Observation:
-    """What vision sees in one image: features, and hands (best first)."""
+    """What vision sees in one image: features, hands (best first), and the image itself when it is
+    at hand (the outline frames need it; a learner that only receives features has none)."""
 
     features: Features
     hands: list[HandDetection]
+    image: np.ndarray | None = None
 
 
 def image_observation(image: np.ndarray, vision: VisionConfig, source: str,
@@ -24,7 +26,7 @@ def image_observation(image: np.ndarray, vision: VisionConfig, source: str,
     """Features (section 3.3) and, when asked, hand detections of one image (H, W, 3) uint8."""
     features = detect_features(image, vision, source=source)
     hands = _hand_detector(vision.hand_detector).detect(image) if with_hands else []
-    return Observation(features, sorted(hands, key=lambda h: -h.confidence))
+    return Observation(features, sorted(hands, key=lambda h: -h.confidence), image)
 
 
 @functools.lru_cache(maxsize=4)

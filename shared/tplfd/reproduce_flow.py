@@ -24,6 +24,7 @@ from tplfd.model import LocatedFrames, TaskModel
 from tplfd.observation import Observation, image_observation
 from tplfd.vision import Camera, VisionConfig, locate
 from tplfd.vision.hands import best_hand
+from tplfd.vision.outline import Scene, locate_outline, see
 
 
 def localise(model: TaskModel, observation: Observation, camera: Camera | None = None) -> LocatedFrames:
@@ -31,8 +32,18 @@ def localise(model: TaskModel, observation: Observation, camera: Camera | None =
     camera = camera or model.camera
     names, pos, ang, support = [], [], [], []
     vision = VisionConfig(**{**model.config.get("vision", {}), "detector": model.detector})
+    scenes: dict[bytes, Scene] = {}                   # the image seen for outlines, once per table look
     for spec in model.frames:
-        if spec.kind == "hand":
+        if spec.kind == "outline":
+            if observation.image is None:
+                raise FrameNotFoundError(f"{spec.name} is found by its outline, which needs the image of "
+                                         f"{observation.features.source}, not only its features")
+            table = spec.object_model.table
+            key = table.tobytes()
+            if key not in scenes:
+                scenes[key] = see(observation.image, table, camera)
+            p, a, n = locate_outline(spec.object_model, scenes[key], camera)
+        elif spec.kind == "hand":
             hand = best_hand(observation.hands)
             if hand is None:
                 raise FrameNotFoundError(f"the hand frame is not found in {observation.features.source}: "

@@ -45,6 +45,11 @@ class TeachConfig:
         parts heads for the release instead of the demonstrations' average direction
     yaw : learn the tool's yaw when the demonstrations carry it (tplfd.learn.yaw); false: the
         position-only model of the paper, the tool at its fixed orientation
+    max_held_out_mm : teach refuses a model whose leave-one-demonstration-out reproduction misses the
+        parts by more than this on average (mm), naming the working points no frame explains;
+        0: no check. ``teach(force=True)`` (``tplfd teach --force``) warns instead
+    outline_frames : candidate frames from the outlines of the matte parts too
+        (tplfd.vision.outline), in one pool with the keypoint frames (Algorithms 1 and 2)
     """
 
     vision: VisionConfig = VisionConfig()
@@ -66,6 +71,8 @@ class TeachConfig:
     smoothing_accel: float = 0.5
     transfer_frame: bool = True
     yaw: bool = True
+    outline_frames: bool = True
+    max_held_out_mm: float = 5.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.n_points, int) and self.n_points >= 10):
@@ -89,6 +96,11 @@ class TeachConfig:
             raise InputError(f"transfer_frame must be true or false, got {self.transfer_frame!r}")
         if not isinstance(self.yaw, bool):
             raise InputError(f"yaw must be true or false, got {self.yaw!r}")
+        if not (isinstance(self.max_held_out_mm, (int, float)) and np.isfinite(self.max_held_out_mm)
+                and self.max_held_out_mm >= 0):
+            raise InputError(f"max_held_out_mm must be a finite number >= 0 (mm), got {self.max_held_out_mm!r}")
+        if not isinstance(self.outline_frames, bool):
+            raise InputError(f"outline_frames must be true or false, got {self.outline_frames!r}")
 
     @classmethod
     def from_tables(cls, tables: dict) -> "TeachConfig":

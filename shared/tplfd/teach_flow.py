@@ -19,18 +19,20 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from tplfd.errors import InputError
+from tplfd.errors import InputError, ModelCheckError
 from tplfd.learn import TPGMM, GMMConfig, frames_from_poses
 from tplfd.learn.align import align_demonstrations, where_the_path_matters
 from tplfd.learn.grouping import group_redundant
-from tplfd.learn.held_out import held_out_components
+from tplfd.learn.explain import seen_near, unexplained_points
+from tplfd.learn.held_out import held_out_components, held_out_error
 from tplfd.learn.selection import mean_cost, one_lead_per_moving_part, relevant_frames
 from tplfd.learn.transfer import transfer_frame, transfer_points, transfer_window
 from tplfd.learn.yaw import N_YAW_COLUMNS, learn_encoding
 from tplfd.model import FrameSpec, TaskModel
 from tplfd.observation import Observation, image_observation
 from tplfd.teach_config import TeachConfig
-from tplfd.vision import Camera, build_object_model, candidate_frames, match_across
+from tplfd.vision import Camera, CandidateFrames, build_object_model, candidate_frames, match_across
+from tplfd.vision.outline import OutlineFrames, outline_frames
 from tplfd.vision.hands import best_hand
 from tplfd.vision.heights import frame_height, poses_at_height
 
@@ -62,6 +64,9 @@ class TeachReport:
     in_sample: dict
     timings: dict
     heights: dict = dataclasses.field(default_factory=dict)
+    outlines: int = 0
+    held_out_mm: float | None = None
+    warnings: list[str] = dataclasses.field(default_factory=list)
     diagnostics: dict = dataclasses.field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict:
@@ -71,7 +76,7 @@ class TeachReport:
     def lines(self) -> list[str]:
         return [
             f"features per demonstration: {self.features}",
-            f"frames matched in all demonstrations: {self.tracked}",
+            f"frames matched in all demonstrations: {self.tracked} keypoint frames, {self.outlines} outline frames",
             f"groups of redundant frames: {self.groups}; lead frames: {len(self.leads)}"
             + (" + the hand" if self.hand_frame else ""),
             f"relevant frames: {self.relevant}",
@@ -83,27 +88,33 @@ class TeachReport:
             "reproduction of the demonstrations (mean over demos, mm): "
             + ", ".join(f"{k} {v * 1000:.1f}" for k, v in self.in_sample.items()),
             "timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in self.timings.items()),
-        ]
+        ] + ([f"held-out reproduction at the parts: {self.held_out_mm:.2f} mm"] if self.held_out_mm is not None
+             else []) + [f"WARNING: {w}" for w in self.warnings]
 
 
 def teach(demos, config: TeachConfig = TeachConfig(), task: str = "task",
-          progress: Progress | None = None) -> tuple[TaskModel, TeachReport]:
-    """The whole training flow of Figure 4 from a DemoSet (images, paths, camera)."""
+          progress: Progress | None = None, force: bool = False) -> tuple[TaskModel, TeachReport]:
+    """The whole training flow of Figure 4 from a DemoSet (images, paths, camera).
+
+    Raises ModelCheckError when the model misses its held-out demonstrations at the parts
+    (``TeachConfig.max_held_out_mm``), unless ``force``: then the report's ``warnings`` say so.
+    """
     observations = []
     t0 = time.perf_counter()
     for m, (image, name) in enumerate(zip(demos.images, demos.names)):
         observations.append(image_observation(image, config.vision, name, config.hands != "off"))
         _report(progress, "features", m + 1, len(demos.images), f"{name}: {len(observations[-1].features.uv)} features")
     features_time = time.perf_counter() - t0
-    model, report = teach_from_observations(observations, demos.paths, demos.camera, config, task, progress)
+    model, report = teach_from_observations(observations, demos.paths, demos.camera, config, task, progress, force)
     report.timings = {"features": features_time, **report.timings}
     return model, report
 
 
 def teach_from_observations(observations: Sequence[Observation], paths: Sequence[np.ndarray], camera: Camera,
                             config: TeachConfig = TeachConfig(), task: str = "task",
-                            progress: Progress | None = None) -> tuple[TaskModel, TeachReport]:
-    """Teach from the vision of each demonstration image and the demonstrated paths."""
+                            progress: Progress | None = None, force: bool = False) -> tuple[TaskModel, TeachReport]:
+    """Teach from the vision of each demonstration image and the demonstrated paths (``force``: see
+    :func:`teach`)."""
     if len(observations) != len(paths):
         raise InputError(f"{len(observations)} images but {len(paths)} paths: one image per demonstration")
     timings: dict[str, float] = {}
@@ -111,38 +122,55 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     data, _ = align_demonstrations(paths, config.n_points, camera.table_z, config.work_height)
     features = [o.features for o in observations]
 
-    tracks = match_across(features, config.vision)                                 # section 3.3
-    frames = candidate_frames(features, tracks, camera)
-    timings["matching"] = time.perf_counter() - clock
-    _report(progress, "matching", 1, 1, f"{len(frames)} frames matched in all demonstrations")
-
+    outlines = _outline_frames(observations, camera, config)                      # tplfd.vision.outline
+    timings["outlines"] = time.perf_counter() - clock
     clock = time.perf_counter()
-    g = config.grouping
-    labels, leads = group_redundant(frames.pos, frames.ang, frames.conf, config=g)  # Alg. 1
+    tracks, frames = _keypoint_frames(features, camera, config, outlines)         # section 3.3
+    timings["matching"] = time.perf_counter() - clock
+    _report(progress, "matching", 1, 1, f"{len(frames)} frames matched in all demonstrations"
+            + (f", {len(outlines)} outline frames" if outlines is not None else ""))
+
+    # One pool: the keypoint frames, then the outline frames (confidence 0: a keypoint frame of the
+    # same part leads its group, as it did before outline frames existed).
+    clock = time.perf_counter()
+    n_keys = len(frames)
+    pool_pos, pool_ang, pool_conf = frames.pos, frames.ang, frames.conf
+    if outlines is not None and len(outlines):
+        pool_pos = np.concatenate([pool_pos, outlines.pos], axis=1)
+        pool_ang = np.concatenate([pool_ang, outlines.ang], axis=1)
+        pool_conf = np.r_[pool_conf, np.zeros(len(outlines))]
+    if pool_pos.shape[1] == 0:
+        raise InputError("no frame is seen in every demonstration: no feature is matched across them and no "
+                         "matte part moves between them")
+    labels, leads = group_redundant(pool_pos, pool_ang, pool_conf, config=config.grouping)  # Alg. 1
     timings["grouping"] = time.perf_counter() - clock
     _report(progress, "grouping", 1, 1, f"{labels.max() + 1} groups, {len(leads)} lead frames")
 
-    # Each lead frame's pose in each demonstration by the rigid fit of its whole object, the same fit
-    # that localises it in a new scene (section 3.7): a single keypoint's orientation is ~10 deg off,
-    # which moves a grasp 5 cm from the frame's origin by ~9 mm.
+    # Each keypoint lead frame's pose in each demonstration by the rigid fit of its whole object, the
+    # same fit that localises it in a new scene (section 3.7): a single keypoint's orientation is ~10 deg
+    # off, which moves a grasp 5 cm from the frame's origin by ~9 mm. An outline lead is its fitted outline.
     clock = time.perf_counter()
-    objects = [build_object_model(features, tracks, np.flatnonzero(labels == labels[lead]), int(lead), camera,
-                                  config.vision, name=f"frame {lead}") for lead in leads]
+    objects = [build_object_model(features, tracks, _keypoint_members(labels, lead, n_keys), int(lead), camera,
+                                  config.vision, name=f"frame {lead}") if lead < n_keys
+               else outlines.models[lead - n_keys] for lead in leads]
     pos = np.stack([o.demo_poses[:, :2] for o in objects], axis=1)                  # (M, P, 2)
     ang = np.stack([o.demo_poses[:, 2] for o in objects], axis=1)                   # (M, P)
-    keep = one_lead_per_moving_part(pos, ang, np.array([len(o) for o in objects]), config.grouping)
+    sizes = np.array([len(o) if lead < n_keys else 0 for o, lead in zip(objects, leads)])
+    keep = one_lead_per_moving_part(pos, ang, sizes, config.grouping)
     leads, objects = leads[keep], [objects[i] for i in keep]
-    # each part's features back-projected on the plane of its top face (tplfd.vision.heights)
+    is_outline = leads >= n_keys
+    # each part's features back-projected on the plane of its top face (tplfd.vision.heights); an
+    # outline is fitted on the table plane
     at_work = where_the_path_matters(data, camera.table_z, config.work_height).all(axis=0)
     heights = [frame_height(camera, o.demo_poses, data[:, :, 1:4], at_work) for o in objects]
-    objects = [o if h.height == 0.0 else
-               build_object_model(features, tracks, np.flatnonzero(labels == labels[lead]), int(lead), camera,
+    objects = [o if h.height == 0.0 or outline else
+               build_object_model(features, tracks, _keypoint_members(labels, lead, n_keys), int(lead), camera,
                                   config.vision, name=o.name, height=h.height)
-               for o, h, lead in zip(objects, heights, leads)]
+               for o, h, lead, outline in zip(objects, heights, leads, is_outline)]
     timings["object models"] = time.perf_counter() - clock
     pos = np.stack([o.demo_poses[:, :2] for o in objects], axis=1)                  # (M, P, 2)
     ang = np.stack([o.demo_poses[:, 2] for o in objects], axis=1)                   # (M, P)
-    oriented = np.ones(len(leads), dtype=bool)
+    oriented = np.array([o.oriented if outline else True for o, outline in zip(objects, is_outline)], dtype=bool)
     hand_pos = _hand_positions(observations, camera, config.hands)
     if hand_pos is not None:                                                       # section 3.3, hands
         hand_poses = np.column_stack([hand_pos, np.zeros(len(hand_pos))])
@@ -151,8 +179,11 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
         pos = np.concatenate([pos, hand_pos[:, None]], axis=1)
         ang = np.concatenate([ang, np.zeros((len(paths), 1))], axis=1)
         oriented = np.r_[oriented, False]
-    if isinstance(config.n_relevant, int) and config.n_relevant > pos.shape[1]:
-        raise InputError(f"n_relevant={config.n_relevant} but only {pos.shape[1]} lead frames were found")
+    n_relevant = config.n_relevant
+    if isinstance(n_relevant, int) and n_relevant > pos.shape[1]:
+        if config.max_held_out_mm == 0:
+            raise InputError(f"n_relevant={n_relevant} but only {pos.shape[1]} lead frames were found")
+        n_relevant = pos.shape[1]       # the check below says what the frames found cannot explain
     # the tool's yaw relative to every oriented frame (tplfd.learn.yaw), or the position-only model
     yaw = learn_encoding(data, ang[:, oriented]) if config.yaw and data.shape[2] == 6 else None
     data = yaw.data(data) if yaw else data[..., :5]
@@ -167,7 +198,7 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
 
     clock = time.perf_counter()
     cost_mask = where_the_path_matters(data, camera.table_z, config.work_height) if config.relevance_cost == "task" else None
-    relevant = relevant_frames(all_frames, data, A, b, cost_mask, config.n_relevant, config.relevance,  # Alg. 2
+    relevant = relevant_frames(all_frames, data, A, b, cost_mask, n_relevant, config.relevance,  # Alg. 2
                                config.relevance_method, config.auto_max, config.auto_tolerance,
                                _stage(progress, "relevance"))
     timings["relevance"] = time.perf_counter() - clock
@@ -182,17 +213,36 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
         oriented_model = np.r_[oriented_model, True]
     window = transfer_window(data, camera.table_z, config.work_height) if transfer else None
     windows = {len(relevant): window} if window is not None else {}
-    gmm = _reproduction_gmm(data, A_model, b_model, oriented_model, windows, camera.table_z, config)
+    gmm, held_out = _reproduction_gmm(data, A_model, b_model, oriented_model, windows, camera.table_z, config)
     tpgmm = _fit(data, A_model, b_model, oriented_model, gmm, stage_progress)
     for frame, (start, end) in windows.items():
         tpgmm.set_window(frame, start, end)
-    specs = [FrameSpec("hand", "hand", None, heights[q].height) if q == len(leads)
-             else FrameSpec(objects[q].name, "object", objects[q], heights[q].height) for q in relevant]
+    specs = [FrameSpec("hand", "hand", None, heights[q].height) if q == len(leads) else
+             FrameSpec(objects[q].name, "outline", objects[q]) if is_outline[q] else
+             FrameSpec(objects[q].name, "object", objects[q], heights[q].height) for q in relevant]
     timings["tpgmm relevant frames"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    at_parts = data[:, :, 3] - camera.table_z < config.work_height
+    warnings = []
+    if config.max_held_out_mm > 0 and len(data) >= 3:                             # the model checked
+        if held_out is None:
+            held_out = held_out_error(data, A_model, b_model, oriented_model, at_parts, gmm, windows, _n_yaw(data))
+        if held_out * 1e3 > config.max_held_out_mm:
+            names = [o.name for o in objects] + (["hand"] if hand_pos is not None else [])
+            problem = _why_it_fails(held_out, config.max_held_out_mm, data, at_parts, pos, ang, oriented, names,
+                                    relevant, frames.pos, outlines, features, camera)
+            if not force:
+                raise ModelCheckError(problem + " (tplfd teach --force writes the model anyway)")
+            log.warning("%s", problem)
+            warnings.append(problem)
+    timings["check"] = time.perf_counter() - clock
 
     in_sample = {"all frames d_all": mean_cost(all_frames, data, A, b, np.arange(A.shape[1])),
                  "relevant frames d_all": mean_cost(tpgmm, data, A_model, b_model, np.arange(A_model.shape[1]))}
     report = TeachReport(features=[len(f.uv) for f in features], tracked=len(frames),
+                         outlines=0 if outlines is None else len(outlines),
+                         held_out_mm=None if held_out is None else held_out * 1e3, warnings=warnings,
                          groups=int(labels.max() + 1), leads=[int(x) for x in leads],
                          relevant=[s.name for s in specs], hand_frame=hand_pos is not None,
                          n_components=tpgmm.n_components, em_converged=tpgmm.report.converged,
@@ -211,6 +261,36 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     return model, report
 
 
+def _outline_frames(observations: Sequence[Observation], camera: Camera, config: TeachConfig) -> OutlineFrames | None:
+    """The outline frames of the demonstration images, or None when they are off or the images are not
+    at hand (observations from features alone)."""
+    if not config.outline_frames or any(o.image is None for o in observations):
+        return None
+    return outline_frames([o.image for o in observations], camera)
+
+
+def _keypoint_frames(features, camera: Camera, config: TeachConfig, outlines: OutlineFrames | None):
+    """Tracks (P, M) and candidate frames of the keypoints matched in every demonstration (section 3.3);
+    none, instead of the matching's error, when outline frames are there to carry on."""
+    try:
+        tracks = match_across(features, config.vision)
+    except InputError:
+        if outlines is None or not len(outlines):
+            raise
+        tracks = np.zeros((0, len(features)), dtype=int)
+    if len(tracks) == 0:
+        m = len(features)
+        return tracks, CandidateFrames(np.zeros((m, 0, 2)), np.zeros((m, 0)), np.zeros(0), np.zeros(0, bool),
+                                       np.zeros((0, 1)))
+    return tracks, candidate_frames(features, tracks, camera)
+
+
+def _keypoint_members(labels: np.ndarray, lead: int, n_keys: int) -> np.ndarray:
+    """The keypoint frames (indices < n_keys) in the group of ``lead``."""
+    members = np.flatnonzero(labels == labels[lead])
+    return members[members < n_keys]
+
+
 def _transfer_frames(data: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """The transfer frame of every demonstration, A (M, 5, 5) and b (M, 5), or None if one has no
     grasp followed by a release (tplfd.learn.transfer).  data : (M, T, 5), aligned."""
@@ -221,14 +301,39 @@ def _transfer_frames(data: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     return np.stack([f[0] for f in frames]), np.stack([f[1] for f in frames])
 
 
-def _reproduction_gmm(data, A, b, oriented, windows, table_z: float, config: TeachConfig) -> GMMConfig:
+def _reproduction_gmm(data, A, b, oriented, windows, table_z: float,
+                      config: TeachConfig) -> tuple[GMMConfig, float | None]:
     """The GMM settings of the model that reproduces: K by held-out demonstrations, scored where the
-    tool works at the parts (``TeachConfig.components``; see tplfd.learn.held_out)."""
+    tool works at the parts (``TeachConfig.components``; see tplfd.learn.held_out), and that K's
+    held-out error (metres; None when K was not chosen so)."""
     if config.gmm.n_components != "auto" or config.components != "held_out" or len(data) < 3:
-        return config.gmm
+        return config.gmm, None
     at_parts = data[:, :, 3] - table_z < config.work_height                         # (M, T)
-    k, _ = held_out_components(data, A, b, oriented, at_parts, config.gmm, windows, _n_yaw(data))
-    return dataclasses.replace(config.gmm, n_components=k)
+    k, errors = held_out_components(data, A, b, oriented, at_parts, config.gmm, windows, _n_yaw(data))
+    return dataclasses.replace(config.gmm, n_components=k), errors.get(k)
+
+
+def _why_it_fails(held_out: float, limit_mm: float, data, at_parts, pos, ang, oriented, names, relevant,
+                  keypoint_pos, outlines, features, camera: Camera) -> str:
+    """The refusal of a model that misses its held-out demonstrations: the working points no frame
+    explains (tplfd.learn.explain) and what vision saw near them in the first demonstration."""
+    text = (f"the model misses its demonstrations at the parts by {held_out * 1e3:.1f} mm (each reproduced "
+            f"by a model of the others; limit {limit_mm:g} mm)")
+    lost = unexplained_points(data, at_parts, pos, ang, oriented, names)
+    chosen = [names[q] for q in relevant]
+    if not lost:
+        unchosen = unexplained_points(data, at_parts, pos[:, relevant], ang[:, relevant], oriented[relevant], chosen)
+        return text + (f"; the relevant frames {chosen} do not hold " + ", ".join(
+            f"the {p.label} at ({p.xy[:, 0].mean():.3f}, {p.xy[:, 1].mean():.3f}) m" for p in unchosen)
+            + " that other frames do: try --relevant auto" if unchosen else "")
+    outline_pos = outlines.pos[0] if outlines is not None else np.zeros((0, 2))
+    for point in lost:
+        centre = point.xy.mean(axis=0)
+        seen = seen_near(point.xy[0], features[0].uv, keypoint_pos[0], outline_pos, camera.pixel_to_table)
+        text += (f"; the {point.label} at ({centre[0]:.3f}, {centre[1]:.3f}) m is fixed in no frame (it moves "
+                 f"{point.spread * 1e3:.0f} mm in the closest, {point.best_frame}); near it in "
+                 f"{features[0].source}: {seen}")
+    return text
 
 
 def _fit(data, A, b, oriented, gmm: GMMConfig, progress) -> TPGMM:

@@ -39,6 +39,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", help="task name stored in the model (default: the folder's name)")
     parser.add_argument("--plot", metavar="PNG", help="draw features, groups, relevant frames and paths")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument("--force", action="store_true",
+                        help="write the model even when it misses its held-out demonstrations (a warning)")
     add_config_arguments(parser)
 
 
@@ -80,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     task = args.task or pathlib.Path(args.demo_dir).resolve().name
     print(f"teaching {task!r} from {len(demos.images)} demonstrations in {args.demo_dir}", file=sys.stderr)
     start = time.perf_counter()
-    model, report = teach(demos, config, task=task, progress=None if args.quiet else _progress)
+    model, report = teach(demos, config, task=task, progress=None if args.quiet else _progress, force=args.force)
     model.save(args.model)
     for line in report.lines():
         print(line)

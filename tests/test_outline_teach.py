@@ -1,0 +1,101 @@
+"""Plain parts end to end: outline frames in the pool, teach refuses what it cannot explain, bad scenes."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from tplfd import cli
+from tplfd.demos import DemoSet
+from tplfd.errors import FrameNotFoundError, InputError, ModelCheckError
+from tplfd.evaluate import compare_to_truth, frame_parts
+from tplfd.learn import GMMConfig
+from tplfd.model import TaskModel
+from tplfd.reproduce_flow import reproduce
+from tplfd.sim import CellConfig, Task, make_task, render_scene, simulate, simulate_demos, simulate_scene
+from tplfd.sim.objects import part
+from tplfd.teach_config import TeachConfig
+from tplfd.teach_flow import teach
+
+TASK, SEED = "pick_place", 0
+PLAIN = CellConfig(look="plain")
+CONFIG = TeachConfig(gmm=GMMConfig(n_components=30), hands="off")   # one EM fit instead of the K search
+
+
+@pytest.fixture(scope="module")
+def demos():
+    camera, images, paths, poses = simulate_demos(TASK, 5, SEED, PLAIN)
+    return DemoSet(camera, images, paths, [f"demo_{m + 1:02d}" for m in range(5)], [], []), poses
+
+
+@pytest.fixture(scope="module")
+def taught(demos):
+    return teach(demos[0], CONFIG, task=TASK)
+
+
+def _footprints():
+    return {name: (part(kind).length, part(kind).width) for name, kind in make_task(TASK).kinds.items()}
+
+
+def test_plain_parts_get_outline_frames_that_reproduce_new_scenes(demos, taught):
+    _, poses = demos
+    model, report = taught
+    assert report.outlines >= 2 and report.held_out_mm is not None and report.held_out_mm < 5
+    assert {f.kind for f in model.frames} == {"outline"}
+    parts = frame_parts(report.diagnostics["relevant_pos"], poses, _footprints())
+    assert sorted(parts) == ["box", "cube"]
+    for k in range(2):
+        image, truth, _ = simulate_scene(TASK, SEED, k, PLAIN)
+        path, located = reproduce(model, image, source=f"scene {k}")
+        errors = compare_to_truth(path, truth)
+        assert errors["parts"] < 3e-3 and errors["grasp_release"] < 3e-3, (k, errors)
+        assert (located.support > 100).all()
+
+
+def test_a_model_with_outline_frames_is_saved_and_reproduces_the_same(tmp_path, taught):
+    model, _ = taught
+    model.save(tmp_path / "m.json")
+    back = TaskModel.load(tmp_path / "m.json")
+    image, _, _ = simulate_scene(TASK, SEED, 0, PLAIN)
+    np.testing.assert_allclose(reproduce(back, image)[0], reproduce(model, image)[0])
+
+
+def test_a_missing_part_in_a_new_scene_is_named_and_no_path_comes_out(demos, taught):
+    model, report = taught
+    task = make_task(TASK)
+    _, _, scene = simulate_scene(TASK, SEED, 1, PLAIN)
+    without_cube = Task("no_cube", "", task.parts[1:], (), task.clutter)
+    image = render_scene(without_cube, scene, np.random.default_rng(2), PLAIN)
+    parts = frame_parts(report.diagnostics["relevant_pos"], demos[1], _footprints())
+    cube = next(f.name for f, p in zip(model.frames, parts) if p == "cube")
+    with pytest.raises(FrameNotFoundError, match=f"{cube} not found"):
+        reproduce(model, image)
+
+
+@pytest.mark.slow
+def test_teach_refuses_a_model_that_misses_its_demonstrations_and_says_why(demos):
+    demo_set, _ = demos
+    keypoints_only = dataclasses.replace(CONFIG, outline_frames=False)
+    with pytest.raises(ModelCheckError) as refused:
+        teach(demo_set, keypoints_only, task=TASK)
+    text = str(refused.value)
+    assert "misses its demonstrations at the parts by" in text
+    assert "the grasp at (" in text and "is fixed in no frame" in text and "near it in demo_01" in text
+    assert "--force" in text
+    model, report = teach(demo_set, keypoints_only, task=TASK, force=True)
+    assert report.warnings and report.warnings[0] in text and report.held_out_mm > 5
+
+
+def test_teach_command_refuses_then_writes_with_force(tmp_path, capsys):
+    folder = tmp_path / "plain"
+    simulate("glue", folder, n_demos=4, n_scenes=0, seed=1, cell=PLAIN)
+    args = ["teach", str(folder), "--model", str(tmp_path / "m.json"), "--quiet",
+            "--set", "teach.outline_frames=false", "--set", "gmm.n_components=12", "--set", 'teach.hands="off"']
+    assert cli.main(args) == 2
+    assert "is fixed in no frame" in capsys.readouterr().err
+    assert not (tmp_path / "m.json").exists()
+    assert cli.main(args + ["--force"]) == 0
+    assert "WARNING: the model misses its demonstrations" in capsys.readouterr().out
+    assert (tmp_path / "m.json").exists()
+    with pytest.raises(InputError, match="max_held_out_mm"):
+        TeachConfig(max_held_out_mm=-1)
