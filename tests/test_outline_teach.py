@@ -76,6 +76,9 @@ def test_a_missing_part_in_a_new_scene_is_named_and_no_path_comes_out(demos, tau
 def test_teach_refuses_a_model_that_misses_its_demonstrations_and_says_why(demos):
     demo_set, _ = demos
     keypoints_only = dataclasses.replace(CONFIG, outline_frames=False)
+    with pytest.raises(InputError, match="only 1 lead frames were found; the grasp at .* is fixed in no frame"):
+        teach(demo_set, keypoints_only, task=TASK)               # the failure, now with its cause
+    keypoints_only = dataclasses.replace(keypoints_only, n_relevant=1)
     with pytest.raises(ModelCheckError) as refused:
         teach(demo_set, keypoints_only, task=TASK)
     text = str(refused.value)
@@ -91,8 +94,12 @@ def test_teach_command_refuses_then_writes_with_force(tmp_path, capsys):
     simulate("glue", folder, n_demos=4, n_scenes=0, seed=1, cell=PLAIN)
     args = ["teach", str(folder), "--model", str(tmp_path / "m.json"), "--quiet",
             "--set", "teach.outline_frames=false", "--set", "gmm.n_components=12", "--set", 'teach.hands="off"']
+    assert cli.main(args) == 2                                  # the table's frame alone, before any fit
+    assert "only 1 lead frames were found; the start of the work at the parts" in capsys.readouterr().err
+    args += ["--relevant", "1"]
     assert cli.main(args) == 2
-    assert "is fixed in no frame" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "misses its demonstrations at the parts" in err and "is fixed in no frame" in err
     assert not (tmp_path / "m.json").exists()
     assert cli.main(args + ["--force"]) == 0
     assert "WARNING: the model misses its demonstrations" in capsys.readouterr().out

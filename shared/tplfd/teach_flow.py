@@ -179,11 +179,12 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
         pos = np.concatenate([pos, hand_pos[:, None]], axis=1)
         ang = np.concatenate([ang, np.zeros((len(paths), 1))], axis=1)
         oriented = np.r_[oriented, False]
-    n_relevant = config.n_relevant
-    if isinstance(n_relevant, int) and n_relevant > pos.shape[1]:
-        if config.max_held_out_mm == 0:
-            raise InputError(f"n_relevant={n_relevant} but only {pos.shape[1]} lead frames were found")
-        n_relevant = pos.shape[1]       # the check below says what the frames found cannot explain
+    if isinstance(config.n_relevant, int) and config.n_relevant > pos.shape[1]:
+        names = [o.name for o in objects] + (["hand"] if hand_pos is not None else [])
+        at_parts = data[:, :, 3] - camera.table_z < config.work_height
+        raise InputError(f"n_relevant={config.n_relevant} but only {pos.shape[1]} lead frames were found"
+                         + _unexplained(data, at_parts, pos, ang, oriented, names, frames.pos, outlines, features,
+                                        camera))
     # the tool's yaw relative to every oriented frame (tplfd.learn.yaw), or the position-only model
     yaw = learn_encoding(data, ang[:, oriented]) if config.yaw and data.shape[2] == 6 else None
     data = yaw.data(data) if yaw else data[..., :5]
@@ -198,7 +199,7 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
 
     clock = time.perf_counter()
     cost_mask = where_the_path_matters(data, camera.table_z, config.work_height) if config.relevance_cost == "task" else None
-    relevant = relevant_frames(all_frames, data, A, b, cost_mask, n_relevant, config.relevance,  # Alg. 2
+    relevant = relevant_frames(all_frames, data, A, b, cost_mask, config.n_relevant, config.relevance,  # Alg. 2
                                config.relevance_method, config.auto_max, config.auto_tolerance,
                                _stage(progress, "relevance"))
     timings["relevance"] = time.perf_counter() - clock
@@ -319,15 +320,21 @@ def _why_it_fails(held_out: float, limit_mm: float, data, at_parts, pos, ang, or
     explains (tplfd.learn.explain) and what vision saw near them in the first demonstration."""
     text = (f"the model misses its demonstrations at the parts by {held_out * 1e3:.1f} mm (each reproduced "
             f"by a model of the others; limit {limit_mm:g} mm)")
-    lost = unexplained_points(data, at_parts, pos, ang, oriented, names)
     chosen = [names[q] for q in relevant]
-    if not lost:
+    if not unexplained_points(data, at_parts, pos, ang, oriented, names):
         unchosen = unexplained_points(data, at_parts, pos[:, relevant], ang[:, relevant], oriented[relevant], chosen)
         return text + (f"; the relevant frames {chosen} do not hold " + ", ".join(
             f"the {p.label} at ({p.xy[:, 0].mean():.3f}, {p.xy[:, 1].mean():.3f}) m" for p in unchosen)
             + " that other frames do: try --relevant auto" if unchosen else "")
+    return text + _unexplained(data, at_parts, pos, ang, oriented, names, keypoint_pos, outlines, features, camera)
+
+
+def _unexplained(data, at_parts, pos, ang, oriented, names, keypoint_pos, outlines, features, camera: Camera) -> str:
+    """'; the grasp at (x, y) m is fixed in no frame ...' for every working point no frame explains, with
+    what vision saw near it in the first demonstration ('' when every point is explained)."""
     outline_pos = outlines.pos[0] if outlines is not None else np.zeros((0, 2))
-    for point in lost:
+    text = ""
+    for point in unexplained_points(data, at_parts, pos, ang, oriented, names):
         centre = point.xy.mean(axis=0)
         seen = seen_near(point.xy[0], features[0].uv, keypoint_pos[0], outline_pos, camera.pixel_to_table)
         text += (f"; the {point.label} at ({centre[0]:.3f}, {centre[1]:.3f}) m is fixed in no frame (it moves "
