@@ -99,7 +99,9 @@ def test_replayed_demonstrations_train_the_same_model_in_a_fresh_cell(taught_ses
 def test_the_committed_sample_log_is_a_complete_teach_session():
     with open(SAMPLE, "rb") as stream:
         reader = make_reader(stream)
-        counts = collections.Counter(channel.topic for _, channel, _ in reader.iter_messages())
+        # an image is stored once, as the Foxglove view whose channel metadata names its key
+        counts = collections.Counter(channel.metadata.get("zenoh_key", channel.topic)
+                                     for _, channel, _ in reader.iter_messages())
     key = "tplfd/cell1"
     assert SAMPLE.stat().st_size < 5e6
     assert {counts[f"{key}/demo/pick_place/{n}"] for n in range(5)} == {1}
