@@ -1,4 +1,6 @@
-"""Jerk-limited trajectories: limits checked numerically, rest, gripper stops, tolerance, bound."""
+"""Jerk-limited trajectories: limits checked numerically, rest, gripper stops, tolerance, bound,
+and the duration against TOPP-RA's (the ``toppra`` package) under the same velocity and
+acceleration limits."""
 
 from __future__ import annotations
 
@@ -8,10 +10,10 @@ import numpy as np
 import pytest
 
 from tplfd.errors import InputError, UnreachableError
-from tplfd.motion import MotionConfig, plan_trajectory
+from tplfd.motion import LimitsConfig, MotionConfig, plan_trajectory
 from tplfd.motion.lower_bound import distance_time
-from tplfd.motion.path_timing import (JerkProfile, junction_speeds, stretch_profile,
-                                      transition_distance)
+from tplfd.motion.path_timing import SmoothedProfile
+from tplfd.motion.reference import toppra_duration
 
 SLACK = 1 + 1e-6
 
@@ -93,7 +95,7 @@ def test_a_tight_tolerance_is_met_by_refining_the_joint_path(path, kinematics):
 
 def test_duration_is_above_its_lower_bound(trajectory, path, config):
     length = np.linalg.norm(np.diff(path[:, 1:4], axis=0), axis=1).sum()
-    assert trajectory.lower_bound >= length / config.max_tool_speed + config.gripper_time
+    assert trajectory.lower_bound >= length / config.limits.tool_speed + config.gripper_time
     assert trajectory.duration >= trajectory.lower_bound
 
 
@@ -122,41 +124,24 @@ def test_q_start_must_hold_the_tool_at_the_path_start(path, kinematics):
     np.testing.assert_array_equal(planned.q[0], q0)
 
 
-def test_rest_to_rest_profile_matches_the_closed_form():
-    # Cruise reached: duration = L / V + V / A + A / J.
-    profile = stretch_profile(1.0, 0.0, 0.0, V=1.0, A=2.0, J=10.0)
-    assert profile.duration == pytest.approx(1.0 + 0.5 + 0.2)
-    s = profile.sample(np.linspace(0, profile.duration, 2001))
-    assert s[0, -1] == pytest.approx(1.0) and np.all(np.diff(s[0]) >= 0)
-    assert np.abs(s[1]).max() == pytest.approx(1.0) and np.abs(s[2]).max() == pytest.approx(2.0)
-
-
-def test_transition_distance_is_what_ruckig_needs():
-    for v0, v1, A, J in ((0.0, 0.4, 1.0, 20.0), (0.3, 0.05, 2.0, 5.0)):
-        distance = transition_distance(v0, v1, A, J)
-        profile = stretch_profile(distance * 1.0001, v0, v1, V=max(v0, v1) * 1.0001, A=A, J=J)
-        # With hardly any room to spare the profile is the S-curve itself: time dv/A + A/J or
-        # 2 sqrt(dv / J).
-        dv = abs(v1 - v0)
-        expected = dv / A + A / J if dv > A**2 / J else 2 * np.sqrt(dv / J)
-        assert profile.duration == pytest.approx(expected, rel=1e-3)
-
-
-def test_junction_speeds_fit_every_stretch():
-    lengths = np.array([0.05, 0.01, 0.2, 0.02])
-    limits = np.array([[0.5, 2.0, 20.0], [0.1, 1.0, 10.0], [0.5, 2.0, 20.0], [0.3, 1.0, 10.0]])
-    speeds = junction_speeds(lengths, limits)
-    assert speeds[0] == speeds[-1] == 0
-    assert np.all(speeds[1:-1] <= np.minimum(limits[:-1, 0], limits[1:, 0]))
-    assert np.all(transition_distance(speeds[:-1], speeds[1:], limits[:, 1], limits[:, 2])
-                  <= lengths)
-    profile = JerkProfile.chain([stretch_profile(length, speeds[k], speeds[k + 1], *limits[k])
-                                 for k, length in enumerate(lengths)],
-                                np.concatenate([[0.0], np.cumsum(lengths)[:-1]]))
-    s = profile.sample(np.linspace(0, profile.duration, 5001))
-    assert s[0, -1] == pytest.approx(lengths.sum())
-    assert np.all(np.diff(s[0]) >= -1e-12)
-    assert np.abs(np.diff(s[0])).max() < 1e-3   # continuous across the junctions
+def test_averaged_profile_is_the_moving_average_of_its_reference():
+    # TOPP-RA-like reference: accelerate at 1 for 1 s, brake at -1 for 1 s (s from 0 to 1).
+    reference = SmoothedProfile(np.array([0.0, 1.0, 2.0]), np.array([0.0, 0.5, 1.0]),
+                                np.array([0.0, 1.0, 0.0]), np.array([1.0, -1.0]), window=0.4)
+    t = np.linspace(0, reference.duration, 4001)
+    s, sd, sdd, sddd = reference.sample(t)
+    assert reference.duration == pytest.approx(2.4)
+    assert s[0] == 0 and s[-1] == pytest.approx(1.0)
+    np.testing.assert_allclose([sd[0], sd[-1], sdd[0], sdd[-1]], 0, atol=1e-12)
+    # Derivatives of each other (central differences), jerk = the jump of sdd* over the window.
+    step = t[1] - t[0]
+    np.testing.assert_allclose(np.gradient(s, step)[1:-1], sd[1:-1], atol=1e-5)
+    np.testing.assert_allclose(np.gradient(sd, step)[5:-5], sdd[5:-5], atol=2e-2)
+    assert np.abs(sddd).max() == pytest.approx(2 / 0.4)
+    assert np.abs(sdd).max() <= 1 + 1e-12 and sd.max() <= 1 + 1e-12
+    slower = dataclasses.replace(reference, slowdown=2.0)
+    s2, sd2, sdd2, sddd2 = slower.sample(2 * t)
+    np.testing.assert_allclose([s2, 2 * sd2, 4 * sdd2, 8 * sddd2], [s, sd, sdd, sddd], atol=1e-12)
 
 
 def test_distance_time_closed_form():
@@ -201,13 +186,33 @@ def corner_path() -> np.ndarray:
     return np.column_stack([np.arange(len(points)) * 0.05, points, np.zeros(len(points))])
 
 
-def test_a_sharp_bend_slows_only_itself(kinematics, config):
-    path = corner_path()
-    one_stretch_per_length = dataclasses.replace(config, stretch_speed_spread=1e9)
-    slow = plan_trajectory(path, one_stretch_per_length, kinematics=kinematics)
-    fast = plan_trajectory(path, config, kinematics=kinematics)
-    assert fast.duration < 0.85 * slow.duration                               # 5.1 s vs 6.7 s when written
-    assert_within_limits(fast)
-    assert polyline_distance(fast.tool, path[:, 1:4]).max() <= config.path_tolerance
-    with pytest.raises(InputError, match="stretch_speed_spread"):
-        MotionConfig(stretch_speed_spread=1.0)
+@pytest.mark.parametrize("name", ["pick and place", "corners"])
+def test_duration_is_near_toppras_and_within_every_limit(name, path, kinematics, config):
+    # The goal of issue 13: at most 1.25x TOPP-RA's velocity + acceleration optimum on the same
+    # joint path, with the jerk limit met.
+    path = {"pick and place": path, "corners": corner_path()}[name]
+    trajectory = plan_trajectory(path, config, kinematics=kinematics)
+    reference = toppra_duration(path, config, kinematics)
+    assert trajectory.duration <= 1.25 * reference
+    assert trajectory.duration >= 0.99 * reference          # no faster than the optimum
+    assert_within_limits(trajectory)
+    assert polyline_distance(trajectory.tool, path[:, 1:4]).max() <= config.path_tolerance
+    tool_speed = np.linalg.norm(np.diff(trajectory.tool, axis=0), axis=1) * config.rate
+    assert tool_speed.max() <= config.limits.tool_speed * 1.01
+
+
+def test_a_lower_jerk_limit_takes_longer_and_is_met(path, kinematics):
+    soft = MotionConfig(limits=LimitsConfig(jerk=(10.0,) * 6))
+    gentle = plan_trajectory(path, soft, kinematics=kinematics)
+    default = plan_trajectory(path, kinematics=kinematics)
+    assert gentle.duration > default.duration
+    assert_within_limits(gentle)
+
+
+def test_bad_motion_settings_are_named():
+    with pytest.raises(InputError, match="timing_grid_spacing"):
+        MotionConfig(timing_grid_spacing=0.0)
+    with pytest.raises(InputError, match="tool_speed"):
+        LimitsConfig(tool_speed=-1.0)
+    limits = LimitsConfig(tool_speed=0.3)
+    assert LimitsConfig.from_json(limits.to_json()) == limits

@@ -1,14 +1,17 @@
 """Benchmark figures of the motion stage (``tplfd bench motion [--quick]``).
 
-IK time per path point, trajectory generation time per second of motion, Ruckig's online update
-time per control cycle, the simulated UR5's real-time factor, and the planned durations against
-their lower bound and against TOPP-RA (time-optimal under velocity and acceleration limits only,
-no jerk limit), when ``toppra`` is installed.
+Per benchmark path (pick-and-place and glue, their true paths and the paths reproduced from a model
+taught on five simulated demonstrations, a line, a wavy line): the planned duration, TOPP-RA's
+(the ``toppra`` package: joint velocity and acceleration limits, the same tool-speed cap, no jerk
+limit, the same joint path and gripper dwells) and their ratio, the planning time per second of
+motion, the peak use of each limit (joint velocity, acceleration, jerk from the trajectory's own
+derivatives, tool speed from its forward kinematics at 500 Hz) and the tool's largest distance from
+the path. Then IK time per point, Ruckig's online update per cycle and the simulated UR5's
+real-time factor.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import time
 
 import numpy as np
@@ -16,9 +19,10 @@ import ruckig
 
 from tplfd.bench.timing import best_time
 from tplfd.motion.config import MotionConfig
-from tplfd.motion.joint_path import JointPath, build_joint_path
 from tplfd.motion.kinematics import HOME_Q, UR5Kinematics
-from tplfd.motion.trajectory import plan_trajectory
+from tplfd.motion.trajectory import Trajectory, plan_trajectory
+
+SEED = 1
 
 
 def pick_and_place(n: int) -> np.ndarray:
@@ -36,6 +40,73 @@ def wavy_line(n: int) -> np.ndarray:
     return np.column_stack([4.0 * s, 0.3 + 0.4 * s, y, np.full(n, 0.1), np.zeros(n)])
 
 
+def line(n: int) -> np.ndarray:
+    """A straight path (n, 5) across the table, 0.6 m at 0.15 m height, gripper open."""
+    s = np.linspace(0.0, 1.0, n)
+    return np.column_stack([4.0 * s, 0.35 + 0.3 * s, -0.3 + 0.5 * s, np.full(n, 0.15), np.zeros(n)])
+
+
+def reproduced_path(task: str, quick: bool) -> np.ndarray:
+    """The path (T, 5) reproduced for scene 0 of ``task`` by a model taught on 5 simulated
+    demonstrations (seed SEED; quick: 12 Gaussians instead of the held-out choice)."""
+    from tplfd.demos import DemoSet
+    from tplfd.learn import GMMConfig
+    from tplfd.pipeline import TeachConfig, reproduce, teach
+    from tplfd.sim import simulate_demos, simulate_scene
+
+    camera, images, paths, _ = simulate_demos(task, 5, SEED)
+    names = [f"demo_{m + 1:02d}" for m in range(len(images))]
+    config = TeachConfig(hands="off", **({"gmm": GMMConfig(n_components=12)} if quick else {}))
+    model, _ = teach(DemoSet(camera, images, paths, names, [], []), config, task=task)
+    image, truth, _ = simulate_scene(task, SEED, 0)
+    path, _ = reproduce(model, image, start=tuple(truth[0, 1:4]), camera=camera)
+    return path
+
+
+def benchmark_paths(quick: bool) -> dict[str, np.ndarray]:
+    """The benchmark paths by name, each (T, 5)."""
+    from tplfd.sim import simulate_scene
+
+    paths = {"line": line(61), "wavy line": wavy_line(161)}
+    for task in ("pick_place", "glue"):
+        paths[f"{task} true"] = simulate_scene(task, SEED, 0)[1]
+        paths[f"{task} reproduced"] = reproduced_path(task, quick)
+    return paths
+
+
+def limit_use(trajectory: Trajectory, config: MotionConfig) -> dict[str, float]:
+    """Peak share of each limit the trajectory uses."""
+    limits = config.limits.arrays()
+    tool_speed = np.linalg.norm(np.diff(trajectory.tool, axis=0), axis=1) * config.rate
+    return {"v": float((np.abs(trajectory.qd) / limits["velocity"]).max()),
+            "a": float((np.abs(trajectory.qdd) / limits["acceleration"]).max()),
+            "j": float((np.abs(trajectory.jerk) / limits["jerk"]).max()),
+            "tool": float(tool_speed.max() / config.limits.tool_speed)}
+
+
+def _trajectory_figures(kinematics: UR5Kinematics, config: MotionConfig, quick: bool) -> list:
+    from tplfd.motion.reference import toppra_duration
+
+    repeats = 1 if quick else 3
+    print("path                  points  duration s  TOPP-RA s  ratio  plan ms  ms per s"
+          "  peak use v / a / j / tool  max dev mm")
+    planned, ratios, per_second = [], [], []
+    for name, path in benchmark_paths(quick).items():
+        trajectory = plan_trajectory(path, config, kinematics=kinematics)
+        seconds = best_time(lambda: plan_trajectory(path, config, kinematics=kinematics), repeats)
+        reference = toppra_duration(path, config, kinematics)
+        use = limit_use(trajectory, config)
+        ratios.append(trajectory.duration / reference)
+        per_second.append(seconds * 1e3 / trajectory.duration)
+        print(f"{name:<21} {len(path):7d} {trajectory.duration:11.3f} {reference:10.3f}"
+              f" {ratios[-1]:6.3f} {seconds * 1e3:8.1f} {per_second[-1]:9.1f}"
+              f"  {use['v']:.2f} / {use['a']:.2f} / {use['j']:.2f} / {use['tool']:.2f}"
+              f" {trajectory.max_deviation * 1e3:11.3f}")
+        planned.append((name, path, trajectory))
+    print(f"worst ratio to TOPP-RA {max(ratios):.3f}, worst planning {max(per_second):.1f} ms per "
+          "s of motion (best of repeats, one process, shared machine)")
+    return planned
+
 
 def _ik_figures(kinematics: UR5Kinematics, repeats: int) -> None:
     points = pick_and_place(400)[:, 1:4]
@@ -45,55 +116,9 @@ def _ik_figures(kinematics: UR5Kinematics, repeats: int) -> None:
     print(f"IK from HOME_Q (cold seed):                      {cold * 1e6:8.1f} us per point")
 
 
-def _toppra_duration(piece: JointPath, config: MotionConfig) -> float | None:
-    """TOPP-RA's duration along ``piece`` under the joint velocity and acceleration limits."""
-    try:
-        import toppra
-        import toppra.algorithm
-        import toppra.constraint
-    except ImportError:
-        return None
-    limits = config.limits.arrays()
-    constraints = [toppra.constraint.JointVelocityConstraint(
-                       np.column_stack([-limits["velocity"], limits["velocity"]])),
-                   toppra.constraint.JointAccelerationConstraint(
-                       np.column_stack([-limits["acceleration"], limits["acceleration"]]))]
-    solver = toppra.algorithm.TOPPRA(constraints, toppra.SplineInterpolator(piece.s, piece.q),
-                                     parametrizer="ParametrizeConstAccel")
-    return float(solver.compute_trajectory().duration)
-
-
-def _trajectory_figures(kinematics: UR5Kinematics, repeats: int) -> list:
-    print("path                points  plan ms  ms per s of motion  duration s  lower bound s"
-          "  max dev mm")
-    planned = []
-    for name, path in (("pick and place", pick_and_place(81)), ("wavy line", wavy_line(161))):
-        trajectory = plan_trajectory(path, kinematics=kinematics)
-        seconds = best_time(lambda: plan_trajectory(path, kinematics=kinematics), repeats)
-        per_second = seconds * 1e3 / trajectory.duration
-        print(f"{name:<18} {len(path):7d} {seconds * 1e3:8.1f} {per_second:19.1f}"
-              f" {trajectory.duration:11.3f} {trajectory.lower_bound:14.3f}"
-              f" {trajectory.max_deviation * 1e3:11.3f}")
-        planned.append((name, path, trajectory))
-    return planned
-
-
-def _optimality_figures(kinematics: UR5Kinematics) -> None:
-    """The wavy line without the tool speed cap: ours (jerk-limited) against TOPP-RA (not)."""
-    config = dataclasses.replace(MotionConfig(), max_tool_speed=100.0)
-    path = wavy_line(161)
-    trajectory = plan_trajectory(path, config, kinematics=kinematics)
-    piece = build_joint_path(kinematics, path[:, 1:4], kinematics.ik_path(path[:, 1:4]),
-                             np.arange(len(path)), config.path_tolerance)
-    reference = _toppra_duration(piece, config)
-    print(f"wavy line, no tool speed cap: {trajectory.duration:.3f} s (lower bound "
-          f"{trajectory.lower_bound:.3f} s); TOPP-RA without jerk limit: "
-          + ("toppra not installed" if reference is None else f"{reference:.3f} s"))
-
-
 def _ruckig_cycle(config: MotionConfig, repeats: int) -> None:
-    """Time of one online update of a 6-DoF Ruckig over a joint move: the first (which computes
-    the trajectory) and the mean of the others (which sample it)."""
+    """Time of one online update of a 6-DoF Ruckig over a joint move (the simulated robot's stop
+    and move commands): the first (which computes the trajectory) and the mean of the others."""
     limits = config.limits.arrays()
     first, later = np.inf, np.inf
     for _ in range(repeats):
@@ -125,27 +150,29 @@ def _robot_figures(planned: list) -> None:
     try:
         for name, path, trajectory in planned:
             robot.send_command(MoveTo(tuple(trajectory.q[0])))
-            robot.wait_until_idle(timeout=30.0)
+            robot.wait_until_idle(timeout=60.0)
             started, wall = robot.get_state().t, time.perf_counter()
             robot.send_command(Execute(trajectory))
             state = robot.wait_until_idle(timeout=trajectory.duration + 5.0)
             wall = time.perf_counter() - wall
             error = np.linalg.norm(state.tool_position - path[-1, 1:4]) * 1e3
-            print(f"simulated UR5, {name:<15} real-time factor {(state.t - started) / wall:7.0f}x,"
+            print(f"simulated UR5, {name:<21} real-time factor {(state.t - started) / wall:7.0f}x,"
                   f" ends {error:.4f} mm from the path end")
     finally:
         robot.disconnect()
 
 
 def main(quick: bool = False) -> None:
-    """Print the figures; ``quick`` takes fewer repetitions."""
-    repeats = 1 if quick else 5
+    """Print the figures; ``quick`` takes fewer repetitions and a fixed number of Gaussians."""
     config = MotionConfig()
     kinematics = UR5Kinematics.from_config(config)
-    _ik_figures(kinematics, repeats)
-    planned = _trajectory_figures(kinematics, repeats)
-    _optimality_figures(kinematics)
-    _ruckig_cycle(config, repeats)
+    limits = config.limits
+    print(f"limits: joint velocity {limits.velocity[0]:.3f} rad/s, acceleration "
+          f"{limits.acceleration[0]:.2f} rad/s^2, jerk {limits.jerk[0]:.0f} rad/s^3, tool speed "
+          f"{limits.tool_speed:.2f} m/s; path tolerance {config.path_tolerance * 1e3:.0f} mm")
+    planned = _trajectory_figures(kinematics, config, quick)
+    _ik_figures(kinematics, 1 if quick else 5)
+    _ruckig_cycle(config, 1 if quick else 5)
     _robot_figures(planned)
 
 

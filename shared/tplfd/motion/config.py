@@ -1,9 +1,15 @@
 """Configuration of the motion stage: the UR5's limits, the tool, the control rate.
 
-Defaults come from the UR5 data sheet and the URDF of ``example-robot-data``: joint speed 180 deg/s
-on every joint, joint ranges +-360 deg (elbow +-180 deg in the URDF). The data sheet gives no joint
-acceleration or jerk; the defaults here (5 rad/s^2, 50 rad/s^3) are conservative values for a
-cobot working near people, configurable like everything else.
+The limits' defaults and where they come from (docs/motion.md has the reasoning):
+- joint speed 180 deg/s = pi rad/s on every joint, joint ranges +-360 deg (elbow +-180 deg in the
+  URDF of ``example-robot-data``): the UR5 data sheet;
+- joint acceleration 1.4 rad/s^2: URScript's default for ``movej`` (the data sheet gives none);
+- tool speed 0.5 m/s: half the data sheet's typical 1 m/s, twice URScript's ``movel`` default
+  0.25 m/s, a cobot's working speed near people;
+- joint jerk 15 rad/s^3: the acceleration ramps from 0 to 1.4 rad/s^2 in about 0.1 s, URScript's
+  default ``servoj`` lookahead time, over which the controller smooths a streamed target anyway;
+  UR's controller itself takes acceleration steps (its movej profiles are trapezoidal), so any
+  finite jerk streams, and this one keeps the arm from shaking a gripped part.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ from tplfd.errors import InputError
 
 TWO_PI = 2.0 * math.pi
 N_JOINTS = 6
+JOINT_LIMITS = ("velocity", "acceleration", "jerk")
 
 
 def _vector(name: str, value, length: int = N_JOINTS) -> np.ndarray:
@@ -36,18 +43,26 @@ def _positive(name: str, value) -> np.ndarray:
     return array
 
 
+def _positive_number(name: str, value) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise InputError(f"{name} must be a finite number > 0, got {value!r}")
+
+
 @dataclasses.dataclass(frozen=True)
 class LimitsConfig:
-    """Joint limits of the UR5, per joint (shoulder pan, shoulder lift, elbow, wrist 1, 2, 3).
+    """Limits of the UR5, per joint (shoulder pan, shoulder lift, elbow, wrist 1, 2, 3), and the
+    tool's speed.
 
-    position_lower, position_upper : rad; velocity : rad/s; acceleration : rad/s^2; jerk : rad/s^3.
+    position_lower, position_upper : rad; velocity : rad/s; acceleration : rad/s^2; jerk : rad/s^3;
+    tool_speed : m/s, the cap on the tool point's speed along the path.
     """
 
     position_lower: tuple[float, ...] = (-TWO_PI, -TWO_PI, -math.pi, -TWO_PI, -TWO_PI, -TWO_PI)
     position_upper: tuple[float, ...] = (TWO_PI, TWO_PI, math.pi, TWO_PI, TWO_PI, TWO_PI)
     velocity: tuple[float, ...] = (math.pi,) * N_JOINTS
-    acceleration: tuple[float, ...] = (5.0,) * N_JOINTS
+    acceleration: tuple[float, ...] = (1.4,) * N_JOINTS
     jerk: tuple[float, ...] = (50.0,) * N_JOINTS
+    tool_speed: float = 0.5
 
     def __post_init__(self) -> None:
         lower = _vector("position_lower", self.position_lower)
@@ -55,17 +70,20 @@ class LimitsConfig:
         if np.any(lower >= upper):
             raise InputError(f"position_lower {self.position_lower} must be below "
                              f"position_upper {self.position_upper} on every joint")
-        for name in ("velocity", "acceleration", "jerk"):
+        for name in JOINT_LIMITS:
             _positive(name, getattr(self, name))
+        _positive_number("tool_speed", self.tool_speed)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The limits as arrays of shape (6,), keyed by field name."""
-        return {field.name: np.asarray(getattr(self, field.name), dtype=float)
-                for field in dataclasses.fields(self)}
+        """The joint limits as arrays of shape (6,), keyed by field name (not the tool speed)."""
+        return {name: np.asarray(getattr(self, name), dtype=float)
+                for name in ("position_lower", "position_upper", *JOINT_LIMITS)}
 
-    def to_json(self) -> dict[str, list[float]]:
-        """``{"velocity": [6], "acceleration": [6], "jerk": [6], "position_lower": .., ..}``."""
-        return {name: [float(v) for v in array] for name, array in self.arrays().items()}
+    def to_json(self) -> dict:
+        """``{"velocity": [6], "acceleration": [6], "jerk": [6], "position_lower": [6], ..,
+        "tool_speed": m/s}``."""
+        return {**{name: [float(v) for v in array] for name, array in self.arrays().items()},
+                "tool_speed": float(self.tool_speed)}
 
     @classmethod
     def from_json(cls, obj: dict) -> "LimitsConfig":
@@ -74,7 +92,8 @@ class LimitsConfig:
         unknown = set(obj) - known
         if unknown:
             raise InputError(f"unknown limit(s) {sorted(unknown)}; known: {sorted(known)}")
-        return cls(**{name: tuple(float(v) for v in values) for name, values in obj.items()})
+        return cls(**{name: float(values) if name == "tool_speed" else
+                      tuple(float(v) for v in values) for name, values in obj.items()})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,13 +107,8 @@ class MotionConfig:
     rate : Hz, the control rate at which trajectories are sampled.
     path_tolerance : m, the largest allowed distance of the executed tool point from the path.
     gripper_time : s, the gripper's actuation time; the robot stands still for it at each event.
-    max_tool_speed : m/s, a cap on the speed along the path.
-    stretch_length : m, the path is timed in stretches of about this length, each with limits
-        from its own curvature (shorter: tighter limits, more junctions at zero acceleration).
-    stretch_speed_spread : a stretch also ends where its knot intervals' speed limits would differ
-        by more than this factor, so that a bend slows only itself: 2 halved the durations of the
-        simulated tasks' true paths (pick_place 15.8 -> 7.9 s, glue 10.9 -> 4.6 s) against one
-        stretch per ``stretch_length``.
+    timing_grid_spacing : m, the largest step of the time-optimal parametrisation's grid along
+        the path (the joint path's knots are grid points too).
     max_joint_step : rad, the largest joint change between two path points before the IK calls it
         a branch flip (a solution that is not continuous along the path).
     min_singular_value : the smallest singular value of the tool Jacobian accepted at a path point.
@@ -106,9 +120,7 @@ class MotionConfig:
     rate: float = 500.0
     path_tolerance: float = 0.002
     gripper_time: float = 0.5
-    max_tool_speed: float = 0.5
-    stretch_length: float = 0.03
-    stretch_speed_spread: float = 2.0
+    timing_grid_spacing: float = 0.005
     max_joint_step: float = 0.35
     min_singular_value: float = 0.01
 
@@ -117,16 +129,11 @@ class MotionConfig:
             raise InputError(f"limits must be a LimitsConfig, got {type(self.limits).__name__}")
         _vector("tool_offset", self.tool_offset, 3)
         _vector("tool_rpy", self.tool_rpy, 3)
-        for name in ("rate", "path_tolerance", "max_tool_speed", "stretch_length", "max_joint_step",
+        for name in ("rate", "path_tolerance", "timing_grid_spacing", "max_joint_step",
                      "min_singular_value"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise InputError(f"{name} must be a finite number > 0, got {value!r}")
+            _positive_number(name, getattr(self, name))
         if not (math.isfinite(self.gripper_time) and self.gripper_time >= 0):
             raise InputError(f"gripper_time must be >= 0 s, got {self.gripper_time!r}")
-        spread = self.stretch_speed_spread
-        if not (isinstance(spread, (int, float)) and math.isfinite(spread) and spread > 1):
-            raise InputError(f"stretch_speed_spread must be a finite number > 1, got {spread!r}")
 
     @property
     def dt(self) -> float:

@@ -1,11 +1,13 @@
 """A joint-space path q(s) through the IK solutions of a Cartesian path, within a tolerance.
 
-Path points closer than a quarter of the tolerance to the previous knot are merged into it.
 s is the arc length of the polyline through the path points in (x, y, z, ROTATION_LENGTH x yaw),
 so the tool point at q(s) should be the polyline's point at s, and a turn of the wrist on the spot
-(the tool's yaw, issue 11) is a stretch of path that the timing sees like a motion. The spline q(s) is cubic (continuous q''); where the
-tool point between two knots strays more than half the tolerance from the polyline, the interval
-is split at its Cartesian midpoint (solved by IK) until it does not.
+(the tool's yaw, issue 11) is a stretch of path that the timing sees like a motion. The knots are the fewest path points whose chords pass
+within a quarter of the tolerance of every path point (Douglas-Peucker): a path sampled densely,
+or with a little noise, gives a smooth joint path (small q''', which the jerk limit multiplies by
+the speed cubed) instead of a spline that wiggles through every sample. The spline q(s) is cubic
+(continuous q''); where the tool point between two knots strays more than half the tolerance from
+the polyline, the interval is split at its Cartesian midpoint (solved by IK) until it does not.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from scipy.interpolate import CubicSpline
 from tplfd.errors import TrajectoryError, UnreachableError
 from tplfd.motion.kinematics import UR5Kinematics
 
-KNOT_SPACING_SHARE = 0.25     # points closer than this share of the tolerance are merged
+KNOT_DEVIATION_SHARE = 0.25   # every path point within this share of the tolerance of a chord
 COINCIDENT = 1e-9             # m; an end point this close to the start makes a standing piece
 CHECKS_PER_INTERVAL = 8       # samples per knot interval when measuring the deviation
 MAX_REFINEMENTS = 8
@@ -31,25 +33,28 @@ def arc_length(points: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
 
 
-def spaced_rows(points: np.ndarray, spacing: float) -> np.ndarray:
-    """Indices of the ``points`` (n, 3) kept as knots: the first, every point at least
-    ``spacing`` from the previous kept one, and the last, which replaces the kept points closer
-    than ``spacing`` before it (unless it coincides with the first: the path stands still).
-
-    Knots closer than the IK's precision allows would turn its round-off into huge spline
-    derivatives; a dropped point lies within ``spacing`` of a kept one.
+def simplified_rows(points: np.ndarray, tolerance: float) -> np.ndarray:
+    """Indices of the ``points`` (n, d) kept as knots: the first, the last and the fewest others
+    such that every point lies within ``tolerance`` of the chord between the kept points around
+    it (Douglas-Peucker). Only the first is kept if all points coincide (a standing path).
     """
-    keep = [0]
-    for i in range(1, len(points)):
-        if np.linalg.norm(points[i] - points[keep[-1]]) >= spacing:
-            keep.append(i)
     last = len(points) - 1
-    if keep[-1] != last:
-        while len(keep) > 1 and np.linalg.norm(points[last] - points[keep[-1]]) < spacing:
-            keep.pop()
-        if np.linalg.norm(points[last] - points[keep[-1]]) > COINCIDENT:
-            keep.append(last)
-    return np.asarray(keep)
+    if np.abs(points - points[0]).max() <= COINCIDENT:
+        return np.zeros(1, dtype=int)
+    keep, stack = {0, last}, [(0, last)]
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        inner, chord = points[a + 1:b] - points[a], points[b] - points[a]
+        length = np.linalg.norm(chord)
+        along = inner @ (chord / length) if length > COINCIDENT else np.zeros(len(inner))
+        distance = np.linalg.norm(inner - along[:, None] * (chord / max(length, COINCIDENT)), axis=1)
+        k = a + 1 + int(np.argmax(distance))
+        if distance[k - a - 1] > tolerance:
+            keep.add(k)
+            stack += [(a, k), (k, b)]
+    return np.asarray(sorted(keep))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,14 +63,16 @@ class JointPath:
 
     s : array, shape (n,), knots (arc length of the tool path, m, with ROTATION_LENGTH x yaw).
     q : array, shape (n, 6), the IK solutions at the knots.
-    points : array, shape (n, 3), the tool points of the knots.
-    yaw : array, shape (n,), the tool's yaw at the knots (rad; zeros for a position-only path).
+    path_s : array, shape (m,), arc length at every point of the tool path (knots among them).
+    path_points : array, shape (m, 3), the tool path's points: the polyline to stay near.
+    path_yaw : array, shape (m,), the tool's yaw at those points (rad; zeros for a position-only path).
     """
 
     s: np.ndarray
     q: np.ndarray
-    points: np.ndarray
-    yaw: np.ndarray
+    path_s: np.ndarray
+    path_points: np.ndarray
+    path_yaw: np.ndarray
 
     @property
     def length(self) -> float:
@@ -86,38 +93,6 @@ class JointPath:
         spline = self.spline
         return np.stack([spline(s, nu) for nu in range(4)])
 
-    def interval_bounds(self) -> np.ndarray:
-        """Per knot interval the maxima of |q'|, |q''|, |q'''| per joint, shape (n - 1, 3, 6).
-
-        q''' is constant and q'' linear on an interval (exact from the knots); |q'| is taken on
-        CHECKS_PER_INTERVAL + 1 points, with a 1 % margin for the quadratic's peak between them.
-        """
-        spline = self.spline
-        fractions = np.linspace(0, 1, CHECKS_PER_INTERVAL + 1)
-        grid = self.s[:-1, None] + np.diff(self.s)[:, None] * fractions     # (n - 1, C + 1)
-        first = np.abs(spline(grid, 1)).max(axis=1) * 1.01
-        ends = np.abs(spline(self.s, 2))
-        second = np.maximum(ends[:-1], ends[1:])
-        third = np.abs(6 * spline.c[0])
-        return np.stack([first, second, third], axis=1)
-
-    def stretches(self, length: float, interval_speeds: np.ndarray, spread: float) -> np.ndarray:
-        """Knot indices (m + 1,) that cut the path into stretches, first and last knot included.
-
-        A stretch ends once it is ``length`` m long, or before the knot interval that would make
-        the largest of its intervals' speed limits more than ``spread`` times the smallest: a
-        sharp bend (a slow interval) gets a stretch of its own instead of slowing a whole
-        ``length`` of path. interval_speeds : array, shape (n - 1,), each knot interval's limit.
-        """
-        edges, low, high = [0], interval_speeds[0], interval_speeds[0]
-        for k in range(1, len(self.s) - 1):
-            low, high = min(low, interval_speeds[k]), max(high, interval_speeds[k])
-            if self.s[k] - self.s[edges[-1]] >= length or high > spread * low:
-                edges.append(k)
-                low = high = interval_speeds[k]
-        edges.append(len(self.s) - 1)
-        return np.asarray(edges)
-
     def dense_s(self) -> np.ndarray:
         """CHECKS_PER_INTERVAL samples per knot interval, knots included, shape (M,)."""
         fractions = np.linspace(0, 1, CHECKS_PER_INTERVAL + 1)[:-1]
@@ -126,11 +101,12 @@ class JointPath:
 
     def polyline(self, s) -> np.ndarray:
         """The Cartesian path at arc length ``s`` (N,) -> points (N, 3)."""
-        return np.stack([np.interp(s, self.s, self.points[:, d]) for d in range(3)], axis=1)
+        return np.stack([np.interp(s, self.path_s, self.path_points[:, d]) for d in range(3)],
+                        axis=1)
 
     def yaw_at(self, s) -> np.ndarray:
         """The tool's yaw along the polyline at ``s`` (N,) -> (N,), rad."""
-        return np.interp(s, self.s, self.yaw)
+        return np.interp(s, self.path_s, self.path_yaw)
 
 
 def deviation(kinematics: UR5Kinematics, path: JointPath, s: np.ndarray) -> np.ndarray:
@@ -155,8 +131,7 @@ def _split(kinematics: UR5Kinematics, path: JointPath, rows: np.ndarray,
                                    f"{error}") from None
     order = np.argsort(np.concatenate([path.s, middle]), kind="stable")
     refined = JointPath(np.concatenate([path.s, middle])[order], np.vstack([path.q, new_q])[order],
-                        np.vstack([path.points, new_points])[order],
-                        np.concatenate([path.yaw, new_yaw])[order])
+                        path.path_s, path.path_points, path.path_yaw)
     return refined, np.concatenate([rows, rows[intervals]])[order]
 
 
@@ -173,9 +148,9 @@ def build_joint_path(kinematics: UR5Kinematics, points: np.ndarray, q: np.ndarra
     """
     yaw = np.zeros(len(points)) if yaw is None else np.asarray(yaw, dtype=float)
     poses = np.column_stack([points, ROTATION_LENGTH * yaw])
-    keep = spaced_rows(poses, KNOT_SPACING_SHARE * tolerance)
-    path = JointPath(arc_length(poses[keep]), q[keep], points[keep], yaw[keep])
-    rows = rows[keep]
+    keep = simplified_rows(poses, KNOT_DEVIATION_SHARE * tolerance)
+    arc = arc_length(poses)
+    path, rows = JointPath(arc[keep], q[keep], arc, points, yaw), rows[keep]
     if len(keep) == 1:
         return path
     for refinement in range(MAX_REFINEMENTS + 1):

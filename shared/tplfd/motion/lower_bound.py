@@ -48,4 +48,4 @@ def segment_lower_bound(q: np.ndarray, length: float, config: MotionConfig) -> f
     variation = np.abs(np.diff(q, axis=0)).sum(axis=0)
     return max(rest_to_rest_time(q[0], q[-1], config),
                float(distance_time(variation, limits["velocity"], limits["acceleration"]).max()),
-               length / config.max_tool_speed)
+               length / config.limits.tool_speed)

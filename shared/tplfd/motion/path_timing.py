@@ -1,23 +1,29 @@
-"""Time parametrisation of a joint-space path q(s) by chained 1-DoF Ruckig profiles on s.
+"""Jerk-limited timing of a joint path q(s): TOPP-RA, then a moving average in time, verified.
 
 The joint trajectory is q(t) = q(s(t)), so by the chain rule
 
-    qd   = q'(s) sd
-    qdd  = q''(s) sd^2 + q'(s) sdd
-    qddd = q'''(s) sd^3 + 3 q''(s) sd sdd + q'(s) sddd
+    qd   = q' sd
+    qdd  = q'' sd^2 + q' sdd
+    qddd = q''' sd^3 + 3 q'' sd sdd + q' sddd
 
-With bounds |q'| <= a1, |q''| <= a2, |q'''| <= a3 over a stretch of the path (per joint), limits
-V, A, J on |sd|, |sdd|, |sddd| keep every joint within its velocity, acceleration and jerk limits
-when
+and the tool stays exactly on the path whatever s(t) is. The timing of one rest-to-rest piece:
 
-    a1 V <= vmax,   a2 V^2 + a1 A <= amax,   a3 V^3 + 3 a2 V A + a1 J <= jmax.
-
-The path is cut into stretches, each with its own V, A, J (``parameter_limits``). The stretches
-are joined at rest acceleration (sdd = 0) with pass-through speeds chosen by a backward and a
-forward pass so that every speed change fits in its stretch (``junction_speeds``); Ruckig then
-times each stretch state-to-state, time-optimally (``stretch_profile``). No intermediate
-waypoints are ever given to Ruckig: its community edition would call its cloud service for them.
-The tool stays exactly on the path q(s) at any speed.
+1. TOPP-RA (``tplfd.motion.topp_ra``) gives the time-optimal s*(t) under the joint velocity and
+   acceleration limits and the speed caps (tool speed; and sd <= (share jmax / |q'''|)^(1/3),
+   so that the path's own jerk term q''' sd^3 keeps a share of the jerk budget). Its path
+   acceleration is piecewise constant: infinite jerk at every switch.
+2. s(t) is the moving average of s* over a window w: s(t) = (1/w) int_{t-w}^{t} s*(tau) dtau.
+   Then sd, sdd and sddd are the differences (s*(t) - s*(t-w)) / w, (sd*(t) - sd*(t-w)) / w and
+   (sdd*(t) - sdd*(t-w)) / w: the speed is an average of TOPP-RA's (so within its speed caps),
+   the path acceleration is continuous and |sddd| <= (max sdd* - min sdd*) / w, which fixes w
+   from the jerk budget left to q' sddd. The motion lasts exactly w longer than TOPP-RA's.
+3. The joint velocity, acceleration and jerk are evaluated every millisecond (at every control
+   sample: each piece starts on a whole millisecond). Where the averaging passes a bend faster than TOPP-RA (an average of speeds before
+   and after it), the speed cap of TOPP-RA is lowered over the window that made the excess, by
+   the excess ratio (its square root for accelerations, cube root for jerks), and 1-3 repeated.
+   After a few rounds what excess is left is removed by slowing the whole piece uniformly
+   (s(t / r): velocities / r, accelerations / r^2, jerks / r^3), so every sample is within the
+   limits. Where this gives up optimality: docs/motion.md.
 """
 
 from __future__ import annotations
@@ -25,174 +31,157 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import ruckig
 
-from tplfd.errors import TrajectoryError
-from tplfd.motion.ruckig_call import calculate
+from tplfd.motion.topp_ra import PhaseProfile, parametrize
 
-# Shares of the acceleration and jerk budgets left to the path curvature terms.
-CURVATURE_SHARE_ACCELERATION = 0.5
-CURVATURE_SHARE_JERK = 1.0 / 3.0
-# Margins that keep Ruckig's answer inside the feasible set despite rounding.
-SPEED_MARGIN = 0.999
-DISTANCE_MARGIN = 0.995
+JERK_SHARE_PATH = 0.5
+JERK_SHARE_ACCELERATION = 0.8
+REPAIR_ROUNDS = 4
+REPAIR_MARGIN = 0.97         # a lowered speed cap aims this far below the limit
+CHECK_STEP = 1e-3            # s; the limits are checked every millisecond of each piece
+WINDOW_BISECTIONS = 6
 
 
 @dataclasses.dataclass(frozen=True)
-class JerkProfile:
-    """A 1-DoF motion in phases of constant jerk (Ruckig's profile, or several chained).
+class JointLimits:
+    """Per-joint limits (6,) and the cap on the path speed (m/s along the tool path)."""
 
-    phase_start : array, shape (n,), start time of each phase, s; ``duration`` ends the last.
-    p, v, a : array, shape (n,), position, velocity, acceleration at the start of each phase.
-    j : array, shape (n,), the constant jerk of each phase.
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    speed: float
+
+
+@dataclasses.dataclass(frozen=True)
+class SmoothedProfile:
+    """s(t) = the moving average over ``window`` of TOPP-RA's s*(t), played ``slowdown`` x slower.
+
+    t : array, shape (N + 1,), TOPP-RA's times at its grid points; s, sd : (N + 1,) there;
+    u : array, shape (N,), its constant path acceleration per grid interval.
     """
 
-    duration: float
-    phase_start: np.ndarray
-    p: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    j: np.ndarray
+    t: np.ndarray
+    s: np.ndarray
+    sd: np.ndarray
+    u: np.ndarray
+    window: float
+    slowdown: float = 1.0
+
+    @property
+    def duration(self) -> float:
+        return float((self.t[-1] + self.window) * self.slowdown)
+
+    @classmethod
+    def at_rest(cls) -> "SmoothedProfile":
+        """Standing still at s = 0, duration 0."""
+        zero = np.zeros(1)
+        return cls(zero, zero, zero, np.zeros(0), 0.0)
+
+    def _reference(self, tau: np.ndarray) -> tuple[np.ndarray, ...]:
+        """TOPP-RA's s*, sd*, sdd* and the integral of s* from 0, at times ``tau`` (M,) (at rest
+        at s = 0 before 0 and at the end after its duration)."""
+        end = self.t[-1]
+        inside = np.clip(tau, 0.0, end)
+        k = np.clip(np.searchsorted(self.t, inside, side="right") - 1, 0, max(len(self.u) - 1, 0))
+        dt = inside - self.t[k]
+        s0, v0 = self.s[k], self.sd[k]
+        a = self.u[k] if len(self.u) else np.zeros_like(tau)
+        position = s0 + dt * (v0 + dt * a / 2)
+        cumulative = np.concatenate([[0.0], np.cumsum(np.diff(self.t) * (
+            self.s[:-1] + np.diff(self.t) * (self.sd[:-1] / 2 + np.diff(self.t) * self.u / 6)))])
+        integral = (cumulative[k] + dt * (s0 + dt * (v0 / 2 + dt * a / 6))
+                    + np.maximum(tau - end, 0.0) * self.s[-1])
+        moving = (tau >= 0) & (tau < end)
+        return position, np.where(moving, v0 + dt * a, 0.0), np.where(moving, a, 0.0), integral
 
     def sample(self, t) -> np.ndarray:
-        """Position and its first three derivatives at ``t`` : array, shape (N,) -> (4, N).
+        """s, sd, sdd, sddd at ``t`` : array, shape (M,) -> (4, M); at rest outside [0, duration]."""
+        t = np.asarray(t, dtype=float) / self.slowdown
+        if self.window == 0:
+            return np.zeros((4, len(t)))
+        now, before = self._reference(t), self._reference(t - self.window)
+        w, r = self.window, self.slowdown
+        return np.stack([(now[3] - before[3]) / w, (now[0] - before[0]) / (w * r),
+                         (now[1] - before[1]) / (w * r**2), (now[2] - before[2]) / (w * r**3)])
 
-        Times are clipped to [0, duration]; the jerk is 0 from ``duration`` on.
-        """
-        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
-        k = np.clip(np.searchsorted(self.phase_start, t, side="right") - 1, 0,
-                    len(self.phase_start) - 1)
-        tau = t - self.phase_start[k]
-        p, v, a, j = self.p[k], self.v[k], self.a[k], self.j[k]
-        return np.stack([p + tau * (v + tau * (a / 2 + tau * j / 6)),
-                         v + tau * (a + tau * j / 2),
-                         a + tau * j,
-                         np.where(t < self.duration, j, 0.0)])
-
-    @classmethod
-    def at_rest(cls, position: float = 0.0) -> "JerkProfile":
-        """Standing still at ``position``, duration 0."""
-        zero = np.zeros(1)
-        return cls(0.0, zero, zero + position, zero, zero, zero)
-
-    @classmethod
-    def chain(cls, profiles: list["JerkProfile"], offsets: np.ndarray) -> "JerkProfile":
-        """``profiles`` one after the other, the k-th shifted in position by ``offsets[k]``."""
-        starts = np.cumsum([0.0] + [p.duration for p in profiles[:-1]])
-        return cls(float(sum(p.duration for p in profiles)),
-                   np.concatenate([p.phase_start + t0 for p, t0 in zip(profiles, starts)]),
-                   np.concatenate([p.p + s0 for p, s0 in zip(profiles, offsets)]),
-                   *(np.concatenate([getattr(p, name) for p in profiles])
-                     for name in ("v", "a", "j")))
+    def averaged_span(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The s-range [s*(t - w), s*(t)] of TOPP-RA's motion that the average at ``t`` draws on."""
+        t = np.asarray(t, dtype=float) / self.slowdown
+        return self._reference(t - self.window)[0], self._reference(t)[0]
 
 
-def stretch_profile(length: float, v_start: float, v_end: float, V: float, A: float, J: float
-                    ) -> JerkProfile:
-    """The time-optimal profile of s from (0, v_start, 0) to (length, v_end, 0) with |sd| <= V,
-    |sdd| <= A, |sddd| <= J (one Ruckig state-to-state call)."""
-    inp = ruckig.InputParameter(1)
-    inp.current_position, inp.current_velocity = [0.0], [float(v_start)]
-    inp.target_position, inp.target_velocity = [float(length)], [float(v_end)]
-    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [float(V)], [float(A)], [float(J)]
-    inp.min_velocity = [0.0]  # never backwards along the path
-    try:
-        trajectory = calculate(inp)
-    except TrajectoryError as error:
-        raise TrajectoryError(f"cannot time a stretch of {length:.5f} from speed {v_start:.4g} "
-                              f"to {v_end:.4g} with V={V:.4g}, A={A:.4g}, J={J:.4g}: "
-                              f"{error}") from None
-    profile = trajectory.profiles[0][0]
-    if profile.brake.duration > 0:
-        raise TrajectoryError(f"a stretch of {length:.5f} starts above its speed limit "
-                              f"({v_start:.4g} > {V:.4g})")
-    durations = np.asarray(profile.t, dtype=float)
-    return JerkProfile(float(trajectory.duration),
-                       np.concatenate([[0.0], np.cumsum(durations)[:-1]]),
-                       np.asarray(profile.p[:7]), np.asarray(profile.v[:7]),
-                       np.asarray(profile.a[:7]), np.asarray(profile.j, dtype=float))
+def smoothing_window(profile: SmoothedProfile, path, limits: JointLimits, dt: float) -> float:
+    """The shortest averaging window w (s) whose jerk term |q'| |sdd*(t) - sdd*(t - w)| / w stays
+    within its share of every joint's jerk limit (checked every ``dt`` along the motion), found by
+    bisection between the window that bounds it for any t and a hundredth of it."""
+    spread = float(profile.u.max() - profile.u.min())
+    longest = max(spread * float((np.abs(path.spline(profile.s, 1)).max(axis=0)
+                                  / (JERK_SHARE_ACCELERATION * limits.jerk)).max()), dt)
+    t = np.arange(0.0, profile.t[-1] + longest, dt)
 
+    def fits(window: float) -> bool:
+        now = profile._reference(t)
+        before = profile._reference(t - window)
+        middle = profile._reference(t - window / 2)[0]
+        jerk = np.abs(path.spline(middle, 1)) * (np.abs(now[2] - before[2]) / window)[:, None]
+        return bool(np.all(jerk <= JERK_SHARE_ACCELERATION * limits.jerk))
 
-def _ratio(numerator: np.ndarray, denominator: np.ndarray) -> np.ndarray:
-    """min over the last axis (joints) of numerator / denominator; joints with denominator 0
-    do not constrain."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(denominator > 0, numerator / denominator, np.inf).min(axis=-1)
-
-
-def parameter_limits(bounds: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray,
-                     jerk: np.ndarray, max_speed: float) -> np.ndarray:
-    """Limits V, A, J on the path parameter that keep every joint within its limits.
-
-    bounds : array, shape (m, 3, 6), per stretch the maxima of |q'|, |q''|, |q'''| per joint.
-    velocity, acceleration, jerk : array, shape (6,), the joint limits.
-    max_speed : a cap on V (the tool speed, when s is the arc length of the tool path).
-
-    Returns an array of shape (m, 3): V, A, J per stretch.
-    """
-    a1, a2, a3 = bounds[:, 0], bounds[:, 1], bounds[:, 2]
-    V = np.minimum.reduce([np.full(len(bounds), float(max_speed)), _ratio(velocity, a1),
-                           _ratio(CURVATURE_SHARE_ACCELERATION * acceleration, a2) ** 0.5,
-                           _ratio(CURVATURE_SHARE_JERK * jerk, a3) ** (1 / 3)])
-    Vc = V[:, None]
-    A = np.minimum(_ratio(acceleration - a2 * Vc**2, a1),
-                   _ratio(CURVATURE_SHARE_JERK * jerk, 3 * a2 * Vc))
-    J = _ratio(jerk - a3 * Vc**3 - 3 * a2 * Vc * A[:, None], a1)
-    limits = np.column_stack([V, A, J])
-    if not np.all(np.isfinite(limits) & (limits > 0)):
-        k = int(np.flatnonzero(~np.all(np.isfinite(limits) & (limits > 0), axis=1))[0])
-        raise TrajectoryError(f"no positive path limits for stretch {k} from derivative bounds "
-                              f"{np.round(bounds[k], 4).tolist()}: V, A, J = {limits[k].tolist()}")
-    return limits
-
-
-def transition_distance(v_from, v_to, A, J) -> np.ndarray:
-    """Distance an S-curve needs to change speed from ``v_from`` to ``v_to``, at zero
-    acceleration at both ends, with |sdd| <= A and |sddd| <= J (arrays broadcast).
-
-    The speed is symmetric about the middle of the change, so the distance is the mean speed
-    times the time: 2 sqrt(dv / J) if the acceleration limit is not reached, else dv/A + A/J.
-    """
-    dv = np.abs(np.asarray(v_to, dtype=float) - v_from)
-    time = np.where(dv <= A**2 / J, 2 * np.sqrt(dv / J), dv / A + A / J)
-    return (np.asarray(v_from) + v_to) / 2 * time
-
-
-def _fastest_speed(v_other: float, length: float, A: float, J: float, cap: float) -> float:
-    """The largest speed <= cap from or to which ``v_other`` is reachable within ``length``."""
-    if transition_distance(cap, v_other, A, J) <= DISTANCE_MARGIN * length:
-        return cap
-    low, high = min(v_other, cap), cap
-    for _ in range(60):
+    low, high = np.log(max(longest / 100, dt)), np.log(longest)
+    for _ in range(WINDOW_BISECTIONS):
         middle = (low + high) / 2
-        if transition_distance(middle, v_other, A, J) <= DISTANCE_MARGIN * length:
-            low = middle
-        else:
-            high = middle
-    return low
+        low, high = (low, middle) if fits(float(np.exp(middle))) else (middle, high)
+    return float(np.exp(high))
 
 
-def junction_speeds(lengths: np.ndarray, limits: np.ndarray) -> np.ndarray:
-    """Pass-through speeds (m + 1,) between m stretches, 0 at both ends.
+def limit_use(derivatives: np.ndarray, limits: JointLimits) -> np.ndarray:
+    """How much of the limits a motion uses, as a speed factor (M,): the largest of |qd| / v,
+    sqrt(|qdd| / a) and cbrt(|qddd| / j) over the joints. derivatives : (3, M, 6)."""
+    use = [np.abs(derivatives[0]) / limits.velocity,
+           np.sqrt(np.abs(derivatives[1]) / limits.acceleration),
+           np.cbrt(np.abs(derivatives[2]) / limits.jerk)]
+    return np.max(use, axis=(0, 2))
 
-    lengths : array, shape (m,); limits : array, shape (m, 3), V, A, J per stretch.
-    A speed never exceeds the limits of the stretches on either side, and every stretch can
-    change from its entry speed to its exit speed within its length (backward pass for
-    braking, forward pass for accelerating, as in time-optimal path parametrisation).
+
+def joint_derivatives(path, profile: SmoothedProfile, t: np.ndarray) -> np.ndarray:
+    """qd, qdd, qddd (3, M, 6) along ``path`` (a JointPath) at the times ``t`` (M,)."""
+    s, sd, sdd, sddd = profile.sample(t)[:, :, None]
+    _, q1, q2, q3 = path.derivatives(s[:, 0])
+    return np.stack([q1 * sd, q2 * sd**2 + q1 * sdd, q3 * sd**3 + 3 * q2 * sd * sdd + q1 * sddd])
+
+
+def time_path(path, grid: np.ndarray, limits: JointLimits) -> SmoothedProfile:
+    """The jerk-limited rest-to-rest profile of s along ``path`` (a JointPath), within the limits
+    at every multiple of CHECK_STEP (pieces start on one, so every control sample at a rate
+    dividing 1 kHz is among them).
+
+    grid : array, shape (N + 1,), TOPP-RA's grid on [0, path.length].
     """
-    V = SPEED_MARGIN * limits[:, 0]
-    speeds = np.zeros(len(lengths) + 1)
-    speeds[1:-1] = np.minimum(V[:-1], V[1:])
-    for k in range(len(lengths) - 1, -1, -1):
-        speeds[k] = _fastest_speed(speeds[k + 1], lengths[k], *limits[k, 1:], speeds[k])
-    for k in range(1, len(lengths) + 1):
-        speeds[k] = _fastest_speed(speeds[k - 1], lengths[k - 1], *limits[k - 1, 1:], speeds[k])
-    return speeds
+    _, dq, ddq, dddq = path.derivatives(grid)
+    third = np.maximum(np.abs(dddq), np.abs(path.derivatives(grid - 1e-9)[3]))  # q''' jumps at knots
+    with np.errstate(divide="ignore"):
+        x_cap = np.minimum.reduce([
+            np.full(len(grid), limits.speed**2),
+            ((limits.velocity / np.abs(dq)) ** 2).min(axis=1),
+            ((JERK_SHARE_PATH * limits.jerk / third) ** (2 / 3)).min(axis=1)])
+    for _ in range(REPAIR_ROUNDS):
+        smoothed, use, checks = _smooth_and_check(path, grid, dq, ddq, x_cap, limits)
+        over = use > 1
+        if not np.any(over):
+            return smoothed
+        # Lower TOPP-RA's cap over the s-span each excess averaged over, by its ratio.
+        start, end = smoothed.averaged_span(checks[over])
+        covered = (grid >= start[:, None]) & (grid <= end[:, None])         # (excesses, N + 1)
+        factor = np.where(covered, use[over][:, None], 1.0).max(axis=0)
+        x_cap = np.minimum(x_cap, (REPAIR_MARGIN * smoothed.sd / factor) ** 2)
+    smoothed, use, _ = _smooth_and_check(path, grid, dq, ddq, x_cap, limits)
+    return dataclasses.replace(smoothed, slowdown=max(1.0, float(use.max()) * (1 + 1e-9)))
 
 
-def time_path(edges: np.ndarray, limits: np.ndarray) -> JerkProfile:
-    """The profile of s over the stretches [edges[k], edges[k + 1]] with limits (m, 3)."""
-    lengths = np.diff(edges)
-    speeds = junction_speeds(lengths, limits)
-    profiles = [stretch_profile(length, speeds[k], speeds[k + 1], *limits[k])
-                for k, length in enumerate(lengths)]
-    return JerkProfile.chain(profiles, edges[:-1])
+def _smooth_and_check(path, grid, dq, ddq, x_cap, limits: JointLimits):
+    """TOPP-RA under ``x_cap``, averaged; its limit use at the check times."""
+    optimal = parametrize(grid, dq, ddq, limits.acceleration, x_cap)
+    reference = SmoothedProfile(optimal.times(), optimal.s, optimal.sd, optimal.u, 0.0)
+    smoothed = dataclasses.replace(reference,
+                                   window=smoothing_window(reference, path, limits, 2 * CHECK_STEP))
+    checks = np.arange(0.0, smoothed.duration + CHECK_STEP, CHECK_STEP)
+    return smoothed, limit_use(joint_derivatives(path, smoothed, checks), limits), checks

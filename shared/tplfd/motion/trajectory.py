@@ -1,9 +1,9 @@
 """From a Cartesian path (t, x, y, z, g[, yaw]) to a jerk-limited UR5 trajectory at the control rate.
 
     path --IK--> joint knots --split at gripper events--> segments
-    segment --cubic spline q(s), refined to the tolerance--> joint path
-    joint path --stretches, each with limits on s from q', q'', q'''--> chained 1-DoF Ruckig
-               s(t) --> q(t) = q(s(t))
+    segment --cubic spline q(s) through the fewest knots, refined to the tolerance--> joint path
+    joint path --TOPP-RA s*(t), averaged over a window, checked at every sample--> s(t)
+    --> q(t) = q(s(t))
 
 The robot comes to rest at every gripper event and stands still for the gripper's actuation time
 while the gripper acts. The path's own time column only orders the points: the timing is the
@@ -22,7 +22,7 @@ from tplfd.motion.config import LimitsConfig, MotionConfig
 from tplfd.motion.joint_path import JointPath, build_joint_path
 from tplfd.motion.kinematics import UR5Kinematics, as_configuration
 from tplfd.motion.lower_bound import segment_lower_bound
-from tplfd.motion.path_timing import JerkProfile, parameter_limits, time_path
+from tplfd.motion.path_timing import CHECK_STEP, JointLimits, SmoothedProfile, time_path
 
 PATH_COLUMNS = ("t", "x", "y", "z", "g")
 START_TOLERANCE_Q = 1e-3  # rad: how far q_start may be from the IK solution at the path start
@@ -85,23 +85,24 @@ def _segment_bounds(closed: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(edges[:-1], edges[1:]))
 
 
-def _time_piece(joint_path: JointPath, config: MotionConfig) -> JerkProfile:
-    """The profile of s along ``joint_path``, rest to rest, within the joint limits: stretches of
-    about ``config.stretch_length`` whose knot intervals have similar speed limits, each with
-    its own limits, chained at pass-through speeds."""
+def timing_grid(joint_path: JointPath, spacing: float) -> np.ndarray:
+    """TOPP-RA's grid (N + 1,): the knots of ``joint_path``, long intervals cut into pieces of at
+    most ``spacing`` m, and at least two intervals (a profile from rest to rest needs a middle)."""
+    counts = np.maximum(np.ceil(np.diff(joint_path.s) / spacing).astype(int),
+                        2 if len(joint_path.s) == 2 else 1)
+    inner = [np.linspace(a, b, n, endpoint=False)
+             for a, b, n in zip(joint_path.s[:-1], joint_path.s[1:], counts)]
+    return np.concatenate(inner + [joint_path.s[-1:]])
+
+
+def _time_piece(joint_path: JointPath, config: MotionConfig) -> SmoothedProfile:
+    """The jerk-limited profile of s along ``joint_path``, rest to rest, within the limits."""
     if joint_path.length == 0:
-        return JerkProfile.at_rest()
+        return SmoothedProfile.at_rest()
     limits = config.limits.arrays()
-
-    def path_limits(bounds: np.ndarray) -> np.ndarray:
-        return parameter_limits(bounds, limits["velocity"], limits["acceleration"], limits["jerk"],
-                                config.max_tool_speed)
-
-    per_interval = joint_path.interval_bounds()
-    edges = joint_path.stretches(config.stretch_length, path_limits(per_interval)[:, 0],
-                                 config.stretch_speed_spread)
-    bounds = np.stack([per_interval[a:b].max(axis=0) for a, b in zip(edges[:-1], edges[1:])])
-    return time_path(joint_path.s[edges], path_limits(bounds))
+    return time_path(joint_path, timing_grid(joint_path, config.timing_grid_spacing),
+                     JointLimits(limits["velocity"], limits["acceleration"], limits["jerk"],
+                                 config.limits.tool_speed))
 
 
 def plan_trajectory(path, config: MotionConfig | None = None, q_start=None,
@@ -120,8 +121,17 @@ def plan_trajectory(path, config: MotionConfig | None = None, q_start=None,
     start, TrajectoryError if the path cannot be timed within the limits and the tolerance.
     """
     config = config or MotionConfig()
-    path = as_path(path)
     kinematics = kinematics or UR5Kinematics.from_config(config)
+    pieces, gripper_values = joint_pieces(path, config, kinematics, q_start)
+    profiles = [_time_piece(piece, config) for piece in pieces]
+    return _sample(kinematics, pieces, profiles, gripper_values, config)
+
+
+def joint_pieces(path, config: MotionConfig, kinematics: UR5Kinematics, q_start=None
+                 ) -> tuple[list[JointPath], list[float]]:
+    """The joint paths between the gripper events of ``path`` (T, 5) or (T, 6), and the gripper value
+    (0 or 1) during each; see :func:`plan_trajectory` for ``q_start`` and the errors."""
+    path = as_path(path)
     points, closed = path[:, 1:4], path[:, 4] >= 0.5
     yaw = path[:, 5] if path.shape[1] == 6 else np.zeros(len(path))
     seed = None if q_start is None else as_configuration(q_start, "q_start")
@@ -129,12 +139,10 @@ def plan_trajectory(path, config: MotionConfig | None = None, q_start=None,
     if q_start is not None:
         _check_start(kinematics, q_start, points[0], Q[0], config.path_tolerance)
         Q[0] = q_start
-
+    bounds = _segment_bounds(closed)
     pieces = [build_joint_path(kinematics, points[a:b + 1], Q[a:b + 1], np.arange(a, b + 1),
-                               config.path_tolerance, yaw[a:b + 1]) for a, b in _segment_bounds(closed)]
-    profiles = [_time_piece(piece, config) for piece in pieces]
-    gripper_values = [float(closed[a]) for a, _ in _segment_bounds(closed)]
-    return _sample(kinematics, pieces, profiles, gripper_values, config)
+                               config.path_tolerance, yaw[a:b + 1]) for a, b in bounds]
+    return pieces, [float(closed[a]) for a, _ in bounds]
 
 
 def _check_start(kinematics: UR5Kinematics, q_start, point: np.ndarray, q_first: np.ndarray,
@@ -150,10 +158,15 @@ def _check_start(kinematics: UR5Kinematics, q_start, point: np.ndarray, q_first:
                          f"planner's (a joint differs by {turn:.3f} rad): home the robot first")
 
 
-def _sample(kinematics: UR5Kinematics, pieces: list[JointPath], profiles: list[JerkProfile],
+def _sample(kinematics: UR5Kinematics, pieces: list[JointPath], profiles: list[SmoothedProfile],
             gripper_values: list[float], config: MotionConfig) -> Trajectory:
     """Sample the pieces, each followed by a gripper dwell except the last, at the control rate."""
-    starts = np.cumsum([0.0] + [p.duration + config.gripper_time for p in profiles[:-1]])
+    # Each piece starts on a whole CHECK_STEP, so the samples are among those its timing was
+    # checked at.
+    starts = [0.0]
+    for profile in profiles[:-1]:
+        steps = math.ceil((starts[-1] + profile.duration + config.gripper_time) / CHECK_STEP - 1e-6)
+        starts.append(steps * CHECK_STEP)
     duration = float(starts[-1] + profiles[-1].duration)
     t = np.arange(int(math.ceil(duration * config.rate - 1e-9)) + 1) / config.rate
     derivatives = np.zeros((4, len(t), 6))
@@ -163,7 +176,7 @@ def _sample(kinematics: UR5Kinematics, pieces: list[JointPath], profiles: list[J
         stop = start + profile.duration
         last = k + 1 == len(pieces)
         motion = (t >= start) & (t < stop)
-        dwell = (t >= stop) & (last | (t < stop + config.gripper_time))
+        dwell = (t >= stop) & (t < (math.inf if last else starts[k + 1]))
         here = motion | dwell
         s, sd, sdd, sddd = profile.sample(t[here] - start)[:, :, None]
         q, q1, q2, q3 = piece.derivatives(s[:, 0])
