@@ -53,9 +53,10 @@ def test_a_trajectory_whose_velocities_contradict_its_positions_is_refused(robot
     state = RobotServiceState(robot, Keys("test"))
     with pytest.raises(TrajectoryError, match=r"joint 1 claims a velocity of 50.0000 rad/s .* above its limit"):
         handle_command(standing_still_claiming(robot, 50.0), state)
-    with pytest.raises(TrajectoryError, match=r"velocities contradict its positions .* joint 1 claims 1.0000 rad/s, "
+    # 0.4 rad/s over 1 s keeps the claimed acceleration (0.4 pi rad/s^2) within the UR5's 1.4
+    with pytest.raises(TrajectoryError, match=r"velocities contradict its positions .* joint 1 claims 0.4000 rad/s, "
                                               r"its positions move at 0.0000 rad/s"):
-        handle_command(standing_still_claiming(robot, 1.0), state)
+        handle_command(standing_still_claiming(robot, 0.4), state)
     assert robot.get_state().mode == "idle"
     # and a stop then brakes from what the arm does (nothing), not from a claim
     q = robot.get_state().q
