@@ -17,13 +17,8 @@ import argparse
 import dataclasses
 
 from tplfd.errors import InputError
-from tplfd.hw.safety import check_path_in_workspace
-from tplfd.hw.cell import load_workspace
-from tplfd.outputs import check_output_file
 from tplfd.motion.config import MotionConfig
-from tplfd.demos import load_path_csv
-from tplfd.motion.files import save_trajectory
-from tplfd.motion.trajectory import plan_trajectory
+from tplfd.outputs import check_output_file
 
 
 def _offset(text: str) -> tuple[float, float, float]:
@@ -53,6 +48,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Kinematics, SciPy and OpenCV only once the command runs (tplfd plan --help stays fast).
+    from tplfd.demos import load_path_csv
+    from tplfd.hw.safety import check_path_in_workspace
+    from tplfd.hw.cell import load_workspace
+    from tplfd.motion.files import save_trajectory
+    from tplfd.motion.trajectory import plan_trajectory
+
     check_output_file(args.out, "--out", create_folder=True)   # TRAJ.csv may go to a new folder
     check_output_file(args.plot, "--plot")
     path = load_path_csv(args.path)

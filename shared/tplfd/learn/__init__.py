@@ -24,20 +24,19 @@ Example (the teach and reproduce flows on the synthetic pick-and-place)::
     print(model.n_components, relevant, d_all(mu[:, :3], task.data[0, :, 1:4]), path.shape)
 """
 
-from tplfd.learn.config import CutInConfig, GMMConfig, GroupingConfig, RelevanceConfig
-from tplfd.learn.cutin import cut_in
-from tplfd.learn.em import FitReport
-from tplfd.learn.frames import frames_from_poses
-from tplfd.learn.grouping import group_redundant, redundancy_ratios
-from tplfd.learn.metrics import d_all, d_end, d_start
-from tplfd.learn.relevance import reproduction_cost, select_relevant, select_relevant_exact
-from tplfd.learn.smoothing import smoothest_path
-from tplfd.learn.tpgmm import TPGMM
+from tplfd.lazy import lazy_exports
 
-__all__ = [
-    "TPGMM", "FitReport", "frames_from_poses",
-    "group_redundant", "redundancy_ratios",
-    "select_relevant", "select_relevant_exact", "reproduction_cost",
-    "smoothest_path", "cut_in", "d_all", "d_start", "d_end",
-    "GMMConfig", "GroupingConfig", "RelevanceConfig", "CutInConfig",
-]
+# The public names by the module that defines them, imported on first use (tplfd.lazy).
+EXPORTS = {
+    "tplfd.learn.tpgmm": ("TPGMM",),
+    "tplfd.learn.em": ("FitReport",),
+    "tplfd.learn.frames": ("frames_from_poses",),
+    "tplfd.learn.grouping": ("group_redundant", "redundancy_ratios"),
+    "tplfd.learn.relevance": ("select_relevant", "select_relevant_exact", "reproduction_cost"),
+    "tplfd.learn.smoothing": ("smoothest_path",),
+    "tplfd.learn.cutin": ("cut_in",),
+    "tplfd.learn.metrics": ("d_all", "d_start", "d_end"),
+    "tplfd.learn.config": ("GMMConfig", "GroupingConfig", "RelevanceConfig", "CutInConfig"),
+}
+__all__ = [name for names in EXPORTS.values() for name in names]
+__getattr__, __dir__ = lazy_exports(__name__, EXPORTS)

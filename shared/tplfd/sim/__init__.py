@@ -7,12 +7,15 @@
 (ground truth for the vision tests). The simulated UR5 lives in :mod:`tplfd.sim.robot`.
 """
 
-from tplfd.sim.cell import SimSummary, simulate, simulate_demos, simulate_scene
-from tplfd.sim.demonstrator import DemonstratorConfig, demonstrate
-from tplfd.sim.hand import draw_hand, render_hand_sample
-from tplfd.sim.scene import CellConfig, label_image, render_scene
-from tplfd.sim.tasks import TASKS, Task, make_task
+from tplfd.lazy import lazy_exports
 
-__all__ = ["TASKS", "CellConfig", "DemonstratorConfig", "SimSummary", "Task", "demonstrate",
-           "draw_hand", "label_image", "make_task", "render_hand_sample", "render_scene", "simulate",
-           "simulate_demos", "simulate_scene"]
+# The public names by the module that defines them, imported on first use (tplfd.lazy).
+EXPORTS = {
+    "tplfd.sim.tasks": ("TASKS", "Task", "make_task"),
+    "tplfd.sim.scene": ("CellConfig", "label_image", "render_scene"),
+    "tplfd.sim.demonstrator": ("DemonstratorConfig", "demonstrate"),
+    "tplfd.sim.cell": ("SimSummary", "simulate", "simulate_demos", "simulate_scene"),
+    "tplfd.sim.hand": ("draw_hand", "render_hand_sample"),
+}
+__all__ = [name for names in EXPORTS.values() for name in names]
+__getattr__, __dir__ = lazy_exports(__name__, EXPORTS)

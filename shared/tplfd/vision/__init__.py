@@ -9,19 +9,20 @@
     hand = best_hand_frame(make_hand_detector(config.hand_detector, config).detect(image), camera)
 """
 
-from tplfd.vision.camera import Camera, top_view_camera
-from tplfd.vision.config import VisionConfig
-from tplfd.vision.features import DETECTORS, Features, detect_features, register_detector
-from tplfd.vision.frames import CandidateFrames, candidate_frames
-from tplfd.vision.hands import (HAND_DETECTORS, HandDetection, HandDetector, best_hand, best_hand_frame,
-                                make_hand_detector, register_hand_detector)
-from tplfd.vision.matching import match_across, match_pair
-from tplfd.vision.object_model import (ObjectModel, build_object_model, build_object_models, fitted_lead_poses,
-                                       locate)
+from tplfd.lazy import lazy_exports
 
-__all__ = [
-    "Camera", "top_view_camera", "VisionConfig", "DETECTORS", "Features", "detect_features",
-    "register_detector", "CandidateFrames", "candidate_frames", "match_across", "match_pair",
-    "ObjectModel", "build_object_model", "build_object_models", "fitted_lead_poses", "locate", "HAND_DETECTORS", "HandDetection", "HandDetector",
-    "best_hand", "best_hand_frame", "make_hand_detector", "register_hand_detector",
-]
+# The public names by the module that defines them, imported on first use (tplfd.lazy).
+EXPORTS = {
+    "tplfd.vision.camera": ("Camera", "top_view_camera"),
+    "tplfd.vision.config": ("VisionConfig",),
+    "tplfd.vision.features": ("DETECTORS", "Features", "detect_features", "register_detector"),
+    "tplfd.vision.frames": ("CandidateFrames", "candidate_frames"),
+    "tplfd.vision.matching": ("match_across", "match_pair"),
+    "tplfd.vision.object_model": (
+        "ObjectModel", "build_object_model", "build_object_models", "fitted_lead_poses", "locate"),
+    "tplfd.vision.hands": (
+        "HAND_DETECTORS", "HandDetection", "HandDetector", "best_hand", "best_hand_frame",
+        "make_hand_detector", "register_hand_detector"),
+}
+__all__ = [name for names in EXPORTS.values() for name in names]
+__getattr__, __dir__ = lazy_exports(__name__, EXPORTS)
