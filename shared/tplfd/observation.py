@@ -24,7 +24,12 @@ class Observation:
 def image_observation(image: np.ndarray, vision: VisionConfig, source: str,
                       with_hands: bool = True) -> Observation:
     """Features (section 3.3) and, when asked, hand detections of one image (H, W, 3) uint8."""
-    features = detect_features(image, vision, source=source)
+    return observation_of(image, detect_features(image, vision, source=source), vision, with_hands)
+
+
+def observation_of(image: np.ndarray, features: Features, vision: VisionConfig,
+                   with_hands: bool) -> Observation:
+    """The observation of ``image`` with its ``features`` already detected: hands added if asked."""
     hands = _hand_detector(vision.hand_detector).detect(image) if with_hands else []
     return Observation(features, sorted(hands, key=lambda h: -h.confidence), image)
 

@@ -21,8 +21,9 @@ from tplfd.learn.smoothing import smoothest_path
 from tplfd.learn.transfer import transfer_frame, transfer_points
 from tplfd.learn.yaw import turn_from
 from tplfd.model import LocatedFrames, TaskModel
-from tplfd.observation import Observation, image_observation
+from tplfd.observation import Observation, observation_of
 from tplfd.vision import Camera, VisionConfig, locate
+from tplfd.vision.focus import focused_features
 from tplfd.vision.hands import best_hand
 from tplfd.vision.outline import Scene, locate_outline, see
 
@@ -139,8 +140,17 @@ def cut_in_limit(path: np.ndarray, frame_pos: np.ndarray, table_z: float, approa
 def reproduce(model: TaskModel, image: np.ndarray, start: Sequence[float] | None = None,
               camera: Camera | None = None, source: str = "new image") -> tuple[np.ndarray, LocatedFrames]:
     """New image -> path: features, localisation of the relevant frames, TP-GMR, cut-in."""
-    vision = VisionConfig(**{**model.config.get("vision", {}), "detector": model.detector})
-    needs_hand = any(f.kind == "hand" for f in model.frames)
-    observation = image_observation(image, vision, source, with_hands=needs_hand)
-    located = localise(model, observation, camera)
+    located = localise(model, scene_observation(model, image, camera, source), camera)
     return reproduce_from_poses(model, located, start), located
+
+
+def scene_observation(model: TaskModel, image: np.ndarray, camera: Camera | None = None,
+                      source: str = "new image") -> Observation:
+    """What ``model`` needs to see in a new image (H, W, 3): the features where its objects are
+    (a coarse pass, then a fine one: :mod:`tplfd.vision.focus`) and the hands if it has a hand
+    frame."""
+    vision = VisionConfig(**{**model.config.get("vision", {}), "detector": model.detector})
+    objects = [f.object_model for f in model.frames if f.kind != "hand"]
+    features = focused_features(image, objects, camera or model.camera, vision, source)
+    with_hands = any(f.kind == "hand" for f in model.frames)
+    return observation_of(image, features, vision, with_hands)

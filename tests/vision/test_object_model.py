@@ -13,6 +13,7 @@ from conftest import SYMMETRIC, inside, random_placements, texture_coords, true_
 from synthetic import CAMERA, Placement, lead_in_object, render
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.vision import ObjectModel, VisionConfig, build_object_model, detect_features, locate, match_across
+from tplfd.vision.focus import focused_features
 from tplfd.vision.geometry import wrap_angle as wrap
 
 BOOK, CUP, SMALL, SYM = range(4)
@@ -280,3 +281,29 @@ def test_tracks_hopped_on_a_plain_symmetric_part_are_flagged(caplog):
         build_object_model(features, hopped, members, int(members[0]), CAMERA, CONFIG, name="plain")
     assert any(r.levelno == logging.WARNING and "plain is ambiguous in plain_03.png" in r.message
                for r in caplog.records)
+
+
+def test_focused_features_locate_as_the_whole_image_does(taught, demo_set):
+    # tplfd.vision.focus: a half-resolution pass places the parts, full resolution only around them.
+    _, _, models = taught
+    rng = np.random.default_rng(21)
+    for k in range(2):
+        placements = random_placements(rng)
+        image = render(placements, seed=3000 + k)
+        whole = detect_features(image, CONFIG, "scene.png")
+        focused = focused_features(image, [models[BOOK], models[CUP]], CAMERA, CONFIG, "scene.png")
+        assert len(focused) < len(whole)                   # the windows left features out
+        for part in (BOOK, CUP):
+            pos, ang, _ = locate(models[part], focused, CAMERA, CONFIG)
+            ref_pos, ref_ang, _ = locate(models[part], whole, CAMERA, CONFIG)
+            assert np.linalg.norm(pos - ref_pos) < 5e-5 and abs(wrap(ang - ref_ang)) < np.radians(0.05)
+            d_pos, _ = localisation_error(models[part], demo_set.placements, part, placements, pos, ang)
+            assert d_pos < 0.0005
+
+
+def test_focused_features_fall_back_to_the_whole_image_when_a_part_is_missing(taught):
+    _, _, models = taught
+    rng = np.random.default_rng(3)
+    image = render([p for k, p in enumerate(random_placements(rng)) if k != CUP], seed=9)
+    focused = focused_features(image, [models[BOOK], models[CUP]], CAMERA, CONFIG, "no_cup.png")
+    np.testing.assert_array_equal(focused.uv, detect_features(image, CONFIG, "no_cup.png").uv)
