@@ -31,7 +31,7 @@ from tplfd.errors import InputError, TplfdError
 from tplfd.hw.cell import load_workspace
 from tplfd.hw.safety import check_path_in_workspace
 from tplfd.hw.workspace import Workspace
-from tplfd.motion import MotionConfig, UR5Kinematics, plan_trajectory
+from tplfd.motion import HOME_Q, MotionConfig, UR5Kinematics, plan_trajectory
 from tplfd.model import TaskModel, saved_models
 from tplfd.reproduce_flow import reproduce_from_poses
 from tplfd_services.convert import located_of, path_message, trajectory_message
@@ -73,7 +73,7 @@ def on_plan(request: messages.PlanRequest, state: PlannerState, bus: Bus, timeou
     path = reproduce_from_poses(model, located, start=np.asarray(start, float))
     check_path_in_workspace(path[:, 1:4], state.workspace, what=f"the path of {request.task!r}")
     if state.kinematics is None:
-        state.kinematics = UR5Kinematics.from_config(state.motion)
+        warm_up(state)
     trajectory = plan_trajectory(path, state.motion, q_start=np.asarray(state.robot.q, float),
                                  kinematics=state.kinematics)
     path_msg, trajectory_msg = path_message(request.task, path), trajectory_message(trajectory)
@@ -100,6 +100,15 @@ def why_not_execute(state: PlannerState) -> str:
     return ""
 
 
+def warm_up(state: PlannerState) -> None:
+    """Build the UR5 model and plan a 2 cm move once, so that the first request pays for neither."""
+    state.kinematics = UR5Kinematics.from_config(state.motion)
+    start, _ = state.kinematics.fk(HOME_Q)
+    line = start + np.linspace(0.0, 0.02, 5)[:, None] * [1.0, 0.0, 0.0]
+    plan_trajectory(np.column_stack([np.arange(5.0), line, np.zeros(5)]), state.motion,
+                    kinematics=state.kinematics)
+
+
 def main(bus_config: BusConfig, models_dir: pathlib.Path, motion: MotionConfig, execute: bool = True,
          localise_timeout_s: float = 30.0, workspace: Workspace | None = None) -> None:
     """Serve until SIGINT / SIGTERM; ``workspace``: the cell's (default ``Workspace()``)."""
@@ -107,6 +116,7 @@ def main(bus_config: BusConfig, models_dir: pathlib.Path, motion: MotionConfig, 
     stop_on_signals(stop)
     state = PlannerState(motion, {model.task: model for _, model in saved_models(models_dir)}, execute=execute,
                          workspace=workspace or Workspace())
+    warm_up(state)
     with Service("planner", bus_config, state) as service:
         keys = service.keys
         service.on_message(keys.learner_models(), messages.Model, on_model)

@@ -32,7 +32,6 @@ from tplfd.reproduce_flow import localise
 from tplfd.vision import VisionConfig
 from tplfd.vision.camera import Camera
 from tplfd.vision.image import decode_image
-from tplfd.vision.hands import make_hand_detector
 from tplfd_services.convert import features_message, frame_poses
 
 log = logging.getLogger(__name__)
@@ -95,12 +94,18 @@ def on_localise(request: messages.LocaliseRequest, state: VisionState) -> Answer
     return Answer(messages.LocaliseReply(image_id=request.image_id, frames=frame_poses(model, located)))
 
 
+def warm_up(vision: VisionConfig, hands: bool) -> None:
+    """Load the hand detector (a missing model fails here, not per image) and detect once, so that
+    the first camera image pays for neither."""
+    image = np.random.default_rng(0).integers(0, 256, (96, 128, 3), dtype=np.uint8)
+    image_observation(image, vision, "warm-up image", with_hands=hands)
+
+
 def main(bus_config: BusConfig, vision: VisionConfig, hands: bool = True) -> None:
     """Serve until SIGINT / SIGTERM."""
     stop = threading.Event()
     stop_on_signals(stop)
-    if hands:
-        make_hand_detector(vision.hand_detector, vision)   # a missing model fails here, not per image
+    warm_up(vision, hands)
     state = VisionState(vision, hands)
     with Service("vision", bus_config, state) as service:
         keys = service.keys
