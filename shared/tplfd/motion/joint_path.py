@@ -2,8 +2,9 @@
 
 s is the arc length of the polyline through the path points in (x, y, z, ROTATION_LENGTH x yaw),
 so the tool point at q(s) should be the polyline's point at s, and a turn of the wrist on the spot
-(the tool's yaw, issue 11) is a stretch of path that the timing sees like a motion. The knots are the fewest path points whose chords pass
-within a quarter of the tolerance of every path point (Douglas-Peucker): a path sampled densely,
+(the tool's yaw, issue 11) is a stretch of path that the timing sees like a motion. The knots are
+the fewest path points whose chords pass within a quarter of the tolerance of every path point
+(Douglas-Peucker, in the same coordinates): a path sampled densely,
 or with a little noise, gives a smooth joint path (small q''', which the jerk limit multiplies by
 the speed cubed) instead of a spline that wiggles through every sample. The spline q(s) is cubic
 (continuous q''); where the tool point between two knots strays more than half the tolerance from

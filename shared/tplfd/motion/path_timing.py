@@ -15,14 +15,16 @@ and the tool stays exactly on the path whatever s(t) is. The timing of one rest-
 2. s(t) is the moving average of s* over a window w: s(t) = (1/w) int_{t-w}^{t} s*(tau) dtau.
    Then sd, sdd and sddd are the differences (s*(t) - s*(t-w)) / w, (sd*(t) - sd*(t-w)) / w and
    (sdd*(t) - sdd*(t-w)) / w: the speed is an average of TOPP-RA's (so within its speed caps),
-   the path acceleration is continuous and |sddd| <= (max sdd* - min sdd*) / w, which fixes w
-   from the jerk budget left to q' sddd. The motion lasts exactly w longer than TOPP-RA's.
+   the path acceleration is continuous and its jerk is the jump of TOPP-RA's acceleration over
+   the window divided by w: w is the shortest window (bisection) that keeps |q'| |sddd| within
+   JERK_SHARE_ACCELERATION of every joint's jerk limit. The motion lasts w longer than TOPP-RA's.
 3. The joint velocity, acceleration and jerk are evaluated every millisecond (at every control
-   sample: each piece starts on a whole millisecond). Where the averaging passes a bend faster than TOPP-RA (an average of speeds before
-   and after it), the speed cap of TOPP-RA is lowered over the window that made the excess, by
-   the excess ratio (its square root for accelerations, cube root for jerks), and 1-3 repeated.
-   After a few rounds what excess is left is removed by slowing the whole piece uniformly
-   (s(t / r): velocities / r, accelerations / r^2, jerks / r^3), so every sample is within the
+   sample: each piece starts on a whole millisecond). Where the averaging passes a bend faster
+   than TOPP-RA (an average of speeds before and after it), TOPP-RA's speed cap is lowered over
+   the span of s that the excess averaged over, by the excess ratio (its square root for
+   accelerations, cube root for jerks), and 1-3 repeated. After a few rounds what excess is left
+   is removed by slowing the whole piece uniformly (s(t / r): velocities / r, accelerations
+   / r^2, jerks / r^3), so every checked sample is within the
    limits. Where this gives up optimality: docs/motion.md.
 """
 
