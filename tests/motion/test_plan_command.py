@@ -20,6 +20,7 @@ def test_trajectory_files_round_trip(trajectory, tmp_path):
     assert csv_path.read_text().splitlines()[0] == TRAJECTORY_HEADER
     meta = json.loads(json_path.read_text())
     assert {len(meta["limits"][k]) for k in ("velocity", "acceleration", "jerk")} == {6}
+    assert meta["limits"]["tool_speed"] == trajectory.limits.tool_speed == 0.5     # m/s
     assert meta["duration"] == pytest.approx(trajectory.duration)
     loaded = load_trajectory(csv_path)
     np.testing.assert_allclose(loaded.q, trajectory.q, atol=1e-9)

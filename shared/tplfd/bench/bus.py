@@ -138,7 +138,8 @@ E2E_TASK = "pick_place"
 
 def _spread(values_s: list[float]) -> str:
     ms = np.asarray(values_s) * 1e3
-    return f"median {np.median(ms):.0f} ms  min {ms.min():.0f}  max {ms.max():.0f}  (n={len(ms)})"
+    return (f"median {np.median(ms):.0f} ms  p99 {np.percentile(ms, 99):.0f}  min {ms.min():.0f}  "
+            f"max {ms.max():.0f}  (n={len(ms)})")
 
 
 class _Arrivals:
@@ -190,7 +191,7 @@ def image_to_trajectory(runs: int, teach_config: dict) -> None:
                 features = _Arrivals(bus, bus.keys.vision_features(),
                                      lambda s: messages.decode(s.payload, messages.ImageFeatures).image_id)
                 trajectories = _Arrivals(bus, bus.keys.planner_trajectory(), lambda s: "last")
-                to_features, to_trajectory = [], []
+                to_features, to_trajectory, planning = [], [], []
                 for run in range(runs):
                     scene, _, _ = simulate_scene(E2E_TASK, 0, index=run)
                     image_id = f"bench-scene-{run}"
@@ -198,11 +199,16 @@ def image_to_trajectory(runs: int, teach_config: dict) -> None:
                     published = time.perf_counter()
                     publish_image(bus, image_id, scene, camera.to_dict())
                     to_features.append(features.wait(image_id) - published)
+                    asked = time.perf_counter()
                     bus.query(bus.keys.plan(), messages.PlanRequest(task=E2E_TASK, image_id=image_id),
                               messages.PlanReply, timeout_s=120.0)
-                    to_trajectory.append(trajectories.wait("last") - published)
+                    arrived = trajectories.wait("last")
+                    to_trajectory.append(arrived - published)
+                    planning.append(arrived - asked)
     print(f"  image published -> its features from vision:         {_spread(to_features)}")
     print(f"  image published -> trajectory on planner/trajectory: {_spread(to_trajectory)}")
+    print(f"  of which plan asked -> trajectory (localise, TP-GMR, cut-in, IK, timing): "
+          f"{_spread(planning)}")
 
 
 def main(quick: bool = False) -> None:

@@ -2,7 +2,9 @@
 
 Per image: feature detection, matching across the demonstrations (per image), and for a new
 scene the localisation of every object (model building once per object), with the localisation
-error against the simulator's true poses; and the hand detector's time per image.
+error against the simulator's true poses; the hand detector's time per image; and the in-process
+reproduction of a new scene (``reproduce``: features where the model's objects are, localisation,
+TP-GMR, cut-in) against the same with the whole image's features.
 """
 
 from __future__ import annotations
@@ -98,6 +100,39 @@ def bench_hands(repeats: int) -> float:
     return (time.perf_counter() - clock) / repeats
 
 
+def bench_reproduce(task: str, n_scenes: int, quick: bool) -> None:
+    """Per new scene of ``task`` (seed 1): the in-process reproduction's time with the focused
+    features (tplfd.vision.focus) and with the whole image's, and how far their paths differ."""
+    from tplfd.demos import DemoSet
+    from tplfd.learn import GMMConfig
+    from tplfd.observation import image_observation
+    from tplfd.reproduce_flow import localise, reproduce, reproduce_from_poses
+    from tplfd.teach_config import TeachConfig
+    from tplfd.teach_flow import teach
+
+    camera, images, paths, _ = simulate_demos(task, 5, seed=1)
+    config = TeachConfig(hands="off", **({"gmm": GMMConfig(n_components=12)} if quick else {}))
+    names = [f"demo_{m + 1:02d}" for m in range(len(images))]
+    model, _ = teach(DemoSet(camera, images, paths, names, [], []), config, task=task)
+    vision = VisionConfig(**{**model.config.get("vision", {}), "detector": model.detector})
+    focused_s, whole_s, gaps = [], [], []
+    for k in range(n_scenes):
+        image, truth, _ = simulate_scene(task, seed=1, index=k)
+        start = tuple(truth[0, 1:4])
+        reproduce(model, image, start)                                  # warm (first call)
+        clock = time.perf_counter()
+        path, _ = reproduce(model, image, start)
+        focused_s.append(time.perf_counter() - clock)
+        clock = time.perf_counter()
+        whole = reproduce_from_poses(model, localise(model, image_observation(image, vision, "scene")),
+                                     start)
+        whole_s.append(time.perf_counter() - clock)
+        gaps.append(np.linalg.norm(path[:, 1:4] - whole[:, 1:4], axis=1).max() * 1e3)
+    print(f"reproduce in process, {task:10s}: focused features {np.median(focused_s) * 1e3:6.0f} ms, "
+          f"whole image {np.median(whole_s) * 1e3:6.0f} ms per image (median of {n_scenes}); "
+          f"paths differ by at most {max(gaps):.3f} mm")
+
+
 def main(quick: bool = False) -> None:
     tasks = TASKS[:2] if quick else TASKS
     n_scenes = 1 if quick else 3
@@ -114,3 +149,5 @@ def main(quick: bool = False) -> None:
           "relevant parts (hand excluded); not found: part-scenes without a result")
     print(f"hand detector (cnn): {bench_hands(3 if quick else 20):.3f} s per 720 x 960 image")
     outline_benchmark.report(outline_benchmark.TASKS[:2] if quick else outline_benchmark.TASKS, n_scenes)
+    for task in ("pick_place", "glue"):
+        bench_reproduce(task, 2 if quick else 5, quick)

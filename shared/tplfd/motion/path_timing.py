@@ -31,6 +31,7 @@ and the tool stays exactly on the path whatever s(t) is. The timing of one rest-
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -79,6 +80,13 @@ class SmoothedProfile:
         zero = np.zeros(1)
         return cls(zero, zero, zero, np.zeros(0), 0.0)
 
+    @functools.cached_property
+    def _integrals(self) -> np.ndarray:
+        """The integral of s* from 0 to each grid time (N + 1,)."""
+        step = np.diff(self.t)
+        return np.concatenate([[0.0], np.cumsum(step * (self.s[:-1] + step * (
+            self.sd[:-1] / 2 + step * self.u / 6)))])
+
     def _reference(self, tau: np.ndarray) -> tuple[np.ndarray, ...]:
         """TOPP-RA's s*, sd*, sdd* and the integral of s* from 0, at times ``tau`` (M,) (at rest
         at s = 0 before 0 and at the end after its duration)."""
@@ -89,9 +97,7 @@ class SmoothedProfile:
         s0, v0 = self.s[k], self.sd[k]
         a = self.u[k] if len(self.u) else np.zeros_like(tau)
         position = s0 + dt * (v0 + dt * a / 2)
-        cumulative = np.concatenate([[0.0], np.cumsum(np.diff(self.t) * (
-            self.s[:-1] + np.diff(self.t) * (self.sd[:-1] / 2 + np.diff(self.t) * self.u / 6)))])
-        integral = (cumulative[k] + dt * (s0 + dt * (v0 / 2 + dt * a / 6))
+        integral = (self._integrals[k] + dt * (s0 + dt * (v0 / 2 + dt * a / 6))
                     + np.maximum(tau - end, 0.0) * self.s[-1])
         moving = (tau >= 0) & (tau < end)
         return position, np.where(moving, v0 + dt * a, 0.0), np.where(moving, a, 0.0), integral
@@ -114,19 +120,25 @@ class SmoothedProfile:
 
 def smoothing_window(profile: SmoothedProfile, path, limits: JointLimits, dt: float) -> float:
     """The shortest averaging window w (s) whose jerk term |q'| |sdd*(t) - sdd*(t - w)| / w stays
-    within its share of every joint's jerk limit (checked every ``dt`` along the motion), found by
-    bisection between the window that bounds it for any t and a hundredth of it."""
+    within its share of every joint's jerk limit, found by bisection between the window that
+    bounds it for any t and a hundredth of it. The term is evaluated every ``dt`` of TOPP-RA's
+    motion, with the window rounded to whole steps and q' taken at TOPP-RA's position half a
+    window back (the averaged position): close enough to choose w, the limits are checked after.
+    """
     spread = float(profile.u.max() - profile.u.min())
-    longest = max(spread * float((np.abs(path.spline(profile.s, 1)).max(axis=0)
-                                  / (JERK_SHARE_ACCELERATION * limits.jerk)).max()), dt)
-    t = np.arange(0.0, profile.t[-1] + longest, dt)
+    budget = JERK_SHARE_ACCELERATION * limits.jerk
+    longest = max(spread * float((np.abs(path.spline(profile.s, 1)).max(axis=0) / budget).max()),
+                  dt)
+    t = np.arange(0.0, profile.t[-1] + longest + dt, dt)
+    position, _, acceleration, _ = profile._reference(t)
+    slope = np.abs(path.spline(position, 1))                                   # (M, 6)
+    rest = np.zeros(len(t))
 
     def fits(window: float) -> bool:
-        now = profile._reference(t)
-        before = profile._reference(t - window)
-        middle = profile._reference(t - window / 2)[0]
-        jerk = np.abs(path.spline(middle, 1)) * (np.abs(now[2] - before[2]) / window)[:, None]
-        return bool(np.all(jerk <= JERK_SHARE_ACCELERATION * limits.jerk))
+        steps = max(int(round(window / dt)), 1)
+        before = np.concatenate([rest[:steps], acceleration[:-steps]])
+        middle = np.concatenate([np.repeat(slope[:1], steps // 2, axis=0), slope[:len(t) - steps // 2]])
+        return bool(np.all(middle * (np.abs(acceleration - before) / window)[:, None] <= budget))
 
     low, high = np.log(max(longest / 100, dt)), np.log(longest)
     for _ in range(WINDOW_BISECTIONS):
