@@ -47,7 +47,7 @@ def object_window(model: ObjectModel, pos: np.ndarray, ang: float, camera: Camer
     (pos, ang) on the table, plus the margin, clipped to the image ``shape`` (H, W)."""
     c, s = np.cos(ang), np.sin(ang)
     on_table = pos + model.xy @ np.array([[c, s], [-s, c]])
-    uv = camera.table_to_pixel(on_table)
+    uv = camera.table_to_pixel(on_table, camera.table_z + model.height)   # its features' plane
     margin = max(MARGIN_PX, MARGIN_SIZES * float(model.size.max(initial=0.0)))
     (u0, v0), (u1, v1) = uv.min(axis=0) - margin, uv.max(axis=0) + margin
     height, width = shape
