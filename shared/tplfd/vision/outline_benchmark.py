@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from tplfd.benchtools import best_time
+from tplfd.bench.timing import best_time
 from tplfd.errors import FrameNotFoundError
 from tplfd.sim.cell import simulate_demos, simulate_scene
 from tplfd.sim.scene import CellConfig
