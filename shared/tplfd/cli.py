@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "router": ("tplfd.commands.router", "run the Zenoh router of the embedded default"),
     "launch": ("tplfd.commands.launch", "start the router, all services and the recorder"),
     "demo": ("tplfd.commands.demo", "the end-to-end demo over the bus on the simulated UR5"),
+    "view": ("tplfd.commands.view", "watch the cell live in Foxglove (WebSocket server fed from the bus)"),
     "record": ("tplfd.commands.record", "record bus traffic to an MCAP file"),
     "replay": ("tplfd.commands.replay", "publish an MCAP log back onto the bus"),
     "echo": ("tplfd.commands.echo", "print the messages on a key expression"),

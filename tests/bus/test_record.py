@@ -146,12 +146,14 @@ def test_killed_recorder_leaves_a_readable_file(bus_config, tmp_path):
     recovered = subprocess.run([sys.executable, "-m", "tplfd.cli", "record", "--recover", str(out)],
                                capture_output=True, text=True, timeout=60)
     assert recovered.returncode == 0, recovered.stderr
-    assert "400 messages" in recovered.stdout and "ended unfinished" in recovered.stdout
+    # each state: the sample, the tool's FrameTransform, the links' FrameTransforms; and the file's
+    # start: the UR5's /robot_description and model (tplfd.record.robot_model)
+    assert f"{200 * 3 + 2} messages" in recovered.stdout and "ended unfinished" in recovered.stdout
     with open(out, "rb") as stream:
         reader = make_reader(stream)
         states = [m.decode(msg.data).t for _, channel, msg in reader.iter_messages()
                   if channel.topic == "tplfd/test/robot/state"]
-        assert reader.get_summary().statistics.message_count == 400   # with the Foxglove views
+        assert reader.get_summary().statistics.message_count == 200 * 3 + 2   # with the Foxglove views
     assert states == [float(i) for i in range(200)]
 
 
@@ -213,7 +215,7 @@ def test_sigterm_stops_the_recorder_cleanly_with_a_complete_file(bus_config, tmp
     with open(out, "rb") as stream:
         summary = make_reader(stream).get_summary()
     assert summary is not None   # finished: the summary section is written
-    assert summary.statistics.message_count == 2   # the sample and its Foxglove view
+    assert summary.statistics.message_count == 3 + 2   # the sample, its two Foxglove views, the UR5
     assert [s.key for s in read_samples(out)] == ["tplfd/test/robot/state"]
 
 

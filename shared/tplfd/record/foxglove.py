@@ -4,6 +4,7 @@
                                                                   the sample's only copy in the log)
     demo/<task>/<n>, planner/path -> foxglove.SceneUpdate       (the path as a LinePrimitive)
     robot/state                   -> foxglove.FrameTransform    (base -> tool)
+                                 -> foxglove.FrameTransforms   (every UR5 link: tplfd.record.robot_model)
     vision/frames, localise reply -> foxglove.PosesInFrame      (frame origins and orientations)
 
 on topic ``/foxglove/<key>``; frame ids ``base`` (robot base, metres) and ``camera``. A sample
@@ -34,6 +35,7 @@ from google.protobuf.timestamp_pb2 import Timestamp
 from tplfd.bus import messages
 from tplfd.bus.session import RawSample
 from tplfd.errors import InputError
+from tplfd.record import robot_model
 
 BASE_FRAME = "base"
 CAMERA_FRAME = "camera"
@@ -82,6 +84,7 @@ def views(sample: RawSample) -> Iterator[tuple[str, object]]:
         yield topic, FrameTransform(timestamp=stamp, parent_frame_id=BASE_FRAME, child_frame_id="tool",
                                     translation=Vector3(x=x, y=y, z=z),
                                     rotation=Quaternion(x=qx, y=qy, z=qz, w=qw))
+        yield topic + robot_model.LINKS_SUFFIX, robot_model.link_transforms_view(message.q, stamp)
     elif isinstance(message, (messages.Frames, messages.LocaliseReply)):
         yield topic, PosesInFrame(timestamp=stamp, frame_id=BASE_FRAME,
                                   poses=[_planar_pose(f) for f in message.frames])

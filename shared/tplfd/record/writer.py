@@ -17,6 +17,9 @@ Layout of a tplfd log:
   ``foxglove.CompressedImage`` on ``/foxglove/<key>`` carrying its bytes as they came, on a channel
   whose metadata ``zenoh_key`` / ``zenoh_encoding`` name the sample's key and encoding (the reader
   and replay give back the sample); its attachment stays on ``<key>#attachment``;
+* with the Foxglove views on, each file starts with the UR5 (:mod:`tplfd.record.robot_model`): its
+  URDF as the attachment ``ur5.urdf`` and on ``/robot_description``, its meshes on
+  ``/foxglove/robot/model``; every robot/state has the links' FrameTransforms;
 * gaps the recorder noticed (:mod:`tplfd.record.gaps`) are MCAP metadata records named
   ``tplfd.gap`` (start_ns, end_ns, duration_s, key, cause).
 
@@ -41,12 +44,14 @@ from dataclasses import dataclass
 from typing import Callable
 
 from mcap.writer import CompressionType, Writer
+from google.protobuf.timestamp_pb2 import Timestamp
 from mcap_protobuf.schema import register_schema
 
 from tplfd.bus import messages
 from tplfd.bus.session import RawSample
 from tplfd.errors import InputError
-from tplfd.record import foxglove, series
+from tplfd.motion.links import viewer_urdf
+from tplfd.record import foxglove, robot_model, series
 from tplfd.record.gaps import GAP_METADATA, Gap
 from tplfd.record.recover import is_complete, recover
 
@@ -121,6 +126,8 @@ class McapSampleWriter:
         self._schemas: dict[str, int] = {}
         self._sequence = 0
         self.message_count = 0
+        if self._foxglove:
+            self._write_robot_model()
 
     @property
     def bytes_written(self) -> int:
@@ -144,6 +151,21 @@ class McapSampleWriter:
                 channel = self._proto_channel(topic, proto, sample if carried else None)
                 self._writer.add_message(channel, log_time, proto.SerializeToString(), publish_time,
                                          self._sequence)
+
+    def _write_robot_model(self) -> None:
+        """The UR5 at the start of the file (:mod:`tplfd.record.robot_model`): its URDF as an
+        attachment and on ``/robot_description``, its meshes on ``/foxglove/robot/model``."""
+        now = time.time_ns()
+        name, media_type = robot_model.URDF_ATTACHMENT
+        self._writer.add_attachment(now, now, name, media_type, viewer_urdf().encode())
+        schema = self._writer.register_schema(robot_model.DESCRIPTION_SCHEMA, "jsonschema",
+                                              json.dumps(robot_model.DESCRIPTION_JSON_SCHEMA).encode())
+        channel = self._writer.register_channel(robot_model.DESCRIPTION_TOPIC, "json", schema)
+        self._writer.add_message(channel, now, robot_model.description_payload(), now)
+        stamp = Timestamp()
+        stamp.FromNanoseconds(now)
+        for topic, proto in robot_model.model_views(stamp):
+            self._writer.add_message(self._proto_channel(topic, proto, None), now, proto.SerializeToString(), now)
 
     def add_gap(self, gap: Gap) -> None:
         """A ``tplfd.gap`` metadata record (written at once)."""
