@@ -57,6 +57,14 @@ def view_port(bus_config):
         view.wait(10)
 
 
+def publish_round(bus: Bus, image: np.ndarray) -> None:
+    bus.publish(bus.keys.robot_state(), robot_state())
+    publish_image(bus, "scene-1", image, camera={})
+    bus.publish(bus.keys.planner_path(), m.Path(task="glue", points=[[0, 0.4, 0.0, 0.2, 0], [1, 0.5, 0.1, 0.1, 1]]))
+    bus.publish(bus.keys.progress("learner"), m.Progress(service="learner", task="glue", stage="tpgmm",
+                                                         step=3, total=10))
+
+
 def test_a_websocket_client_receives_the_cell_live(bus_config, view_port):
     image = np.zeros((24, 32, 3), np.uint8)
     image[4:12, 6:20] = (0, 200, 255)
@@ -66,16 +74,20 @@ def test_a_websocket_client_receives_the_cell_live(bus_config, view_port):
     with Bus(bus_config) as bus, \
             websockets.sync.client.connect(f"ws://127.0.0.1:{view_port}", subprotocols=[SUBPROTOCOL]) as ws:
         assert ws.subprotocol == SUBPROTOCOL
-        channels: dict[int, dict] = {}
+        channels: dict[int, dict] = {}       # advertised, of the wanted topics
+        subscribed: set[int] = set()
         received: dict[str, bytes] = {}
-        deadline = time.monotonic() + 30.0
+        deadline, next_round = time.monotonic() + 30.0, 0.0
         while set(received) < wanted:
             assert time.monotonic() < deadline, f"nothing received on {sorted(wanted - set(received))}"
-            bus.publish(bus.keys.robot_state(), robot_state())
-            publish_image(bus, "scene-1", image, camera={})
-            bus.publish(bus.keys.planner_path(), m.Path(task="glue", points=[[0, 0.4, 0.0, 0.2, 0], [1, 0.5, 0.1, 0.1, 1]]))
-            bus.publish(bus.keys.progress("learner"), m.Progress(service="learner", task="glue", stage="tpgmm",
-                                                                 step=3, total=10))
+            if time.monotonic() > next_round:   # a round every 0.3 s: channels appear with their first sample
+                next_round = time.monotonic() + 0.3
+                publish_round(bus, image)
+                # a subscription sent right after the advertisement can come too early for the server
+                # ("Unknown channel ID"): it is sent again
+                new = sorted(set(channels) - subscribed)
+                ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": c, "channelId": c} for c in new]}))
+                subscribed.update(new)
             try:
                 frame = ws.recv(timeout=0.3)
             except TimeoutError:
@@ -83,10 +95,9 @@ def test_a_websocket_client_receives_the_cell_live(bus_config, view_port):
             if isinstance(frame, str):
                 message = json.loads(frame)
                 if message["op"] == "advertise":
-                    new = [c for c in message["channels"] if c["topic"] in wanted and c["id"] not in channels]
-                    channels.update({c["id"]: c for c in new})
-                    ws.send(json.dumps({"op": "subscribe",
-                                        "subscriptions": [{"id": c["id"], "channelId": c["id"]} for c in new]}))
+                    channels.update({c["id"]: c for c in message["channels"] if c["topic"] in wanted})
+                elif message["op"] == "status" and message["message"].startswith("Unknown channel ID"):
+                    subscribed.discard(int(message["message"].rsplit(" ", 1)[1]))
                 continue
             opcode, subscription, _ = struct.unpack_from("<BIQ", frame)
             if opcode == MESSAGE_DATA and subscription in channels:
