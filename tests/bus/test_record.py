@@ -249,4 +249,4 @@ def test_a_file_a_live_recorder_writes_is_neither_overwritten_nor_recovered(bus_
         assert second.writer.files == [tmp_path / "live_1.mcap"]
     for path in (out, tmp_path / "live_1.mcap"):   # both complete, each with the sample
         with open(path, "rb") as stream:
-            assert make_reader(stream).get_summary().statistics.message_count == 2
+            assert make_reader(stream).get_summary().statistics.message_count == 3 + 2   # the state, its two views, the UR5

@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 
+from tplfd.bench import outline
 from tplfd.errors import FrameNotFoundError
 from tplfd.learn import group_redundant
 from tplfd.sim.cell import simulate_demos, simulate_scene
@@ -22,7 +23,6 @@ from tplfd.vision.features import detect_features
 from tplfd.vision.frames import candidate_frames
 from tplfd.vision.hands import make_hand_detector
 from tplfd.vision.matching import match_across
-from tplfd.vision import outline_benchmark
 from tplfd.vision.object_model import build_object_models, locate
 
 TASKS = ("glue", "pick_place", "sort_boards", "battery_in_holder", "bolt")
@@ -148,6 +148,6 @@ def main(quick: bool = False) -> None:
           "locate: one object in a new scene; errors: lead frame vs the true part pose, over the task's "
           "relevant parts (hand excluded); not found: part-scenes without a result")
     print(f"hand detector (cnn): {bench_hands(3 if quick else 20):.3f} s per 720 x 960 image")
-    outline_benchmark.report(outline_benchmark.TASKS[:2] if quick else outline_benchmark.TASKS, n_scenes)
+    outline.report(outline.TASKS[:2] if quick else outline.TASKS, n_scenes)
     for task in ("pick_place", "glue"):
         bench_reproduce(task, 2 if quick else 5, quick)
