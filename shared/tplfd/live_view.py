@@ -15,8 +15,10 @@ meshes are served by the server's asset handler (Foxglove's URDF layer fetches t
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
+import sys
 import threading
 import time
 
@@ -75,6 +77,8 @@ class LiveView:
         self._thread = threading.Thread(target=self._send_model_periodically, name="live-view-model", daemon=True)
         self._thread.start()
         log.info("live view on ws://%s:%d for %s", self._host, self.port, self._config.keys.everything())
+        print(f"[view] Foxglove live view on ws://{self._host}:{self.port} (Open connection in Foxglove)",
+              file=sys.stderr, flush=True)
         return self
 
     def __exit__(self, *_exc) -> None:
@@ -145,3 +149,19 @@ def _asset(uri: str) -> bytes | None:
         return mesh_path(uri).read_bytes()
     except InputError:
         return None
+
+
+def add_view_arguments(parser) -> None:
+    """``--view`` and ``--view-port`` of the commands that can start the live view beside the cell."""
+    parser.add_argument("--view", action="store_true",
+                        help=f"also serve the live view to Foxglove (tplfd view; ws://127.0.0.1:{DEFAULT_PORT})")
+    parser.add_argument("--view-port", type=int, default=DEFAULT_PORT, metavar="PORT",
+                        help=f"the live view's WebSocket port (default {DEFAULT_PORT})")
+
+
+def view_if_asked(args, config: BusConfig) -> contextlib.AbstractContextManager:
+    """A started :class:`LiveView` of ``config`` if ``args.view`` (see :func:`add_view_arguments`),
+    else a context that does nothing."""
+    if not args.view:
+        return contextlib.nullcontext()
+    return LiveView(config, port=args.view_port)

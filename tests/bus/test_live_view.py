@@ -4,6 +4,7 @@ and decodes what arrives: the UR5's links (FrameTransforms) and model, the camer
 the teach progress."""
 
 import json
+import pathlib
 import socket
 import struct
 import subprocess
@@ -123,3 +124,12 @@ def test_a_websocket_client_receives_the_cell_live(bus_config, view_port):
 def test_a_bad_port_is_refused(bus_config):
     with pytest.raises(InputError, match="port must be in 0..65535"):
         LiveView(bus_config, port=70000)
+
+
+def test_the_shipped_layout_is_the_generated_one():
+    from tplfd.tools.foxglove_layout import layout_json
+
+    shipped = pathlib.Path(__file__).resolve().parents[2] / "deploy" / "foxglove-layout.json"
+    assert shipped.read_text(encoding="utf-8") == layout_json("cell1")
+    panels = [item["content"]["panelType"] for item in json.loads(layout_json("cell1"))["content"]["items"]]
+    assert panels == ["ThreeDee", "Image", "RawMessages"]

@@ -3,6 +3,7 @@
     tplfd demo                                   # pick_place, recorded under recordings/
     tplfd demo --task glue --record glue.mcap --plot glue.png
     tplfd demo --endpoint tcp/127.0.0.1:7500     # another port (a router is started if none answers)
+    tplfd demo --view                            # and watch it live in Foxglove (ws://127.0.0.1:8765)
 
 Uses the Zenoh router that answers on the endpoint or starts one, launches the services of
 deploy/cell.toml (recorder, robot, camera, vision, learner, planner; each its own process), then:
@@ -32,6 +33,7 @@ from tplfd.bus.client import say
 from tplfd.bus.session import Bus
 from tplfd.tools.simulated_cell import SERVICES, CellFeed, DemoResult, run_demo
 from tplfd.errors import BusError
+from tplfd.live_view import add_view_arguments, view_if_asked
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -46,6 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="no hand detector (vision) and no hand frame (teach)")
     parser.add_argument("--set", action="append", default=[], metavar="TABLE.FIELD=VALUE",
                         help="teach config override sent with the train request, e.g. relevance.seed=1")
+    add_view_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -70,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         if missing:
             raise BusError(f"services {missing} did not come up within 60 s (see their output above)")
         say(f"services up: {', '.join(up)}" + (" (router started)" if launcher.started_router else ""))
-        with Bus(cell.bus) as bus:
+        with view_if_asked(args, cell.bus), Bus(cell.bus) as bus:
             result = run_demo(bus, args.task, args.demos, args.seed, teach_config, feed=CellFeed())
     result.recording = record
     print_result(result)

@@ -3,6 +3,7 @@
     tplfd launch                                   every service of deploy/cell.toml
     tplfd launch --only robot --only recorder      a subset
     tplfd launch --config my_cell.toml
+    tplfd launch --view                            and the live view for Foxglove (tplfd view)
 
 A service that exits is reported (a line here and an Error on tplfd/<cell>/launch/error) and
 restarted after a short backoff, at most [supervisor] max_restarts_per_minute times a minute.
@@ -17,6 +18,7 @@ import time
 
 from tplfd.bus.service import stop_on_signals
 from tplfd.launch import Launcher, load_cell_config
+from tplfd.live_view import add_view_arguments, view_if_asked
 
 DEFAULT_CONFIG = "deploy/cell.toml"
 
@@ -28,12 +30,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run only this service of the cell, repeatable (default: all)")
     parser.add_argument("--up-timeout", type=float, default=30.0, metavar="S",
                         help="how long to wait for every service's liveliness token (default 30)")
+    add_view_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     stop_on_signals(stop)
-    with Launcher(load_cell_config(args.config), services=args.only) as launcher:
+    cell = load_cell_config(args.config)
+    with Launcher(cell, services=args.only) as launcher, view_if_asked(args, cell.bus):
         wanted = [spec.name for spec in launcher.specs]
         deadline = time.monotonic() + args.up_timeout
         up = launcher.up()

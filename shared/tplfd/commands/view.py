@@ -12,7 +12,6 @@ deploy/foxglove-layout.json arranges them: in Foxglove, Layouts, Import from fil
 from __future__ import annotations
 
 import argparse
-import sys
 import threading
 
 from tplfd.bus.session import add_bus_arguments, bus_config_from_args
@@ -31,8 +30,6 @@ def run(args: argparse.Namespace) -> int:
 
     stop = threading.Event()
     stop_on_signals(stop)
-    with LiveView(bus_config_from_args(args), host=args.host, port=args.port) as view:
-        print(f"[view] Foxglove live view on ws://{args.host}:{view.port} (Open connection in Foxglove)",
-              file=sys.stderr, flush=True)
+    with LiveView(bus_config_from_args(args), host=args.host, port=args.port):
         stop.wait(args.seconds)
     return 0
