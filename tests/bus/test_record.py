@@ -10,6 +10,8 @@ import time
 import pytest
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
+from mcap.records import Chunk
+from mcap.stream_reader import StreamReader
 from mcap_protobuf.decoder import DecoderFactory
 
 from tplfd.bus import messages as m
@@ -235,6 +237,11 @@ def test_a_bad_recover_is_named(tmp_path):
     missing = subprocess.run([sys.executable, "-m", "tplfd.cli", "record", "--recover", str(tmp_path / "no.mcap")],
                              capture_output=True, text=True, timeout=60)
     assert missing.returncode != 0 and "no.mcap" in missing.stderr and "Traceback" not in missing.stderr
+    other = tmp_path / "notes.mcap"
+    other.write_bytes(b"not a recording")
+    with pytest.raises(InputError, match="notes.mcap' is not an MCAP recording"):
+        recover(other)
+    assert other.read_bytes() == b"not a recording"
 
 
 def test_a_file_a_live_recorder_writes_is_neither_overwritten_nor_recovered(bus_config, tmp_path):
@@ -250,3 +257,45 @@ def test_a_file_a_live_recorder_writes_is_neither_overwritten_nor_recovered(bus_
     for path in (out, tmp_path / "live_1.mcap"):   # both complete, each with the sample
         with open(path, "rb") as stream:
             assert make_reader(stream).get_summary().statistics.message_count == 3 + 2   # the state, its two views, the UR5
+
+
+def test_tplfd_record_onto_an_existing_file_goes_on_in_the_next_one(bus_config, tmp_path):
+    out = tmp_path / "teach.mcap"
+    out.write_bytes(b"an earlier recording")
+    command = [sys.executable, "-m", "tplfd.cli", "record", "--out", str(out),
+               "--endpoint", bus_config.endpoint, "--cell", bus_config.cell]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first_line = process.stdout.readline()
+        process.send_signal(signal.SIGINT)
+        rest, errors = process.communicate(timeout=20)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 0, errors
+    assert f"to {tmp_path / 'teach_1.mcap'}" in first_line and "teach_1.mcap" in rest
+    assert out.read_bytes() == b"an earlier recording"
+    with open(tmp_path / "teach_1.mcap", "rb") as stream:
+        assert make_reader(stream).get_summary() is not None
+
+
+def test_a_file_damaged_before_its_end_is_kept_and_recovered_beside_it(bus_config, tmp_path):
+    out = tmp_path / "damaged.mcap"
+    with Recorder(bus_config, RecordConfig(out=str(out), chunk_size=256, foxglove=False)) as recorder, \
+            Bus(bus_config) as bus:
+        bus.wait_for_subscribers(bus.keys.robot_state())
+        for i in range(100):
+            bus.publish(bus.keys.robot_state(), robot_state(t=float(i)))
+        wait_until(lambda: recorder.writer.message_count == 100)
+    data = out.read_bytes()
+    with open(out, "rb") as stream:   # the end of each record, in file order
+        ends = [(type(record), stream.tell()) for record in StreamReader(stream, emit_chunks=True).records]
+    cut = [end for (_, end), (following, _) in zip(ends, ends[1:]) if following is Chunk][10]
+    damaged = data[:cut] + b"\x06" + (2**40).to_bytes(8, "little") + data[cut:]  # a chunk claiming 1 TB
+    out.write_bytes(damaged)
+    recovery = recover(out, max_cut_bytes=1000)
+    assert recovery.path == tmp_path / "damaged.recovered.mcap" and out.read_bytes() == damaged
+    assert 10 < recovery.messages < 100 and recovery.unread_bytes > len(data) - cut
+    assert "RecordLengthLimitExceeded" in recovery.ended
+    with open(recovery.path, "rb") as stream:
+        assert make_reader(stream).get_summary().statistics.message_count == recovery.messages

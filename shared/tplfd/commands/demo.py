@@ -108,10 +108,13 @@ def check_recording(record: pathlib.Path) -> None:
     """Read the recording back with the mcap reader and print what it holds."""
     from mcap.reader import make_reader
 
+    from tplfd.record.foxglove import KEY_METADATA
+
     counts: dict[str, int] = {}
     with open(record, "rb") as stream:
         for _, channel, _ in make_reader(stream).iter_messages():
-            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            topic = channel.metadata.get(KEY_METADATA, channel.topic)   # an image: its Foxglove view
+            counts[topic] = counts.get(topic, 0) + 1
     total = sum(counts.values())
     print(f"recording {record}: {total} messages on {len(counts)} channels")
     for topic in sorted(counts):

@@ -50,7 +50,8 @@ def run_recover(source: str, out: str | None) -> int:
         recovery = recover(source, out)
     except OSError as error:
         raise InputError(f"cannot write the recovered file of {source}: {error.strerror or error}") from None
-    ended = "it was complete" if was_complete else f"it ended unfinished ({recovery.ended})"
+    ended = "it was complete" if was_complete else (f"it ended unfinished ({recovery.ended}), "
+                                                    f"{recovery.unread_bytes} bytes unreadable")
     print(f"{recovery.path}: {recovery.messages} messages on {recovery.channels} channels, "
           f"{recovery.metadata} metadata, {recovery.attachments} attachments recovered from {source}; "
           f"{ended}")

@@ -9,7 +9,8 @@ do not. :func:`recover` reads every complete record in file order (schemas, chan
 metadata, attachments) and writes them into a new file with chunk and message indexes, statistics
 and summary, like ``mcap recover``; only a last record cut in the middle is lost. The new file is
 written beside the target and renamed over it once complete, so a failure (full disk) leaves the
-original as it was. The recorder runs this on the previous file of its series when it starts.
+original as it was; a file damaged earlier than its last record (more than ``MAX_CUT_BYTES`` after
+the last complete one) is kept, and recovered beside it as ``NAME.recovered.mcap``. The recorder runs this on the previous file of its series when it starts.
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ import os
 import pathlib
 from dataclasses import dataclass
 
-from mcap.exceptions import McapError
 from mcap.records import Attachment, Channel, DataEnd, Header, Message, Metadata, Schema
 from mcap.stream_reader import MAGIC_SIZE, StreamReader
 from mcap.writer import MCAP0_MAGIC as MAGIC, Writer
@@ -28,13 +28,15 @@ from tplfd.errors import InputError
 from tplfd.record.series import in_use
 
 log = logging.getLogger(__name__)
+MAX_CUT_BYTES = 64 * 2**20   # a cut last chunk is at most this (a chunk of large images); more: damage
 
 
 @dataclass(frozen=True)
 class Recovery:
     """What :func:`recover` wrote: the file, its message / channel / metadata / attachment
-    counts, why the source ended (``"complete"`` or the reader's error at the cut) and the log
-    time of its last message (ns since the epoch; 0 if none)."""
+    counts, why the source ended (``"complete"`` or the reader's error at the cut), the log
+    time of its last message (ns since the epoch; 0 if none) and the bytes after the last complete
+    record (the cut record, or more if the file is damaged before its end)."""
 
     path: pathlib.Path
     messages: int
@@ -43,6 +45,7 @@ class Recovery:
     attachments: int
     ended: str
     last_log_ns: int
+    unread_bytes: int
 
 
 def is_complete(path: str | pathlib.Path) -> bool:
@@ -59,10 +62,11 @@ def is_complete(path: str | pathlib.Path) -> bool:
 
 
 def recover(source: str | pathlib.Path, out: str | pathlib.Path | None = None,
-            chunk_size: int = 256 * 1024) -> Recovery:
+            chunk_size: int = 256 * 1024, max_cut_bytes: int = MAX_CUT_BYTES) -> Recovery:
     """Rewrite ``source`` as a complete MCAP file at ``out`` (default: in place); returns what it
-    holds. Raises InputError if ``source`` is missing or not MCAP, or ``out`` is another file that
-    exists (never overwritten); OSError if the new file cannot be written."""
+    holds. Raises InputError if ``source`` is missing, not MCAP or being written by a live
+    recorder, or ``out`` is another file that exists (never overwritten); OSError if the new file
+    cannot be written."""
     source = pathlib.Path(source)
     target = pathlib.Path(out) if out is not None else source
     if not source.is_file():
@@ -71,16 +75,41 @@ def recover(source: str | pathlib.Path, out: str | pathlib.Path | None = None,
         raise InputError(f"{str(target)!r} exists: recover writes a new file, it never overwrites one")
     if in_use(source):
         raise InputError(f"{str(source)!r} is being written by a running recorder: not recovered")
+    with open(source, "rb") as stream:
+        if stream.read(MAGIC_SIZE) != MAGIC:
+            raise InputError(f"{str(source)!r} is not an MCAP recording (no MCAP magic at its start): "
+                             f"left as it is")
     temporary = target.with_name(f".{target.name}.recovering")
     try:
-        with open(source, "rb") as reading, open(temporary, "wb") as writing:
-            recovery = _copy_records(source, reading, Writer(writing, chunk_size=chunk_size))
+        with open(source, "rb") as raw, open(temporary, "wb") as writing:
+            reading = _Counting(raw)
+            counts = _copy_records(source, reading, Writer(writing, chunk_size=chunk_size))
             writing.flush()
             os.fsync(writing.fileno())
+        unread = source.stat().st_size - reading.complete
+        if target == source and unread > max_cut_bytes:
+            # damaged before its end: more than a cut last record would be lost in place
+            target = source.with_name(f"{source.stem}.recovered.mcap")
+            if target.exists():
+                raise InputError(f"{str(source)!r} is damaged {unread} bytes before its end and "
+                                 f"{str(target)!r} exists: recover it with --out")
         os.replace(temporary, target)
     finally:
         temporary.unlink(missing_ok=True)
-    return Recovery(target, *recovery)
+    return Recovery(target, *counts, unread)
+
+
+class _Counting:
+    """A reader that counts the bytes read (``complete``: up to the last complete record)."""
+
+    def __init__(self, stream) -> None:
+        self.stream = stream
+        self.position = self.complete = 0
+
+    def read(self, size: int = -1) -> bytes:
+        data = self.stream.read(size)
+        self.position += len(data)
+        return data
 
 
 def _copy_records(source: pathlib.Path, reading, writer: Writer) -> tuple[int, int, int, int, str, int]:
@@ -91,6 +120,7 @@ def _copy_records(source: pathlib.Path, reading, writer: Writer) -> tuple[int, i
     started, ended = False, "complete"
     try:
         for record in StreamReader(reading, skip_magic=False).records:
+            reading.complete = reading.position
             if isinstance(record, Header):
                 writer.start(profile=record.profile, library=record.library)
                 started = True
@@ -117,7 +147,9 @@ def _copy_records(source: pathlib.Path, reading, writer: Writer) -> tuple[int, i
                 writer.add_attachment(record.create_time, record.log_time, record.name,
                                       record.media_type, record.data)
                 counts["attachments"] += 1
-    except (McapError, EOFError, ValueError, KeyError) as error:
+    except OSError:   # the disk (the new file's, or the source's): abort, the original stays
+        raise
+    except Exception as error:  # any record that does not decode (McapError, zstd, EOF...): the cut
         ended = f"{type(error).__name__}: {error}" if str(error) else type(error).__name__
         log.info("%s ends early (%s): recovered what came before", source, ended)
     if not started:

@@ -274,7 +274,12 @@ class SeriesWriter:
         previous = series.series_files(config.out)
         with self._lock:
             self._open()
-        if previous and not series.in_use(previous[-1]) and not is_complete(previous[-1]):
+        try:
+            unfinished = previous and not series.in_use(previous[-1]) and not is_complete(previous[-1])
+        except (OSError, InputError) as error:
+            unfinished = False
+            report(f"the previous file {previous[-1]} of the series cannot be checked: {error}")
+        if unfinished:
             self._recover_in_background(previous[-1], gap_since_its_end=True)
 
     @property
