@@ -131,9 +131,12 @@ def test_killed_recorder_leaves_a_readable_file(bus_config, tmp_path):
             wait_for_services(bus, ["recorder"], timeout_s=20)
             key = bus.keys.robot_state()
             bus.wait_for_subscribers(key)
+            written = []
+            bus.subscribe(bus.keys.status("recorder"), lambda s: written.append(m.decode(s.payload).messages))
             for i in range(200):
                 bus.publish(key, robot_state(t=float(i)))
-            time.sleep(0.4)   # > flush period (0.1 s) + tick (0.05 s): all of it is on disk
+            wait_until(lambda: written and written[-1] >= 200, timeout_s=20)
+            time.sleep(0.3)   # > flush period (0.1 s) + tick: all of it is on disk
             os.kill(recorder.pid, signal.SIGKILL)
             recorder.wait(10)
     finally:
