@@ -15,9 +15,7 @@ answered on the query and on ``camera/error``; the service goes on.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import logging
 import threading
 import time
 
@@ -26,8 +24,8 @@ import numpy as np
 from tplfd.bus import messages
 from tplfd.bus.images import encode_image
 from tplfd.bus.keys import Keys
-from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
-from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
+from tplfd.bus.service import Answer, Publication, Service, run_service, stop_on_signals
+from tplfd.bus.session import BusConfig
 from tplfd.sim import CellConfig, simulate_demos, simulate_scene
 
 @dataclasses.dataclass
@@ -85,9 +83,9 @@ def main(config: BusConfig, cell: CellConfig | None = None) -> None:
         service.run_forever(stop)
 
 
+def _serve(config: BusConfig, _args) -> None:
+    main(config)
+
+
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_bus_arguments(parser)
-    args = parser.parse_args()
-    logging.basicConfig(level=logging.INFO)
-    main(bus_config_from_args(args))
+    run_service("camera", __doc__, _serve)

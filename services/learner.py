@@ -25,8 +25,8 @@ import time
 import numpy as np
 
 from tplfd.bus import messages
-from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
-from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
+from tplfd.bus.service import Answer, Publication, Service, run_service, stop_on_signals
+from tplfd.bus.session import BusConfig
 from tplfd.errors import InputError
 from tplfd.model import saved_models
 from tplfd.teach_config import TeachConfig
@@ -147,11 +147,14 @@ def main(bus_config: BusConfig, models_dir: pathlib.Path) -> None:
         service.run_forever(stop)
 
 
-if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--models", type=pathlib.Path, default=pathlib.Path("models"),
                         help="folder of the trained models (default ./models)")
-    add_bus_arguments(parser)
-    args = parser.parse_args()
-    logging.basicConfig(level=logging.INFO)
-    main(bus_config_from_args(args), args.models)
+
+
+def _serve(config: BusConfig, args: argparse.Namespace) -> None:
+    main(config, args.models)
+
+
+if __name__ == "__main__":
+    run_service("learner", __doc__, _serve, _arguments)

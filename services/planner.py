@@ -18,16 +18,15 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import logging
 import threading
 import pathlib
 
 import numpy as np
 
 from tplfd.bus import messages
-from tplfd.bus.service import Answer, Publication, Service, stop_on_signals
-from tplfd.bus.session import Bus, BusConfig, add_bus_arguments, bus_config_from_args
-from tplfd.errors import InputError, TplfdError
+from tplfd.bus.service import Answer, Publication, Service, run_service, stop_on_signals
+from tplfd.bus.session import Bus, BusConfig
+from tplfd.errors import InputError
 from tplfd.hw.cell import load_workspace
 from tplfd.hw.safety import check_path_in_workspace
 from tplfd.hw.workspace import Workspace
@@ -126,20 +125,19 @@ def main(bus_config: BusConfig, models_dir: pathlib.Path, motion: MotionConfig, 
         service.run_forever(stop)
 
 
-if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--models", type=pathlib.Path, default=pathlib.Path("models"),
                         help="folder of trained models loaded at start (default ./models)")
     parser.add_argument("--no-execute", action="store_true", help="plan only; send nothing to the robot")
     parser.add_argument("--cell-config", metavar="CELL.toml",
                         help="the cell file whose [workspace] paths must stay in (default: the "
                              "simulated cell's)")
-    add_bus_arguments(parser)
-    args = parser.parse_args()
-    logging.basicConfig(level=logging.INFO)
-    try:
-        workspace = load_workspace(args.cell_config)
-    except TplfdError as error:
-        parser.exit(2, f"planner: error: {error}\n")
-    main(bus_config_from_args(args), args.models, MotionConfig(), execute=not args.no_execute,
-         workspace=workspace)
+
+
+def _serve(config: BusConfig, args: argparse.Namespace) -> None:
+    main(config, args.models, MotionConfig(), execute=not args.no_execute,
+         workspace=load_workspace(args.cell_config))
+
+
+if __name__ == "__main__":
+    run_service("planner", __doc__, _serve, _arguments)

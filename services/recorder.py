@@ -8,11 +8,10 @@ Thin over :mod:`tplfd.record`; ``tplfd record`` is the same with the command-lin
 from __future__ import annotations
 
 import argparse
-import logging
 import threading
 
-from tplfd.bus.service import stop_on_signals
-from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
+from tplfd.bus.service import run_service, stop_on_signals
+from tplfd.bus.session import BusConfig
 from tplfd.record.recorder import Recorder, add_record_arguments, record_config_from_args
 from tplfd.record.writer import RecordConfig
 
@@ -24,11 +23,9 @@ def main(bus_config: BusConfig, record_config: RecordConfig, keys: str | None = 
     Recorder(bus_config, record_config, keys).run_forever(stop)
 
 
+def _serve(config: BusConfig, args: argparse.Namespace) -> None:
+    main(config, record_config_from_args(args), args.keys)
+
+
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_record_arguments(parser)
-    add_bus_arguments(parser)
-    args = parser.parse_args()
-    logging.basicConfig(level=logging.INFO)
-    main(bus_config_from_args(args), record_config_from_args(args), args.keys)
+    run_service("recorder", __doc__, _serve, add_record_arguments)

@@ -40,7 +40,6 @@ state, none lost).
 from __future__ import annotations
 
 import argparse
-import logging
 import threading
 from dataclasses import dataclass
 
@@ -48,9 +47,9 @@ from scipy.spatial.transform import Rotation
 
 from tplfd.bus import messages
 from tplfd.bus.keys import Keys
-from tplfd.bus.service import Answer, Later, Publication, Service, stop_on_signals
-from tplfd.bus.session import BusConfig, add_bus_arguments, bus_config_from_args
-from tplfd.errors import InputError, TplfdError, TrajectoryError
+from tplfd.bus.service import Answer, Later, Publication, Service, run_service, stop_on_signals
+from tplfd.bus.session import BusConfig
+from tplfd.errors import InputError, TrajectoryError
 from tplfd.hw.cell import SERVICE_ROBOT, load_robot_config
 from tplfd.hw.robot import Command, Execute, Home, Robot, RobotConfig, RobotState, SetGripper, Stop
 from tplfd.hw.robots import make_robot
@@ -241,18 +240,17 @@ def main(config: BusConfig, robot_config: RobotConfig | None = None,
         robot.disconnect()
 
 
-if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--state-rate", type=float, default=DEFAULT_STATE_RATE,
                         help=f"robot/state publications per second (default {DEFAULT_STATE_RATE:g})")
     parser.add_argument("--cell-config", metavar="CELL.toml",
                         help="the cell file whose [robot] (type, options) and [workspace] to use "
                              "(default: the simulated UR5, realtime, the default workspace)")
-    add_bus_arguments(parser)
-    args = parser.parse_args()
-    logging.basicConfig(level=logging.INFO)
-    try:
-        robot = load_robot_config(args.cell_config, SERVICE_ROBOT)
-        main(bus_config_from_args(args), robot, state_rate=args.state_rate)
-    except TplfdError as error:
-        parser.exit(2, f"robot: error: {error}\n")
+
+
+def _serve(config: BusConfig, args: argparse.Namespace) -> None:
+    main(config, load_robot_config(args.cell_config, SERVICE_ROBOT), state_rate=args.state_rate)
+
+
+if __name__ == "__main__":
+    run_service("robot", __doc__, _serve, _arguments)

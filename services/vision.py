@@ -23,8 +23,8 @@ import cv2
 import numpy as np
 
 from tplfd.bus import messages
-from tplfd.bus.service import Answer, Publication, QueuePolicy, Service, stop_on_signals
-from tplfd.bus.session import BusConfig, RawSample, add_bus_arguments, bus_config_from_args, image_sample
+from tplfd.bus.service import Answer, Publication, QueuePolicy, Service, run_service, stop_on_signals
+from tplfd.bus.session import BusConfig, RawSample, image_sample
 from tplfd.errors import InputError
 from tplfd.model import TaskModel
 from tplfd.observation import Observation, image_observation
@@ -116,11 +116,14 @@ def main(bus_config: BusConfig, vision: VisionConfig, hands: bool = True) -> Non
         service.run_forever(stop)
 
 
-if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--detector", default="sift", help="sift (default), orb or akaze")
     parser.add_argument("--no-hands", action="store_true", help="do not run the hand detector")
-    add_bus_arguments(parser)
-    args = parser.parse_args()
-    logging.basicConfig(level=logging.INFO)
-    main(bus_config_from_args(args), VisionConfig(detector=args.detector), hands=not args.no_hands)
+
+
+def _serve(config: BusConfig, args: argparse.Namespace) -> None:
+    main(config, VisionConfig(detector=args.detector), hands=not args.no_hands)
+
+
+if __name__ == "__main__":
+    run_service("vision", __doc__, _serve, _arguments)

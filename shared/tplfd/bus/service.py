@@ -35,6 +35,7 @@ the service's error key, at most once a second per key, with the number shed.
 
 from __future__ import annotations
 
+import argparse
 import collections
 import logging
 import queue
@@ -47,7 +48,7 @@ from typing import Any, Callable, Iterable
 import zenoh
 
 from tplfd.bus import messages
-from tplfd.bus.session import Bus, BusConfig, RawSample
+from tplfd.bus.session import Bus, BusConfig, RawSample, add_bus_arguments, bus_config_from_args
 from tplfd.errors import InputError, TplfdError
 
 log = logging.getLogger(__name__)
@@ -407,3 +408,24 @@ class Service:
             except Exception:  # the session is closing: nothing left to tell
                 log.exception("%s: could not publish the error of %s", self.name, key)
                 return messages.Error(service=self.name, key=key, reason=reason, input_summary=summary)
+
+
+def run_service(name: str, description: str, serve: Callable[[BusConfig, argparse.Namespace], None],
+                add_arguments: Callable[[argparse.ArgumentParser], None] | None = None,
+                argv: list[str] | None = None) -> None:
+    """The ``__main__`` of a service: its own options (``add_arguments``) and the bus options
+    (:func:`~tplfd.bus.session.add_bus_arguments`: --endpoint, --connect, --listen, --mode, --cell,
+    --zenoh-config), logging at INFO, then ``serve(bus_config, args)`` until it returns. A TplfdError
+    (a bad option, an unreadable file, no router) ends the process with status 2 and one line
+    ``NAME: error: ...``, no traceback."""
+    parser = argparse.ArgumentParser(prog=f"python -m tplfd_services.{name}", description=description,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    if add_arguments is not None:
+        add_arguments(parser)
+    add_bus_arguments(parser)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO)
+    try:
+        serve(bus_config_from_args(args), args)
+    except TplfdError as error:
+        parser.exit(2, f"{name}: error: {error}\n")
