@@ -48,7 +48,8 @@ def line(n: int) -> np.ndarray:
 
 def reproduced_path(task: str, quick: bool) -> np.ndarray:
     """The path (T, 5) reproduced for scene 0 of ``task`` by a model taught on 5 simulated
-    demonstrations (seed SEED; quick: 12 Gaussians instead of the held-out choice)."""
+    demonstrations (seed SEED; quick: 12 Gaussians instead of the held-out choice, the model kept
+    even if its held-out check fails)."""
     from tplfd.demos import DemoSet
     from tplfd.learn import GMMConfig
     from tplfd.pipeline import TeachConfig, reproduce, teach
@@ -57,7 +58,7 @@ def reproduced_path(task: str, quick: bool) -> np.ndarray:
     camera, images, paths, _ = simulate_demos(task, 5, SEED)
     names = [f"demo_{m + 1:02d}" for m in range(len(images))]
     config = TeachConfig(hands="off", **({"gmm": GMMConfig(n_components=12)} if quick else {}))
-    model, _ = teach(DemoSet(camera, images, paths, names, [], []), config, task=task)
+    model, _ = teach(DemoSet(camera, images, paths, names, [], []), config, task=task, force=quick)
     image, truth, _ = simulate_scene(task, SEED, 0)
     path, _ = reproduce(model, image, start=tuple(truth[0, 1:4]), camera=camera)
     return path

@@ -113,7 +113,7 @@ def bench_reproduce(task: str, n_scenes: int, quick: bool) -> None:
     camera, images, paths, _ = simulate_demos(task, 5, seed=1)
     config = TeachConfig(hands="off", **({"gmm": GMMConfig(n_components=12)} if quick else {}))
     names = [f"demo_{m + 1:02d}" for m in range(len(images))]
-    model, _ = teach(DemoSet(camera, images, paths, names, [], []), config, task=task)
+    model, _ = teach(DemoSet(camera, images, paths, names, [], []), config, task=task, force=quick)
     vision = VisionConfig(**{**model.config.get("vision", {}), "detector": model.detector})
     focused_s, whole_s, gaps = [], [], []
     for k in range(n_scenes):

@@ -3,7 +3,7 @@
 s is the arc length of the polyline through the path points in (x, y, z, ROTATION_LENGTH x yaw),
 so the tool point at q(s) should be the polyline's point at s, and a turn of the wrist on the spot
 (the tool's yaw, issue 11) is a stretch of path that the timing sees like a motion. The knots are
-the fewest path points whose chords pass within a quarter of the tolerance of every path point
+the fewest path points whose chords pass within half the tolerance of every path point
 (Douglas-Peucker, in the same coordinates): a path sampled densely,
 or with a little noise, gives a smooth joint path (small q''', which the jerk limit multiplies by
 the speed cubed) instead of a spline that wiggles through every sample. The spline q(s) is cubic
@@ -22,7 +22,7 @@ from scipy.interpolate import CubicSpline
 from tplfd.errors import TrajectoryError, UnreachableError
 from tplfd.motion.kinematics import UR5Kinematics
 
-KNOT_DEVIATION_SHARE = 0.25   # every path point within this share of the tolerance of a chord
+KNOT_DEVIATION_SHARE = 0.5    # every path point within this share of the tolerance of a chord
 COINCIDENT = 1e-9             # m; an end point this close to the start makes a standing piece
 CHECKS_PER_INTERVAL = 8       # samples per knot interval when measuring the deviation
 MAX_REFINEMENTS = 8
