@@ -302,3 +302,15 @@ def test_a_file_damaged_before_its_end_is_kept_and_recovered_beside_it(bus_confi
     assert "RecordLengthLimitExceeded" in recovery.ended
     with open(recovery.path, "rb") as stream:
         assert make_reader(stream).get_summary().statistics.message_count == recovery.messages
+
+
+def test_a_1khz_robot_state_is_recorded_whole_its_views_at_100hz_of_its_time(bus_config, tmp_path):
+    out = tmp_path / "fast.mcap"
+    with Recorder(bus_config, RecordConfig(out=str(out))) as recorder, Bus(bus_config) as bus:
+        bus.wait_for_subscribers(bus.keys.robot_state())
+        for i in range(100):
+            bus.publish(bus.keys.robot_state(), robot_state(t=i / 1000))
+        wait_until(lambda: recorder.writer.message_count == 100, timeout_s=20)
+    counts = topic_counts(out)
+    assert counts["tplfd/test/robot/state"] == 100
+    assert counts["/foxglove/tplfd/test/robot/state"] == counts["/foxglove/tplfd/test/robot/state/links"] == 10

@@ -57,6 +57,29 @@ def payload_of(view: bytes) -> bytes:
     return CompressedImage.FromString(view).data
 
 
+class RecordedViews:
+    """:func:`views` for a recording: every sample's, but a ``robot/state``'s at most once per
+    ``period_s`` of the robot's own time ``t`` (its links' transforms cost ~1-2 ms a state: at
+    1 kHz the recorder would fall behind for ever). Every state itself is recorded; the views of
+    a robot at 100 Hz or slower are all kept."""
+
+    def __init__(self, period_s: float = 0.01) -> None:
+        self.period_s = period_s
+        self._last_t: dict[str, float] = {}
+
+    def __call__(self, sample: RawSample) -> Iterator[tuple[str, object]]:
+        if sample.encoding == messages.encoding_of(messages.RobotState):
+            try:
+                t = messages.decode(sample.payload, messages.RobotState).t
+            except InputError:
+                return iter(())
+            last = self._last_t.get(sample.key)
+            if last is not None and last <= t < last + self.period_s * (1 - 1e-9):
+                return iter(())
+            self._last_t[sample.key] = t
+        return views(sample)
+
+
 def views(sample: RawSample) -> Iterator[tuple[str, object]]:
     """The Foxglove messages ``(topic, protobuf message)`` of one sample (none if it has no view)."""
     stamp = Timestamp()

@@ -19,7 +19,8 @@ Layout of a tplfd log:
   and replay give back the sample); its attachment stays on ``<key>#attachment``;
 * with the Foxglove views on, each file starts with the UR5 (:mod:`tplfd.record.robot_model`): its
   URDF as the attachment ``ur5.urdf`` and on ``/robot_description``, its meshes on
-  ``/foxglove/robot/model``; every robot/state has the links' FrameTransforms;
+  ``/foxglove/robot/model``; a robot/state has its views (tool, links' FrameTransforms)
+  at most once per 10 ms of the robot's time (:class:`tplfd.record.foxglove.RecordedViews`);
 * gaps the recorder noticed (:mod:`tplfd.record.gaps`) are MCAP metadata records named
   ``tplfd.gap`` (start_ns, end_ns, duration_s, key, cause).
 
@@ -122,6 +123,7 @@ class McapSampleWriter:
             self.path.unlink(missing_ok=True)
             raise
         self._foxglove = config.foxglove
+        self._views = foxglove.RecordedViews()
         self._channels: dict[tuple, int] = {}
         self._schemas: dict[str, int] = {}
         self._sequence = 0
@@ -147,7 +149,7 @@ class McapSampleWriter:
             self._writer.add_message(channel, log_time, sample.payload, publish_time, self._sequence)
         self.message_count += 1
         if self._foxglove:
-            for topic, proto in foxglove.views(sample):
+            for topic, proto in self._views(sample):
                 channel = self._proto_channel(topic, proto, sample if carried else None)
                 self._writer.add_message(channel, log_time, proto.SerializeToString(), publish_time,
                                          self._sequence)
