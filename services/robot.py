@@ -20,7 +20,8 @@ the service goes on.
 Teach mode (section 3.2) is the queryable ``robot/teach``
 (:class:`~tplfd.bus.messages.TeachCommand` -> :class:`~tplfd.bus.messages.TeachReply`): "begin" a
 demonstration (task, index, image id of its scene), "move_to" tool points or "jog" the joints,
-"set_gripper", "save" way points, then "end": the robot publishes ``demo/<task>/<index>``
+"set_gripper", "save" way points ("freedrive" frees the arm for a person's hand, who drags it
+and saves way points, "hold" holds it again), then "end": the robot publishes ``demo/<task>/<index>``
 (:class:`~tplfd.bus.messages.Demonstration`, the path interpolated between the way points by
 :class:`tplfd.sim.teach.Teacher`). The state says "teaching" until the end (or "cancel", which
 also stops a move under way). A move in teach mode runs on the robot's clock and is answered
@@ -51,7 +52,8 @@ from tplfd.bus.service import Answer, Later, Publication, Service, run_service, 
 from tplfd.bus.session import BusConfig
 from tplfd.errors import InputError, TrajectoryError
 from tplfd.hw.cell import SERVICE_ROBOT, load_robot_config
-from tplfd.hw.robot import Command, Execute, Home, Robot, RobotConfig, RobotState, SetGripper, Stop
+from tplfd.hw.robot import (Command, Execute, Freedrive, Home, Robot, RobotConfig, RobotState, SetGripper,
+                            Stop)
 from tplfd.hw.robots import make_robot
 from tplfd.hw.safety import check_path_in_workspace, gripper_closed
 from tplfd.sim.teach import MOVE_TIMEOUT, Teacher
@@ -149,10 +151,17 @@ def handle_teach(command: messages.TeachCommand, state: RobotServiceState) -> An
         state.teaching = None
         if mode in ("executing", "stopping", "moving"):
             state.robot.send_command(Stop())
+        state.robot.send_command(Freedrive(False))
         return teach_answer(command, state, session)
-    if command.command != "begin" and mode != "idle":
+    if mode not in ("idle", "freedrive"):
         raise TrajectoryError(f"teach command {command.command!r} refused: the robot is {mode} "
                               f"(wait for the reply of the last move, or send stop)")
+    if mode == "freedrive" and command.command in ("move_to", "jog"):
+        raise TrajectoryError(f"teach command {command.command!r} refused: the arm is in freedrive "
+                              f"(a hand moves it); send 'hold' first")
+    if command.command in ("freedrive", "hold"):
+        state.robot.send_command(Freedrive(command.command == "freedrive"))
+        return teach_answer(command, state, session)
     if command.command in TEACH_MOVES:
         if command.command == "move_to":
             teacher.start_move_tool_to(command.point)
@@ -168,6 +177,7 @@ def handle_teach(command: messages.TeachCommand, state: RobotServiceState) -> An
     elif command.command == "end":
         published = [demonstration_publication(session, command, state.keys)]
         state.teaching = None
+        state.robot.send_command(Freedrive(False))
     return teach_answer(command, state, session, published)
 
 

@@ -139,6 +139,26 @@ def test_a_point_below_the_table_is_refused_and_no_demonstration_goes_there(stat
     assert path[:, 3].min() >= state.robot.config.workspace.floor
 
 
+def test_in_freedrive_way_points_are_saved_where_the_hand_left_the_arm_and_moves_wait_for_hold(state):
+    begin(state)
+    assert teach(state, "freedrive").publish[-1].message.status == "teaching"
+    assert state.robot.get_state().mode == "freedrive"
+    where = state.robot.get_state().tool_position        # in the simulator no hand moves it
+    with pytest.raises(TrajectoryError, match="the arm is in freedrive .* send 'hold' first"):
+        teach(state, "move_to", point=[0.45, 0.05, 0.2])
+    with pytest.raises(InputError, match="teach mode"):
+        handle_command(m.RobotCommand(command="home"), state)
+    np.testing.assert_allclose(teach(state, "save").reply.tool_position, where)
+    teach(state, "set_gripper", gripper=1.0)               # the gripper works in freedrive
+    teach(state, "hold")
+    teach(state, "move_to", point=[0.45, 0.05, 0.2])
+    teach(state, "save")
+    teach(state, "freedrive")
+    path = np.asarray(teach(state, "end").publish[0].message.path)
+    np.testing.assert_allclose(path[0, 1:4], where, atol=1e-9)
+    assert state.robot.get_state().mode == "idle" and state.teaching is None   # held again at the end
+
+
 def test_a_jog_beyond_the_joint_limits_is_refused_and_the_arm_stays(state):
     begin(state)
     q = state.robot.get_state().q

@@ -456,15 +456,17 @@ class TeachCommand(Message, tag="tplfd.TeachCommand/1"):
 
     command : "begin" a demonstration (``task``, ``index``, ``image_id`` of its scene, optionally
         the ``camera``), "move_to" a tool ``point``, "jog" the joints by ``dq``, "set_gripper",
-        "save" a way point (tool point + gripper), "end" (the robot publishes ``demo/<task>/<index>``
-        with the path interpolated at ``speed`` m/s, ``rate`` Hz, ``pause`` s at a repeated point) or
-        "cancel" the demonstration
+        "save" a way point (tool point + gripper), "freedrive" (the arm is free for a person's hand,
+        who drags it from way point to way point and saves each; the paper's kinaesthetic teaching)
+        and "hold" (held again), "end" (the robot publishes ``demo/<task>/<index>`` with the path
+        interpolated at ``speed`` m/s, ``rate`` Hz, ``pause`` s at a repeated point) or "cancel" the
+        demonstration
     point : array, shape (3,)   tool point, metres, robot base frame
     dq : array, shape (6,)      joint increments, rad
     gripper : float             0 open .. 1 closed (closed from 0.5)
     """
 
-    command: Literal["begin", "move_to", "jog", "set_gripper", "save", "end", "cancel"]
+    command: Literal["begin", "move_to", "jog", "set_gripper", "save", "freedrive", "hold", "end", "cancel"]
     task: str | None = None
     index: int | None = None
     image_id: str | None = None
