@@ -6,6 +6,7 @@ import json
 import time
 import xml.etree.ElementTree as ElementTree
 
+import cv2
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -99,3 +100,19 @@ def test_a_mesh_outside_the_package_is_refused():
         mesh_path("package://example-robot-data/../../../../etc/passwd")
     with pytest.raises(InputError, match="not a mesh of example-robot-data"):
         mesh_path("file:///etc/passwd")
+
+
+def test_the_scene_picture_places_the_flange_as_pinocchio_and_draws_it(recording, tmp_path):
+    from tplfd.tools.scene_picture import draw, frame_origins, read_scene
+
+    states, _ = read_scene(recording)
+    model, _ = build_ur5_model()
+    data = model.createData()
+    for q, transforms in zip(POSES, states):
+        pin.framesForwardKinematics(model, data, q)
+        assert np.allclose(frame_origins(transforms)["tool0"], data.oMf[model.getFrameId("tool0")].translation,
+                           atol=1e-9)
+    out = tmp_path / "scene.png"
+    draw(recording, out, n_poses=3)
+    image = cv2.imread(str(out))
+    assert image is not None and image.shape[0] > 300 and image.std() > 5
