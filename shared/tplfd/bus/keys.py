@@ -1,4 +1,4 @@
-"""Every Zenoh key expression of tplfd, built in one place (DESIGN.md, "Key space").
+"""Every Zenoh key expression of tplfd, built in one place (docs/architecture.md, "The key space").
 
     >>> keys = Keys("cell1")
     >>> keys.demo("pick_place", 3)
