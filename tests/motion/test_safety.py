@@ -75,8 +75,9 @@ def test_a_stop_during_a_real_trajectory_ends_at_rest_within_the_limits_near_whe
         positions.append(robot.q.copy())
     at_stop, measured_acceleration = robot.get_state(), robot.qdd.copy()
     assert np.abs(at_stop.qd).max() > 0.5
-    # the measured velocity is the arm's: within 1e-6 rad/s of the planned one there
-    np.testing.assert_allclose(at_stop.qd, planned.qd[fastest], atol=1e-6)
+    # the measured velocity is the arm's: within 1e-5 rad/s of the planned one there (backward
+    # differences of the last four positions; TOPP-RA's timing is not piecewise cubic)
+    np.testing.assert_allclose(at_stop.qd, planned.qd[fastest], atol=1e-5)
     robot.send_command(Stop())
     while robot.busy:
         robot.step()

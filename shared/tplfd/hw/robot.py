@@ -127,7 +127,9 @@ class Robot(abc.ABC):
     def __init__(self, config: RobotConfig) -> None:
         self.config = config
         self.kinematics = UR5Kinematics.from_config(config.motion)
-        self.guard = SafetyGuard(config.motion, config.workspace, self.kinematics)
+        # its own kinematics: a Pinocchio data is one thread's, and commands come from another
+        # thread than the one a driver reads the state on
+        self.guard = SafetyGuard(config.motion, config.workspace)
         self.limits = config.motion.limits.arrays()
         self.dt = config.motion.dt
 
