@@ -55,9 +55,7 @@ def located_of(model: TaskModel, poses: list[messages.FramePose]) -> LocatedFram
 
 def path_message(task: str, path: np.ndarray) -> messages.Path:
     """A path (T, 5), or (T, 6) with the tool's yaw last -> Path (the yaw in its own field)."""
-    path = np.asarray(path, dtype=float)
-    yaw = path[:, 5].tolist() if path.shape[1] == 6 else None
-    return messages.Path(task=task, points=path[:, :5].tolist(), yaw=yaw)
+    return messages.Path.of_path(task, path)
 
 
 def trajectory_message(trajectory: Trajectory) -> messages.Trajectory:

@@ -68,11 +68,13 @@ def on_plan(request: messages.PlanRequest, state: PlannerState, bus: Bus, timeou
                       messages.LocaliseRequest(image_id=request.image_id, models=model.to_dict()),
                       messages.LocaliseReply, timeout_s=timeout_s)
     located = located_of(model, reply.frames)
-    start = state.robot.tool_position if request.start is None else request.start
-    path = reproduce_from_poses(model, located, start=np.asarray(start, float))
-    check_path_in_workspace(path[:, 1:4], state.workspace, what=f"the path of {request.task!r}")
     if state.kinematics is None:
         warm_up(state)
+    start = state.robot.tool_position if request.start is None else request.start
+    if model.yaw is not None and request.start is None:     # the cut-in turns from the robot's yaw
+        start = [*start, state.kinematics.yaw_of(state.kinematics.fk(state.robot.q)[1])]
+    path = reproduce_from_poses(model, located, start=np.asarray(start, float))
+    check_path_in_workspace(path[:, 1:4], state.workspace, what=f"the path of {request.task!r}")
     trajectory = plan_trajectory(path, state.motion, q_start=np.asarray(state.robot.q, float),
                                  kinematics=state.kinematics)
     path_msg, trajectory_msg = path_message(request.task, path), trajectory_message(trajectory)

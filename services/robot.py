@@ -134,7 +134,8 @@ def handle_teach(command: messages.TeachCommand, state: RobotServiceState) -> An
 
     A move ("move_to", "jog", "set_gripper") is started here and answered once done (Later): the
     service goes on meanwhile (robot/state flows, a stop is taken). "end" publishes the
-    Demonstration (path (T, 5): t, x, y, z, g, from ``Teacher.path``) on ``demo/<task>/<index>``
+    Demonstration (path (T, 5): t, x, y, z, g, from ``Teacher.path``; (T, 6) with the yaw when a
+    "move_to" gave one) on ``demo/<task>/<index>``
     and leaves teach mode. Raises InputError (no demonstration begun, one already begun, fewer
     than 2 way points, bad path timing), UnreachableError (a point the IK cannot reach) or
     TrajectoryError (a point or move outside the workspace or the joint limits, the robot busy).
@@ -164,7 +165,7 @@ def handle_teach(command: messages.TeachCommand, state: RobotServiceState) -> An
         return teach_answer(command, state, session)
     if command.command in TEACH_MOVES:
         if command.command == "move_to":
-            teacher.start_move_tool_to(command.point)
+            teacher.start_move_tool_to(command.point, command.yaw)
         elif command.command == "jog":
             teacher.start_jog(command.dq)
         else:
@@ -214,8 +215,8 @@ def demonstration_publication(session: TeachSession, end: messages.TeachCommand,
     path = session.teacher.path(speed=end.speed, rate=end.rate, pause=end.pause)
     check_path_in_workspace(path[:, 1:4], session.teacher.robot.config.workspace,
                             what=f"the demonstration {begin.index} of {begin.task!r}")
-    return Publication(keys.demo(begin.task, begin.index), messages.Demonstration(
-        task=begin.task, index=begin.index, image_id=begin.image_id, path=path, camera=begin.camera))
+    return Publication(keys.demo(begin.task, begin.index), messages.Demonstration.of_path(
+        path, task=begin.task, index=begin.index, image_id=begin.image_id, camera=begin.camera))
 
 
 def tick(state: RobotServiceState) -> list[Publication]:

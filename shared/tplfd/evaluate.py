@@ -26,12 +26,15 @@ from tplfd.demos import DemoSet
 from tplfd.errors import InputError, TplfdError
 from tplfd.learn.align import align_demonstrations
 from tplfd.learn.metrics import d_all, d_end, d_start
+from tplfd.learn.yaw import equivalent_error
 from tplfd.model import TaskModel
 from tplfd.reproduce_flow import reproduce, tpgmr_path
 from tplfd.teach_config import TeachConfig
 from tplfd.teach_flow import TeachReport, teach
 from tplfd.sim import CellConfig, make_task, simulate_demos, simulate_scene
+from tplfd.sim.grip import symmetry_period
 from tplfd.sim.objects import part
+from tplfd.sim.outcome import carried_part, task_outcome
 from tplfd.vision.camera import Camera
 
 METRICS = ("d_all", "d_start", "d_end", "parts", "grasp_release")
@@ -40,8 +43,17 @@ UNKNOWN = "?"          # a frame fixed in no part and not still either
 
 
 def compare_to_truth(reproduced: np.ndarray, truth: np.ndarray, table_z: float = 0.0,
-                     work_height: float = 0.07) -> dict[str, float]:
-    """Errors of one reproduction.  reproduced : (T, 5), truth : (T', 5), columns t, x, y, z, g."""
+                     work_height: float = 0.07, yaw_period: float = np.pi) -> dict[str, float]:
+    """Errors of one reproduction.  reproduced : (T, 5), truth : (T', 5), columns t, x, y, z, g,
+    either or both (T, 6) with the tool's yaw last (a path without it holds the fixed orientation,
+    yaw 0). With a true yaw, "yaw_grasp_release" is the largest yaw error at the gripper switches,
+    rad, up to ``yaw_period`` (the held part's symmetry, tplfd.sim.grip; 0: any yaw will do)."""
+    reproduced, truth = np.asarray(reproduced, dtype=float), np.asarray(truth, dtype=float)
+    with_yaw = truth.shape[1] == 6
+    if with_yaw and reproduced.shape[1] == 5:
+        reproduced = np.column_stack([reproduced, np.zeros(len(reproduced))])
+    elif not with_yaw:
+        reproduced = reproduced[:, :5]
     n = max(len(reproduced), len(truth))
     pair, _ = align_demonstrations([reproduced, truth], n, table_z, work_height)
     rep, true = pair[0], pair[1]
@@ -54,6 +66,8 @@ def compare_to_truth(reproduced: np.ndarray, truth: np.ndarray, table_z: float =
         "d_end": d_end(rep[:, 1:4], true[:, 1:4]),
         "parts": float(err[at_parts].mean()) if at_parts.any() else float("nan"),
         "grasp_release": float(err[switches].max()) if switches.size else float("nan"),
+        **({"yaw_grasp_release": float(equivalent_error(rep[switches, 5], true[switches, 5], yaw_period).max())
+            if switches.size else float("nan")} if with_yaw else {}),
     }
 
 
@@ -144,10 +158,11 @@ def in_sample(model: TaskModel, report: TeachReport, paths: Sequence[np.ndarray]
     """
     diag = report.diagnostics
     out = {}
+    decoded = model.yaw.path if model.yaw else (lambda columns: columns)    # the yaw's (cos, sin)
     for label, tpgmm, A, b in (("all", diag["all_frames_model"], diag["A"], diag["b"]),
                                ("relevant", model.tpgmm, diag["model_A"], diag["model_b"])):
-        rows = [compare_to_truth(tpgmr_path(tpgmm, A[m], b[m], model.duration, model.n_points,
-                                            model.smoothing_accel), path, table_z, work_height)
+        rows = [compare_to_truth(decoded(tpgmr_path(tpgmm, A[m], b[m], model.duration, model.n_points,
+                                                    model.smoothing_accel)), path, table_z, work_height)
                 for m, path in enumerate(paths)]
         out[label] = {k: _nan_stat(np.nanmean, [r[k] for r in rows]) for k in METRICS}
     return out
@@ -221,6 +236,8 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
                     + ", ".join(f"{name} {h * 1e3:.1f}" for name, h in heights.items())
                     + "".join(f"; teach would refuse: {w}" for w in report.warnings))
     scenes, reproduce_time = [], 0.0
+    held = carried_part(task)
+    yaw_period = symmetry_period(part(task.kinds[held])) if held else np.pi
     for k in range(n_scenes):
         image, truth, scene_poses = simulate_scene(task_name, seed, k, cell)
         clock = time.perf_counter()
@@ -231,7 +248,8 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
             _tell(progress, f"  {task_name} seed {seed} scene {k + 1}: not reproduced: {error}")
             continue
         reproduce_time += time.perf_counter() - clock
-        row = compare_to_truth(path, truth, camera.table_z, config.work_height)
+        row = compare_to_truth(path, truth, camera.table_z, config.work_height, yaw_period)
+        row.update(_outcome_row(task, scene_poses, path))
         expected = expected_positions(diag["relevant_pos"], demo_poses, relevant_parts, scene_poses)
         row["localisation"] = _nan_stat(np.nanmax, np.linalg.norm(located.pos - expected, axis=1))
         scenes.append(row)
@@ -248,6 +266,17 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
                       refused=report.warnings[0] if report.warnings else None)
 
 
+def _outcome_row(task, poses: dict, path: np.ndarray) -> dict[str, float]:
+    """The task's outcome in the simulated cell (tplfd.sim.outcome) after ``path``: where the
+    carried part was placed against its target (m, rad) and success (1.0 or 0.0); {} for a task
+    that carries nothing."""
+    outcome = task_outcome(task, poses, path)
+    if outcome is None:
+        return {}
+    return {"placed_position": outcome.position_error, "placed_angle": outcome.angle_error,
+            "success": float(outcome.success)}
+
+
 def summarise_task(results: Sequence[SeedResult]) -> dict:
     """One row of the accuracy table: a task over its seeds (errors in metres, mean and worst)."""
     if not results:
@@ -258,13 +287,16 @@ def summarise_task(results: Sequence[SeedResult]) -> dict:
            "reproduced": len(rows), "frames found": sum(r.covers_task for r in results),
            "refused": sum(r.refused is not None for r in results),
            "relevant parts": sorted({"+".join(r.relevant_parts) for r in results})}
-    for key in ("parts", "grasp_release", "d_all", "d_end", "d_start", "localisation"):
-        values = [s[key] for s in rows]
+    for key in ("parts", "grasp_release", "d_all", "d_end", "d_start", "localisation",
+                "yaw_grasp_release", "placed_position", "placed_angle"):
+        values = [s.get(key, float("nan")) for s in rows]
         row[key] = _nan_stat(np.nanmean, values) if rows else float("nan")
         row[key + "_max"] = _nan_stat(np.nanmax, values) if rows else float("nan")
     for label in ("all", "relevant"):
         for key in ("d_all", "parts", "grasp_release"):
             row[f"in-sample {label} {key}"] = _nan_stat(np.nanmean, [r.in_sample[label][key] for r in results])
+    row["successes"] = int(sum(s.get("success", 0.0) for s in rows))
+    row["outcomes"] = sum("success" in s for s in rows)
     row["teach_s"] = float(np.mean([r.timings["teach"] for r in results]))
     row["reproduce_s"] = float(np.mean([r.timings["reproduce"] for r in results]))
     return row
@@ -289,6 +321,17 @@ def table_lines(rows: Sequence[dict]) -> list[str]:
                      + " | ".join(mean_max(r, k) for k in ("parts", "grasp_release", "d_all", "d_end",
                                                            "d_start", "localisation"))
                      + f" | {r['teach_s']:.1f} | {r['reproduce_s']:.2f} | {r['refused']}/{r['seeds']} |")
+    def deg(row: dict, key: str) -> str:
+        return " / ".join("-" if not np.isfinite(row[k]) else f"{np.degrees(row[k]):.2f}" for k in (key, key + "_max"))
+
+    lines += ["", "Task outcome in the simulated cell (the carried part against its target; success "
+              "within 3 mm and 3 deg; yaw and angle up to the part's symmetry; mean / worst):", "",
+              "| task | success | yaw at grasp/release deg | placed mm | placed deg |", "|---" * 5 + "|"]
+    for r in rows:
+        if r.get("outcomes"):
+            lines.append(f"| {r['task']} | {r['successes']}/{r['outcomes']} | "
+                         f"{deg(r, 'yaw_grasp_release')} | {mean_max(r, 'placed_position')} | "
+                         f"{deg(r, 'placed_angle')} |")
     lines += ["", "Demonstrations reproduced from their own frames (mm, mean over demos and seeds), "
               "all lead frames vs the relevant frames:", "",
               "| task | d_all all | d_all relevant | parts all | parts relevant | "

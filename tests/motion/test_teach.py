@@ -5,12 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tplfd.bus import messages
 from tplfd.errors import InputError, TrajectoryError
 from tplfd.motion import plan_trajectory
 from tplfd.sim.robot import SimulatedUR5
 from tplfd.sim.teach import Teacher
 
 WAYPOINTS = np.array([[0.5, 0.0, 0.15], [0.5, 0.0, 0.02], [0.4, -0.2, 0.2]])
+TURNED = np.column_stack([WAYPOINTS, [0.4, 0.9, 3.0]])      # and the tool's yaw, rad
 
 
 @pytest.fixture
@@ -62,3 +64,30 @@ def test_errors(teacher):
     teacher.save()
     with pytest.raises(InputError, match="speed"):
         teacher.path(speed=0)
+
+
+# -- the tool's yaw (issue 11) --------------------------------------------------------------------
+def test_taught_path_carries_the_arms_yaw_at_every_waypoint(teacher):
+    for point in TURNED:
+        teacher.move_tool_to(point[:3], point[3])
+        teacher.save()
+    path = teacher.path(speed=0.1, rate=50.0)
+    assert path.shape[1] == 6
+    at = [int(np.argmin(np.linalg.norm(path[:, 1:4] - p[:3], axis=1))) for p in TURNED]
+    np.testing.assert_allclose(path[at, 5], TURNED[:, 3], atol=1e-6)
+    assert np.abs(np.diff(path[:, 5])).max() < np.pi                      # unwrapped
+
+
+def test_a_teacher_who_never_turns_the_tool_gets_the_position_only_path(teacher):
+    for point in TURNED:
+        teacher.move_tool_to(point[:3])
+        teacher.save()
+    assert teacher.path().shape[1] == 5
+
+
+def test_teach_command_takes_a_yaw_with_move_to_only():
+    messages.TeachCommand(command="move_to", point=[0.5, 0, 0.1], yaw=0.3)
+    with pytest.raises(InputError, match="TeachCommand.yaw"):
+        messages.TeachCommand(command="save", yaw=0.3)
+    with pytest.raises(InputError, match="TeachCommand.yaw"):
+        messages.TeachCommand(command="move_to", point=[0.5, 0, 0.1], yaw=float("nan"))

@@ -35,7 +35,7 @@ def test_positions_are_those_of_the_position_only_demonstrator():
     task = make_task("pick_place")
     poses = task.sample_poses(np.random.default_rng(5), BOUNDS)
     with_yaw = demonstrate(task, poses, np.random.default_rng(9), WITH_YAW)
-    plain = demonstrate(task, poses, np.random.default_rng(9))
+    plain = demonstrate(task, poses, np.random.default_rng(9), DemonstratorConfig(yaw=False))
     assert plain.shape[1] == 5
     np.testing.assert_array_equal(with_yaw[:, :5], plain)
 

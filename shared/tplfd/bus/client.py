@@ -54,19 +54,19 @@ def teach_waypoints(path: np.ndarray, period: float = TEACH_PERIOD) -> np.ndarra
     state; the arm is at rest there). Section 3.2: the user saves way points, the path is
     interpolated between them.
 
-    path : array, shape (T, 5)      t, x, y, z, g; t increasing
-    returns : array, shape (K, 4)   x, y, z, g of the way points in order
+    path : array, shape (T, 5)      t, x, y, z, g; t increasing; or (T, 6) with the tool's yaw last
+    returns : array, shape (K, 4)   x, y, z, g of the way points in order, (K, 5) with the yaw last
     """
     path = np.asarray(path, dtype=float)
-    if path.ndim != 2 or path.shape[1] != 5 or len(path) < 2:
-        raise InputError(f"path must have shape (T, 5) with T >= 2, got {path.shape}")
+    if path.ndim != 2 or path.shape[1] not in (5, 6) or len(path) < 2:
+        raise InputError(f"path must have shape (T, 5) or (T, 6) with T >= 2, got {path.shape}")
     if not (np.isfinite(period) and period > 0):
         raise InputError(f"period must be a finite number of seconds > 0, got {period!r}")
     t, closed = path[:, 0], path[:, 4] >= 0.5
     changes = np.flatnonzero(np.diff(closed)) + 1
     rows = np.unique(np.r_[np.searchsorted(t, np.arange(t[0], t[-1], period)), changes - 1, changes,
                            len(t) - 1])
-    return np.column_stack([path[rows, 1:4], closed[rows].astype(float)])
+    return np.column_stack([path[rows, 1:4], closed[rows].astype(float), path[rows, 5:]])
 
 
 def pace_speed(waypoints: np.ndarray, period: float) -> float:
@@ -80,7 +80,8 @@ def teach_demonstration(bus: Bus, task: str, index: int, image: messages.CameraI
                         waypoints: np.ndarray, timeout_s: float, period: float = TEACH_PERIOD
                         ) -> messages.TeachReply:
     """Teach demonstration ``index`` of ``task`` in the scene of ``image`` on the robot: move to
-    each way point (K, 4: x, y, z, g), set the gripper where it changes, save; end (the path
+    each way point (K, 4: x, y, z, g, or K, 5 with the tool's yaw), set the gripper where it
+    changes, save; end (the path
     ``period`` s from one way point to the next, see :func:`pace_speed`).
 
     returns : the robot's reply to "end" (the key of the Demonstration it published). On a
@@ -93,8 +94,10 @@ def teach_demonstration(bus: Bus, task: str, index: int, image: messages.CameraI
     send("begin", task=task, index=index, image_id=image.image_id, camera=image.camera)
     try:
         gripper = None
-        for *point, g in waypoints:
-            send("move_to", point=point)
+        for waypoint in waypoints:
+            point, g = waypoint[:3], waypoint[3]
+            yaw = {"yaw": float(waypoint[4])} if len(waypoint) == 5 else {}
+            send("move_to", point=point.tolist(), **yaw)
             if g != gripper:
                 send("set_gripper", gripper=float(g))
                 gripper = g

@@ -199,6 +199,13 @@ class Demonstration(Message, tag="tplfd.Demonstration/1"):
         """The path as an array (T, 5), or (T, 6) with the yaw last."""
         return _with_yaw(self.path, self.yaw)
 
+    @classmethod
+    def of_path(cls, path: np.ndarray, **fields) -> "Demonstration":
+        """The Demonstration of a path (T, 5), or (T, 6) with the yaw last, and the other fields."""
+        path = np.asarray(path, dtype=float)
+        return cls(path=path[:, :5].tolist(), yaw=path[:, 5].tolist() if path.shape[1] == 6 else None,
+                   **fields)
+
 
 class ImageFeatures(Message, tag="tplfd.ImageFeatures/1"):
     """Keypoints of one image; N features.
@@ -350,6 +357,13 @@ class Path(Message, tag="tplfd.Path/1"):
         """The path as an array (T, 5), or (T, 6) with the yaw last."""
         return _with_yaw(self.points, self.yaw)
 
+    @classmethod
+    def of_path(cls, task: str, path: np.ndarray) -> "Path":
+        """The Path of an array (T, 5), or (T, 6) with the yaw last."""
+        path = np.asarray(path, dtype=float)
+        return cls(task=task, points=path[:, :5].tolist(),
+                   yaw=path[:, 5].tolist() if path.shape[1] == 6 else None)
+
 
 class Trajectory(Message, tag="tplfd.Trajectory/1"):
     """A timed joint trajectory of the UR5, N samples.
@@ -462,6 +476,8 @@ class TeachCommand(Message, tag="tplfd.TeachCommand/1"):
         interpolated at ``speed`` m/s, ``rate`` Hz, ``pause`` s at a repeated point) or "cancel" the
         demonstration
     point : array, shape (3,)   tool point, metres, robot base frame
+    yaw : float | None          with "move_to": the tool's yaw about the vertical (rad, from the
+                                fixed orientation); a demonstration with it records the yaw
     dq : array, shape (6,)      joint increments, rad
     gripper : float             0 open .. 1 closed (closed from 0.5)
     """
@@ -477,8 +493,12 @@ class TeachCommand(Message, tag="tplfd.TeachCommand/1"):
     speed: float = 0.1
     rate: float = 50.0
     pause: float = 0.5
+    yaw: float | None = None
 
     def __post_init__(self) -> None:
+        if self.yaw is not None and (self.command != "move_to" or not np.isfinite(self.yaw)):
+            raise InputError(f"TeachCommand.yaw is a finite angle (rad) for 'move_to' only, got "
+                             f"{self.yaw!r} with {self.command!r}")
         given = {name for name in _TEACH_FIELDS if getattr(self, name) is not None}
         needed = {f for f, commands in _TEACH_FIELDS.items() if self.command in commands}
         wanted = needed - {"camera"}

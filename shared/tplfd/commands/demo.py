@@ -80,6 +80,11 @@ def run(args: argparse.Namespace) -> int:
     plot = pathlib.Path(args.plot) if args.plot else record.with_suffix(".png")
     save_plot(plot, result)
     say(f"plot written to {plot}")
+    import cv2
+
+    after = plot.with_name(plot.stem + "-after.png")
+    cv2.imwrite(str(after), result.after)
+    say(f"the scene after the task written to {after}")
     check_recording(record)
     return 0
 
@@ -91,6 +96,11 @@ def print_result(result: DemoResult) -> None:
     print("reproduced path vs the scene's true path (mm): " + ", ".join(f"{k} {v * 1e3:.1f}" for k, v in e.items()))
     print(f"executed by the simulated UR5: trajectory {result.duration:.2f} s, final tool point "
           f"{result.end_error * 1e3:.2f} mm from the path's end")
+    if result.outcome is not None:
+        o = result.outcome
+        print(f"task outcome in the simulated cell: {o.part} {'placed' if o.gripped else 'not gripped'}, "
+              f"{o.position_error * 1e3:.1f} mm and {np.degrees(o.angle_error):.1f} deg from its target: "
+              f"{'success' if o.success else 'failure'} (3 mm, 3 deg)")
     print("timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.timings.items()))
 
 

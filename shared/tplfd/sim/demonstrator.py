@@ -56,7 +56,7 @@ class DemonstratorConfig:
     timing_spread: float = 0.05
     precise_noise: float = 0.0003
     yaw_noise: float = 0.003
-    yaw: bool = False
+    yaw: bool = True
 
     def __post_init__(self) -> None:
         positive = {"rate_hz": self.rate_hz, "speed": self.speed, "min_segment_s": self.min_segment_s,

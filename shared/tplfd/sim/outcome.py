@@ -62,6 +62,12 @@ def _events(task: Task) -> tuple[int, int] | None:
     return (closes[0], opens[0]) if closes and opens else None
 
 
+def carried_part(task: Task) -> str | None:
+    """The part the task grasps and releases, or None."""
+    events = _events(task)
+    return None if events is None else task.waypoints[events[0]].frame
+
+
 def grip_points(task: Task, poses: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Every task part's grip point (3,) in the base frame: where the task grasps it, or the middle
     of its height above its centre for a part the task does not grasp."""
@@ -114,8 +120,8 @@ def task_outcome(task: Task, poses: dict[str, np.ndarray], path: np.ndarray) -> 
     events = _events(task)
     if events is None:
         return None
-    grasp, release = (task.waypoints[i] for i in events)
-    name, target_frame = grasp.frame, release.frame
+    name, release = carried_part(task), task.waypoints[events[1]]
+    target_frame = release.frame
     target_xy = release.world(poses)[-1, :2]
     target = np.array([*target_xy, poses[target_frame][2] if target_frame is not None else 0.0])
     placed, carried = carry(task, poses, path)

@@ -7,6 +7,10 @@ joint or sent to tool points, and each saved waypoint keeps the tool point and t
     teacher.move_tool_to((0.5, 0.0, 0.2)); teacher.save()
     teacher.move_tool_to((0.5, 0.0, 0.02)); teacher.set_gripper(True); teacher.save()
     path = teacher.path(speed=0.1)           # (T, 5): t, x, y, z, g
+
+A move to a tool point with a yaw (``move_tool_to(point, yaw)``, rad about the vertical) turns the
+tool too, and the path of a demonstration taught so carries the tool's yaw at every saved waypoint
+(read back from the arm), interpolated like the points: (T, 6) with the yaw last.
 """
 
 from __future__ import annotations
@@ -33,6 +37,8 @@ class Teacher:
         self.robot = robot
         self.kinematics = kinematics
         self.waypoints: list[tuple[np.ndarray, float]] = []
+        self.yaws: list[float] = []          # the tool's yaw at each saved waypoint, rad
+        self.with_yaw = False                # a move_to gave a yaw: the path carries it
 
     def _wait(self, what: str) -> None:
         state = self.robot.wait_until_idle(MOVE_TIMEOUT)
@@ -44,8 +50,9 @@ class Teacher:
         q = self.robot.get_state().q + as_configuration(dq, "dq")
         self.robot.send_command(MoveTo(tuple(q)))
 
-    def start_move_tool_to(self, point) -> None:
-        """Start moving the tool point to ``point`` (3,) m in the tool orientation; returns at once.
+    def start_move_tool_to(self, point, yaw: float | None = None) -> None:
+        """Start moving the tool point to ``point`` (3,) m in the tool orientation, turned by
+        ``yaw`` (rad about the vertical) if given; returns at once.
 
         Raises TrajectoryError if the point or the move leaves the robot's workspace,
         UnreachableError if the IK has no solution there.
@@ -54,7 +61,8 @@ class Teacher:
         found = self.robot.config.workspace.first_outside(point[None])
         if found is not None:
             raise TrajectoryError(f"rejected move_to {np.round(point, 4).tolist()}: the point {found[1]}")
-        q = self.kinematics.ik(point, self.robot.get_state().q)
+        q = self.kinematics.ik(point, self.robot.get_state().q, 0.0 if yaw is None else yaw)
+        self.with_yaw = self.with_yaw or yaw is not None
         self.robot.send_command(MoveTo(tuple(q)))
 
     def start_gripper(self, closed: bool) -> None:
@@ -67,10 +75,10 @@ class Teacher:
         self._wait("the jog")
         return self.robot.get_state().q
 
-    def move_tool_to(self, point) -> np.ndarray:
-        """Move the tool point to ``point`` (3,) m and wait (see :meth:`start_move_tool_to`);
-        returns q (6,)."""
-        self.start_move_tool_to(point)
+    def move_tool_to(self, point, yaw: float | None = None) -> np.ndarray:
+        """Move the tool point to ``point`` (3,) m (turned by ``yaw``) and wait (see
+        :meth:`start_move_tool_to`); returns q (6,)."""
+        self.start_move_tool_to(point, yaw)
         self._wait(f"the move to {np.round(np.asarray(point, dtype=float), 4).tolist()}")
         return self.robot.get_state().q
 
@@ -83,10 +91,12 @@ class Teacher:
         """Save the current tool point and gripper command as a waypoint; returns its index."""
         state = self.robot.get_state()
         self.waypoints.append((state.tool_position.copy(), float(state.gripper_closed)))
+        self.yaws.append(self.kinematics.yaw_of(self.kinematics.fk(state.q)[1]))
         return len(self.waypoints) - 1
 
     def path(self, speed: float = 0.1, rate: float = 50.0, pause: float = 0.5) -> np.ndarray:
-        """The saved waypoints as a path (T, 5) with columns t, x, y, z, g.
+        """The saved waypoints as a path (T, 5) with columns t, x, y, z, g, or (T, 6) with the
+        tool's yaw last (unwrapped) when a move_to gave a yaw.
 
         The tool moves at about ``speed`` m/s between waypoints (``pause`` s between two at the
         same point), on a shape-preserving cubic (PCHIP: no overshoot below a waypoint near the
@@ -107,4 +117,7 @@ class Teacher:
         t = np.union1d(np.arange(0.0, times[-1], 1.0 / rate), times)
         xyz = PchipInterpolator(times, points, axis=0)(t)
         g = gripper[np.searchsorted(times, t, side="right") - 1]
-        return np.column_stack([t, xyz, g])
+        if not self.with_yaw:
+            return np.column_stack([t, xyz, g])
+        yaw = PchipInterpolator(times, np.unwrap(self.yaws))(t)
+        return np.column_stack([t, xyz, g, yaw])

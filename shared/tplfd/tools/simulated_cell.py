@@ -43,6 +43,8 @@ class DemoResult:
     frames_xy: np.ndarray           # (Q, 2) the relevant frames localised in it
     rejected: list = dataclasses.field(default_factory=list)   # Errors the services published
     recording: pathlib.Path | None = None
+    outcome: object = None          # tplfd.sim.outcome.Outcome of the executed trajectory, or None
+    after: np.ndarray | None = None  # the scene after the task, rendered (H, W, 3)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,8 +65,8 @@ class SimulatorFeed:
         image_ids = [f"{task}-demo-{seed}-{n}" for n in range(n_demos)]
         for n, (image_id, image, path) in enumerate(zip(image_ids, images, paths)):
             publish_image(bus, image_id, image, camera.to_dict(), encoding)
-            bus.publish(bus.keys.demo(task, n), messages.Demonstration(
-                task=task, index=n, image_id=image_id, path=path.tolist(), camera=camera.to_dict()))
+            bus.publish(bus.keys.demo(task, n), messages.Demonstration.of_path(
+                path, task=task, index=n, image_id=image_id, camera=camera.to_dict()))
         return camera, image_ids
 
     def show_scene(self, bus: Bus, task: str, seed: int, index: int, camera: dict, timeout_s: float) -> str:
@@ -132,6 +134,25 @@ def teach_over_bus(bus: Bus, task: str, n_demos: int, seed: int, teach_config: d
     return reply, camera
 
 
+def task_after(task_name: str, seed: int, poses: dict, trajectory: messages.Trajectory):
+    """Where the executed trajectory left the parts (tplfd.sim.outcome: the part carried from the
+    gripper's closing to its opening, the tool by forward kinematics of every sample) and the
+    scene then, rendered; (Outcome or None, image (H, W, 3))."""
+    from tplfd.motion import UR5Kinematics
+    from tplfd.sim import make_task
+    from tplfd.sim.outcome import carry, task_outcome
+    from tplfd.sim.scene import render_scene
+
+    task, kinematics = make_task(task_name), UR5Kinematics()
+    q = np.asarray(trajectory.q, dtype=float)
+    tool = [kinematics.fk(row) for row in q]
+    executed = np.column_stack([trajectory.t, [p for p, _ in tool], trajectory.g,
+                                np.unwrap([kinematics.yaw_of(r) for _, r in tool])])
+    placed, _ = carry(task, poses, executed)
+    after = render_scene(task, {**poses, **placed}, np.random.default_rng([seed, 2]))
+    return task_outcome(task, poses, executed), after
+
+
 def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
              timeout_s: float = 600.0, feed: "SimulatorFeed | CellFeed" = SimulatorFeed()) -> DemoResult:
     """Teach ``task`` over the bus from ``feed``, plan a new scene, execute it; the services
@@ -151,7 +172,7 @@ def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
     say(f"model trained ({timings['teach']:.1f} s): relevant frames {reply.summary.get('relevant')}")
 
     clock = time.perf_counter()
-    scene, truth, _ = simulate_scene(task, seed, index=0)
+    scene, truth, scene_poses = simulate_scene(task, seed, index=0)
     features = FeatureWatch(bus, errors)
     image_id = feed.show_scene(bus, task, seed, 0, camera.to_dict(), timeout_s)
     features.wait_for([image_id], timeout_s)   # vision has the scene before the planner asks for it
@@ -164,9 +185,10 @@ def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
     clock = time.perf_counter()
     executed = robot.wait_for_motion(timeout_s=plan.trajectory.duration + 30.0)
     timings["execute"] = time.perf_counter() - clock
-    path = np.asarray(plan.path.points, float)
+    path = plan.path.array()
     end_error = float(np.linalg.norm(executed[-1] - path[-1, 1:4])) if len(executed) else float("nan")
-    return DemoResult(task=task, train_summary=reply.summary, path=path, truth=truth,
+    outcome, after = task_after(task, seed, scene_poses, plan.trajectory)
+    return DemoResult(task=task, train_summary=reply.summary, path=path, truth=truth, outcome=outcome, after=after,
                       errors=compare_to_truth(path, truth, camera.table_z), executed=executed,
                       end_error=end_error, duration=float(plan.trajectory.duration), timings=timings,
                       scene=scene, camera=camera,
