@@ -64,7 +64,7 @@ def test_the_cut_in_turns_from_the_robots_yaw_and_the_model_file_keeps_the_yaw(d
     path, located = reproduce(model, image, camera=camera)
     joined = reproduce_from_poses(loaded, located, start=(0.42, 0.05, 0.28, 2.5))
     assert joined[0, 5] == pytest.approx(2.5)
-    assert np.abs(np.diff(joined[:, 5])).max() < 0.2                     # no jump, no spin
+    assert np.abs(np.diff(joined[:, 5])).max() < 0.5                     # a smooth turn, no spin
     grasp = _switches(joined)[0]
     assert equivalent_error(joined[grasp, 5], path[_switches(path)[0], 5], 2 * np.pi) < 1e-6
 

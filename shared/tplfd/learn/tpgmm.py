@@ -19,7 +19,9 @@ Orientation-less frames (``oriented[p] == False``) are modelled with ring Gaussi
 
 The tool's yaw (``n_yaw=2``: the last two task columns are (cos n yaw, sin n yaw), yaw.py) is
 modelled by the oriented frames only: the ring frames' blocks leave these columns out, and in
-TP-GMR their Gaussians have no say on them (precision ``_NO_SAY``).
+TP-GMR their Gaussians have no say on them (precision ``_NO_SAY``). In TP-GMR each frame's
+position and yaw are fused apart (their marginals), and the Student-t weights are found on the
+position: a disagreement on the yaw does not move the path.
 
 Fusion of the frames (``GMMConfig.fusion``). The paper multiplies the frames' Gaussians (eqs.
 17-18). Each frame's covariance comes from a handful of demonstrations, so in some direction it is
@@ -269,7 +271,19 @@ class TPGMM:
                                                 b_s[~is_oriented], A_inv[~is_oriented], mus, precisions)
             mus.append(mu_r)
             precisions.append(prec_r)
-        return np.concatenate(mus), np.concatenate(precisions)
+        return np.concatenate(mus), self._decoupled(np.concatenate(precisions))
+
+    def _decoupled(self, precision: np.ndarray) -> np.ndarray:
+        """Precisions (..., D, D) of the position and the yaw taken apart (their marginals), so that
+        the fusion puts the position where it would be without the yaw, and the yaw likewise."""
+        if not self.n_yaw:
+            return precision
+        d = self.n_dims - self.n_yaw
+        sigma = np.linalg.inv(precision)
+        out = np.zeros_like(precision)
+        out[..., :d, :d] = np.linalg.inv(sigma[..., :d, :d])
+        out[..., d:, d:] = np.linalg.inv(sigma[..., d:, d:])
+        return out
 
     def _frame_weights(self, A, b, t, frames: np.ndarray) -> np.ndarray:
         """Weights (Q, T) of the frames in the product (gaussian.student_t_weights).
@@ -281,7 +295,8 @@ class TPGMM:
         grid = np.linspace(*self._time_span(), _WEIGHT_GRID)
         mus, precisions = self._frame_gaussians(A, b, grid, frames)
         precisions = precisions * self._window_weights(grid, frames)[..., None, None]
-        log_w = np.log(student_t_weights(mus, precisions, self.config.fusion_dof))  # (Q, G)
+        d = self.n_dims - self.n_yaw                                       # weighed on the position
+        log_w = np.log(student_t_weights(mus[..., :d], precisions[..., :d, :d], self.config.fusion_dof))  # (Q, G)
         width = self.config.fusion_smoothing * (_WEIGHT_GRID - 1)
         if width > 0:
             log_w = gaussian_filter1d(log_w, width, axis=1, mode="nearest")
