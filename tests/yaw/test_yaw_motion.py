@@ -54,3 +54,17 @@ def test_a_turn_on_the_spot_takes_time(kinematics):
 def test_a_yaw_past_the_wrist_limit_is_refused_naming_the_row(kinematics):
     with pytest.raises(UnreachableError, match=r"path row \d+: .*wrist_3_joint would be"):
         plan_trajectory(_path(8.0, n=61), kinematics=kinematics)
+
+
+def test_plan_command_follows_a_yaw_file_and_refuses_one_past_the_wrist(tmp_path, capsys):
+    from tplfd import cli
+    from tplfd.demos import write_path_csv
+
+    good, bad = tmp_path / "turn.csv", tmp_path / "spin.csv"
+    write_path_csv(good, _path(1.0))
+    write_path_csv(bad, _path(8.0, n=61))
+    assert cli.main(["plan", str(good), "--out", str(tmp_path / "traj.csv")]) == 0
+    assert (tmp_path / "traj.csv").exists()
+    assert cli.main(["plan", str(bad), "--out", str(tmp_path / "spin_traj.csv")]) == 2
+    assert "wrist_3_joint would be" in capsys.readouterr().err
+    assert not (tmp_path / "spin_traj.csv").exists()
