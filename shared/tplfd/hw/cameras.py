@@ -1,0 +1,102 @@
+"""The camera-device types: one config class per type, registered by name; the factory imports a
+device's module only when a camera of its type is made.
+
+    config = camera_config({"type": "folder", "folder": "incoming/"})   # [camera] of deploy/cell.toml
+    camera = make_camera(config)
+
+Types: ``sim`` (the simulated cell renders its scenes), ``opencv`` (any ``cv2.VideoCapture`` source:
+a device index, a URL, a video file), ``folder`` (the images of a folder, new files picked up).
+A new device adds a config class here with ``@register("name", "module:Class")`` and its module
+implementing :class:`tplfd.hw.camera.CameraDevice`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from typing import Callable
+
+from tplfd.errors import InputError
+from tplfd.hw.camera import CameraConfig, CameraDevice
+
+_TYPES: dict[str, tuple[type[CameraConfig], str]] = {}   # type name -> (config class, "module:Class")
+
+
+def register(name: str, device: str) -> Callable[[type[CameraConfig]], type[CameraConfig]]:
+    """Register a config class as camera type ``name``, read by ``device`` ("module:Class")."""
+    def decorate(cls: type[CameraConfig]) -> type[CameraConfig]:
+        _TYPES[name] = (cls, device)
+        return cls
+    return decorate
+
+
+def camera_types() -> list[str]:
+    return sorted(_TYPES)
+
+
+@register("sim", "tplfd.sim.camera_device:SimCamera")
+@dataclasses.dataclass(frozen=True)
+class SimCameraConfig(CameraConfig):
+    """The simulated cell's camera: each read renders the next scene of ``task`` (new scenes
+    ``index``, ``index + 1``, ... of ``seed``) with the simulator's own camera model."""
+
+    task: str = "pick_place"
+    seed: int = 0
+    index: int = 0
+
+
+@register("opencv", "tplfd.hw.opencv_camera:OpenCVCamera")
+@dataclasses.dataclass(frozen=True)
+class OpenCVCameraConfig(CameraConfig):
+    """Any ``cv2.VideoCapture`` source: ``source`` a device index (0), a URL (rtsp://..., http://...)
+    or a video file; ``width``/``height`` asked of a device (None: its default)."""
+
+    source: int | str = 0
+    width: int | None = None
+    height: int | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.source, bool) or not isinstance(self.source, (int, str)) or self.source == "":
+            raise InputError(f"camera source must be a device index, a URL or a file, got {self.source!r}")
+
+
+@register("folder", "tplfd.hw.folder_camera:FolderCamera")
+@dataclasses.dataclass(frozen=True)
+class FolderCameraConfig(CameraConfig):
+    """The images of ``folder`` (``pattern``), each read the next one not read yet in name order;
+    a file written there later is picked up; ``timeout_s`` to wait for one when none is new."""
+
+    folder: str = "."
+    pattern: str = "*.png"
+    timeout_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.timeout_s, (int, float)) and 0 <= self.timeout_s <= 3600):
+            raise InputError(f"folder camera timeout_s must be in [0, 3600] s, got {self.timeout_s!r}")
+
+
+def camera_config(table: dict | None, where: str = "[camera]") -> CameraConfig:
+    """The config of a ``[camera]`` table: ``type`` (default "sim") and that type's options;
+    InputError naming ``where`` for an unknown type or option."""
+    table = dict(table or {})
+    name = table.pop("type", "sim")
+    if name not in _TYPES:
+        raise InputError(f"{where}: camera type {name!r} is unknown; known: {camera_types()}")
+    cls = _TYPES[name][0]
+    options = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(table) - options)
+    if unknown:
+        raise InputError(f"{where}: unknown option(s) {unknown} of camera type {name!r}; known: {sorted(options)}")
+    try:
+        return cls(**table)
+    except (InputError, TypeError) as error:
+        raise InputError(f"{where}: {error}") from None
+
+
+def make_camera(config: CameraConfig) -> CameraDevice:
+    """The device of ``config``'s type; its module is imported here, not before."""
+    for cls, device in _TYPES.values():
+        if type(config) is cls:
+            module, _, name = device.partition(":")
+            return getattr(importlib.import_module(module), name)(config)
+    raise InputError(f"{type(config).__name__} is no registered camera type; known: {camera_types()}")
