@@ -30,7 +30,9 @@ SEED = 0
 ALL_SERVICES = ("recorder", "robot", "vision", "learner", "planner")
 # a fixed small K instead of the K search (4..40): ~8 s of training instead of ~35 s; no hand frame
 # (the hand detector's weights may be absent)
-TEACH_CONFIG = {"gmm": {"n_components": 12}, "teach": {"hands": "off"}}
+# The model check (teach refuses a model > 5 mm off its held-out demonstrations) is off here: with
+# the fixed small K the held-out error is ~9 mm; tests/test_outline_teach.py tests the check itself.
+TEACH_CONFIG = {"gmm": {"n_components": 12}, "teach": {"hands": "off", "max_held_out_mm": 0}}
 
 
 def free_endpoint() -> str:

@@ -105,7 +105,7 @@ def test_unpaired_images_and_paths_are_named(folder):
 
 def test_unreadable_image_is_named(folder):
     (folder / "demo_03.png").write_bytes(b"this is not a png")
-    with pytest.raises(InputError, match="demo_03.png: not a readable image"):
+    with pytest.raises(InputError, match="demo_03.png: not a PNG, JPEG, BMP or WebP image"):
         load_demo_folder(folder)
 
 
