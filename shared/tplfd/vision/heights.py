@@ -38,7 +38,7 @@ class HeightEstimate:
 
     height : metres above the table (0.0 when not inferred)
     spread : RMS spread (m) of the tool in the frame across demonstrations at that height, at the
-        instants used (nan when not inferred)
+        instants used (nan when not inferred; None in ``to_dict``, as JSON has no NaN)
     instants : how many instants of the aligned path were used
     reason : "rigid with the tool", or why the table's height was kept
     """
@@ -49,7 +49,9 @@ class HeightEstimate:
     reason: str
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        fields = dataclasses.asdict(self)
+        fields["spread"] = self.spread if np.isfinite(self.spread) else None
+        return fields
 
 
 def frame_height(camera: Camera, poses: np.ndarray, tool: np.ndarray, at_work: np.ndarray,
