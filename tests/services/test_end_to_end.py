@@ -111,8 +111,8 @@ def test_every_json_sample_in_the_recording_decodes_from_its_embedded_schema(tau
         reader = make_reader(stream)
         decoded = collections.Counter()
         for schema, channel, message in reader.iter_messages():
-            if channel.message_encoding != "json":
-                continue
+            if channel.message_encoding != "json" or not channel.topic.startswith(f"{KEY}/"):
+                continue        # Foxglove's own channels (/robot_description, ...) are not tplfd messages
             assert schema.encoding == "jsonschema"
             decoded[type(m.decode(message.data)).schema_name() == schema.name] += 1
     assert decoded[False] == 0 and decoded[True] > 100
