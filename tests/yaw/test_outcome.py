@@ -16,7 +16,7 @@ def _scene(name, seed):
     return task, poses, demonstrate(task, poses, None, DemonstratorConfig(yaw=True))
 
 
-@pytest.mark.parametrize("name", ["pick_place", "sort_boards", "battery_in_holder"])
+@pytest.mark.parametrize("name", ["pick_place", "sort_boards", "battery_in_holder", "handover"])
 def test_the_ideal_path_places_the_part_on_its_target(name):
     for seed in range(3):
         task, poses, truth = _scene(name, seed)

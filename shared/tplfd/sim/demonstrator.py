@@ -10,7 +10,8 @@ waypoint. A human demonstration varies (start by a few cm, the motion between th
 In a task with a gripper the path also carries the tool's yaw (column 5, :mod:`tplfd.sim.grip`):
 from the start it turns, while approaching, to grip the next part across its short side (the
 equivalent nearest the yaw it comes from: a cube on whichever face pair is nearer), keeps that
-yaw while lifting, and turns while carrying so as to set the part down aligned with its target.
+yaw while lifting, and turns while carrying so as to set the part down aligned with its target
+(a hand has no orientation to align with: the part is handed over as held).
 The yaw moves with each segment's minimum-jerk law. Its human variation (``yaw_noise`` at the
 parts, ``start_spread / 0.1`` rad at the start) is drawn from a generator of its own, seeded by
 the parts' poses, so that the positions are those of a position-only demonstrator.
@@ -162,8 +163,8 @@ def knot_yaws(task: Task, poses: dict[str, np.ndarray], rng: np.random.Generator
         grips_next = next((task.waypoints[c].frame for c in closes if c >= i), None)
         if held is None and frame is not None and frame == grips_next:
             yaw = grip_yaw(part(task.kinds[frame]), poses[frame][2], yaw)
-        elif held is not None and frame not in (None, held):
-            yaw = place_yaw(part(task.kinds[held]), offset, poses[frame][2], yaw)
+        elif held is not None and frame not in (None, held) and part(task.kinds[frame]).shape != "hand":
+            yaw = place_yaw(part(task.kinds[held]), offset, poses[frame][2], yaw)   # (a hand: as held)
         noisy = yaw + (rng.normal(0.0, config.yaw_noise) if rng is not None and waypoint.precise else 0.0)
         if i in closes:
             held, offset = frame, noisy - poses[frame][2]

@@ -6,8 +6,8 @@ gripper opens it is released and lies on the table at the tool's pose composed w
 A gripper that closes far from every part carries nothing. The task's outcome compares the placed
 part with its target (the release waypoint of the task: the box, a slot, the hand): the distance
 of its centre from the target point and its angle against the target's, up to the part's symmetry
-(:func:`tplfd.sim.grip.symmetry_period`), and success within ``POSITION_TOLERANCE`` and
-``ANGLE_TOLERANCE``.
+(:func:`tplfd.sim.grip.symmetry_period`; a hand takes it at any angle), and success within
+``POSITION_TOLERANCE`` and ``ANGLE_TOLERANCE``.
 
 The tool path is (T, 5) t, x, y, z, g (the tool at the fixed orientation, yaw 0) or (T, 6) with
 the yaw last: a reproduced path, or the executed one (the robot's forward kinematics).
@@ -126,7 +126,8 @@ def task_outcome(task: Task, poses: dict[str, np.ndarray], path: np.ndarray) -> 
     target = np.array([*target_xy, poses[target_frame][2] if target_frame is not None else 0.0])
     placed, carried = carry(task, poses, path)
     final, moved = placed[name], name in carried
-    period = symmetry_period(part(task.kinds[name]))
+    to_hand = target_frame is not None and part(task.kinds[target_frame]).shape == "hand"
+    period = 0.0 if to_hand else symmetry_period(part(task.kinds[name]))     # a hand: any angle
     position_error = float(np.linalg.norm(final[:2] - target[:2]))
     angle_error = float(equivalent_error(final[2], target[2], period))
     return Outcome(name, moved, final, target, position_error, angle_error,
