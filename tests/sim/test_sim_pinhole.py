@@ -1,0 +1,59 @@
+"""The renderer through the pinhole: top faces at their heights, side walls, the true camera.json."""
+
+import numpy as np
+import pytest
+
+from tplfd.demos import load_demo_folder
+from tplfd.sim import CellConfig, Task, make_task, render_scene, simulate
+from tplfd.sim.objects import part
+from tplfd.sim.scene import label_image
+from tplfd.vision.camera import PinholeCamera
+
+PINHOLE = CellConfig(projection="pinhole", noise_sigma=0.0, light_variation=0.0, shadow_strength=0.0)
+
+
+def _bgr(image, camera, xyz):
+    u, v = np.round(camera.point_to_pixel(np.atleast_2d(xyz))).astype(int).T
+    return image[v, u].astype(int)
+
+
+def test_the_glue_line_is_on_the_book_spine_at_the_book_top():
+    task = make_task("glue")
+    camera = PINHOLE.camera
+    for seed in (2, 5):
+        poses = task.sample_poses(np.random.default_rng(seed), PINHOLE.table_bounds)
+        image = render_scene(task, poses, np.random.default_rng(0), PINHOLE)
+        line = task.waypoints[2].world(poses)
+        along = line[0] + np.linspace(0.05, 0.95, 20)[:, None] * (line[1] - line[0])
+        top = np.column_stack([along[:, :2], np.full(20, part("book").height)])
+        bgr = _bgr(image, camera, top)
+        assert np.mean((bgr[:, 0] > bgr[:, 2] + 15) & (bgr[:, 2] < 70)) > 0.6   # dark blue spine
+
+
+def test_a_tall_part_shows_its_side_walls_away_from_the_nadir_and_its_top_where_its_pose_says():
+    box = part("box")
+    task = Task("one_box", "a box alone", (make_task("pick_place").parts[1],), ())
+    camera = PINHOLE.camera
+    pose = np.array([0.64, 0.18, 0.3])              # far from the nadir
+    labels = label_image(task, {"box": pose}, PINHOLE)
+    v, u = np.nonzero(labels == 0)
+    seen = len(u) * camera.metres_per_pixel(np.array([[u.mean(), v.mean()]]), box.height) ** 2
+    assert seen > 1.15 * box.length * box.width        # top face magnified, plus the walls
+    top = camera.table_to_pixel(box.corners(pose), box.height)
+    bottom = camera.table_to_pixel(box.corners(pose))
+    inside = lambda uv: labels[int(round(uv[1])), int(round(uv[0]))] == 0   # noqa: E731
+    assert all(inside(p) for p in 0.9 * top + 0.1 * top.mean(axis=0))
+    assert all(inside(p) for p in 0.9 * bottom + 0.1 * bottom.mean(axis=0))   # the foot, seen past the walls
+    flat = label_image(task, {"box": pose}, CellConfig(projection="top_view"))   # the ideal view: no walls
+    assert (flat == 0).sum() * 0.73e-3 ** 2 == pytest.approx(box.length * box.width, rel=0.03)
+
+
+def test_a_simulated_folder_carries_the_true_pinhole(tmp_path):
+    simulate("bolt", tmp_path, n_demos=1, n_scenes=0, seed=0, cell=PINHOLE)
+    camera = load_demo_folder(tmp_path).camera
+    assert isinstance(camera, PinholeCamera) and camera.image_size == (960, 720)
+    uv = np.random.default_rng(0).uniform([0, 0], [960, 720], (50, 2))
+    np.testing.assert_allclose(camera.pixel_to_table(uv, 0.03), PINHOLE.camera.pixel_to_table(uv, 0.03))
+    tilt = np.degrees(np.arccos(camera.rotation[2] @ [0.0, 0.0, -1.0]))    # optical axis from the vertical
+    assert tilt == pytest.approx(PINHOLE.camera_tilt_deg, abs=1e-6)
+    assert camera.centre[2] == pytest.approx(PINHOLE.camera_height, abs=0.02)
