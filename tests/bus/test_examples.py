@@ -97,5 +97,6 @@ def test_the_readme_s_folder_flow_runs(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     scope: dict = {}
     exec(compile(snippet, "README.md", "exec"), scope)
-    assert scope["path"].shape[1] == 5 and len(scope["path"]) > 100
+    assert scope["path"].shape[1] in (5, 6) and len(scope["path"]) > 100   # t, x, y, z, g (+ the tool's yaw)
+    assert set(np.unique(scope["path"][:, 4])) <= {0.0, 1.0}
     assert "relevant frames" in capsys.readouterr().out
