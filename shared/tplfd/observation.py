@@ -30,12 +30,13 @@ def image_observation(image: np.ndarray, vision: VisionConfig, source: str,
 def observation_of(image: np.ndarray, features: Features, vision: VisionConfig,
                    with_hands: bool) -> Observation:
     """The observation of ``image`` with its ``features`` already detected: hands added if asked."""
-    hands = _hand_detector(vision.hand_detector).detect(image) if with_hands else []
+    hands = _hand_detector(vision).detect(image) if with_hands else []
     return Observation(features, sorted(hands, key=lambda h: -h.confidence), image)
 
 
 @functools.lru_cache(maxsize=4)
-def _hand_detector(name: str):
-    """One detector per name and process: loading its weights costs more than a detection."""
-    return make_hand_detector(name)
+def _hand_detector(vision: VisionConfig):
+    """One detector per configuration and process (its ``hand_detector`` and ``hand_threshold``):
+    loading its weights costs more than a detection."""
+    return make_hand_detector(vision.hand_detector, vision)
 

@@ -17,7 +17,7 @@ import numpy as np
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.learn import TPGMM, frames_from_poses
 from tplfd.learn.cutin import cut_in, cut_in_index
-from tplfd.learn.smoothing import smoothest_path
+from tplfd.learn.smoothing import relative_accel_scale, smoothest_path
 from tplfd.learn.transfer import transfer_frame, transfer_points
 from tplfd.learn.yaw import turn_from
 from tplfd.model import LocatedFrames, TaskModel
@@ -102,7 +102,7 @@ def tpgmr_path(tpgmm: TPGMM, A: np.ndarray, b: np.ndarray, duration: float, n_po
                smoothing_accel: float = 0.0, frames: np.ndarray | None = None) -> np.ndarray:
     """The TP-GMR path (eqs. 17-24) of the model's frames (all, or those named by ``frames``), sampled
     on ``n_points`` over ``duration``, smoothed within its Gaussians when ``smoothing_accel`` > 0
-    (m/s^2, tplfd.learn.smoothing).
+    (m/s^2 at the simulator's pace, scaled by the path's own: tplfd.learn.smoothing).
 
     A : array, shape (Q, 1+D, 1+D);  b : array, shape (Q, 1+D), the poses of the Q frames used
     returns : array, shape (n_points, 1+D), columns t, x, y, z, g (g binarised at 0.5), then the
@@ -110,8 +110,8 @@ def tpgmr_path(tpgmm: TPGMM, A: np.ndarray, b: np.ndarray, duration: float, n_po
     """
     t = np.linspace(0.0, duration, n_points)
     mu, sigma = tpgmm.reproduce(A, b, t, frames=frames)
-    if smoothing_accel > 0:
-        mu = smoothest_path(mu, sigma, t, smoothing_accel)
+    if smoothing_accel > 0:     # the budget relative to the path's own pace (tplfd.learn.smoothing)
+        mu = smoothest_path(mu, sigma, t, relative_accel_scale(t, mu[:, :3], smoothing_accel))
     path = np.column_stack([t, mu])
     path[:, 4] = (path[:, 4] > 0.5).astype(float)
     return path

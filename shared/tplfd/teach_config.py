@@ -34,9 +34,10 @@ class TeachConfig:
     hands : "auto" (a hand frame when a hand is found in every demonstration), "off", "require"
     work_height : the tool works at the parts below this height above the table, metres: the key
         events of the alignment (tplfd.learn.align) and the cut-in's approach rule
-    smoothing_accel : m/s^2; the reproduced path is the one of least acceleration within TP-GMR's
-        Gaussians (tplfd.learn.smoothing), this acceleration costing as much as one standard
-        deviation off the mean; 0: TP-GMR's mean as it is. Of 0.3, 0.5 and 1.0 tried on 6 simulated
+    smoothing_accel : m/s^2 at the simulator's pace (scaled by the path's own pace, L/D^2, so that
+        demonstrations k times faster are smoothed alike); the reproduced path is the one of least
+        acceleration within TP-GMR's Gaussians (tplfd.learn.smoothing), this acceleration costing as
+        much as one standard deviation off the mean; 0: TP-GMR's mean as it is. Of 0.3, 0.5 and 1.0 tried on 6 simulated
         task-seeds, 0.5 lowered both the error at the parts and the path's length on all six
         (docs/accuracy.md)
     transfer_frame : when every demonstration grasps and then releases, the reproducing TP-GMM also
@@ -101,6 +102,9 @@ class TeachConfig:
             raise InputError(f"max_held_out_mm must be a finite number >= 0 (mm), got {self.max_held_out_mm!r}")
         if not isinstance(self.outline_frames, bool):
             raise InputError(f"outline_frames must be true or false, got {self.outline_frames!r}")
+        if self.relevance.n_relevant != RelevanceConfig().n_relevant:
+            raise InputError(f"relevance.n_relevant = {self.relevance.n_relevant!r} is not read by the "
+                             "teach flow: nbRelev is teach.n_relevant (or --relevant)")
 
     @classmethod
     def from_tables(cls, tables: dict) -> "TeachConfig":

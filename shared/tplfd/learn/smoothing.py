@@ -11,6 +11,13 @@ with S_t the covariance of TP-GMR's Gaussian at t (eq. 18) and a (``accel_scale`
 acceleration that costs as much as one standard deviation off the mean. Where the Gaussians are
 tight (at the parts: under a millimetre) the path stays on the mean; where they are wide (between
 the parts: centimetres) it is smoothed. One sparse linear solve, (T x n) unknowns.
+
+The budget is relative to the path's own motion (:func:`relative_accel_scale`): a path of length L
+over a duration D has accelerations of the order L/D^2, so the same task demonstrated k times
+faster has k^2 larger ones. An absolute budget smoothed a fast demonstration far more: glue lost
+its accuracy at the parts (0.8 mm at 4.6 s demonstrations, 3.8 mm at 1.6 s, 16 mm at 1 s). The
+budget ``a`` is given at the simulator's pace, L/D^2 = ``REFERENCE_ACCEL`` (about 1 m in 11 s; the
+simulated tasks lie within 0.76-1.16x of it), and scaled by the path's own L/D^2.
 """
 
 from __future__ import annotations
@@ -30,6 +37,22 @@ def second_derivative(t: np.ndarray) -> sparse.csr_matrix:
     span = left + right
     return sparse.diags([2 / (left * span), -2 / (left * right), 2 / (right * span)], [0, 1, 2],
                         shape=(t.size - 2, t.size), format="csr")
+
+
+REFERENCE_ACCEL = 0.5 / 60.0   # m/s^2, L/D^2 of a path at the simulator's pace (1 m in ~11 s)
+
+
+def relative_accel_scale(t: np.ndarray, points: np.ndarray, budget: float) -> float:
+    """The acceleration scale of a path for ``budget`` (m/s^2 at the simulator's pace): ``budget``
+    times its own L/D^2 over ``REFERENCE_ACCEL``; a path k times faster gets k^2 times more.
+
+    t : (T,) times;  points : (T, n) positions (the spatial columns)
+    """
+    length = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+    duration = float(t[-1] - t[0])
+    if not (length > 0 and duration > 0):
+        return budget
+    return budget * (length / duration**2) / REFERENCE_ACCEL
 
 
 def smoothest_path(mu: np.ndarray, sigma: np.ndarray, t: np.ndarray, accel_scale: float,
