@@ -42,6 +42,8 @@ CHANGES = {
     "teach.smoothing_accel": (0.0, {}),
     "teach.transfer_frame": (True, {}),        # BASE has it off (a frame less to fit)
     "teach.yaw": (False, {}),
+    "teach.outline_frames": (False, {}),
+    "teach.max_held_out_mm": (0.01, {}),
     "vision.detector": ("orb", {}),
     "vision.max_features": (300, {}),
     "vision.ratio": (0.6, {}),
