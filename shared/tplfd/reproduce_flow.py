@@ -146,11 +146,11 @@ def reproduce(model: TaskModel, image: np.ndarray, start: Sequence[float] | None
 
 def scene_observation(model: TaskModel, image: np.ndarray, camera: Camera | None = None,
                       source: str = "new image") -> Observation:
-    """What ``model`` needs to see in a new image (H, W, 3): the features where its objects are
+    """What ``model`` needs to see in a new image (H, W, 3): the features where its (keypoint) objects are
     (a coarse pass, then a fine one: :mod:`tplfd.vision.focus`) and the hands if it has a hand
     frame."""
     vision = VisionConfig(**{**model.config.get("vision", {}), "detector": model.detector})
-    objects = [f.object_model for f in model.frames if f.kind != "hand"]
+    objects = [f.object_model for f in model.frames if f.kind == "object"]
     features = focused_features(image, objects, camera or model.camera, vision, source)
     with_hands = any(f.kind == "hand" for f in model.frames)
     return observation_of(image, features, vision, with_hands)
