@@ -195,7 +195,9 @@ def test_waypoints_of_a_demonstration_keep_its_pace_and_its_gripper_changes():
     changes = np.flatnonzero(np.diff(path[:, 4])) + 1
     # every 0.2 s of the path (20 Hz: every 4th sample), the end, and both sides of each change
     expected = np.unique(np.r_[np.arange(0, len(path), 4), changes - 1, changes, len(path) - 1])
-    np.testing.assert_array_equal(waypoints, np.column_stack([path[expected, 1:4], path[expected, 4]]))
+    assert path.shape[1] == 6                  # the demonstrator records the tool's yaw: the way points keep it
+    np.testing.assert_array_equal(waypoints, np.column_stack([path[expected, 1:4], path[expected, 4],
+                                                              path[expected, 5]]))
     for change in changes:   # saved twice at rest: with the old gripper state, then the new
         before, after = np.searchsorted(expected, [change - 1, change])
         np.testing.assert_array_equal(waypoints[before, :3], waypoints[after, :3])
