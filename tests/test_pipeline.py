@@ -59,7 +59,7 @@ def test_a_new_scene_is_reproduced_within_a_few_mm_at_the_parts(taught):
     model, _ = taught
     image, truth, _ = simulate_scene(TASK, SEED, 0)
     path, located = reproduce(model, image)
-    assert path.shape == (model.n_points, 5)
+    assert path.shape == (model.n_points, 6)          # t, x, y, z, g, yaw: the demonstrations carry the yaw
     assert set(np.unique(path[:, 4])) == {0.0, 1.0}
     errors = compare_to_truth(path, truth, model.camera.table_z)
     assert errors["parts"] < 0.004
