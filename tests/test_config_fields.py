@@ -24,7 +24,10 @@ from tplfd.sim import simulate_demos, simulate_scene
 from tplfd.teach_config import TeachConfig
 from tplfd.teach_flow import teach_from_observations
 
-BASE = {"gmm": {"n_components": 6}, "teach": {"hands": "off", "n_points": 60, "transfer_frame": False},
+# A deliberately small model (K=6, few features): the held-out model check (max_held_out_mm) is off here,
+# as such a model misses its held-out demonstrations by centimetres; tests/test_outline_teach.py tests it.
+BASE = {"gmm": {"n_components": 6}, "teach": {"hands": "off", "n_points": 60, "transfer_frame": False,
+                                               "max_held_out_mm": 0},
         "vision": {"max_features": 500}}
 START = (0.45, 0.1, 0.3)
 

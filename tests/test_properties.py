@@ -135,7 +135,8 @@ def model_document(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("demos")
     simulate("pick_place", folder, n_demos=3, n_scenes=0, seed=0)
-    config = TeachConfig.from_tables({"gmm": {"n_components": 6}, "teach": {"hands": "off"}})
+    # small and fast: the held-out model check (which refuses such a model) is not what is tested here
+    config = TeachConfig.from_tables({"gmm": {"n_components": 6}, "teach": {"hands": "off", "max_held_out_mm": 0}})
     model, _ = teach(load_demo_folder(folder), config, task="pick_place")
     return model.to_dict()
 

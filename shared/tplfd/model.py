@@ -106,7 +106,7 @@ class TaskModel:
                        duration=float(data["duration"]), n_points=int(data["n_points"]),
                        detector=str(data["detector"]), config=data.get("config", {}),
                        summary=data.get("summary", {}), transfer_frame=bool(data.get("transfer_frame", False)),
-                       yaw=None if data.get("yaw") is None else YawEncoding.from_dict(data["yaw"]))
+                       yaw=_yaw_encoding(data.get("yaw"), source))
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as error:
             if isinstance(error, InputError):
                 raise
@@ -159,6 +159,16 @@ class LocatedFrames:
                        np.asarray(data["ang"], float), np.asarray(data["support"], int))
         except (KeyError, TypeError, ValueError) as error:
             raise InputError(f"located frames malformed: {error}") from None
+
+
+def _yaw_encoding(section: dict | None, source: str) -> YawEncoding | None:
+    """The model's yaw section (None: a position-only model); an error names the file."""
+    if section is None:
+        return None
+    try:
+        return YawEncoding.from_dict(section)
+    except InputError as error:
+        raise InputError(f"{source}: yaw section: {error}") from None
 
 
 def saved_models(folder: str | pathlib.Path) -> list[tuple[pathlib.Path, TaskModel]]:
