@@ -11,6 +11,7 @@ import pathlib
 import shutil
 import subprocess
 import threading
+import time
 
 import pytest
 import zenoh
@@ -305,4 +306,7 @@ def test_over_mutual_tls_only_a_service_itself_holds_its_liveliness_token(certif
         for name, alive in (("tplfd-vision", keys.alive("robot")), ("tplfd-vision", keys.alive("vision")),
                             ("tplfd-robot", keys.alive("planner"))):   # the last two: not theirs
             stack.callback(clients[name].session.liveliness().declare_token(alive).undeclare)
-        assert clients["tplfd-operator"].alive_services(timeout_s=1.0) == ["vision"]
+        alive, deadline = [], time.monotonic() + 10.0      # a token reaches the router a moment after it is declared
+        while alive != ["vision"] and time.monotonic() < deadline:
+            alive = clients["tplfd-operator"].alive_services(timeout_s=1.0)
+        assert alive == ["vision"]
