@@ -71,7 +71,7 @@ class JournalRobot(Robot):
 @pytest.fixture
 def journal_type(monkeypatch):
     """A robot type "journal" registered for the test (the registry restored after it)."""
-    monkeypatch.setattr(robots, "_TYPES", dict(robots._TYPES))
+    monkeypatch.setattr(robots._TYPES, "_types", dict(robots._TYPES._types))   # restored after the test
 
     @robots.register("journal", f"{__name__}:JournalRobot")
     @dataclasses.dataclass(frozen=True)
@@ -99,7 +99,7 @@ def test_a_new_robot_type_gets_the_safety_checks_without_writing_any(journal_typ
 
 
 def test_drivers_are_imported_only_when_a_robot_is_made(monkeypatch):
-    monkeypatch.setattr(robots, "_TYPES", dict(robots._TYPES))
+    monkeypatch.setattr(robots._TYPES, "_types", dict(robots._TYPES._types))   # restored after the test
 
     @robots.register("absent_driver", "tplfd_no_such_driver.robot:Driver")
     @dataclasses.dataclass(frozen=True)

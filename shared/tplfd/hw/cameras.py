@@ -13,25 +13,17 @@ implementing :class:`tplfd.hw.camera.CameraDevice`.
 from __future__ import annotations
 
 import dataclasses
-import importlib
-from typing import Callable
 
 from tplfd.errors import InputError
 from tplfd.hw.camera import CameraConfig, CameraDevice
+from tplfd.hw.registry import DeviceTypes
 
-_TYPES: dict[str, tuple[type[CameraConfig], str]] = {}   # type name -> (config class, "module:Class")
-
-
-def register(name: str, device: str) -> Callable[[type[CameraConfig]], type[CameraConfig]]:
-    """Register a config class as camera type ``name``, read by ``device`` ("module:Class")."""
-    def decorate(cls: type[CameraConfig]) -> type[CameraConfig]:
-        _TYPES[name] = (cls, device)
-        return cls
-    return decorate
+_TYPES = DeviceTypes("camera")
+register = _TYPES.register                  # @register(name, "module:Class") on a config class
 
 
 def camera_types() -> list[str]:
-    return sorted(_TYPES)
+    return _TYPES.names()
 
 
 @register("sim", "tplfd.sim.camera_device:SimCamera")
@@ -80,13 +72,7 @@ def camera_config(table: dict | None, where: str = "[camera]") -> CameraConfig:
     InputError naming ``where`` for an unknown type or option."""
     table = dict(table or {})
     name = table.pop("type", "sim")
-    if name not in _TYPES:
-        raise InputError(f"{where}: camera type {name!r} is unknown; known: {camera_types()}")
-    cls = _TYPES[name][0]
-    options = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(table) - options)
-    if unknown:
-        raise InputError(f"{where}: unknown option(s) {unknown} of camera type {name!r}; known: {sorted(options)}")
+    cls = _TYPES.config_class(name, set(table), where)
     try:
         return cls(**table)
     except (InputError, TypeError) as error:
@@ -95,8 +81,4 @@ def camera_config(table: dict | None, where: str = "[camera]") -> CameraConfig:
 
 def make_camera(config: CameraConfig) -> CameraDevice:
     """The device of ``config``'s type; its module is imported here, not before."""
-    for cls, device in _TYPES.values():
-        if type(config) is cls:
-            module, _, name = device.partition(":")
-            return getattr(importlib.import_module(module), name)(config)
-    raise InputError(f"{type(config).__name__} is no registered camera type; known: {camera_types()}")
+    return _TYPES.make(config)

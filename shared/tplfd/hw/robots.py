@@ -12,35 +12,24 @@ A new driver (e.g. ``ur_rtde``, docs/hardware.md) adds a config class here with
 from __future__ import annotations
 
 import dataclasses
-import importlib
-from typing import Callable
 
 from tplfd.errors import InputError
+from tplfd.hw.registry import DeviceTypes
 from tplfd.hw.robot import Robot, RobotConfig
 from tplfd.hw.workspace import Workspace
 
-_TYPES: dict[str, tuple[type[RobotConfig], str]] = {}   # type name -> (config class, "module:Class")
+_TYPES = DeviceTypes("robot")
+register = _TYPES.register                  # @register(name, "module:Class") on a config class
 CLOCKS = ("stepped", "realtime")
 
 
-def register(name: str, driver: str) -> Callable[[type[RobotConfig]], type[RobotConfig]]:
-    """Register a config class as robot type ``name``, driven by ``driver`` ("module:Class")."""
-    def decorate(cls: type[RobotConfig]) -> type[RobotConfig]:
-        _TYPES[name] = (cls, driver)
-        return cls
-    return decorate
-
-
 def robot_types() -> list[str]:
-    return sorted(_TYPES)
+    return _TYPES.names()
 
 
 def type_name(config: RobotConfig) -> str:
     """The registered name of ``config``'s robot type."""
-    for name, (cls, _) in _TYPES.items():
-        if type(config) is cls:
-            return name
-    raise InputError(f"{type(config).__name__} is no registered robot type; known: {robot_types()}")
+    return _TYPES.name_of(config)
 
 
 @register("sim_ur5", "tplfd.sim.robot:SimulatedUR5")
@@ -76,14 +65,7 @@ def robot_config(table: dict | None, workspace: Workspace | None = None,
     (``home`` and the type's own fields); the cell's ``workspace``. InputError naming ``where``."""
     table = dict(table or {})
     name = table.pop("type", "sim_ur5")
-    if name not in _TYPES:
-        raise InputError(f"{where}: robot type {name!r} is unknown; known: {robot_types()}")
-    cls = _TYPES[name][0]
-    options = {f.name for f in dataclasses.fields(cls)} - {"motion", "workspace"}
-    unknown = sorted(set(table) - options)
-    if unknown:
-        raise InputError(f"{where}: unknown option(s) {unknown} of robot type {name!r}; known: "
-                         f"{sorted(options)}")
+    cls = _TYPES.config_class(name, set(table), where, hidden={"motion", "workspace"})
     if isinstance(table.get("home"), list):
         table["home"] = tuple(table["home"])
     try:
@@ -94,5 +76,4 @@ def robot_config(table: dict | None, workspace: Workspace | None = None,
 
 def make_robot(config: RobotConfig) -> Robot:
     """The robot of ``config``'s type; its driver module is imported here, not before."""
-    module, _, cls = _TYPES[type_name(config)][1].partition(":")
-    return getattr(importlib.import_module(module), cls)(config)
+    return _TYPES.make(config)
