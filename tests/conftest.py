@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+import os
 import pathlib
 import socket
 import struct
 import zlib
 
 import pytest
+from hypothesis import settings
+
+# The suite's property tests draw the same examples on every run (a test run is a check, not a search);
+# `HYPOTHESIS_PROFILE=explore ./deploy/test tests/test_properties.py` draws new, many more ones.
+settings.register_profile("check", derandomize=True, max_examples=60)
+settings.register_profile("explore", max_examples=2000)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "check"))
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PBDLIB_DATA = ROOT.parent / "shared" / "data" / "pbdlib-matlab"

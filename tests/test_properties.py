@@ -20,7 +20,8 @@ from tplfd.model import TaskModel
 from tplfd.teach_config import TeachConfig
 from tplfd.vision.camera import Camera
 
-FEW = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+# how many examples: the profile of tests/conftest.py (60 in a check run, 2000 when exploring)
+FEW = settings(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 json_values = st.recursive(
     st.none() | st.booleans() | st.integers(min_value=-10**20, max_value=10**20)
@@ -141,7 +142,7 @@ def model_document(tmp_path_factory):
     return model.to_dict()
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@FEW
 @given(st.data())
 def test_the_model_reader_takes_a_model_file_or_names_the_file(tmp_path_factory, model_document, data):
     file = tmp_path_factory.mktemp("model") / "m.model.json"

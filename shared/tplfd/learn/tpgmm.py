@@ -381,16 +381,16 @@ class TPGMM:
             model = cls(config=GMMConfig(n_components=k, reg=float(d["reg"]), fusion=fusion["kind"],
                                          fusion_dof=float(fusion["dof"]),
                                          fusion_smoothing=float(fusion["smoothing"])))
-        except (KeyError, TypeError, ValueError) as exc:
+            windows = d.get("windows") or [[None, None]] * oriented.size
+            model.windows = np.array([[-np.inf if lo is None else lo, np.inf if hi is None else hi]
+                                      for lo, hi in windows], dtype=float).reshape(oriented.size, 2)
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
             if isinstance(exc, InputError):
                 raise
             raise InputError(f"malformed TPGMM dict: {type(exc).__name__}: {exc}") from None
         model._mix, model.report = Mixture(priors, mu, sigma), report
         model.oriented, model.n_frames, model.n_dims, model.n_yaw = oriented, oriented.size, n_dims, n_yaw
         model._ring_phi = phi
-        windows = d.get("windows") or [[None, None]] * oriented.size
-        model.windows = np.array([[-np.inf if lo is None else lo, np.inf if hi is None else hi]
-                                  for lo, hi in windows], dtype=float).reshape(oriented.size, 2)
         model._index_in_block = _index_in_block(oriented)
         return model
 

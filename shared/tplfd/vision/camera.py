@@ -176,8 +176,7 @@ class TopViewCamera(Camera):
             raise InputError(f"image_to_table must be a finite 3x3 matrix, got {H.tolist()!r}")
         if abs(np.linalg.det(H)) < 1e-15:
             raise InputError("image_to_table is singular: it does not map the image onto the table")
-        if not np.isfinite(self.table_z):
-            raise InputError(f"table_z must be finite, got {self.table_z!r}")
+        _check_table_z(self.table_z)
         object.__setattr__(self, "image_to_table", H)
         object.__setattr__(self, "table_z", float(self.table_z))
 
@@ -241,8 +240,7 @@ class PinholeCamera(Camera):
                 and np.linalg.det(R) > 0):
             raise InputError("base_to_camera must be a rigid transform [[R, t], [0, 0, 0, 1]] with R a "
                              "rotation (orthonormal, det +1)")
-        if not np.isfinite(self.table_z):
-            raise InputError(f"table_z must be finite, got {self.table_z!r}")
+        _check_table_z(self.table_z)
         size = self.image_size
         if size is not None:
             size = tuple(int(v) for v in np.asarray(size).reshape(-1))
@@ -349,6 +347,15 @@ def look_at(eye: np.ndarray, target: np.ndarray, image_right: np.ndarray = (0.0,
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, -R @ eye
     return T
+
+
+MAX_TABLE_Z = 10.0   # m: a table plane farther from the robot base is a typo, not a cell
+
+
+def _check_table_z(table_z: float) -> None:
+    if not (np.isfinite(table_z) and abs(table_z) <= MAX_TABLE_Z):
+        raise InputError(f"table_z must be a finite height within {MAX_TABLE_Z} m of the robot base, "
+                         f"got {table_z!r}")
 
 
 def _finite(value, shape: tuple[int, ...] | None, name: str) -> np.ndarray:
