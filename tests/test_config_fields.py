@@ -7,7 +7,9 @@ yaw, a fixed K, 60 points) and the located frames and cut-in path compared; ``re
 is refused by name; the hand threshold is checked on the hand detections. (A sweep re-teaching once
 per field takes ~10 min on this machine: too long for the suite; run on 2026-12-15, it showed the
 teach-stage fields all acting except grouping.eps/step/angle_floor, relevance_cost,
-vision.ambiguity_fraction, min_cluster_size and gmm.tol, whose effect does not show on this task.)
+vision.ambiguity_fraction, min_cluster_size and gmm.tol, whose effect does not show on this task:
+tests/test_stage_fields.py and tests/vision/test_object_model.py show each acting on an input where
+it matters. gmm.tol with min_steps = 0 was an IndexError then: fixed.)
 """
 
 import dataclasses

@@ -198,8 +198,8 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     timings["tpgmm all frames"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    cost_mask = where_the_path_matters(data, camera.table_z, config.work_height) if config.relevance_cost == "task" else None
-    relevant = relevant_frames(all_frames, data, A, b, cost_mask, config.n_relevant, config.relevance,  # Alg. 2
+    relevant = relevant_frames(all_frames, data, A, b, relevance_mask(data, camera.table_z, config),  # Alg. 2
+                               config.n_relevant, config.relevance,
                                config.relevance_method, config.auto_max, config.auto_tolerance,
                                _stage(progress, "relevance"))
     timings["relevance"] = time.perf_counter() - clock
@@ -341,6 +341,13 @@ def _unexplained(data, at_parts, pos, ang, oriented, names, keypoint_pos, outlin
                  f"{point.spread * 1e3:.0f} mm in the closest, {point.best_frame}); near it in "
                  f"{features[0].source}: {seen}")
     return text
+
+
+def relevance_mask(data: np.ndarray, table_z: float, config: TeachConfig) -> np.ndarray | None:
+    """Where eq. 14's reproduction cost counts in Algorithm 2 (``config.relevance_cost``): "task",
+    the working points as well as the whole path (array of bool, shape (M, T)); "path", the whole
+    path alone (None). data : array, shape (M, T, 1+D), columns t, x, y, z, g, ..."""
+    return where_the_path_matters(data, table_z, config.work_height) if config.relevance_cost == "task" else None
 
 
 def _fit(data, A, b, oriented, gmm: GMMConfig, progress) -> TPGMM:

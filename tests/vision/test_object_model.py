@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 
 import cv2
 import numpy as np
 import pytest
 
+from conftest import CUP as CUP_PATCH
 from conftest import SYMMETRIC, inside, random_placements, texture_coords, true_group
 from synthetic import CAMERA, Placement, lead_in_object, render
 from tplfd.errors import FrameNotFoundError, InputError
@@ -146,6 +148,25 @@ def test_symmetric_part_without_its_mark_is_ambiguous(taught):
     features = detect_features(render(scene, seed=5), CONFIG, "plain.png")
     with pytest.raises(FrameNotFoundError, match="part 3 is ambiguous in plain.png"):
         locate(models[SYM], features, CAMERA, CONFIG)
+
+
+def test_the_ambiguity_fraction_is_how_close_a_rival_fit_may_come(taught):
+    """Two cups, one a third covered: the whole one fits N model features, the other R < N. A rival
+    within ambiguity_fraction * N of the best makes the fit ambiguous; further off, the best is taken."""
+    _, _, models = taught
+    scene = [Placement(CUP_PATCH, (200.0, 150.0), 0.3), Placement(CUP_PATCH, (480.0, 350.0), -1.0)]
+    features = detect_features(covered(render(scene, seed=11), scene[1], 0.3), CONFIG, "two_cups.png")
+
+    def fit(fraction: float):
+        return locate(models[CUP], features, CAMERA, VisionConfig(ambiguity_fraction=fraction, ambiguity_margin=0))
+    with pytest.raises(FrameNotFoundError, match="part 1 is ambiguous in two_cups.png") as error:
+        fit(0.99)
+    n_best, rival = map(int, re.search(r"fit (\d+) and (\d+) model features", str(error.value)).groups())
+    share = (n_best - rival) / n_best
+    assert 0.02 < share < 0.97, (n_best, rival)
+    with pytest.raises(FrameNotFoundError, match="ambiguous"):
+        fit(share + 0.01)
+    assert fit(share - 0.01)[2] == n_best
 
 
 def test_absent_part_is_not_found(taught):

@@ -28,7 +28,7 @@ class GMMConfig:
     reg : float
         Added to the diagonal of every covariance (initialisation, M-step, GMR).
     min_steps, max_steps : int
-        EM runs at least ``min_steps`` + 1 and at most ``max_steps`` steps (PbDlib: 5, 100).
+        EM runs at least ``min_steps`` + 1 (and at least 2) and at most ``max_steps`` steps (PbDlib: 5, 100).
     tol : float
         Stop once the average log-likelihood grows by less than this (PbDlib: 1e-5).
     auto_range : (int, int)

@@ -123,8 +123,8 @@ def fit_em(blocks: Sequence[np.ndarray], t: np.ndarray, n_components: int, confi
            progress: Progress | None = None) -> tuple[Mixture, FitReport]:
     """Time-based initialisation, then EM until the log-likelihood gain is below ``config.tol``.
 
-    Stops at step n (from 1) when n > min_steps and LL(n) - LL(n-1) < tol (converged), or at
-    n = max_steps - 1 like PbDlib (not converged).
+    Stops at step n (from 1) when n > min_steps, n >= 2 (a gain needs two steps) and
+    LL(n) - LL(n-1) < tol (converged), or at n = max_steps - 1 like PbDlib (not converged).
     """
     mix = init_time_based(blocks, t, n_components, config.reg)
     history: list[float] = []
@@ -136,7 +136,7 @@ def fit_em(blocks: Sequence[np.ndarray], t: np.ndarray, n_components: int, confi
         history.append(ll)
         if progress is not None:
             progress(step, last, f"EM K={n_components} step {step}: log-likelihood {ll:.6g}")
-        if step > config.min_steps and history[-1] - history[-2] < config.tol:
+        if step > max(config.min_steps, 1) and history[-1] - history[-2] < config.tol:
             converged = True
             break
     return mix, FitReport(converged, len(history), np.asarray(history), n_components)
