@@ -314,3 +314,60 @@ def test_a_1khz_robot_state_is_recorded_whole_its_views_at_100hz_of_its_time(bus
     counts = topic_counts(out)
     assert counts["tplfd/test/robot/state"] == 100
     assert counts["/foxglove/tplfd/test/robot/state"] == counts["/foxglove/tplfd/test/robot/state/links"] == 10
+
+
+def test_a_flood_faster_than_the_recorder_is_bounded_and_what_it_sheds_is_a_gap(bus_config, tmp_path):
+    """A real recorder with a 1 MB backlog under a flood of 64 kB samples on loopback: it keeps at
+    most 1 MB waiting; every sample is in the file or in a run of shed samples, each run a
+    ``tplfd.gap`` (with its count) between the recorded samples around it, said on recorder/error
+    and counted in recorder/status."""
+    out, size, bound = tmp_path / "flood.mcap", 64_000, 1_000_000
+    recorder = subprocess.Popen([sys.executable, "-m", "tplfd_services.recorder", "--out", str(out),
+                                 "--endpoint", bus_config.endpoint, "--cell", bus_config.cell, "--no-foxglove",
+                                 "--keys", f"tplfd/{bus_config.cell}/flood", "--backlog-mb", str(bound / 1e6)],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    statuses, errors = [], []
+    try:
+        with Bus(bus_config) as bus:
+            wait_for_services(bus, ["recorder"], timeout_s=20)
+            bus.subscribe(bus.keys.status("recorder"), lambda s: statuses.append(m.decode(s.payload, m.RecorderStatus)))
+            bus.subscribe(bus.keys.error("recorder"), lambda s: errors.append(m.decode(s.payload, m.Error).reason))
+            key = f"tplfd/{bus.keys.cell}/flood"
+            bus.wait_for_subscribers(key)
+            filler, sent = os.urandom(size), 0
+            deadline = time.monotonic() + 30
+            while not (statuses and statuses[-1].shed) and time.monotonic() < deadline:
+                for _ in range(200):                 # a burst, as fast as the router takes it
+                    bus.publish_bytes(key, sent.to_bytes(4, "big") + filler, "application/octet-stream")
+                    sent += 1
+            time.sleep(0.5)                          # the backlog written: the next sample ends the run
+            for _ in range(3):
+                bus.publish_bytes(key, sent.to_bytes(4, "big") + filler, "application/octet-stream")
+                sent += 1
+            wait_until(lambda: statuses and statuses[-1].messages + statuses[-1].shed >= sent, timeout_s=30)
+            wait_until(lambda: any("backlog was full" in e for e in errors), timeout_s=10)
+            recorder.send_signal(signal.SIGTERM)
+            assert recorder.wait(30) == 0
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+    last = statuses[-1]
+    assert last.shed > 0, "the flood never filled the backlog"
+    assert last.backlog_peak_bytes <= bound
+    with open(out, "rb") as stream:                  # the official reader
+        reader = make_reader(stream)
+        times = {int.from_bytes(msg.data[:4], "big"): msg.publish_time
+                 for _, channel, msg in reader.iter_messages() if channel.topic.endswith("/flood")}
+        gaps = [record.metadata for record in reader.iter_metadata() if record.name == "tplfd.gap"]
+    assert len(times) + last.shed == sent and max(times) == sent - 1
+    missing = sorted(set(range(sent)) - set(times))
+    runs = [[missing[0]]]
+    for n in missing[1:]:
+        runs[-1].append(n) if n == runs[-1][-1] + 1 else runs.append([n])
+    backlog_gaps = sorted((g for g in gaps if "backlog was full" in g["cause"]), key=lambda g: int(g["start_ns"]))
+    assert [f"{len(run)} samples" for run in runs] == [g["cause"].split(": ")[-1].split(" (")[0]
+                                                       for g in backlog_gaps]
+    for run, gap in zip(runs, backlog_gaps):         # between the samples recorded around it
+        assert run[0] == 0 or times[run[0] - 1] < int(gap["start_ns"])
+        assert int(gap["end_ns"]) < times[run[-1] + 1]
+    assert last.messages == len(times)

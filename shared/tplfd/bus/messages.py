@@ -586,6 +586,8 @@ class RecorderStatus(Message, tag="tplfd.RecorderStatus/1"):
     messages, not_recorded : samples written so far, samples that came while it could not write
     gaps : gaps in the recording it noticed (each also a ``tplfd.gap`` metadata record)
     problem : why it is not recording ("" while it records)
+    backlog_bytes, backlog_peak_bytes : bytes of samples waiting to be written now, and at most
+    shed : samples not recorded because its backlog was full (``--backlog-mb``; each run a gap)
     """
 
     recording: bool
@@ -595,6 +597,9 @@ class RecorderStatus(Message, tag="tplfd.RecorderStatus/1"):
     gaps: int
     problem: str = ""
     stamp: float = 0.0
+    backlog_bytes: int = 0
+    backlog_peak_bytes: int = 0
+    shed: int = 0
 
 
 MESSAGE_TYPES: tuple[type[Message], ...] = (

@@ -30,7 +30,10 @@ Queue policy, per subscription (:class:`QueuePolicy`): by default every sample i
 handled (demonstrations, features: never dropped); ``LATEST`` keeps only the newest sample of the
 key waiting, so a handler slower than its input (vision under 30 Hz images) works on the latest
 image and memory stays bounded. A shed sample is let go at once (its bytes freed) and reported on
-the service's error key, at most once a second per key, with the number shed.
+the service's error key, at most once a second per key, with the number shed. A subscription that
+must keep everything but not without bound (the recorder) gives ``max_bytes``: what would wait
+beyond it is shed as it arrives, and each run of shed samples is kept as an :class:`Overflow` for
+the service to say (:meth:`Service.overflows`; the recorder writes it as a gap).
 """
 
 from __future__ import annotations
@@ -101,14 +104,22 @@ class QueuePolicy:
         older one is shed when a newer one arrives, and the shedding reported)
     keep : samples for which ``keep(sample)`` is true are never shed (e.g. a demonstration's
         image among a camera stream); called on Zenoh's thread, so it must be quick
+    max_bytes : None, or the bytes (payload and attachment) that may wait for the handler: a sample
+        that would take the waiting bytes beyond is shed as it arrives (never one that finds the
+        queue empty), and so is every next one until the waiting bytes are under half of
+        ``max_bytes`` again; each such run is an :class:`Overflow` (:meth:`Service.overflows`),
+        for the service to report (it is not reported on the error key by the base)
     """
 
     latest: int | None = None
     keep: Callable[[RawSample], bool] | None = None
+    max_bytes: int | None = None
 
     def __post_init__(self) -> None:
         if self.latest is not None and not (isinstance(self.latest, int) and self.latest >= 1):
             raise InputError(f"QueuePolicy.latest must be None or a whole number >= 1, got {self.latest!r}")
+        if self.max_bytes is not None and not (isinstance(self.max_bytes, int) and self.max_bytes >= 1):
+            raise InputError(f"QueuePolicy.max_bytes must be None or a whole number >= 1, got {self.max_bytes!r}")
 
 
 KEEP_ALL = QueuePolicy()
@@ -119,10 +130,11 @@ SHED_REPORT_PERIOD_S = 1.0
 class _Slot:
     """One sample waiting in the work queue; ``sample`` is None once it was shed."""
 
-    __slots__ = ("sample",)
+    __slots__ = ("sample", "size")
 
     def __init__(self, sample: RawSample) -> None:
         self.sample: RawSample | None = sample
+        self.size = sample.size
 
 
 class _Shedding:
@@ -143,6 +155,48 @@ class _Shedding:
             self.last_summary, old.sample = old.sample.summary(80), None
             self.shed += 1
             self.total += 1
+
+
+@dataclass(frozen=True)
+class Overflow:
+    """A run of samples of one subscription shed because ``max_bytes`` waited for its handler.
+
+    start_ns, end_ns : the first and last shed sample's time (:attr:`RawSample.time_ns`)
+    count, n_bytes : samples and bytes shed
+    """
+
+    start_ns: int
+    end_ns: int
+    count: int
+    n_bytes: int
+
+
+class _ByteBound:
+    """The bytes waiting for one byte-bounded subscription, their peak, and its runs of shed samples."""
+
+    def __init__(self, max_bytes: int) -> None:
+        self.max_bytes = max_bytes
+        self.waiting = 0
+        self.peak = 0
+        self.shed = 0                              # in all
+        self.run: Overflow | None = None           # the run under way
+        self.ended: list[Overflow] = []            # runs over, not yet taken
+
+    def admit(self, sample: RawSample) -> bool:
+        """Whether ``sample`` may wait (then counted); else it is shed and added to the run."""
+        limit = self.max_bytes // 2 if self.run is not None else self.max_bytes
+        if self.waiting == 0 or self.waiting + sample.size <= limit:
+            if self.run is not None:
+                self.ended.append(self.run)
+                self.run = None
+            self.waiting += sample.size
+            self.peak = max(self.peak, self.waiting)
+            return True
+        run = self.run or Overflow(sample.time_ns, sample.time_ns, 0, 0)
+        self.run = Overflow(min(run.start_ns, sample.time_ns), max(run.end_ns, sample.time_ns),
+                            run.count + 1, run.n_bytes + sample.size)
+        self.shed += 1
+        return False
 
 
 Handler = Callable[[Any, Any], Iterable[Publication] | None]
@@ -180,6 +234,7 @@ class Service:
         self._work: queue.Queue = queue.Queue()
         self._shedding_lock = threading.Lock()
         self._shedding: dict[str, _Shedding] = {}
+        self._bounds: dict[str, _ByteBound] = {}
         self._stop = threading.Event()
         self._entities: list = [self.bus.session.liveliness().declare_token(self.keys.alive(name))]
         self._threads = [threading.Thread(target=self._work_loop, name=f"{name}-worker", daemon=True)]
@@ -195,13 +250,18 @@ class Service:
         (images: see :func:`tplfd.bus.session.image_sample`).
         """
         shedding = None if policy.latest is None else self._shedding.setdefault(key, _Shedding(policy.latest))
+        bound = None if policy.max_bytes is None else self._bounds.setdefault(key, _ByteBound(policy.max_bytes))
 
         def enqueue(sample: zenoh.Sample) -> None:
             slot = _Slot(RawSample.from_zenoh(sample))
+            if bound is not None:
+                with self._shedding_lock:
+                    if not bound.admit(slot.sample):
+                        return
             if shedding is not None and not (policy.keep and policy.keep(slot.sample)):
                 with self._shedding_lock:
                     shedding.add(slot)
-            self._work.put((self._handle_slot, (slot, key, shedding, message_type, handler)))
+            self._work.put((self._handle_slot, (slot, key, shedding, bound, message_type, handler)))
         self._entities.append(self.bus.session.declare_subscriber(key, in_arrival_order(enqueue)))
 
     def on_query(self, key: str, request_type: type[messages.Message], handler: QueryHandler) -> None:
@@ -271,6 +331,25 @@ class Service:
         with self._shedding_lock:
             return self._shedding[key].total if key in self._shedding else 0
 
+    def overflows(self, key: str, ended_only: bool = True) -> list[Overflow]:
+        """The runs of samples of ``key`` shed over its ``max_bytes`` since the last call (taken:
+        each is returned once); with ``ended_only=False`` also the run under way (then ended)."""
+        with self._shedding_lock:
+            bound = self._bounds.get(key)
+            if bound is None:
+                return []
+            if not ended_only and bound.run is not None:
+                bound.ended.append(bound.run)
+                bound.run = None
+            taken, bound.ended = bound.ended, []
+            return taken
+
+    def backlog(self, key: str) -> tuple[int, int, int]:
+        """(bytes waiting, their peak, samples shed in all) of a ``max_bytes`` subscription."""
+        with self._shedding_lock:
+            bound = self._bounds.get(key)
+            return (bound.waiting, bound.peak, bound.shed) if bound is not None else (0, 0, 0)
+
     def stop(self) -> None:
         self._stop.set()
 
@@ -304,9 +383,18 @@ class Service:
             function, args = item
             function(*args)
 
-    def _handle_slot(self, slot: _Slot, key: str, shedding: _Shedding | None, message_type: type,
-                     handler: Handler) -> None:
+    def _handle_slot(self, slot: _Slot, key: str, shedding: _Shedding | None, bound: _ByteBound | None,
+                     message_type: type, handler: Handler) -> None:
         """Handle a waiting sample unless it was shed; report what was shed, once a second."""
+        try:
+            self._handle_waiting(slot, key, shedding, message_type, handler)
+        finally:
+            if bound is not None:
+                with self._shedding_lock:
+                    bound.waiting -= slot.size
+
+    def _handle_waiting(self, slot: _Slot, key: str, shedding: _Shedding | None, message_type: type,
+                        handler: Handler) -> None:
         if shedding is not None:
             with self._shedding_lock:
                 if slot in shedding.waiting:

@@ -191,6 +191,16 @@ class RawSample:
                    publish_time_ns=None if stamp is None else ntp64_to_ns(stamp),
                    received_ns=time.time_ns())
 
+    @property
+    def size(self) -> int:
+        """Bytes of payload and attachment."""
+        return len(self.payload) + len(self.attachment or b"")
+
+    @property
+    def time_ns(self) -> int:
+        """Its publish time if it has one, else when it was received (ns since the Unix epoch)."""
+        return self.received_ns if self.publish_time_ns is None else self.publish_time_ns
+
     def summary(self, limit: int = 160) -> str:
         """A short printable summary of the payload, for error messages and ``tplfd echo``."""
         text = self.payload[:limit].decode("utf-8", errors="replace")

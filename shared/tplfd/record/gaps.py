@@ -77,12 +77,16 @@ class GapDetector:
                 f"no {key} sample for {(publish_time_ns - previous) * 1e-9:.2f} s (its publisher "
                 f"stopped, or its samples did not reach the recorder)")))
 
-    def on_tick(self, now_ns: int, monotonic_ns: int, connected: bool) -> list[Gap]:
+    def on_tick(self, now_ns: int, monotonic_ns: int, connected: bool, shed: list[Gap] | None = None) -> list[Gap]:
         """The gaps noticed at this tick, new ones only.
 
         now_ns : wall clock (ns since the epoch); monotonic_ns : a monotonic clock (ns);
-        connected : whether the recorder's session reaches a router or peer now
+        connected : whether the recorder's session reaches a router or peer now;
+        shed : gaps of samples the recorder itself did not keep (its backlog full): always new, and
+            first, so that the silence of a stream they make is not reported again
         """
+        for gap in shed or ():
+            self._reported.append(gap)
         gaps: list[Gap] = []
         if self._last_tick is not None and monotonic_ns - self._last_tick > self.threshold_ns:
             late = monotonic_ns - self._last_tick
@@ -99,7 +103,7 @@ class GapDetector:
             self._lost_at = None
         gaps += self._pending
         self._pending = []
-        return [gap for gap in gaps if self._is_new(gap)]
+        return list(shed or ()) + [gap for gap in gaps if self._is_new(gap)]
 
     def _is_new(self, gap: Gap) -> bool:
         slack = self.threshold_ns

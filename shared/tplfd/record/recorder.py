@@ -11,6 +11,11 @@ write failure (full disk, read-only folder; retried with a bounded backoff, reco
 new file of the series), a gap it could not record (:mod:`tplfd.record.gaps`; also a ``tplfd.gap``
 metadata record in the file), a previous file of the series that it could not recover. On start
 it recovers the previous file of its series if that was left unfinished (a killed recorder).
+
+Its memory is bounded: at most ``RecordConfig.backlog_bytes`` of samples wait to be written. Under a
+stream faster than its disk or CPU, what comes beyond is not recorded (it would only be lost later,
+with the process); each such run is a gap, with the number of samples and bytes, and the status
+says the backlog and how many samples were shed.
 """
 
 from __future__ import annotations
@@ -24,8 +29,9 @@ import time
 import zenoh
 
 from tplfd.bus import messages
-from tplfd.bus.service import Publication, Service, stop_on_signals
+from tplfd.bus.service import Publication, QueuePolicy, Service, stop_on_signals
 from tplfd.bus.session import BusConfig, RawSample
+from tplfd.errors import InputError
 from tplfd.record.gaps import Gap, GapDetector
 from tplfd.record.reader import key_filter
 from tplfd.record.writer import RecordConfig, SeriesWriter
@@ -45,6 +51,8 @@ class RecorderState:
     session: zenoh.Session
     status_key: str
     own_keys: tuple[str, ...]                             # its status and error keys
+    service: Service                                      # its backlog: Service.backlog, overflows
+    keys: str                                             # what it records
     last_status: float = 0.0
     last_foreign_ns: int = 0                              # receive time of the last sample of others
     unreported: list[Gap] = dataclasses.field(default_factory=list)
@@ -67,7 +75,8 @@ def recorder_tick(state: RecorderState) -> list[Publication]:
     state.writer.flush_if_due()
     info = state.session.info
     connected = bool(info.routers_zid() or info.peers_zid())
-    for gap in state.gaps.on_tick(time.time_ns(), time.monotonic_ns(), connected):
+    shed = overflow_gaps(state)
+    for gap in state.gaps.on_tick(time.time_ns(), time.monotonic_ns(), connected, shed):
         state.writer.add_gap(gap)
         state.unreported.append(gap)
     # reported once samples of others arrive again (the session is back: a report published
@@ -81,10 +90,21 @@ def recorder_tick(state: RecorderState) -> list[Publication]:
         return []
     state.last_status = time.monotonic()
     writer = state.writer
+    backlog, peak, shed_count = state.service.backlog(state.keys)
     status = messages.RecorderStatus(recording=writer.recording, file=str(writer.current or ""),
                                      messages=writer.message_count, not_recorded=writer.not_recorded,
-                                     gaps=writer.gap_count, problem=writer.failure, stamp=time.time())
+                                     gaps=writer.gap_count, problem=writer.failure, stamp=time.time(),
+                                     backlog_bytes=backlog, backlog_peak_bytes=peak, shed=shed_count)
     return [Publication(state.status_key, status)]
+
+
+def overflow_gaps(state: RecorderState, ended_only: bool = True) -> list[Gap]:
+    """The runs of samples shed since the last call because the backlog was full, as gaps."""
+    limit = state.writer.config.backlog_bytes
+    return [Gap(run.start_ns, run.end_ns, key=state.keys, cause=(
+        f"the recorder's backlog was full ({limit / 1e6:g} MB waiting to be written: its disk or CPU is "
+        f"slower than the stream): {run.count} samples ({run.n_bytes / 1e6:.1f} MB) not recorded"))
+        for run in state.service.overflows(state.keys, ended_only)]
 
 
 class Recorder:
@@ -107,8 +127,9 @@ class Recorder:
         streams = (bus_config.keys.robot_state(),) if streams is None else streams
         self.service.state = RecorderState(self.writer, GapDetector(record_config.gap_s, streams),
                                            self.service.bus.session, bus_config.keys.status(name),
-                                           own_keys=(bus_config.keys.status(name), self.service.error_key))
-        self.service.on_message(keys, RawSample, write_sample)
+                                           own_keys=(bus_config.keys.status(name), self.service.error_key),
+                                           service=self.service, keys=keys)
+        self.service.on_message(keys, RawSample, write_sample, QueuePolicy(max_bytes=record_config.backlog_bytes))
         self.service.every(min(record_config.flush_period_s, record_config.gap_s) / 4, recorder_tick)
 
     def _report(self, reason: str) -> None:
@@ -133,11 +154,18 @@ class Recorder:
         try:
             self.service.run_forever(drained)
         finally:
-            self.writer.close()
+            self._close_writer()
 
     def close(self) -> None:
         """Write what was received, close the session and the file."""
         self.service.close()
+        self._close_writer()
+
+    def _close_writer(self) -> None:
+        """Close the file, with the gap of a backlog still full at the end."""
+        for gap in overflow_gaps(self.service.state, ended_only=False):
+            self.writer.add_gap(gap)
+            log.warning("%s (not published: the session is closed)", gap.reason())
         self.writer.close()
 
     def __enter__(self) -> "Recorder":
@@ -162,10 +190,16 @@ def add_record_arguments(parser: argparse.ArgumentParser, out_required: bool = T
                         help="flush to disk at least every S seconds (what a crash may lose; default 0.5)")
     parser.add_argument("--gap-s", type=float, default=1.0, metavar="S",
                         help="report a gap when robot/state or the recorder itself stalls longer (default 1)")
+    parser.add_argument("--backlog-mb", type=float, default=256.0, metavar="MB",
+                        help="at most this many MB of samples wait to be written; what comes beyond "
+                             "is not recorded and said as a gap (default 256)")
     parser.add_argument("--no-foxglove", action="store_true", help="skip the Foxglove views")
 
 
 def record_config_from_args(args: argparse.Namespace) -> RecordConfig:
+    if not args.backlog_mb * 1e6 >= 1:
+        raise InputError(f"--backlog-mb must be > 0 (at least a byte), got {args.backlog_mb!r}")
     return RecordConfig(out=args.out, foxglove=not args.no_foxglove, flush_period_s=args.flush_s,
                         rotate_bytes=None if args.rotate_mb is None else int(args.rotate_mb * 1e6),
-                        rotate_s=args.rotate_s, gap_s=args.gap_s)
+                        rotate_s=args.rotate_s, gap_s=args.gap_s,
+                        backlog_bytes=int(args.backlog_mb * 1e6))

@@ -78,6 +78,9 @@ class RecordConfig:
         max_retry_s
     gap_s : a silence of a periodic stream, or a delay of the recorder itself, longer than this is
         reported as a gap (:mod:`tplfd.record.gaps`)
+    backlog_bytes : the most bytes of samples that may wait to be written (the recorder's memory
+        under a stream faster than its disk or CPU); what comes beyond is not recorded, and said
+        as a gap (:class:`tplfd.bus.service.QueuePolicy` ``max_bytes``)
     """
 
     out: str
@@ -90,6 +93,7 @@ class RecordConfig:
     retry_s: float = 1.0
     max_retry_s: float = 30.0
     gap_s: float = 1.0
+    backlog_bytes: int = 256 * 10**6
 
     def __post_init__(self) -> None:
         if not str(self.out).endswith(".mcap"):
@@ -99,6 +103,8 @@ class RecordConfig:
         for name in ("flush_period_s", "retry_s", "max_retry_s", "gap_s"):
             if not getattr(self, name) > 0:
                 raise InputError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        if not (isinstance(self.backlog_bytes, int) and self.backlog_bytes >= 1):
+            raise InputError(f"backlog_bytes must be a whole number >= 1, got {self.backlog_bytes!r}")
         for name in ("rotate_bytes", "rotate_s"):
             value = getattr(self, name)
             if value is not None and not value > 0:
