@@ -16,6 +16,7 @@ applied after the file. Values given with ``--set`` are parsed as TOML values (`
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import pathlib
@@ -48,6 +49,25 @@ def apply_overrides(tables: dict[str, Any], assignments: list[str]) -> dict[str,
             raise InputError(f"--set {assignment!r}: expected stage.field=value, e.g. grouping.eps=0.06")
         stage, field = name.strip().split(".", 1)
         merged.setdefault(stage, {})[field] = _parse_value(raw.strip())
+    return merged
+
+
+def apply_path_overrides(table: dict[str, Any], assignments: list[str]) -> dict[str, Any]:
+    """Merge ``path=value`` assignments into a nested dict (a copy is returned): each dot of the
+    path goes down one table, e.g. ``task=glue``, ``cell.projection="top_view"``."""
+    merged = copy.deepcopy(table)
+    for assignment in assignments:
+        name, sep, raw = assignment.partition("=")
+        path = name.strip().split(".")
+        if not sep or not all(path):
+            raise InputError(f"--set {assignment!r}: expected field=value or table.field=value, e.g. "
+                             "cell.projection=top_view")
+        inner = merged
+        for key in path[:-1]:
+            inner = inner.setdefault(key, {})
+            if not isinstance(inner, dict):
+                raise InputError(f"--set {assignment!r}: {key} is a value, not a table")
+        inner[path[-1]] = _parse_value(raw.strip())
     return merged
 
 

@@ -184,7 +184,7 @@ def _flag(value: Any, where: str) -> bool:
 
 def load_cell_config(path) -> CellConfig:
     """Read a cell file (TOML: ``[bus]``, ``[supervisor]``, ``[services.NAME]``; its devices,
-    ``[robot]`` and ``[workspace]``, are read by the services themselves: :mod:`tplfd.hw.cell`).
+    ``[robot]``, ``[camera]`` and ``[workspace]``, are read by the services themselves: :mod:`tplfd.hw.cell`).
 
     Raises InputError naming the file and the problem (unreadable, not TOML, unknown keys,
     invalid values).
@@ -197,7 +197,7 @@ def load_cell_config(path) -> CellConfig:
     except tomllib.TOMLDecodeError as error:
         raise InputError(f"cell file {path}: not valid TOML: {error}") from None
     try:
-        _table(document, "the file", {"bus", "supervisor", "services", "workspace", "robot"})
+        _table(document, "the file", {"bus", "supervisor", "services", "workspace", "robot", "camera"})
         bus_fields = {"endpoint", "mode", "cell", "zenoh_config", "connect_timeout_s"}
         bus = BusConfig(**_table(document.get("bus", {}), "[bus]", bus_fields))
         supervisor_fields = {f.name for f in dataclasses.fields(SupervisorConfig)}

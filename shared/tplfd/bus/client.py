@@ -3,7 +3,7 @@ robot's teach mode, send the robot home, publish an image, and watch what the se
 (errors, features, robot state).
 
     with Bus(BusConfig()) as bus:
-        image = capture(bus, messages.CaptureRequest(task="glue", scene="new"), timeout_s=30.0)
+        image = capture(bus, messages.CaptureRequest(reason="new scene"), timeout_s=30.0)
         robot = RobotWatch(bus)
         print(robot.wait_for_state(timeout_s=5.0).tool_position)
 
@@ -34,7 +34,8 @@ def say(line: str) -> None:
 
 
 def capture(bus: Bus, request: messages.CaptureRequest, timeout_s: float) -> messages.CameraImage:
-    """Ask the camera service to capture a scene (it publishes the image on ``camera/image``)."""
+    """Ask the camera service to capture an image now (it publishes it on ``camera/image``); its
+    CameraImage (image id, camera model)."""
     return bus.query(bus.keys.camera_capture(), request, messages.CameraImage, timeout_s=timeout_s)
 
 

@@ -37,7 +37,7 @@ def example_messages() -> list[m.Message]:
     path = m.Path(task="pick_place", points=path_points())
     return [
         m.CameraImage(image_id="img-0001", width=640, height=480, encoding="image/png", stamp=1.5,
-                      camera=CAMERA),
+                      camera=CAMERA, keep=True, reason="demonstration 0 of pick_place"),
         m.Demonstration(task="pick_place", index=0, image_id="img-0001", path=path_points(),
                         camera=CAMERA),
         m.ImageFeatures(image_id="img-0001", detector="sift",
@@ -65,7 +65,8 @@ def example_messages() -> list[m.Message]:
         m.TeachCommand(command="begin", task="pick_place", index=0, image_id="img-0001", camera=CAMERA),
         m.TeachReply(command="save", task="pick_place", index=0, waypoints=3,
                      tool_position=[0.4, 0.1, 0.3], gripper=1.0),
-        m.CaptureRequest(task="pick_place", seed=0, scene="demo", index=0),
+        m.CaptureRequest(reason="demonstration 0 of pick_place", image_id="img-0001",
+                         device={"scene": "demo", "index": 0, "n_demos": 5, "task": "pick_place", "seed": 0}),
         m.Error(service="planner", key="tplfd/cell1/planner/plan", reason="unknown task 'x'",
                 input_summary='{"schema":"tplfd.PlanRequest/1","task":"x",...}', stamp=3.0),
         m.RecorderStatus(recording=True, file="recordings/cell1_2.mcap", messages=120345,

@@ -125,7 +125,7 @@ class Keys:
         return self._key("robot", "teach")
 
     def camera_capture(self) -> str:
-        """Queryable of the simulated camera: CaptureRequest -> CameraImage (also published)."""
+        """Queryable of the camera service: CaptureRequest -> CameraImage (also published)."""
         return self._key("camera", "capture")
 
     def localise(self) -> str:

@@ -152,6 +152,7 @@ class CameraImage(Message, tag="tplfd.CameraImage/1"):
     keep : bool     an image that must be processed even when newer ones come (a demonstration's
         scene, a capture on request); the others (a camera stream) are latest-wins: an image still
         waiting when a newer one comes is shed
+    reason : str    why it was taken (a capture's reason), or ""
     """
 
     image_id: str
@@ -161,6 +162,7 @@ class CameraImage(Message, tag="tplfd.CameraImage/1"):
     stamp: float
     camera: dict[str, Any] | None = None
     keep: bool = False
+    reason: str = ""
 
     def __post_init__(self) -> None:
         limits.check_image_size(f"CameraImage {self.image_id!r}", self.width, self.height)
@@ -541,30 +543,25 @@ class TeachReply(Message, tag="tplfd.TeachReply/1"):
         self.tool_position = _array(self.tool_position, (3,), "TeachReply.tool_position")
 
 
-class CaptureRequest(Message, tag="tplfd.CaptureRequest/1"):
-    """Ask the simulated camera (``camera/capture``) for the image of a scene of ``task``: the
-    scene of demonstration ``index`` of a set of ``n_demos`` (``scene`` "demo"; the simulator
-    spreads the parts over the set) or new scene ``index`` ("new") of ``seed``; it publishes the
-    image on ``camera/image`` and replies with its CameraImage.
+class CaptureRequest(Message, tag="tplfd.CaptureRequest/2"):
+    """Ask the camera service (``camera/capture``) to capture an image now, whatever camera it
+    runs; it publishes the image on ``camera/image`` and replies with its CameraImage.
 
-    image_id : the id to publish it under (default "<task>-demo-<seed>-<index>" or
-        "<task>-scene-<seed>-<index>")
+    reason : why it is taken (free text, e.g. "demonstration 2 of glue"), carried in the CameraImage
+    image_id : the id to publish it under (default "capture-<UTC time>-<n>", unique per service run)
+    device : options of this capture for the camera device (e.g. the simulated camera's scene:
+        ``{"scene": "demo", "index": 2, "n_demos": 5, "task": "glue", "seed": 0}``,
+        :class:`tplfd.hw.cameras.SimCapture`); a camera that takes none refuses them
     """
 
-    task: str
-    seed: int = 0
-    scene: Literal["demo", "new"] = "demo"
-    index: int = 0
-    n_demos: int = 5
-    encoding: Literal["image/png", "image/jpeg"] = "image/png"
+    reason: str = ""
     image_id: str | None = None
+    encoding: Literal["image/png", "image/jpeg"] = "image/png"
+    device: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
-        if self.index < 0:
-            raise InputError(f"CaptureRequest.index must be >= 0, got {self.index}")
-        if self.scene == "demo" and not self.index < self.n_demos:
-            raise InputError(f"CaptureRequest: demonstration index {self.index} is not in a set of "
-                             f"n_demos={self.n_demos}")
+        if self.image_id is not None and not self.image_id.strip():
+            raise InputError("CaptureRequest.image_id must not be empty (leave it out for the default)")
 
 
 class Error(Message, tag="tplfd.Error/1"):

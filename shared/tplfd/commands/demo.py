@@ -4,11 +4,13 @@
     tplfd demo --task glue --record glue.mcap --plot glue.png
     tplfd demo --endpoint tcp/127.0.0.1:7500     # another port (a router is started if none answers)
     tplfd demo --view                            # and watch it live in Foxglove (ws://127.0.0.1:8765)
+    tplfd demo --projection top_view             # the ideal top-view camera instead of the cell's
 
 Uses the Zenoh router that answers on the endpoint or starts one, launches the services of
 deploy/cell.toml (recorder, robot, camera, vision, learner, planner; each its own process), then:
 1. teaches as on the real cell (section 3.2): for each demonstration the camera service captures
-   the scene (``camera/capture`` -> ``camera/image``), and the scripted demonstrator of
+   the scene (``camera/capture`` -> ``camera/image``; its simulated camera, the cell file's
+   ``[camera]``, renders the demonstration's scene named in the request's device options), and the scripted demonstrator of
    :mod:`tplfd.sim` drives the robot's teach mode (``robot/teach``) through way points of its
    path (one every 0.1 s, and the gripper changes); at the end the robot publishes
    ``demo/<task>/<n>``. The robot goes home, and the learner is asked to train
@@ -32,7 +34,7 @@ import numpy as np
 from tplfd.bus.client import say
 from tplfd.bus.session import Bus
 from tplfd.tools.simulated_cell import SERVICES, CellFeed, DemoResult, run_demo
-from tplfd.errors import BusError
+from tplfd.errors import BusError, InputError
 from tplfd.live_view import add_view_arguments, view_if_asked
 
 
@@ -44,6 +46,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="PNG", help="plot of the new scene (default beside the recording)")
     parser.add_argument("--config", metavar="CELL.toml", help="the cell's services (default deploy/cell.toml)")
     parser.add_argument("--endpoint", help="Zenoh router endpoint (default: the cell file's)")
+    parser.add_argument("--projection", choices=("pinhole", "top_view"),
+                        help="the simulated camera (default: the cell file's [camera.cell], else the "
+                             "simulator's default, tplfd.sim.CellConfig)")
     parser.add_argument("--no-hands", action="store_true",
                         help="no hand detector (vision) and no hand frame (teach)")
     parser.add_argument("--set", action="append", default=[], metavar="TABLE.FIELD=VALUE",
@@ -55,7 +60,10 @@ def run(args: argparse.Namespace) -> int:
     from tplfd import config as config_files
     from tplfd.launch import Launcher, default_cell_file, load_cell_config, with_options
 
-    cell = load_cell_config(args.config or default_cell_file())
+    cell_file = args.config or default_cell_file()
+    cell = load_cell_config(cell_file)
+    camera_set = [f'cell.projection="{args.projection}"'] if args.projection else []
+    feed = CellFeed(cell=simulated_camera_cell(cell_file, camera_set))
     if args.endpoint:
         cell = dataclasses.replace(cell, bus=dataclasses.replace(cell.bus, endpoint=args.endpoint))
     stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -63,9 +71,10 @@ def run(args: argparse.Namespace) -> int:
     record.parent.mkdir(parents=True, exist_ok=True)
     models = record.parent / f"demo-{args.task}-{stamp}-models"
     cell = with_options(cell, {"recorder": {"out": str(record), "rotate-mb": False, "rotate-s": False}, "learner": {"models": str(models)},
-                               "planner": {"models": str(models)}, "vision": {"no-hands": args.no_hands}})
+                               "planner": {"models": str(models)}, "vision": {"no-hands": args.no_hands},
+                               "camera": {"set": camera_set}})
     teach_config = config_files.apply_overrides({}, (['teach.hands="off"'] if args.no_hands else []) + args.set)
-    services = SERVICES + CellFeed.services
+    services = SERVICES + feed.services
     say(f"starting the cell on {cell.bus.endpoint} (services: {', '.join(services)})")
     with Launcher(cell, services=services) as launcher:
         up = launcher.wait_until_up(timeout_s=60.0)
@@ -74,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
             raise BusError(f"services {missing} did not come up within 60 s (see their output above)")
         say(f"services up: {', '.join(up)}" + (" (router started)" if launcher.started_router else ""))
         with view_if_asked(args, cell.bus), Bus(cell.bus) as bus:
-            result = run_demo(bus, args.task, args.demos, args.seed, teach_config, feed=CellFeed())
+            result = run_demo(bus, args.task, args.demos, args.seed, teach_config, feed=feed)
     result.recording = record
     print_result(result)
     plot = pathlib.Path(args.plot) if args.plot else record.with_suffix(".png")
@@ -87,6 +96,21 @@ def run(args: argparse.Namespace) -> int:
     say(f"the scene after the task written to {after}")
     check_recording(record)
     return 0
+
+
+def simulated_camera_cell(cell_file, overrides: list[str]):
+    """The simulated cell that the camera service of ``cell_file`` renders (its ``[camera]``, with
+    the service's ``--set`` ``overrides``), which the demonstrator and the truth must share;
+    InputError if that camera is not the simulator's."""
+    from tplfd.hw.cameras import SimCameraConfig
+    from tplfd.hw.cell import SERVICE_CAMERA, load_camera_config
+    from tplfd.sim.camera_device import sim_cell
+
+    camera = load_camera_config(cell_file, SERVICE_CAMERA, overrides)
+    if not isinstance(camera, SimCameraConfig):
+        raise InputError(f"tplfd demo runs the simulated cell: the [camera] of {cell_file} must be "
+                         f"type = \"sim\", not a {type(camera).__name__}")
+    return sim_cell(camera)
 
 
 def print_result(result: DemoResult) -> None:

@@ -16,7 +16,7 @@ import dataclasses
 
 from tplfd.errors import InputError
 from tplfd.hw.camera import CameraConfig, CameraDevice
-from tplfd.hw.registry import DeviceTypes
+from tplfd.hw.registry import DeviceTypes, construct
 
 _TYPES = DeviceTypes("camera")
 register = _TYPES.register                  # @register(name, "module:Class") on a config class
@@ -26,15 +26,61 @@ def camera_types() -> list[str]:
     return _TYPES.names()
 
 
+SIM_SCENES = ("demo", "new")
+
+
+def _whole(value, name: str, low: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise InputError(f"{name} must be a whole number >= {low}, got {value!r}")
+
+
 @register("sim", "tplfd.sim.camera_device:SimCamera")
 @dataclasses.dataclass(frozen=True)
 class SimCameraConfig(CameraConfig):
-    """The simulated cell's camera: each read renders the next scene of ``task`` (new scenes
-    ``index``, ``index + 1``, ... of ``seed``) with the simulator's own camera model."""
+    """The simulated cell's camera: a read without options renders the next new scene of ``task``
+    (scenes ``index``, ``index + 1``, ... of ``seed``), with the simulator's own camera model.
+
+    cell : the simulated cell's settings, fields of :class:`tplfd.sim.CellConfig` (its camera:
+        ``projection``, ``camera_tilt_deg``, ...; the parts' ``look``, the ``table``, the light),
+        ``[camera.cell]`` of deploy/cell.toml; checked when the device is made.
+    """
 
     task: str = "pick_place"
     seed: int = 0
     index: int = 0
+    cell: dict = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        _whole(self.seed, "sim camera seed", 0)
+        _whole(self.index, "sim camera index", 0)
+        if not isinstance(self.cell, dict):
+            raise InputError(f"sim camera cell must be a table of tplfd.sim.CellConfig fields, got {self.cell!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class SimCapture:
+    """What the simulated camera renders for one capture (the ``device`` options of a
+    ``camera/capture`` request): the scene of demonstration ``index`` of a set of ``n_demos``
+    (``scene`` "demo"; the simulator spreads the parts over the set) or new scene ``index``
+    ("new") of ``task`` and ``seed`` (None: the device's)."""
+
+    scene: str = "new"
+    index: int = 0
+    n_demos: int = 5
+    task: str | None = None
+    seed: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.scene not in SIM_SCENES:
+            raise InputError(f"scene must be one of {SIM_SCENES}, got {self.scene!r}")
+        _whole(self.index, "index", 0)
+        _whole(self.n_demos, "n_demos", 1)
+        if self.seed is not None:
+            _whole(self.seed, "seed", 0)
+        if self.task is not None and not isinstance(self.task, str):
+            raise InputError(f"task must be a task name, got {self.task!r}")
+        if self.scene == "demo" and not self.index < self.n_demos:
+            raise InputError(f"demonstration index {self.index} is not in a set of n_demos={self.n_demos}")
 
 
 @register("opencv", "tplfd.hw.opencv_camera:OpenCVCamera")
@@ -72,11 +118,7 @@ def camera_config(table: dict | None, where: str = "[camera]") -> CameraConfig:
     InputError naming ``where`` for an unknown type or option."""
     table = dict(table or {})
     name = table.pop("type", "sim")
-    cls = _TYPES.config_class(name, set(table), where)
-    try:
-        return cls(**table)
-    except (InputError, TypeError) as error:
-        raise InputError(f"{where}: {error}") from None
+    return construct(_TYPES.config_class(name, set(table), where), table, where)
 
 
 def make_camera(config: CameraConfig) -> CameraDevice:

@@ -28,7 +28,7 @@ class FolderCamera(CameraDevice):
         self._read_names: set[str] = set()
         self.last_path: pathlib.Path | None = None
 
-    def _read(self) -> np.ndarray:
+    def _read(self, _options: None) -> np.ndarray:
         deadline = time.monotonic() + self.config.timeout_s
         while True:
             new = sorted(p for p in self._folder.glob(self.config.pattern) if p.name not in self._read_names)

@@ -27,7 +27,7 @@ class OpenCVCamera(CameraDevice):
             self._capture.set(cv2.CAP_PROP_FRAME_HEIGHT, self.config.height)
         self._frames = 0
 
-    def _read(self) -> np.ndarray:
+    def _read(self, _options: None) -> np.ndarray:
         ok, image = self._capture.read()
         if not ok:
             raise InputError(f"camera source {self.config.source!r} gave no frame after {self._frames} "

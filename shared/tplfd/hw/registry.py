@@ -13,6 +13,23 @@ from typing import Any, Callable
 from tplfd.errors import InputError
 
 
+def check_options(cls: type, options: set[str], where: str, what: str, hidden: set[str] = frozenset()) -> None:
+    """InputError naming ``where`` and ``what`` if ``options`` are not all fields of the dataclass
+    ``cls`` (but ``hidden`` ones)."""
+    fields = {f.name for f in dataclasses.fields(cls)} - set(hidden)
+    unknown = sorted(options - fields)
+    if unknown:
+        raise InputError(f"{where}: unknown option(s) {unknown} of {what}; known: {sorted(fields)}")
+
+
+def construct(cls: type, table: dict[str, Any], where: str) -> Any:
+    """``cls(**table)``; its InputError or TypeError as an InputError naming ``where``."""
+    try:
+        return cls(**table)
+    except (InputError, TypeError) as error:
+        raise InputError(f"{where}: {error}") from None
+
+
 class DeviceTypes:
     """Config classes registered under a type name, each with its implementation ("module:Class").
 
@@ -48,11 +65,7 @@ class DeviceTypes:
         if name not in self._types:
             raise InputError(f"{where}: {self.kind} type {name!r} is unknown; known: {self.names()}")
         cls = self._types[name][0]
-        fields = {f.name for f in dataclasses.fields(cls)} - set(hidden)
-        unknown = sorted(options - fields)
-        if unknown:
-            raise InputError(f"{where}: unknown option(s) {unknown} of {self.kind} type {name!r}; known: "
-                             f"{sorted(fields)}")
+        check_options(cls, options, where, f"{self.kind} type {name!r}", hidden)
         return cls
 
     def make(self, config: Any) -> Any:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 
 from tplfd.errors import InputError
-from tplfd.hw.registry import DeviceTypes
+from tplfd.hw.registry import DeviceTypes, construct
 from tplfd.hw.robot import Robot, RobotConfig
 from tplfd.hw.workspace import Workspace
 
@@ -68,10 +68,7 @@ def robot_config(table: dict | None, workspace: Workspace | None = None,
     cls = _TYPES.config_class(name, set(table), where, hidden={"motion", "workspace"})
     if isinstance(table.get("home"), list):
         table["home"] = tuple(table["home"])
-    try:
-        return cls(workspace=workspace or Workspace(), **table)
-    except (InputError, TypeError) as error:
-        raise InputError(f"{where}: {error}") from None
+    return construct(cls, {"workspace": workspace or Workspace(), **table}, where)
 
 
 def make_robot(config: RobotConfig) -> Robot:

@@ -51,16 +51,26 @@ class DemoResult:
 class SimulatorFeed:
     """Demonstrations and scenes published by the demo itself, straight from the simulator: each
     demonstration's image on ``camera/image`` and its path on ``demo/<task>/<n>`` (no camera
-    service, no teach mode: a teach log without a robot, the service tests)."""
+    service, no teach mode: a teach log without a robot, the service tests).
+
+    cell : the simulated cell (tplfd.sim.CellConfig; None: the default)
+    """
 
     services: tuple[str, ...] = ()
+    cell: object = None
+
+    @property
+    def sim_cell(self):
+        from tplfd.sim import CellConfig
+
+        return self.cell or CellConfig()
 
     def demonstrate(self, bus: Bus, task: str, n_demos: int, seed: int, encoding: str,
                     timeout_s: float) -> tuple[object, list[str]]:
         """Publish the demonstrations; returns (Camera, image ids)."""
         from tplfd.sim import simulate_demos
 
-        camera, images, paths, _ = simulate_demos(task, n_demos, seed)
+        camera, images, paths, _ = simulate_demos(task, n_demos, seed, self.sim_cell)
         bus.wait_for_subscribers(bus.keys.camera_image())
         image_ids = [f"{task}-demo-{seed}-{n}" for n in range(n_demos)]
         for n, (image_id, image, path) in enumerate(zip(image_ids, images, paths)):
@@ -74,40 +84,45 @@ class SimulatorFeed:
         from tplfd.sim import simulate_scene
 
         image_id = f"{task}-scene-{seed}-{index}"
-        publish_image(bus, image_id, simulate_scene(task, seed, index)[0], camera)
+        publish_image(bus, image_id, simulate_scene(task, seed, index, self.sim_cell)[0], camera)
         return image_id
 
 
 @dataclasses.dataclass(frozen=True)
-class CellFeed:
-    """Demonstrations taught as on the real cell: the camera service captures each scene and the
-    scripted demonstrator drives the robot's teach mode through way points of its path (one
-    every ``period`` s and the gripper changes); the robot publishes the demonstration. The robot
-    goes home after the last one."""
+class CellFeed(SimulatorFeed):
+    """Demonstrations taught as on the real cell: the camera service captures each scene (its
+    simulated camera, ``cell`` the cell it renders: that of the cell file's ``[camera]``) and the
+    scripted demonstrator drives the robot's teach mode through way points of its path (one every
+    ``period`` s and the gripper changes); the robot publishes the demonstration. The robot goes
+    home after the last one."""
 
     period: float = TEACH_PERIOD
     services: tuple[str, ...] = ("camera",)
 
     def demonstrate(self, bus: Bus, task: str, n_demos: int, seed: int, encoding: str,
                     timeout_s: float) -> tuple[object, list[str]]:
-        """Capture and teach every demonstration; returns (Camera, image ids)."""
+        """Capture and teach every demonstration; returns (the camera's model, image ids)."""
         from tplfd.sim import simulate_demos
+        from tplfd.vision.camera import Camera
 
-        camera, _, paths, _ = simulate_demos(task, n_demos, seed)   # the demonstrator's hand
-        image_ids = []
+        _, _, paths, _ = simulate_demos(task, n_demos, seed, self.sim_cell)   # the demonstrator's hand
+        images = []
         for n, path in enumerate(paths):
-            request = messages.CaptureRequest(task=task, seed=seed, scene="demo", index=n,
-                                              n_demos=n_demos, encoding=encoding)
-            image = capture(bus, request, timeout_s)
+            scene = {"task": task, "seed": seed, "scene": "demo", "index": n, "n_demos": n_demos}
+            image = capture(bus, messages.CaptureRequest(
+                reason=f"demonstration {n} of {task}", image_id=f"{task}-demo-{seed}-{n}",
+                encoding=encoding, device=scene), timeout_s)
             teach_demonstration(bus, task, n, image, teach_waypoints(path, self.period), timeout_s,
                                 self.period)
-            image_ids.append(image.image_id)
+            images.append(image)
         go_home(bus, timeout_s)
-        return camera, image_ids
+        return Camera.from_dict(images[0].camera), [image.image_id for image in images]
 
     def show_scene(self, bus: Bus, task: str, seed: int, index: int, camera: dict, timeout_s: float) -> str:
         """Capture new scene ``index`` with the camera service; returns its image id."""
-        request = messages.CaptureRequest(task=task, seed=seed, scene="new", index=index)
+        scene = {"task": task, "seed": seed, "scene": "new", "index": index}
+        request = messages.CaptureRequest(reason=f"new scene of {task}", image_id=f"{task}-scene-{seed}-{index}",
+                                          device=scene)
         return capture(bus, request, timeout_s).image_id
 
 
@@ -134,10 +149,10 @@ def teach_over_bus(bus: Bus, task: str, n_demos: int, seed: int, teach_config: d
     return reply, camera
 
 
-def task_after(task_name: str, seed: int, poses: dict, trajectory: messages.Trajectory):
+def task_after(task_name: str, seed: int, poses: dict, trajectory: messages.Trajectory, cell):
     """Where the executed trajectory left the parts (tplfd.sim.outcome: the part carried from the
     gripper's closing to its opening, the tool by forward kinematics of every sample) and the
-    scene then, rendered; (Outcome or None, image (H, W, 3))."""
+    scene then, rendered in ``cell`` (a tplfd.sim.CellConfig); (Outcome or None, image (H, W, 3))."""
     from tplfd.motion import UR5Kinematics
     from tplfd.sim import make_task
     from tplfd.sim.outcome import carry, task_outcome
@@ -149,7 +164,7 @@ def task_after(task_name: str, seed: int, poses: dict, trajectory: messages.Traj
     executed = np.column_stack([trajectory.t, [p for p, _ in tool], trajectory.g,
                                 np.unwrap([kinematics.yaw_of(r) for _, r in tool])])
     placed, _ = carry(task, poses, executed)
-    after = render_scene(task, {**poses, **placed}, np.random.default_rng([seed, 2]))
+    after = render_scene(task, {**poses, **placed}, np.random.default_rng([seed, 2]), cell)
     return task_outcome(task, poses, executed), after
 
 
@@ -172,7 +187,7 @@ def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
     say(f"model trained ({timings['teach']:.1f} s): relevant frames {reply.summary.get('relevant')}")
 
     clock = time.perf_counter()
-    scene, truth, scene_poses = simulate_scene(task, seed, index=0)
+    scene, truth, scene_poses = simulate_scene(task, seed, 0, feed.sim_cell)
     features = FeatureWatch(bus, errors)
     image_id = feed.show_scene(bus, task, seed, 0, camera.to_dict(), timeout_s)
     features.wait_for([image_id], timeout_s)   # vision has the scene before the planner asks for it
@@ -187,7 +202,7 @@ def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
     timings["execute"] = time.perf_counter() - clock
     path = plan.path.array()
     end_error = float(np.linalg.norm(executed[-1] - path[-1, 1:4])) if len(executed) else float("nan")
-    outcome, after = task_after(task, seed, scene_poses, plan.trajectory)
+    outcome, after = task_after(task, seed, scene_poses, plan.trajectory, feed.sim_cell)
     return DemoResult(task=task, train_summary=reply.summary, path=path, truth=truth, outcome=outcome, after=after,
                       errors=compare_to_truth(path, truth, camera.table_z), executed=executed,
                       end_error=end_error, duration=float(plan.trajectory.duration), timings=timings,
