@@ -25,7 +25,8 @@ log = logging.getLogger(__name__)
 class FrameSpec:
     """One relevant frame of a model: an object (found by its features), a part found by its outline
     (tplfd.vision.outline), or the hand, seen on the plane ``height`` metres above the table (inferred
-    at teach time: tplfd.vision.heights; 0 for an outline, fitted on the table plane)."""
+    at teach time: tplfd.vision.heights; an outline is fitted on the table plane and its frame moved
+    to that height: OutlineModel.lifted)."""
 
     name: str
     kind: str                                        # "object" | "outline" | "hand"

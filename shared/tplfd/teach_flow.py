@@ -160,10 +160,11 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     leads, objects = leads[keep], [objects[i] for i in keep]
     is_outline = leads >= n_keys
     # each part's features back-projected on the plane of its top face (tplfd.vision.heights); an
-    # outline is fitted on the table plane
+    # outline, fitted on the table plane, has its frame moved along the rays to that plane
     at_work = where_the_path_matters(data, camera.table_z, config.work_height).all(axis=0)
-    heights = [frame_height(camera, o.demo_poses, data[:, :, 1:4], at_work) for o in objects]
-    objects = [o if h.height == 0.0 or outline else
+    heights = [frame_height(camera, o.demo_poses, data[:, :, 1:4], at_work, o.oriented if outline else True)
+               for o, outline in zip(objects, is_outline)]
+    objects = [o if h.height == 0.0 else o.lifted(camera, h.height) if outline else
                build_object_model(features, tracks, _keypoint_members(labels, lead, n_keys), int(lead), camera,
                                   config.vision, name=o.name, height=h.height)
                for o, h, lead, outline in zip(objects, heights, leads, is_outline)]
@@ -219,7 +220,7 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     for frame, (start, end) in windows.items():
         tpgmm.set_window(frame, start, end)
     specs = [FrameSpec("hand", "hand", None, heights[q].height) if q == len(leads) else
-             FrameSpec(objects[q].name, "outline", objects[q]) if is_outline[q] else
+             FrameSpec(objects[q].name, "outline", objects[q], heights[q].height) if is_outline[q] else
              FrameSpec(objects[q].name, "object", objects[q], heights[q].height) for q in relevant]
     timings["tpgmm relevant frames"] = time.perf_counter() - clock
 

@@ -9,6 +9,8 @@ from scipy.ndimage import binary_dilation
 
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.sim import CellConfig, Task, make_task, render_scene, simulate_demos, simulate_scene
+from tplfd.sim.objects import part
+from tplfd.vision.faces import split_faces
 from tplfd.vision.outline import OutlineModel, locate_outline, outline_frames, see
 from tplfd.vision.table_look import foreground, learn_table
 from tplfd.sim.scene import label_image
@@ -82,14 +84,20 @@ def test_parts_are_located_in_new_scenes_within_half_a_millimetre(plain_pick_pla
         image, _, scene = simulate_scene("pick_place", 0, k, PLAIN)
         seen = see(image, frames.models[0].table, camera)
         for model in frames.models:
-            name, _, offset, turn = _part_of(model, poses)
-            pos, ang, support = locate_outline(model, seen, camera)
-            x, y, theta = scene[name]
-            expected = np.array([x, y]) + np.array([[np.cos(theta), -np.sin(theta)],
-                                                    [np.sin(theta), np.cos(theta)]]) @ offset
-            assert np.linalg.norm(pos - expected) < 0.5e-3, (k, name)
-            assert _angle_gap(ang, theta + turn[0], model.period) < np.radians(0.5), (k, name)
-            assert support > 0.6 * len(model)
+            name = _part_of(model, poses)[0]
+            _assert_located(model, seen, camera, poses, scene[name], (k, name))
+            assert locate_outline(model, seen, camera)[2] > 0.6 * len(model)
+
+
+def _assert_located(model, seen, camera, demo_poses, placed, what) -> None:
+    """``model`` is located in ``seen`` within 0.5 mm / 0.5 deg of where the demonstrations put it on its
+    part, placed at ``placed`` (x, y, theta)."""
+    _, _, offset, turn = _part_of(model, demo_poses)
+    pos, ang, _ = locate_outline(model, seen, camera)
+    x, y, theta = placed
+    expected = np.array([x, y]) + np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]]) @ offset
+    assert np.linalg.norm(pos - expected) < 0.5e-3, what
+    assert _angle_gap(ang, theta + turn[0], model.period) < np.radians(0.5), what
 
 
 def test_a_missing_or_ambiguous_part_is_named(plain_pick_place):
@@ -127,3 +135,66 @@ def test_outline_model_round_trips_and_rejects_malformed_data(plain_pick_place):
         OutlineModel.from_dict(data, "m.json")
     with pytest.raises(InputError, match="does not match the table look"):
         see(image[:100], model.table, camera)
+
+
+# Through the pinhole: parts with height and side walls (issue 9)
+
+PINHOLE = CellConfig(look="plain", projection="pinhole")
+
+
+def test_a_region_is_split_into_its_faces_and_a_side_wall_is_dropped():
+    lit = np.full((40, 60, 3), (150.0, 180.0, 200.0), np.float32)           # the table at its light
+    lit[5:25, 5:30] = (40, 120, 110)                                        # a green top face ...
+    lit[25:31, 5:30] = np.multiply((40, 120, 110), 0.55)                    # ... its side wall, a darker shade
+    lit[10:30, 30:50] = (60, 60, 200)                                       # a red part touching it
+    mask = (lit != (150, 180, 200)).any(axis=2)
+    faces = split_faces(lit, mask, 20)
+    assert len(faces) == 2
+    top, red = sorted(faces, key=lambda f: np.flatnonzero(f.any(axis=0))[0])
+    assert top[5:25, 5:30].all() and not top[26:].any() and not top[:, 31:].any()
+    assert red[10:30, 31:50].all() and not red[:, :29].any()
+    textured = np.random.default_rng(0).uniform(0, 255, (30, 30, 3)).astype(np.float32)
+    whole = np.ones((30, 30), bool)
+    assert len(split_faces(textured, whole, 20)) == 1 and split_faces(textured, whole, 20)[0].all()
+
+
+@pytest.fixture(scope="module")
+def pinhole_pick_place():
+    camera, images, _, poses = simulate_demos("pick_place", 5, 0, PINHOLE)
+    frames = outline_frames(images, camera)
+    kinds = make_task("pick_place").kinds
+    parts = {_part_of(m, poses)[0]: m for m in frames.models}
+    return camera, poses, {name: (m, part(kinds[name])) for name, m in parts.items() if name in ("cube", "box")}
+
+
+def test_through_a_pinhole_the_outline_is_the_top_face_not_its_walls(pinhole_pick_place):
+    camera, poses, parts = pinhole_pick_place
+    for name, (model, spec) in parts.items():
+        corners = spec.corners(poses[0][name])                                # the top face, on its plane
+        top = np.column_stack([corners, np.full(len(corners), camera.table_z + spec.height)])
+        seen = camera.pixel_to_table(camera.point_to_pixel(top))              # where its rays meet the table
+        assert _polygon_area(model.outline) == pytest.approx(_polygon_area(seen), rel=0.02), name
+        assert model.area < _polygon_area(seen), name      # the region too (its walls would add 10-25 %)
+
+
+def _polygon_area(points: np.ndarray) -> float:
+    x, y = points.T
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def test_through_a_pinhole_parts_are_located_on_their_top_face_even_when_touching(pinhole_pick_place):
+    camera, poses, parts = pinhole_pick_place
+    lifted = {name: model.lifted(camera, spec.height) for name, (model, spec) in parts.items()}
+    task = make_task("pick_place")
+    _, _, scene = simulate_scene("pick_place", 0, 0, PINHOLE)
+    box, cube = part("box"), part("cube")
+    touching = {**scene, "box": np.array([0.55, 0.0, 0.0]),
+                "cube": np.array([0.55, -(box.width + cube.width) / 2 - 0.0005, 0.0])}   # against its wall
+    for k, placed in enumerate([scene, touching]):
+        image = render_scene(task, placed, np.random.default_rng(3), PINHOLE)
+        seen = see(image, lifted["box"].table, camera)
+        for name, model in lifted.items():
+            assert _part_of(model, poses)[1] < 0.5e-3, name          # rigid with the part on its top face
+            _assert_located(model, seen, camera, poses, placed[name], (k, name))
+    with pytest.raises(InputError, match="already on the plane"):
+        lifted["box"].lifted(camera, 0.01)

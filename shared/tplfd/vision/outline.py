@@ -32,6 +32,7 @@ from scipy.optimize import linear_sum_assignment
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.vision.camera import Camera
 from tplfd.vision.edge_fit import fit_outline, outline_normals
+from tplfd.vision.heights import poses_at_height
 from tplfd.vision.table_look import LitImage, fit_light, learn_table, regions
 
 COARSE = 4                 # the regions are found at 1/COARSE of the image's resolution
@@ -162,10 +163,17 @@ class OutlineModel:
     """What is needed to find a part by its outline in a new scene.
 
     name : how messages name it;  colour : (3,) BGR at the table's light;  area (m^2), length,
-    width (m): its size;  period : its symmetry (0, pi/2, pi, 2 pi);  reference : the mean
-    orientation of the demonstrations (angles are taken nearest it);  outline : (N, 2) in its frame,
-    metres;  demo_poses : (M, 3) its pose in each demonstration;  table : (h, w, 3) uint8, the
-    table's look at 1/COARSE resolution
+    width (m): its size on the table plane;  period : its symmetry (0, pi/2, pi, 2 pi);  reference :
+    the mean orientation of the demonstrations (angles are taken nearest it);  outline : (N, 2) in
+    its frame, metres, on the table plane;  demo_poses : (M, 3) its pose in each demonstration on the
+    plane of its top face;  table : (h, w, 3) uint8, the table's look at 1/COARSE resolution;
+    height : of its top face above the table, metres (:meth:`lifted`)
+
+    The outline is fitted where the camera's rays meet the table plane: through a pinhole the top
+    face, ``height`` above the table, is seen there magnified about the camera's nadir by
+    H / (H - height), the same in every image (a central projection between parallel planes is a
+    homothety), so one rigid outline fits it everywhere; the frame is then moved along its pixel's ray
+    to the top face (:func:`tplfd.vision.heights.poses_at_height`).
     """
 
     name: str
@@ -178,6 +186,7 @@ class OutlineModel:
     outline: np.ndarray
     demo_poses: np.ndarray
     table: np.ndarray
+    height: float = 0.0
 
     @property
     def oriented(self) -> bool:
@@ -189,12 +198,21 @@ class OutlineModel:
     def cost(self, shape: Shape) -> float:
         return match_cost(shape, self.area, self.length, self.width, self.colour)
 
+    def lifted(self, camera: Camera, height: float) -> "OutlineModel":
+        """This model, fitted on the table plane, with its frame on the plane ``height`` above it."""
+        if self.height != 0.0:
+            raise InputError(f"{self.name} is already on the plane {self.height * 1e3:.1f} mm above the table")
+        poses = poses_at_height(camera, self.demo_poses, height)
+        if not self.oriented:
+            poses[:, 2] = 0.0
+        return dataclasses.replace(self, demo_poses=poses, height=float(height))
+
     def to_dict(self) -> dict:
         """Plain JSON types; the table look as a base64 PNG."""
         ok, png = cv2.imencode(".png", self.table)
         return {"name": self.name, "colour": self.colour.tolist(), "area": self.area, "length": self.length,
                 "width": self.width, "period": self.period, "reference": self.reference,
-                "outline": self.outline.tolist(), "demo_poses": self.demo_poses.tolist(),
+                "outline": self.outline.tolist(), "demo_poses": self.demo_poses.tolist(), "height": self.height,
                 "table_png": base64.b64encode(png.tobytes()).decode("ascii")}
 
     @classmethod
@@ -210,7 +228,8 @@ class OutlineModel:
             model = cls(str(data["name"]), np.asarray(data["colour"], float).reshape(3), float(data["area"]),
                         float(data["length"]), float(data["width"]), float(data["period"]),
                         float(data["reference"]), np.asarray(data["outline"], float).reshape(-1, 2),
-                        np.asarray(data["demo_poses"], float).reshape(-1, 3), table)
+                        np.asarray(data["demo_poses"], float).reshape(-1, 3), table,
+                        float(data.get("height", 0.0)))
         except (TypeError, ValueError, cv2.error) as error:
             raise InputError(f"{source}: outline model is malformed: {error}") from None
         if table is None or len(model.outline) < 8 or min(model.area, model.length, model.width) <= 0:
@@ -337,8 +356,8 @@ def _resample(points: np.ndarray, n: int) -> np.ndarray:
 def locate_outline(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[np.ndarray, float, int]:
     """The part's frame in a new scene by its outline (section 3.7 for a part without features).
 
-    returns : position (2,) table metres, orientation (radians; 0 for a disc), outline points that
-        found the edge.  Raises FrameNotFoundError naming the part when no region matches its size and
+    returns : position (2,) metres, on the plane of the part's top face, orientation (radians; 0 for
+        a disc), outline points that found the edge.  Raises FrameNotFoundError naming the part when no region matches its size and
         colour, when two do about equally, or when its edge is seen along too little of its outline.
     """
     size = f"{model.length * 1e3:.0f} x {model.width * 1e3:.0f} mm"
@@ -366,5 +385,6 @@ def locate_outline(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[n
         raise FrameNotFoundError(f"{model.name} not found: its edge is seen along {fit.seen:.0%} of its outline "
                                  f"at ({fit.pose[0]:.3f}, {fit.pose[1]:.3f}) m (partly covered, or touching "
                                  f"another part?)")
-    angle = nearest_angle(fit.pose[2], model.period, model.reference)
-    return fit.pose[:2].copy(), float(angle), int(round(fit.seen * len(model)))
+    pose = poses_at_height(camera, fit.pose, model.height)[0]
+    angle = nearest_angle(pose[2], model.period, model.reference)
+    return pose[:2], float(angle), int(round(fit.seen * len(model)))

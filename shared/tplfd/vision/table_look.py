@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 
 from tplfd.errors import InputError
+from tplfd.vision.faces import split_faces
 
 SHADOW_DEPTH = 0.72        # log-darkening (all channels alike) beyond which a pixel is no shadow
 BRIGHTER = 0.14            # log-brightening beyond which a pixel is not the table
@@ -212,11 +213,18 @@ def regions(image: np.ndarray, table: np.ndarray, min_area_px: int = 200,
         u0, v0, w, h, area = stats[k]
         if area < min_area_px:
             continue
-        mask = labels[v0:v0 + h, u0:u0 + w] == k
-        inner = cv2.erode(mask.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
-        pixels = lit[v0:v0 + h, u0:u0 + w][inner if inner.sum() >= 20 else mask]
-        grey = pixels.mean(axis=1)
-        spread = float(np.median(np.abs(grey - np.median(grey))))
-        border = u0 == 0 or v0 == 0 or u0 + w == W or v0 + h == H
-        found.append(Region(mask, (int(u0), int(v0)), np.median(pixels, axis=0), spread, bool(border)))
+        box = lit[v0:v0 + h, u0:u0 + w]
+        for mask in split_faces(box, labels[v0:v0 + h, u0:u0 + w] == k, max(min_area_px // 2, 4)):
+            if mask.sum() < min_area_px:
+                continue
+            rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+            r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
+            mask = mask[r0:r1, c0:c1]
+            inner = cv2.erode(mask.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+            pixels = box[r0:r1, c0:c1][inner if inner.sum() >= 20 else mask]
+            grey = pixels.mean(axis=1)
+            spread = float(np.median(np.abs(grey - np.median(grey))))
+            x0, y0 = u0 + c0, v0 + r0
+            border = x0 == 0 or y0 == 0 or x0 + mask.shape[1] == W or y0 + mask.shape[0] == H
+            found.append(Region(mask, (int(x0), int(y0)), np.median(pixels, axis=0), spread, bool(border)))
     return sorted(found, key=lambda r: -int(r.mask.sum()))
