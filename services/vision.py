@@ -6,8 +6,14 @@ Subscribes ``camera/image`` (PNG/JPEG bytes with a CameraImage attachment): dete
 and hands of the image (section 3.3) and publishes them on ``vision/features`` (ImageFeatures);
 keeps the last images in a cache. Latest image wins: when images come faster than they are
 detected (30 Hz), the older waiting ones are shed and the shedding reported on ``vision/error``,
-but never an image whose CameraImage says ``keep`` (a demonstration's scene, a capture). Answers ``vision/localise`` (LocaliseRequest: an image id or an
-inline image, and the model's frames) with the frames' poses in that image (section 3.7).
+but never an image whose CameraImage says ``keep`` (a demonstration's scene, a capture). Answers
+``vision/localise`` (LocaliseRequest: an image id or an inline image, and the model's frames) with
+the frames' poses in that image (section 3.7).
+
+What it keeps of an image is its camera model and features (not the pixels): of the stream's
+images the last 64, of the kept ones the last 256, also stored in ``--store DIR``
+(:mod:`tplfd_services.vision_store`) and restored at start, so that a vision killed or restarted
+still localises in a demonstration's or a capture's image.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import argparse
 import collections
 import dataclasses
 import logging
+import pathlib
 import threading
 import time
 
@@ -32,26 +39,51 @@ from tplfd.reproduce_flow import localise
 from tplfd.vision import VisionConfig
 from tplfd.vision.camera import Camera
 from tplfd.vision.image import decode_image
-from tplfd_services.convert import features_message, frame_poses
+from tplfd_services import vision_store
+from tplfd_services.convert import features_message, frame_poses, observation_of
+from tplfd_services.vision_store import VisionStore
 
 log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass
 class VisionState:
-    """The service's memory: the last ``capacity`` images and what was seen in them."""
+    """The service's memory: the camera and observation of the last ``capacity`` images of the
+    stream and of the last ``kept_capacity`` kept ones (stored in ``store`` too)."""
 
     config: VisionConfig
     hands: bool = True
     capacity: int = 64
+    kept_capacity: int = vision_store.CAPACITY
     images: collections.OrderedDict = dataclasses.field(default_factory=collections.OrderedDict)
+    kept: collections.OrderedDict = dataclasses.field(default_factory=collections.OrderedDict)
+    store: VisionStore | None = None
     started: str = dataclasses.field(default_factory=lambda: time.strftime("%H:%M:%S"))
 
-    def remember(self, image_id: str, image: np.ndarray, camera: Camera | None,
-                 observation: Observation) -> None:
-        self.images[image_id] = (image, camera, observation)
-        while len(self.images) > self.capacity:
-            self.images.popitem(last=False)
+    def remember(self, image_id: str, camera: Camera | None, observation: Observation, keep: bool = False) -> None:
+        cache, capacity = (self.kept, self.kept_capacity) if keep else (self.images, self.capacity)
+        cache.pop(image_id, None)
+        cache[image_id] = (camera, observation)
+        while len(cache) > capacity:
+            cache.popitem(last=False)
+
+    def recall(self, image_id: str) -> tuple[Camera | None, Observation] | None:
+        return self.kept.get(image_id) or self.images.get(image_id)
+
+    def restore(self) -> str:
+        """The kept images of the store, back in memory; what was restored, in words."""
+        if self.store is None:
+            return "no store: kept images are not kept across a restart"
+        restored = 0
+        for meta, features in self.store.load():
+            try:
+                camera = Camera.from_dict(meta.camera, f"stored image {meta.image_id}: camera") if meta.camera else None
+            except InputError as error:
+                log.error("vision store: image %s skipped: %s", meta.image_id, error)
+                continue
+            self.remember(meta.image_id, camera, observation_of(features), keep=True)
+            restored += 1
+        return f"restored {restored} kept images from {self.store.folder}"
 
 
 def image_to_keep(sample: RawSample) -> bool:
@@ -69,8 +101,16 @@ def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:
     image = decode_image(data, f"image {meta.image_id}")
     camera = Camera.from_dict(meta.camera, f"image {meta.image_id}: camera") if meta.camera else None
     observation = image_observation(image, state.config, f"image {meta.image_id}", with_hands=state.hands)
-    state.remember(meta.image_id, image, camera, observation)
-    return [Publication(keys.vision_features(), features_message(meta.image_id, observation))]
+    state.remember(meta.image_id, camera, observation, keep=meta.keep)
+    features = features_message(meta.image_id, observation)
+    published = [Publication(keys.vision_features(), features)]
+    if meta.keep and state.store is not None:
+        try:
+            state.store.save(meta, features)
+        except InputError as error:     # the features still go out; the loss on restart is said
+            published.append(Publication(keys.error("vision"), messages.Error(
+                service="vision", key=sample.key, reason=str(error), stamp=time.time())))
+    return published
 
 
 def on_localise(request: messages.LocaliseRequest, state: VisionState) -> Answer:
@@ -81,13 +121,14 @@ def on_localise(request: messages.LocaliseRequest, state: VisionState) -> Answer
         observation = image_observation(image, dataclasses.replace(state.config, detector=model.detector),
                                         f"image {request.image_id}")
         camera = Camera.from_dict(request.camera, "LocaliseRequest.camera") if request.camera else None
-        state.remember(request.image_id, image, camera, observation)
-    elif request.image_id in state.images:
-        _, camera, observation = state.images[request.image_id]
+        state.remember(request.image_id, camera, observation)
+    elif (known := state.recall(request.image_id)) is not None:
+        camera, observation = known
     else:
         raise InputError(f"image {request.image_id!r} is not among the last {state.capacity} images "
-                         f"seen on camera/image since vision started at {state.started} (a restart "
-                         "empties the cache); send it again or inline in the request")
+                         f"seen on camera/image since vision started at {state.started}, nor the last "
+                         f"{state.kept_capacity} kept ones (stored: {state.store is not None}); send it "
+                         "again or inline in the request")
     if request.camera:
         camera = Camera.from_dict(request.camera, "LocaliseRequest.camera")
     located = localise(model, observation, camera)
@@ -101,12 +142,13 @@ def warm_up(vision: VisionConfig, hands: bool) -> None:
     image_observation(image, vision, "warm-up image", with_hands=hands)
 
 
-def main(bus_config: BusConfig, vision: VisionConfig, hands: bool = True) -> None:
-    """Serve until SIGINT / SIGTERM."""
+def main(bus_config: BusConfig, vision: VisionConfig, hands: bool = True, store: str | None = None) -> None:
+    """Serve until SIGINT / SIGTERM; kept images in the folder ``store`` (None: in memory only)."""
     stop = threading.Event()
     stop_on_signals(stop)
     warm_up(vision, hands)
-    state = VisionState(vision, hands)
+    state = VisionState(vision, hands, store=None if store is None else VisionStore(pathlib.Path(store)))
+    log.info("vision: %s", state.restore())
     with Service("vision", bus_config, state) as service:
         keys = service.keys
         # latest image wins: under a camera faster than detection, older waiting images are shed
@@ -119,10 +161,13 @@ def main(bus_config: BusConfig, vision: VisionConfig, hands: bool = True) -> Non
 def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--detector", default="sift", help="sift (default), orb or akaze")
     parser.add_argument("--no-hands", action="store_true", help="do not run the hand detector")
+    parser.add_argument("--store", default=None, metavar="DIR",
+                        help="keep the kept images' features and camera here, restored at start "
+                             "(default: in memory only)")
 
 
 def _serve(config: BusConfig, args: argparse.Namespace) -> None:
-    main(config, VisionConfig(detector=args.detector), hands=not args.no_hands)
+    main(config, VisionConfig(detector=args.detector), hands=not args.no_hands, store=args.store)
 
 
 if __name__ == "__main__":

@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     record.parent.mkdir(parents=True, exist_ok=True)
     models = record.parent / f"demo-{args.task}-{stamp}-models"
     cell = with_options(cell, {"recorder": {"out": str(record), "rotate-mb": False, "rotate-s": False}, "learner": {"models": str(models)},
-                               "planner": {"models": str(models)}, "vision": {"no-hands": args.no_hands},
+                               "planner": {"models": str(models)}, "vision": {"no-hands": args.no_hands, "store": str(models / "vision")},
                                "camera": {"set": camera_set}})
     teach_config = config_files.apply_overrides({}, (['teach.hands="off"'] if args.no_hands else []) + args.set)
     services = SERVICES + feed.services

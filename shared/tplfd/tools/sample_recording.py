@@ -29,10 +29,11 @@ TEACH_SERVICES = ("recorder", "vision", "learner")
 
 def teach_cell(cell, out: pathlib.Path, models: pathlib.Path, hands: bool):
     """``cell`` (a CellConfig) with the recorder writing the one file ``out`` (no rotation), the
-    learner and planner sharing the folder ``models``, vision with or without the hand detector."""
+    learner and planner sharing the folder ``models`` (vision's store in ``models/vision``), vision
+    with or without the hand detector."""
     return with_options(cell, {"recorder": {"out": str(out), "rotate-mb": False, "rotate-s": False},
                                "learner": {"models": str(models)}, "planner": {"models": str(models)},
-                               "vision": {"no-hands": not hands}})
+                               "vision": {"no-hands": not hands, "store": str(models / "vision")}})
 
 
 def record_teach_session(out: pathlib.Path, task: str = "pick_place", n_demos: int = 5, seed: int = 0,
