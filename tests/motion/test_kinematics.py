@@ -56,6 +56,14 @@ def test_tool_offset_is_along_the_flange_axis():
     np.testing.assert_allclose(tool.fk(q)[0], p_flange + 0.2 * R[:, 2], atol=1e-12)
 
 
+def test_fk_path_of_many_configurations_is_pinocchios_pose_by_pose():
+    tool = UR5Kinematics(tool_offset=(0.01, -0.02, 0.15))
+    Q = np.random.default_rng(2).uniform(-2 * np.pi, 2 * np.pi, size=(50, 6))
+    assert tool.chain is not None                           # the UR5 is a chain numpy computes at once
+    np.testing.assert_allclose(tool.fk_path(Q), [tool.fk(q)[0] for q in Q], atol=1e-12)
+    assert tool.fk_path(np.zeros((0, 6))).shape == (0, 3)
+
+
 def test_home_points_the_tool_down_above_the_table(kinematics):
     position, rotation = kinematics.fk(HOME_Q)
     np.testing.assert_allclose(rotation, DOWN, atol=1e-9)

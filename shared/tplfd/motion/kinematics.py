@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from tplfd.errors import InputError, UnreachableError
+from tplfd.motion.chain import batch_chain
 from tplfd.motion.config import LimitsConfig, MotionConfig
 from tplfd.motion.ur5_model import build_ur5_model
 
@@ -70,6 +71,7 @@ class UR5Kinematics:
                  min_singular_value: float = 0.01) -> None:
         self.model, self.tool_id = build_ur5_model(tool_offset)
         self.data = self.model.createData()
+        self.chain = batch_chain(self.model, self.tool_id)     # fk_path of many at once (or None)
         rpy = np.asarray(tool_rpy, dtype=float)
         if rpy.shape != (3,) or not np.all(np.isfinite(rpy)):
             raise InputError(f"tool_rpy needs 3 finite angles in rad, got {tool_rpy!r}")
@@ -109,6 +111,8 @@ class UR5Kinematics:
         Q = np.asarray(Q, dtype=float)
         if Q.ndim != 2 or Q.shape[1] != 6:
             raise InputError(f"Q must have shape (N, 6), got {Q.shape}")
+        if self.chain is not None:
+            return self.chain.tool_points(Q)
         return np.array([self._placement(q).translation for q in Q]).reshape(len(Q), 3)
 
     def jacobian(self, q) -> np.ndarray:
