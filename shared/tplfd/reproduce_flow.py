@@ -16,7 +16,7 @@ import numpy as np
 
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.learn import TPGMM, frames_from_poses
-from tplfd.learn.cutin import cut_in, cut_in_index
+from tplfd.learn.cutin import cut_in
 from tplfd.learn.smoothing import relative_accel_scale, smoothest_path
 from tplfd.learn.transfer import transfer_frame, transfer_points
 from tplfd.learn.yaw import turn_from
@@ -92,9 +92,12 @@ def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequen
         raise InputError(f"start must be a finite point (x, y, z) or (x, y, z, yaw), got {start.tolist()}")
     latest = cut_in_limit(path, located.pos, model.camera.table_z, model.work_height)
     joined = cut_in(path, start[:3], latest=latest, config=model.cut_in)
-    if model.yaw and start.size == 4:     # the new segment turns the tool from the robot's yaw
-        n_new = len(joined) - len(path) + cut_in_index(path[:, 1:4], start[:3], latest)
-        joined[:, 5] = turn_from(joined[:, 5], start[3], n_new)
+    if model.yaw and start.size == 4:
+        # The tool turns from the robot's yaw over the whole free motion before the approach to the
+        # parts (the rows the cut-in may take), not over the cut-in's few new rows alone: a wrist
+        # turn squeezed into a centimetre of path, or following the model's wiggles of yaw between
+        # Gaussians, is curvature of q(s) that the jerk limit pays for in speed (docs/motion.md).
+        joined[:, 5] = turn_from(joined[:, 5], start[3], len(joined) - len(path) + latest)
     return joined
 
 

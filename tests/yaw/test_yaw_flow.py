@@ -8,7 +8,7 @@ from tplfd.learn import GMMConfig
 from tplfd.learn.yaw import equivalent_error
 from tplfd.model import TaskModel
 from tplfd.observation import image_observation
-from tplfd.reproduce_flow import reproduce, reproduce_from_poses
+from tplfd.reproduce_flow import cut_in_limit, reproduce, reproduce_from_poses
 from tplfd.sim import make_task, simulate_demos, simulate_scene
 from tplfd.sim.demonstrator import DemonstratorConfig
 from tplfd.sim.outcome import task_outcome
@@ -70,6 +70,21 @@ def test_the_cut_in_turns_from_the_robots_yaw_and_the_model_file_keeps_the_yaw(d
 
 
 @pytest.mark.slow
+def test_the_cut_in_turns_the_tool_in_one_sweep_over_the_free_motion_before_the_approach(demos, taught):
+    camera, _, _ = demos
+    model, _ = taught
+    image, _, _ = simulate_scene(TASK, SEED, 1, demonstrator=WITH_YAW)
+    path, located = reproduce(model, image, camera=camera)
+    start = (0.42, 0.05, 0.28, float(path[0, 5]) + 1.0)
+    joined = reproduce_from_poses(model, located, start=start)
+    approach = len(joined) - len(path) + cut_in_limit(path, located.pos, model.camera.table_z, model.work_height)
+    turn = np.diff(joined[:approach + 1, 5])
+    assert approach > 3 and np.all(turn * np.sign(turn.sum()) >= 0)      # one way, no wiggle, not squeezed
+    assert np.abs(turn).max() < 2 * abs(turn.sum()) / approach            # a smoothstep peaks at 1.5x the mean
+    model_yaw = path[len(path) - len(joined) + approach:, 5]              # the model's from the approach on
+    assert np.max(equivalent_error(joined[approach:, 5], model_yaw, 2 * np.pi)) < 1e-9
+
+
 def test_without_yaw_the_flow_is_the_position_only_one(demos, taught):
     camera, observations, paths = demos
     plain, _ = teach_from_observations(observations, [p[:, :5] for p in paths], camera, CONFIG, task=TASK)
