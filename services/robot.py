@@ -12,7 +12,8 @@ moves (:mod:`tplfd.hw.safety`: the trajectory's times, positions against velocit
 gripper values, the cell's workspace).
 
 Subscribes to ``robot/command`` (:class:`~tplfd.bus.messages.RobotCommand`: execute a trajectory
-given inline, stop, set_gripper, home) and publishes ``robot/state``
+given inline, stop, set_gripper, home; the planner's) and ``robot/stop`` (a RobotCommand "stop"
+and nothing else: the operator's stop, ``tplfd stop``), and publishes ``robot/state``
 (:class:`~tplfd.bus.messages.RobotState`). A command the robot rejects (an unsafe trajectory; a
 move while busy or teaching; malformed JSON) is answered on ``robot/error`` with the reason, and
 the service goes on.
@@ -129,6 +130,15 @@ def handle_command(command: messages.RobotCommand, state: RobotServiceState) -> 
 
 
 # -- teach mode (section 3.2) ------------------------------------------------------------------------
+def handle_stop(command: messages.RobotCommand, state: RobotServiceState) -> list[Publication]:
+    """``robot/stop``: stop the robot (in teach mode too); any other command is refused, so that an
+    identity allowed this key alone (the operator) can stop the arm but never move it."""
+    if command.command != "stop":
+        raise InputError(f"rejected {command.command!r} on robot/stop: only 'stop' is taken there "
+                         "(the robot is moved on robot/command, by the planner)")
+    return handle_command(command, state)
+
+
 def handle_teach(command: messages.TeachCommand, state: RobotServiceState) -> Answer | Later:
     """Do one teach-mode step; the reply says where the tool is and how many way points are saved.
 
@@ -244,6 +254,7 @@ def main(config: BusConfig, robot_config: RobotConfig | None = None,
     try:
         with Service("robot", config, state=RobotServiceState(robot, config.keys)) as service:
             service.on_message(config.keys.robot_command(), messages.RobotCommand, handle_command)
+            service.on_message(config.keys.robot_stop(), messages.RobotCommand, handle_stop)
             service.on_query(config.keys.robot_teach(), messages.TeachCommand, handle_teach)
             service.every(1.0 / state_rate, tick)
             service.run_forever(stop)

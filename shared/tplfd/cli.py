@@ -33,6 +33,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "echo": ("tplfd.commands.echo", "print the messages on a key expression"),
     "list": ("tplfd.commands.list", "list the live services and the keys being published"),
     "hz": ("tplfd.commands.hz", "measure the publishing rate on a key expression"),
+    "stop": ("tplfd.commands.stop", "stop the robot (robot/stop: the operator's stop)"),
 }
 
 

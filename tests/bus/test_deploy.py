@@ -188,23 +188,24 @@ def test_a_certificate_of_another_ca_gets_no_link(certificates, loopback_endpoin
 
 
 # --------------------------------------------------------------------------- per key, over mutual TLS
-# key (under tplfd/<cell>/) -> the one identity whose publications on it get through
-OWNER = {
-    "robot/command": "tplfd-planner",
-    "robot/state": "tplfd-robot",
-    "robot/error": "tplfd-robot",
-    "robot/teach/request": "tplfd-robot",
-    "robot/teach/reply": "tplfd-robot",
-    "demo/pick_place/0": "tplfd-robot",
-    "alive/robot": "tplfd-robot",            # its own key (a put there is no token: see below)
-    "planner/trajectory": "tplfd-planner",
-    "planner/plan/reply": "tplfd-planner",
-    "vision/features": "tplfd-vision",
-    "vision/localise/reply": "tplfd-vision",
-    "learner/model/pick_place": "tplfd-learner",
-    "camera/image": "tplfd-camera",
-    "recorder/error": "tplfd-recorder",
-    "launch/error": "tplfd-operator",
+# key (under tplfd/<cell>/) -> the identities whose publications on it get through
+OWNERS = {
+    "robot/command": ("tplfd-planner",),
+    "robot/stop": ("tplfd-operator", "tplfd-planner"),   # the stop alone (tplfd stop)
+    "robot/state": ("tplfd-robot",),
+    "robot/error": ("tplfd-robot",),
+    "robot/teach/request": ("tplfd-robot",),
+    "robot/teach/reply": ("tplfd-robot",),
+    "demo/pick_place/0": ("tplfd-robot",),
+    "alive/robot": ("tplfd-robot",),            # its own key (a put there is no token: see below)
+    "planner/trajectory": ("tplfd-planner",),
+    "planner/plan/reply": ("tplfd-planner",),
+    "vision/features": ("tplfd-vision",),
+    "vision/localise/reply": ("tplfd-vision",),
+    "learner/model/pick_place": ("tplfd-learner",),
+    "camera/image": ("tplfd-camera",),
+    "recorder/error": ("tplfd-recorder",),
+    "launch/error": ("tplfd-operator",),
 }
 
 
@@ -241,13 +242,13 @@ def test_over_mutual_tls_each_key_gets_through_only_from_its_owner(certificates,
         senders = {name: stack.enter_context(Bus(tls_client(port, name, certificates, tmp_path)))
                    for name in IDENTITIES}
         for name, bus in senders.items():
-            for key in OWNER:
+            for key in OWNERS:
                 bus.session.put(f"tplfd/{bus.keys.cell}/{key}", name.encode())
             replies = list(bus.session.get(bus.keys.camera_capture(), payload=name.encode(), timeout=5.0))
             assert [reply.ok.payload.to_bytes() for reply in replies] == [b"done"], name
         collector.close()
     assert collector.done == set(IDENTITIES)
-    expected = set(OWNER.items())
+    expected = {(key, name) for key, names in OWNERS.items() for name in names}
     forged = sorted(collector.received - expected)
     lost = sorted(expected - collector.received)
     assert not forged and not lost, f"got through from others: {forged}; refused from their owner: {lost}"

@@ -11,6 +11,7 @@ import pytest
 from tplfd.bus import messages as m
 from tplfd.bus.keys import Keys
 from tplfd.bus.session import Bus, BusConfig, RawSample, open_session, wait_for_services
+from tplfd.cli import main as tplfd
 from tplfd.errors import InputError, TrajectoryError
 from tplfd.motion import HOME_Q, plan_trajectory
 from tplfd.sim.robot import SimulatedUR5
@@ -222,3 +223,24 @@ def test_stop_mid_motion_decelerates_within_the_limits(bus):
     t, qd = np.array(list(stream)), np.array(list(stream.values()))
     mean_acceleration = np.abs(np.diff(qd, axis=0)) / np.diff(t)[:, None]
     assert mean_acceleration.max() <= robot.limits["acceleration"].max() * (1 + 1e-6)
+
+
+def test_tplfd_stop_stops_the_robot_on_robot_stop_which_takes_nothing_but_a_stop(bus, capsys):
+    errors = Collector(bus, bus.keys.error("robot"))
+    states = Collector(bus, bus.keys.robot_state())
+    robot = robot_at_home(states)
+    offset = [0.2, 0.15, -0.1]
+    end = straight_path(robot, offset)[-1, 1:4]
+    bus.publish(bus.keys.robot_stop(), execute(robot, offset))           # a move on the stop key
+    refused = errors.wait_for(lambda e: e.key == bus.keys.robot_stop())
+    assert "rejected 'execute' on robot/stop: only 'stop' is taken there" in refused.reason
+    refused_at = states.items[-1].t
+    states.wait_for(lambda s: s.t > refused_at + 0.3)
+    assert {s.status for s in list(states.items)} == {"idle"}             # it did not move
+
+    bus.publish(bus.keys.robot_command(), execute(robot, offset))
+    moving = states.wait_for(lambda s: s.status == "moving")
+    assert tplfd(["stop", "--endpoint", bus.config.endpoint, "--cell", bus.config.cell]) == 0
+    assert "robot stopped" in capsys.readouterr().out
+    stopped = states.wait_for(lambda s: s.t > moving.t and s.status == "stopped")
+    assert np.linalg.norm(np.asarray(stopped.tool_position) - end) > 0.01  # it stopped short

@@ -99,6 +99,11 @@ class Keys:
     def robot_command(self) -> str:
         return self._key("robot", "command")
 
+    def robot_stop(self) -> str:
+        """A RobotCommand "stop" and nothing else: the stop an operator may send (the access
+        control of deploy/router-network.json5 lets the operator and the planner put here)."""
+        return self._key("robot", "stop")
+
     def error(self, service: str) -> str:
         """Rejected inputs of ``service``, each with a reason a person can read."""
         return self._key(check_segment(service, "service"), "error")
