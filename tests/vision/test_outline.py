@@ -148,8 +148,10 @@ def test_a_region_is_split_into_its_faces_and_a_side_wall_is_dropped():
     lit[25:31, 5:30] = np.multiply((40, 120, 110), 0.55)                    # ... its side wall, a darker shade
     lit[10:30, 30:50] = (60, 60, 200)                                       # a red part touching it
     mask = (lit != (150, 180, 200)).any(axis=2)
-    faces = split_faces(lit, mask, 20)
+    faces = split_faces(lit, mask, 20, down=lambda uv: np.array([0.0, 1.0]))   # the camera sees walls below
     assert len(faces) == 2
+    assert len(split_faces(lit, mask, 20)) == 3                          # a camera that sees no walls
+    assert len(split_faces(lit, mask, 20, down=lambda uv: np.array([0.0, -1.0]))) == 3   # above: a darker part
     top, red = sorted(faces, key=lambda f: np.flatnonzero(f.any(axis=0))[0])
     assert top[5:25, 5:30].all() and not top[26:].any() and not top[:, 31:].any()
     assert red[10:30, 31:50].all() and not red[:, :29].any()

@@ -8,14 +8,18 @@ scale) seed its faces, cores of one colour (within ``SAME_COLOUR``) one face eac
 the region joins the face of the nearest colour when within ``SAME_COLOUR`` of it and connected to
 its core; what no face takes (texture, the boundary between two faces) stays one region of its own,
 as it was before the split. A face that is a darker shade of a face it touches (the same
-chromaticity, darker by over ``WALL_DARKER`` in log brightness) is that part's side wall, lit
-from the side, and is dropped: a part is found by its top face, which the light from above
-makes its brightest.
+chromaticity, darker by over ``WALL_DARKER`` in log brightness) and lies below it as the camera sees
+heights (on the side of the top face towards the foot of its rays, ``down``) is that part's side
+wall, lit from the side, and is dropped: a part is found by its top face, which the light from above
+makes its brightest. A camera that sees no walls (the ideal top view) gives no ``down``: no face is
+dropped.
 
 Images here are the coarse image at the table's light (h, w, 3) float32 and masks (h, w) bool.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import cv2
 import numpy as np
@@ -26,12 +30,15 @@ WALL_DARKER = 0.2     # log-darkening (all channels alike) of a side wall relati
 WALL_CHROMA = 0.12    # spread of the channels' log-darkening under which two faces share a chromaticity
 
 
-def split_faces(lit: np.ndarray, mask: np.ndarray, min_core_px: int) -> list[np.ndarray]:
+def split_faces(lit: np.ndarray, mask: np.ndarray, min_core_px: int,
+                down: Callable[[np.ndarray], np.ndarray] | None = None) -> list[np.ndarray]:
     """The faces of one region, side walls dropped, and what is left of it, as masks (h, w) bool.
 
     lit : array, shape (h, w, 3)    the region's box of the image at the table's light
     mask : array, shape (h, w)      the region in that box
     min_core_px : a flat core under this many pixels seeds no face
+    down : (2,) pixel of the box -> (2,) image direction in which a point at that pixel sinks towards the
+        table (its wall lies that way), or None when the camera sees no walls
     returns : masks, each a connected part of ``mask`` (the whole region when it has no face)
     """
     log = np.log1p(np.maximum(lit, 0)).astype(np.float32)
@@ -56,7 +63,7 @@ def split_faces(lit: np.ndarray, mask: np.ndarray, min_core_px: int) -> list[np.
     rest = mask.copy()
     for face, _ in faces:
         rest &= ~face
-    kept = [face for face, colour in faces if not _is_wall(face, colour, faces)]
+    kept = [face for face, colour in faces if down is None or not _is_wall(face, colour, faces, down)]
     leftover = _components(cv2.morphologyEx(rest.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool),
                            min_core_px)
     return kept + leftover if kept or leftover else [mask]
@@ -89,13 +96,22 @@ def _components(mask: np.ndarray, min_px: int) -> list[np.ndarray]:
     return [labels == k for k in range(1, count) if stats[k, cv2.CC_STAT_AREA] >= min_px]
 
 
-def _is_wall(face: np.ndarray, colour: np.ndarray, faces: list[tuple[np.ndarray, np.ndarray]]) -> bool:
-    """Whether ``face`` is a darker shade of a face it touches (a side wall of that part)."""
+def _is_wall(face: np.ndarray, colour: np.ndarray, faces: list[tuple[np.ndarray, np.ndarray]],
+             down: Callable[[np.ndarray], np.ndarray]) -> bool:
+    """Whether ``face`` is a darker shade of a face it touches, below it (a side wall of that part)."""
     grown = cv2.dilate(face.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)   # over a boundary pixel
     for other, other_colour in faces:
         if other is face or not (grown & other).any():
             continue
         darker = other_colour - colour
-        if darker.mean() > WALL_DARKER and darker.max() - darker.min() < WALL_CHROMA:
+        if darker.mean() <= WALL_DARKER or darker.max() - darker.min() >= WALL_CHROMA:
+            continue
+        top = _centroid(other)
+        if float(np.dot(_centroid(face) - top, down(top))) > 0:
             return True
     return False
+
+
+def _centroid(mask: np.ndarray) -> np.ndarray:
+    v, u = np.nonzero(mask)
+    return np.array([u.mean(), v.mean()])

@@ -148,9 +148,19 @@ def see(image: np.ndarray, table_coarse: np.ndarray, camera: Camera) -> Scene:
     light = fit_light(small, table_coarse)
     v, u = np.mgrid[0:small.shape[0], 0:small.shape[1]]
     found = regions(small, table_coarse, min_area_px=int(MIN_AREA_M2 / (camera.metres_per_pixel() * COARSE) ** 2),
-                    gain=light.gain(u, v))
+                    gain=light.gain(u, v), down=_down(camera) if camera.perspective else None)
     shapes = [describe(r, camera, COARSE) for r in found]
     return Scene(LitImage(image, light.at_scale(COARSE)), shapes)
+
+
+def _down(camera: Camera):
+    """(2,) coarse pixel -> (2,) the image direction from a point 5 cm above the table seen there to its
+    foot on the table (a side wall lies that way from its top face)."""
+    def down(uv: np.ndarray) -> np.ndarray:
+        full = np.asarray(uv, float).reshape(1, 2) * COARSE + 0.5 * (COARSE - 1)
+        foot = camera.table_to_pixel(camera.pixel_to_table(full, camera.table_z + 0.05))
+        return (foot - full)[0]
+    return down
 
 
 def _shrink(image: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ Images are ``(H, W, 3)`` uint8 BGR; the table look is float32 of the same shape.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import cv2
 import numpy as np
@@ -201,8 +202,11 @@ def _fill_holes(mask: np.ndarray) -> np.ndarray:
 
 
 def regions(image: np.ndarray, table: np.ndarray, min_area_px: int = 200,
-            gain: np.ndarray | None = None) -> list[Region]:
-    """The regions standing on the table, largest first (those under ``min_area_px`` dropped)."""
+            gain: np.ndarray | None = None, down: Callable[[np.ndarray], np.ndarray] | None = None) -> list[Region]:
+    """The regions standing on the table, largest first (those under ``min_area_px`` dropped), each
+    split into the faces of the parts in it, side walls dropped (:func:`tplfd.vision.faces.split_faces`;
+    ``down``: (2,) pixel -> (2,) the image direction towards the foot of a point seen there, None
+    for a camera that sees no side walls)."""
     gain = light_gain(image, table) if gain is None else gain
     fg = foreground(image, table, gain)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(fg.astype(np.uint8), connectivity=8)
@@ -214,7 +218,8 @@ def regions(image: np.ndarray, table: np.ndarray, min_area_px: int = 200,
         if area < min_area_px:
             continue
         box = lit[v0:v0 + h, u0:u0 + w]
-        for mask in split_faces(box, labels[v0:v0 + h, u0:u0 + w] == k, max(min_area_px // 2, 4)):
+        local = None if down is None else (lambda uv, origin=np.array([u0, v0]): down(uv + origin))
+        for mask in split_faces(box, labels[v0:v0 + h, u0:u0 + w] == k, max(min_area_px // 2, 4), local):
             if mask.sum() < min_area_px:
                 continue
             rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
