@@ -25,7 +25,8 @@ demonstration (task, index, image id of its scene), "move_to" tool points or "jo
 and saves way points, "hold" holds it again), then "end": the robot publishes ``demo/<task>/<index>``
 (:class:`~tplfd.bus.messages.Demonstration`, the path interpolated between the way points by
 :class:`tplfd.sim.teach.Teacher`). The state says "teaching" until the end (or "cancel", which
-also stops a move under way). A move in teach mode runs on the robot's clock and is answered
+also stops a move under way). A move in teach mode runs on the robot's clock (the simulator's sped up by
+[robot] move_time_scale, docs/hardware.md) and is answered
 once done; meanwhile the service goes on (robot/state flows, a stop is taken) and other teach
 commands are refused until it is. A bad teach command (no "begin", fewer than 2 way points at
 "end", a point outside the workspace) is answered with the reason on the query and on

@@ -16,6 +16,7 @@ from tplfd.errors import InputError, TrajectoryError
 from tplfd.motion import HOME_Q, plan_trajectory
 from tplfd.sim.robot import SimulatedUR5
 from tplfd_services.convert import trajectory_from_message, trajectory_message
+from tplfd.hw.robot import Home, MoveTo, SetGripper
 from tplfd.hw.robots import SimUR5Config
 from tplfd_services.robot import RobotServiceState, handle_command, state_message, tick
 
@@ -126,6 +127,47 @@ def test_the_realtime_robot_follows_its_clock_and_not_after_a_stall():
         assert tick(state)[0].message.t == pytest.approx(0.12 + config.max_catch_up_s)
     finally:
         robot.disconnect()
+
+
+def wall_time_until_idle(robot: SimulatedUR5, clock: Clock) -> float:
+    """Wall-clock seconds (in steps of 10 ms of ``clock``) until ``robot`` is idle."""
+    wall = 0.0
+    while not robot.is_idle():
+        clock.now += 0.01
+        wall += 0.01
+        robot.advance()
+    return wall
+
+
+def test_a_sped_up_robot_moves_its_joints_faster_than_the_clock_and_executes_in_real_time():
+    """move_time_scale: a joint move (teach mode, home) and a gripper change outside a trajectory
+    take 1/scale of their time on the wall clock; a trajectory keeps the wall clock's pace."""
+    clock = Clock()
+    robot = SimulatedUR5(SimUR5Config(clock="realtime", tick_s=0.005, move_time_scale=10), wall_clock=clock)
+    reference = SimulatedUR5()                          # stepped: how long the move takes the arm
+    robot.connect(), reference.connect()
+    try:
+        target = tuple(np.asarray(HOME_Q) + 0.2)
+        for arm in (robot, reference):
+            arm.send_command(MoveTo(target))
+        move_s = reference.wait_until_idle(10.0).t
+        assert move_s > 0.5 and wall_time_until_idle(robot, clock) == pytest.approx(move_s / 10, abs=0.011)
+        np.testing.assert_allclose(robot.get_state().q, target, atol=1e-9)
+        robot.send_command(SetGripper(True))
+        gripper_s = robot.config.motion.gripper_time
+        assert wall_time_until_idle(robot, clock) == pytest.approx(gripper_s / 10, abs=0.011)
+        robot.send_command(Home())                      # the same move back
+        assert wall_time_until_idle(robot, clock) == pytest.approx(move_s / 10, abs=0.011)
+
+        command = execute(robot, [0.0, 0.05, 0.0])
+        handle_command(command, RobotServiceState(robot, Keys("test")))
+        duration, start = command.trajectory.duration, robot.get_state().t
+        clock.now += duration / 2
+        robot.advance()
+        assert robot.get_state().mode == "executing"
+        assert robot.get_state().t - start == pytest.approx(duration / 2, abs=0.01)
+    finally:
+        robot.disconnect(), reference.disconnect()
 
 
 # -- the service process over a real router --------------------------------------------------------

@@ -43,11 +43,18 @@ class SimUR5Config(RobotConfig):
     tick_s : s, how often the realtime clock catches up (each time by whole control cycles).
     max_catch_up_s : s, at most this much simulated time per tick after a stall (then the
         simulated time does not run after the wall clock).
+    move_time_scale : control cycles simulated per cycle of the realtime clock while the arm makes a
+        joint move (teach mode's move_to and jog, home) or the gripper moves outside a trajectory:
+        the simulated hand drags the arm this many times faster than the arm would go. What teach
+        mode records does not depend on it (the path is interpolated from the saved way points at
+        the pace of "end"); a trajectory (the reproduction) and a stop always run in real time.
+        1 (default): every motion in real time.
     """
 
     clock: str = "stepped"
     tick_s: float = 0.01
     max_catch_up_s: float = 0.5
+    move_time_scale: int = 1
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -57,6 +64,9 @@ class SimUR5Config(RobotConfig):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 10:
                 raise InputError(f"robot {name} must be a number in (0, 10] s, got {value!r}")
+        scale = self.move_time_scale
+        if isinstance(scale, bool) or not isinstance(scale, int) or not 1 <= scale <= 100:
+            raise InputError(f"robot move_time_scale must be a whole number in [1, 100], got {scale!r}")
 
 
 def robot_config(table: dict | None, workspace: Workspace | None = None,

@@ -140,15 +140,28 @@ class SimulatedUR5(Robot):
                 log.exception("simulated UR5: a control cycle failed")
 
     def advance(self) -> None:
-        """Step the control cycles due by the wall clock; after a stall of more than
-        ``max_catch_up_s``, that much is simulated and the clock is followed again from there."""
+        """Step the control cycles due by the wall clock (``move_time_scale`` cycles per cycle due
+        during a joint move or a gripper change outside a trajectory); after a stall of more than
+        ``max_catch_up_s``, that much is simulated and the clock is followed again from there, as
+        it is after a sped-up move."""
         with self._lock:
             now = self._wall_clock()
             due = int(round((now - self._origin) / self.dt, 6)) - round(self.t / self.dt)
+            ahead = False
             for _ in range(min(due, int(self.config.max_catch_up_s / self.dt))):
                 self.step()
-            if due * self.dt > self.config.max_catch_up_s:
+                for _ in range(self.config.move_time_scale - 1):
+                    if not self._sped_up():
+                        break
+                    self.step()
+                    ahead = True
+            if ahead or due * self.dt > self.config.max_catch_up_s:
                 self._origin = now - self.t
+
+    def _sped_up(self) -> bool:
+        """Whether the motion now runs ``move_time_scale`` times faster than real time: a joint
+        move, or the gripper outside a trajectory."""
+        return self.mode == "moving" or (self.mode in ("idle", "freedrive") and not self._gripper_settled())
 
     # -- the primitives (checked by Robot.send_command first) -----------------------------------
     def _servo(self, trajectory: Trajectory) -> None:
