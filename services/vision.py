@@ -14,6 +14,12 @@ What it keeps of an image is its camera model and features (not the pixels): of 
 images the last 64, of the kept ones the last 256, also stored in ``--store DIR``
 (:mod:`tplfd_services.vision_store`) and restored at start, so that a vision killed or restarted
 still localises in a demonstration's or a capture's image.
+
+The whole image's features are computed on a lane of their own (``features``), so that they do
+not hold up a localisation: every image is also remembered as it arrives, undecoded, until its
+features are ready, and a localisation of an image whose whole-image features are not ready
+detects features only where the model's objects are
+(:func:`tplfd.reproduce_flow.scene_observation`: a coarse pass, then windows at full resolution).
 """
 
 from __future__ import annotations
@@ -35,7 +41,7 @@ from tplfd.bus.session import BusConfig, RawSample, image_sample
 from tplfd.errors import InputError
 from tplfd.model import TaskModel
 from tplfd.observation import Observation, image_observation
-from tplfd.reproduce_flow import localise
+from tplfd.reproduce_flow import localise, scene_observation
 from tplfd.vision import VisionConfig
 from tplfd.vision.camera import Camera
 from tplfd.vision.image import decode_image
@@ -49,7 +55,9 @@ log = logging.getLogger(__name__)
 @dataclasses.dataclass
 class VisionState:
     """The service's memory: the camera and observation of the last ``capacity`` images of the
-    stream and of the last ``kept_capacity`` kept ones (stored in ``store`` too)."""
+    stream and of the last ``kept_capacity`` kept ones (stored in ``store`` too), and the encoded
+    bytes and camera of the last ``capacity`` images whose features are not ready yet
+    (``arriving``). Both lanes use it, so the caches are read and written under ``lock``."""
 
     config: VisionConfig
     hands: bool = True
@@ -59,16 +67,30 @@ class VisionState:
     kept: collections.OrderedDict = dataclasses.field(default_factory=collections.OrderedDict)
     store: VisionStore | None = None
     started: str = dataclasses.field(default_factory=lambda: time.strftime("%H:%M:%S"))
+    arriving: collections.OrderedDict = dataclasses.field(default_factory=collections.OrderedDict)
+    lock: threading.Lock = dataclasses.field(default_factory=threading.Lock)
 
     def remember(self, image_id: str, camera: Camera | None, observation: Observation, keep: bool = False) -> None:
         cache, capacity = (self.kept, self.kept_capacity) if keep else (self.images, self.capacity)
-        cache.pop(image_id, None)
-        cache[image_id] = (camera, observation)
-        while len(cache) > capacity:
-            cache.popitem(last=False)
+        with self.lock:
+            self.arriving.pop(image_id, None)
+            _put(cache, image_id, (camera, observation), capacity)
+
+    def arrived(self, image_id: str, data: bytes, camera: Camera | None) -> None:
+        """An image just received (its encoded bytes), until its features are remembered."""
+        with self.lock:
+            if self.kept.get(image_id) is None and self.images.get(image_id) is None:
+                _put(self.arriving, image_id, (data, camera), self.capacity)
 
     def recall(self, image_id: str) -> tuple[Camera | None, Observation] | None:
-        return self.kept.get(image_id) or self.images.get(image_id)
+        with self.lock:
+            return self.kept.get(image_id) or self.images.get(image_id)
+
+    def arriving_image(self, image_id: str) -> tuple[Camera | None, np.ndarray] | None:
+        """The camera and decoded pixels (H, W, 3) of an image whose features are not ready, or None."""
+        with self.lock:
+            known = self.arriving.get(image_id)
+        return None if known is None else (known[1], decode_image(known[0], f"image {image_id}"))
 
     def restore(self) -> str:
         """The kept images of the store, back in memory; what was restored, in words."""
@@ -84,6 +106,14 @@ class VisionState:
             self.remember(meta.image_id, camera, observation_of(features), keep=True)
             restored += 1
         return f"restored {restored} kept images from {self.store.folder}"
+
+
+def _put(cache: collections.OrderedDict, key: str, value, capacity: int) -> None:
+    """``cache[key] = value`` as its newest entry, the oldest dropped beyond ``capacity``."""
+    cache.pop(key, None)
+    cache[key] = value
+    while len(cache) > capacity:
+        cache.popitem(last=False)
 
 
 def image_to_keep(sample: RawSample) -> bool:
@@ -113,8 +143,21 @@ def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:
     return published
 
 
+def on_image_arrival(sample: RawSample, state: VisionState) -> None:
+    """A camera image, on the main lane: remembered undecoded, so that a localisation asked after
+    it finds it while the features lane is busy. A bad image is left to :func:`on_image` to report."""
+    try:
+        meta, data = image_sample(sample)
+        camera = Camera.from_dict(meta.camera, f"image {meta.image_id}: camera") if meta.camera else None
+    except InputError:
+        return
+    state.arrived(meta.image_id, data, camera)
+
+
 def on_localise(request: messages.LocaliseRequest, state: VisionState) -> Answer:
-    """Find the frames of ``request.models`` (a TaskModel dict) in the requested image."""
+    """Find the frames of ``request.models`` (a TaskModel dict) in the requested image: in the
+    whole image's features if they are ready, otherwise in features detected where the model's
+    objects are (issue 13: the same poses, without waiting for the whole image's)."""
     model = TaskModel.from_dict(request.models, "LocaliseRequest.models")
     if request.image is not None:
         image = decode_image(request.image, f"image {request.image_id}")
@@ -124,6 +167,8 @@ def on_localise(request: messages.LocaliseRequest, state: VisionState) -> Answer
         state.remember(request.image_id, camera, observation)
     elif (known := state.recall(request.image_id)) is not None:
         camera, observation = known
+    elif (arriving := state.arriving_image(request.image_id)) is not None:
+        (camera, image), observation = arriving, None
     else:
         raise InputError(f"image {request.image_id!r} is not among the last {state.capacity} images "
                          f"seen on camera/image since vision started at {state.started}, nor the last "
@@ -131,6 +176,8 @@ def on_localise(request: messages.LocaliseRequest, state: VisionState) -> Answer
                          "again or inline in the request")
     if request.camera:
         camera = Camera.from_dict(request.camera, "LocaliseRequest.camera")
+    if observation is None:          # the whole image's features are not ready: where the objects are
+        observation = scene_observation(model, image, camera, f"image {request.image_id}")
     located = localise(model, observation, camera)
     return Answer(messages.LocaliseReply(image_id=request.image_id, frames=frame_poses(model, located)))
 
@@ -152,8 +199,10 @@ def main(bus_config: BusConfig, vision: VisionConfig, hands: bool = True, store:
     with Service("vision", bus_config, state) as service:
         keys = service.keys
         # latest image wins: under a camera faster than detection, older waiting images are shed
+        service.on_message(keys.camera_image(), RawSample, on_image_arrival)
+        # the whole image's features on a lane of their own: a localisation does not wait for them
         service.on_message(keys.camera_image(), RawSample, lambda s, st: on_image(s, st, keys),
-                           policy=QueuePolicy(latest=1, keep=image_to_keep))
+                           policy=QueuePolicy(latest=1, keep=image_to_keep), lane="features")
         service.on_query(keys.localise(), messages.LocaliseRequest, on_localise)
         service.run_forever(stop)
 

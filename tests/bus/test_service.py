@@ -193,3 +193,35 @@ def test_a_latest_wins_subscription_sheds_what_a_slow_handler_cannot_take_and_re
         reports = [e for e in errors.items if "shed" in e.reason]
         told = sum(int(re.search(r"shed (\d+) sample", e.reason)[1]) for e in reports)
         assert told == shed and all(e.key == images and "latest wins" in e.reason for e in reports)
+
+
+def test_a_handler_on_a_lane_of_its_own_does_not_hold_up_the_queries_of_the_main_lane(bus_config):
+    release, busy = threading.Event(), threading.Event()
+
+    def slow(sample: RawSample, _state) -> None:
+        busy.set()
+        release.wait(10.0)               # held until the query below has been answered
+
+    with Service("planner", bus_config, state={"pick"}) as service, Bus(bus_config) as client:
+        images = bus_config.keys.camera_image()
+        service.on_message(images, RawSample, slow, lane="features")
+        service.on_query(bus_config.keys.plan(), m.PlanRequest, plan)
+        client.wait_for_subscribers(images)
+        client.publish_bytes(images, b"1", "text/plain")
+        assert busy.wait(5.0)
+        reply = client.query(bus_config.keys.plan(), m.PlanRequest(task="pick", image_id="i"), m.TrainReply,
+                             timeout_s=5.0)
+        assert reply.task == "pick" and not release.is_set()     # answered while the lane was busy
+        release.set()
+        service.drain(timeout_s=5.0)
+
+
+def test_one_latest_wins_subscription_per_key(bus_config):
+    from tplfd.bus.service import LATEST
+
+    with Service("vision", bus_config) as service:
+        service.on_message(bus_config.keys.camera_image(), RawSample, lambda *_: None, policy=LATEST)
+        service.on_message(bus_config.keys.camera_image(), RawSample, lambda *_: None)   # keeping all: fine
+        with pytest.raises(InputError, match="bounded subscription already"):
+            service.on_message(bus_config.keys.camera_image(), RawSample, lambda *_: None, policy=LATEST,
+                               lane="other")

@@ -10,9 +10,11 @@ of robot states and of 300 kB images is published as fast as the bus takes it wh
 (in this process, its own session) writes them; the file is read back and counted against what
 was published. End to end: the whole cell of deploy/cell.toml (recorder, robot, vision, learner,
 planner, each its own process; the planner without executing), pick_place taught once; then per run
-a new scene's image is published, and once vision has published its features the planner is asked
-(localise, TP-GMR, cut-in, IK, Ruckig): times from the image published to its features, and to the
-trajectory arriving on ``planner/trajectory``.
+a new scene's image is published and the planner asked at once (localise, TP-GMR, cut-in, IK,
+timing; vision localises in features where the model's objects are, while its features lane
+computes the whole image's): times from the image published to the trajectory arriving on
+``planner/trajectory``, and to the whole image's features on ``vision/features`` (each run waits
+for them before the next).
 """
 
 from __future__ import annotations
@@ -198,17 +200,17 @@ def image_to_trajectory(runs: int, teach_config: dict) -> None:
                     trajectories.times.pop("last", None)
                     published = time.perf_counter()
                     publish_image(bus, image_id, scene, camera.to_dict())
-                    to_features.append(features.wait(image_id) - published)
                     asked = time.perf_counter()
                     bus.query(bus.keys.plan(), messages.PlanRequest(task=E2E_TASK, image_id=image_id),
                               messages.PlanReply, timeout_s=120.0)
                     arrived = trajectories.wait("last")
                     to_trajectory.append(arrived - published)
                     planning.append(arrived - asked)
-    print(f"  image published -> its features from vision:         {_spread(to_features)}")
+                    to_features.append(features.wait(image_id) - published)
     print(f"  image published -> trajectory on planner/trajectory: {_spread(to_trajectory)}")
     print(f"  of which plan asked -> trajectory (localise, TP-GMR, cut-in, IK, timing): "
           f"{_spread(planning)}")
+    print(f"  image published -> its whole-image features from vision (meanwhile): {_spread(to_features)}")
 
 
 def main(quick: bool = False) -> None:

@@ -22,6 +22,10 @@ the query is answered once the work is done, and the service goes on meanwhile.
 
 Handlers and periodic ticks run one at a time (a single lock around ``state``); subscriptions
 are handled in arrival order on one worker thread, so a slow handler never blocks Zenoh's threads.
+A subscription may be given a lane of its own (``on_message(..., lane="features")``): its own
+worker thread and lock, so that a slow handler there (vision's whole-image features) does not
+hold up the queries and subscriptions of the main lane; handlers of different lanes run at the
+same time, so what they share in ``state`` must be safe for that.
 Samples and queries are queued on Zenoh's network thread itself (:func:`in_arrival_order`): with
 zenoh-python's default, each subscriber and queryable calls back on a thread of its own, and a
 train query sent after the last ImageFeatures could overtake it on its way into the queue.
@@ -125,6 +129,22 @@ class QueuePolicy:
 KEEP_ALL = QueuePolicy()
 LATEST = QueuePolicy(latest=1)
 SHED_REPORT_PERIOD_S = 1.0
+MAIN_LANE = "main"
+
+
+class _Lane:
+    """A worker thread handling its queue in order, each item under the lane's lock."""
+
+    def __init__(self, name: str) -> None:
+        self.lock = threading.Lock()
+        self.work: queue.Queue = queue.Queue()
+        self.thread = threading.Thread(target=self._loop, name=name, daemon=True)
+        self.thread.start()
+
+    def _loop(self) -> None:
+        while (item := self.work.get()) is not None:
+            function, args = item
+            function(*args)
 
 
 class _Slot:
@@ -230,27 +250,33 @@ class Service:
         self.name = name
         self.state = state
         self.bus = Bus(config)
-        self._lock = threading.Lock()
-        self._work: queue.Queue = queue.Queue()
+        self._lanes = {MAIN_LANE: _Lane(f"{name}-worker")}
+        self._lock = self._lanes[MAIN_LANE].lock      # ticks and answers given later take this one
         self._shedding_lock = threading.Lock()
         self._shedding: dict[str, _Shedding] = {}
         self._bounds: dict[str, _ByteBound] = {}
         self._stop = threading.Event()
         self._entities: list = [self.bus.session.liveliness().declare_token(self.keys.alive(name))]
-        self._threads = [threading.Thread(target=self._work_loop, name=f"{name}-worker", daemon=True)]
-        self._threads[0].start()
+        self._threads: list[threading.Thread] = []
 
     # -- wiring ---------------------------------------------------------------------------------
     def on_message(self, key: str, message_type: type[messages.Message] | type[RawSample],
-                   handler: Handler, policy: QueuePolicy = KEEP_ALL) -> None:
+                   handler: Handler, policy: QueuePolicy = KEEP_ALL, lane: str = MAIN_LANE) -> None:
         """Call ``handler(message, state)`` for the samples on ``key``: every one (``KEEP_ALL``,
         the default) or the latest ones when the handler is slower than they come (``LATEST``).
 
         message_type : the expected message class, or RawSample to get the sample undecoded
         (images: see :func:`tplfd.bus.session.image_sample`).
+        lane : the worker that handles them, under its own lock (see the module's doc); the main
+        lane by default, with the queries and ticks.
         """
+        if (policy.latest is not None and key in self._shedding) or (policy.max_bytes is not None
+                                                                     and key in self._bounds):
+            raise InputError(f"{key} has a bounded subscription already (one per key: they would shed "
+                             "each other's samples)")
         shedding = None if policy.latest is None else self._shedding.setdefault(key, _Shedding(policy.latest))
         bound = None if policy.max_bytes is None else self._bounds.setdefault(key, _ByteBound(policy.max_bytes))
+        worker = self._lanes.get(lane) or self._lanes.setdefault(lane, _Lane(f"{self.name}-{lane}"))
 
         def enqueue(sample: zenoh.Sample) -> None:
             slot = _Slot(RawSample.from_zenoh(sample))
@@ -261,13 +287,13 @@ class Service:
             if shedding is not None and not (policy.keep and policy.keep(slot.sample)):
                 with self._shedding_lock:
                     shedding.add(slot)
-            self._work.put((self._handle_slot, (slot, key, shedding, bound, message_type, handler)))
+            worker.work.put((self._handle_slot, (slot, key, shedding, bound, message_type, handler, worker.lock)))
         self._entities.append(self.bus.session.declare_subscriber(key, in_arrival_order(enqueue)))
 
     def on_query(self, key: str, request_type: type[messages.Message], handler: QueryHandler) -> None:
         """Answer queries on ``key``: ``handler(request, state)`` returns the reply or an Answer."""
         def enqueue(query: zenoh.Query) -> None:
-            self._work.put((self._handle_query, (query, key, request_type, handler)))
+            self._lanes[MAIN_LANE].work.put((self._handle_query, (query, key, request_type, handler)))
         self._entities.append(self.bus.session.declare_queryable(key, in_arrival_order(enqueue)))
 
     def every(self, period_s: float, tick: Callable[[Any], Iterable[Publication] | None]) -> None:
@@ -354,19 +380,24 @@ class Service:
         self._stop.set()
 
     def drain(self, timeout_s: float = 5.0) -> None:
-        """Wait until every sample and query received so far has been handled."""
-        done = threading.Event()
-        self._work.put((done.set, ()))
-        done.wait(timeout_s)
+        """Wait until every sample and query received so far has been handled, on every lane."""
+        deadline = time.monotonic() + timeout_s
+        events = [threading.Event() for _ in self._lanes]
+        for lane, done in zip(list(self._lanes.values()), events):
+            lane.work.put((done.set, ()))
+        for done in events:
+            done.wait(max(0.0, deadline - time.monotonic()))
 
     def close(self) -> None:
         """Undeclare everything, stop the threads, close the session (idempotent)."""
         self._stop.set()
-        self._work.put(None)
+        for lane in self._lanes.values():
+            lane.work.put(None)
         for entity in reversed(self._entities):
             entity.undeclare()
         self._entities.clear()
-        for thread in self._threads:   # the worker first handles what is queued (a recorder's backlog)
+        # the workers first handle what is queued (a recorder's backlog)
+        for thread in [lane.thread for lane in self._lanes.values()] + self._threads:
             if thread is not threading.current_thread():
                 thread.join(timeout=10.0)
         self.bus.close()
@@ -378,23 +409,18 @@ class Service:
         self.close()
 
     # -- internals ------------------------------------------------------------------------------
-    def _work_loop(self) -> None:
-        while (item := self._work.get()) is not None:
-            function, args = item
-            function(*args)
-
     def _handle_slot(self, slot: _Slot, key: str, shedding: _Shedding | None, bound: _ByteBound | None,
-                     message_type: type, handler: Handler) -> None:
+                     message_type: type, handler: Handler, lock: threading.Lock) -> None:
         """Handle a waiting sample unless it was shed; report what was shed, once a second."""
         try:
-            self._handle_waiting(slot, key, shedding, message_type, handler)
+            self._handle_waiting(slot, key, shedding, message_type, handler, lock)
         finally:
             if bound is not None:
                 with self._shedding_lock:
                     bound.waiting -= slot.size
 
     def _handle_waiting(self, slot: _Slot, key: str, shedding: _Shedding | None, message_type: type,
-                        handler: Handler) -> None:
+                        handler: Handler, lock: threading.Lock) -> None:
         if shedding is not None:
             with self._shedding_lock:
                 if slot in shedding.waiting:
@@ -406,21 +432,23 @@ class Service:
                 if due:
                     shedding.shed, shedding.reported_at = 0, time.monotonic()
             if due:
-                self._run("shedding", key, summary, lambda: self._report_shedding(key, shed, shedding.latest))
+                self._run("shedding", key, summary, lambda: self._report_shedding(key, shed, shedding.latest),
+                          lock)
         else:
             sample = slot.sample
         if sample is not None:
-            self._handle_sample(sample, message_type, handler)
+            self._handle_sample(sample, message_type, handler, lock)
 
     def _report_shedding(self, key: str, shed: int, latest: int) -> None:
         raise InputError(f"shed {shed} sample(s) of {key}: they came faster than the handler works; "
                          f"the latest {latest} waiting is kept (queue policy: latest wins)")
 
-    def _handle_sample(self, sample: RawSample, message_type: type, handler: Handler) -> None:
+    def _handle_sample(self, sample: RawSample, message_type: type, handler: Handler,
+                       lock: threading.Lock) -> None:
         def call() -> None:
             message = sample if message_type is RawSample else messages.decode(sample.payload, message_type)
             self.publish(handler(message, self.state))
-        self._run("message", sample.key, sample.summary(), call)
+        self._run("message", sample.key, sample.summary(), call, lock)
 
     def _handle_query(self, query: zenoh.Query, key: str, request_type: type, handler: QueryHandler) -> None:
         payload = b"" if query.payload is None else query.payload.to_bytes()
@@ -481,10 +509,11 @@ class Service:
         finally:
             query.drop()
 
-    def _run(self, what: str, key: str, summary: str, call: Callable[[], None]) -> messages.Error | None:
+    def _run(self, what: str, key: str, summary: str, call: Callable[[], None],
+             lock: threading.Lock | None = None) -> messages.Error | None:
         """Run ``call`` under the state lock; on any exception publish an Error and return it."""
         try:
-            with self._lock:
+            with lock or self._lock:
                 call()
             return None
         except Exception as error:  # a service never dies of its input

@@ -1,0 +1,43 @@
+"""The vision service's localisation (in process, its pure handlers): an image whose whole-image
+features are not computed yet is localised in features detected where the model's objects are,
+at the poses the whole image's features give (issue 13; the model from ``taught_session``)."""
+
+import cv2
+import numpy as np
+import pytest
+
+from tplfd.bus import messages as m
+from tplfd.errors import InputError
+from tplfd.model import TaskModel
+from tplfd.observation import image_observation
+from tplfd.sim import simulate_scene
+from tplfd.vision import VisionConfig
+from tplfd_services.vision import VisionState, on_localise
+
+from service_cells import SEED, TASK
+
+
+def test_an_image_without_its_features_yet_is_localised_where_the_models_objects_are_as_in_the_whole_image(
+        taught_session):
+    model = TaskModel.load(taught_session.models / f"{TASK}.model.json")
+    state = VisionState(VisionConfig(detector=model.detector), hands=False)
+    for k in (4, 5):                                           # scenes the model was not taught on
+        scene, _, _ = simulate_scene(TASK, SEED, index=k)
+        state.arrived(f"arrived-{k}", cv2.imencode(".png", scene)[1].tobytes(), model.camera)
+        state.remember(f"whole-{k}", model.camera, image_observation(scene, state.config, "whole", with_hands=False))
+        focused, whole = (on_localise(m.LocaliseRequest(image_id=f"{name}-{k}", models=model.to_dict()),
+                                      state).reply.frames for name in ("arrived", "whole"))
+        assert [f.frame for f in focused] == [f.frame for f in whole] == list(range(len(model.frames)))
+        for a, b in zip(focused, whole):
+            assert np.linalg.norm(np.subtract(a.position, b.position)) < 0.5e-3
+            assert abs(np.angle(np.exp(1j * (a.angle - b.angle)))) < np.radians(0.1)
+        # it did not wait for (nor compute) the whole image's features
+        assert state.recall(f"arrived-{k}") is None and f"arrived-{k}" in state.arriving
+    state.remember("arrived-4", model.camera, image_observation(scene, state.config, "late", with_hands=False))
+    assert "arrived-4" not in state.arriving                   # its bytes let go once its features are in
+
+
+def test_an_image_never_seen_is_named_in_the_error(taught_session):
+    model = TaskModel.load(taught_session.models / f"{TASK}.model.json")
+    with pytest.raises(InputError, match="image 'nowhere' is not among the last 64 images seen"):
+        on_localise(m.LocaliseRequest(image_id="nowhere", models=model.to_dict()), VisionState(VisionConfig()))
