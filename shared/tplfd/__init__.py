@@ -16,4 +16,12 @@ Outside the library (nothing above imports them):
                    hand detector's training
 """
 
+import os
+
+# One OpenBLAS thread unless the user says otherwise (before numpy is first imported): our matrices
+# are small (6 x 6 Jacobians, a few hundred 128-d descriptors, 6-column splines), where OpenBLAS's
+# worker threads cost more than they share: on the loaded 2-core machine a 119 x 198 descriptor
+# distance took 18 ms of CPU with them and 0.3 ms without; `tplfd reproduce` 190 -> 130 ms of CPU.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 __version__ = "0.1.0"

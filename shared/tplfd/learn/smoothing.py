@@ -79,7 +79,9 @@ def smoothest_path(mu: np.ndarray, sigma: np.ndarray, t: np.ndarray, accel_scale
     if np.any(np.diff(t) <= 0):
         raise InputError("t must be strictly increasing")
     precision = np.linalg.inv(sigma[:, :n_spatial, :n_spatial])           # (T, n, n)
-    fit = sparse.block_diag(list(precision), format="csr")
+    # block diagonal of the T precisions, built at once (sparse.block_diag loops over the blocks)
+    fit = sparse.bsr_matrix((precision, np.arange(n_points), np.arange(n_points + 1)),
+                            shape=(n_points * n_spatial, n_points * n_spatial)).tocsr()
     curvature = second_derivative(t)
     roughness = sparse.kron(curvature.T @ curvature, sparse.identity(n_spatial)) / accel_scale**2
     rhs = np.einsum("tij,tj->ti", precision, mu[:, :n_spatial]).ravel()
