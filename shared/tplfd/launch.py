@@ -7,8 +7,9 @@
         ...                                               # stopped on exit
 
 ``deploy/cell.toml`` is the whole dataflow of a deployment (:func:`load_cell_config`): the bus, the
-supervisor's limits, and per service its module, what it publishes and subscribes (documentation)
-and its command-line options. Each service runs as ``sys.executable -m MODULE --endpoint E --cell C
+supervisor's limits, and per service its module, the keys it publishes, subscribes, answers and
+asks (the contract: ``tests/services/test_cell_contract.py`` checks them against what each service
+declares on a router and publishes in its code) and its command-line options. Each service runs as ``sys.executable -m MODULE --endpoint E --cell C
 [--zenoh-config F] OPTIONS`` in its own process group, its output (stdout and stderr) prefixed with
 ``[name]``. A service that exits while the launcher runs is reported (a line on the output and a
 :class:`~tplfd.bus.messages.Error` on ``tplfd/<cell>/launch/error``) and restarted after a backoff
@@ -43,6 +44,7 @@ from tplfd.errors import BusError, InputError
 
 log = logging.getLogger(__name__)
 ROUTER = "router"
+KEY_LISTS = ("publishes", "subscribes", "answers", "asks")   # of a [services.NAME] table
 LAUNCH = "launch"
 POLL_S = 0.05
 RESTART_WINDOW_S = 60.0
@@ -89,7 +91,10 @@ class ServiceSpec:
     module : what ``python -m`` runs, e.g. "tplfd_services.robot"
     options : command-line options, ``{"state-rate": 100}`` -> ``--state-rate 100``; ``true`` is a
         bare flag, ``false`` leaves it out, a list repeats the option
-    publishes, subscribes : key suffixes under ``tplfd/<cell>/`` (documentation only)
+    publishes, subscribes, answers, asks : key expressions under ``tplfd/<cell>/`` that the
+        service publishes, subscribes to, answers queries on (queryables) and sends queries to;
+        every service also publishes ``<name>/error``, holds ``alive/<name>`` and echoes each
+        query it answers on ``<key>/request`` and ``<key>/reply`` (not listed)
     stop_last : stopped after the others have exited and their last samples arrived (a recorder)
     cell_file : the cell file, handed to the service as ``--cell-config FILE`` (set when its
         table says ``cell_config = true``: it reads its devices, e.g. ``[robot]``, ``[workspace]``)
@@ -100,6 +105,8 @@ class ServiceSpec:
     options: dict[str, Any] = dataclasses.field(default_factory=dict)
     publishes: tuple[str, ...] = ()
     subscribes: tuple[str, ...] = ()
+    answers: tuple[str, ...] = ()
+    asks: tuple[str, ...] = ()
     stop_last: bool = False
     cell_file: str | None = None
 
@@ -162,18 +169,23 @@ def _table(section: Any, where: str, known: set[str]) -> dict[str, Any]:
 
 
 def _service_spec(name: str, section: Any, cell_file: pathlib.Path) -> ServiceSpec:
-    section = _table(section, f"[services.{name}]", {"module", "options", "publishes", "subscribes",
-                                                     "stop_last", "cell_config"})
+    section = _table(section, f"[services.{name}]", {"module", "options", *KEY_LISTS, "stop_last", "cell_config"})
     reads_cell = _flag(section.get("cell_config", False), f"[services.{name}] cell_config")
     if "module" not in section:
         raise InputError(f"[services.{name}] has no module (e.g. module = \"tplfd_services.{name}\")")
     return ServiceSpec(name=name, module=section["module"],
                        options=_table(section.get("options", {}), f"[services.{name}.options]",
                                       set(section.get("options", {}))),
-                       publishes=tuple(section.get("publishes", ())),
-                       subscribes=tuple(section.get("subscribes", ())),
+                       **{field: _key_list(section.get(field, []), f"[services.{name}] {field}")
+                          for field in KEY_LISTS},
                        stop_last=_flag(section.get("stop_last", False), f"[services.{name}] stop_last"),
                        cell_file=str(cell_file.resolve()) if reads_cell else None)
+
+
+def _key_list(value: Any, where: str) -> tuple[str, ...]:
+    if not (isinstance(value, list) and all(isinstance(k, str) and k for k in value)):
+        raise InputError(f"{where} must be a list of key expressions (strings), got {value!r}")
+    return tuple(value)
 
 
 def _flag(value: Any, where: str) -> bool:

@@ -73,7 +73,7 @@ def limits_table() -> list[tuple[str, str]]:
         ("samples of a Trajectory (5 min at 500 Hz)", f"{MAX_TRAJECTORY_POINTS:,}"),
         ("features of one ImageFeatures", f"{MAX_FEATURES:,}"),
         ("hands of one ImageFeatures", f"{MAX_HANDS:,}"),
-        ("frames of Frames, LocaliseReply, PlanReply", f"{MAX_FRAMES:,}"),
+        ("frames of LocaliseReply, PlanReply", f"{MAX_FRAMES:,}"),
         ("indices of a TrainRequest", f"{MAX_INDICES:,}"),
         ("encoded image bytes (camera/image, inline images, image files)", f"{MAX_IMAGE_BYTES // MiB} MiB"),
         ("image size, read from the PNG/JPEG header before decoding",

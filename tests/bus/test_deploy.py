@@ -79,15 +79,15 @@ def assert_only_the_planner_commands(router: zenoh.Config, identity) -> None:
     with zenoh.open(router), Bus(identity("tplfd-robot")) as robot, \
             Bus(identity("tplfd-planner")) as planner, Bus(identity("tplfd-vision")) as vision:
         robot.subscribe(robot.keys.robot_command(), collect)
-        robot.subscribe(robot.keys.vision_frames(), collect)
+        robot.subscribe(robot.keys.progress("vision"), collect)
         planner.wait_for_subscribers(planner.keys.robot_command())
         planner.publish(planner.keys.robot_command(), m.RobotCommand(command="execute", trajectory=trajectory()))
         wait_for(1)
         vision.publish(vision.keys.robot_command(), m.RobotCommand(command="stop"))
         # samples of one session arrive in order: once this one is in, the command would be too
-        vision.publish(vision.keys.vision_frames(), m.Frames(image_id="i", frames=[]))
+        vision.publish(vision.keys.progress("vision"), m.Progress(service="vision", task="t", stage="s", step=0, total=1))
         wait_for(2)
-    assert [type(r).__name__ for r in received] == ["RobotCommand", "Frames"]
+    assert [type(r).__name__ for r in received] == ["RobotCommand", "Progress"]
     assert received[0].command == "execute"
 
 

@@ -30,7 +30,7 @@ def test_plain_zenoh_client_decodes_robot_state_and_planner_path(bus_config):
         if len(received) == 2:
             both.set()
 
-    path = example_messages()[11]
+    path = next(x for x in example_messages() if type(x).__name__ == "Path")
     with zenoh.open(plain_client_config(bus_config.endpoint)) as session:
         session.declare_subscriber("tplfd/test/robot/state", on_sample)
         session.declare_subscriber("tplfd/test/planner/path", on_sample)

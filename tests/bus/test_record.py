@@ -77,7 +77,7 @@ def test_recorder_holds_every_published_sample_with_schema_and_foxglove_views(bu
     image = views["/foxglove/tplfd/test/camera/image"]
     assert image.format == "png" and image.data == IMAGE
     path = views["/foxglove/tplfd/test/sample/Path"].entities[0].lines[0].points
-    assert [(p.x, p.y, p.z) for p in path] == [tuple(row[1:4]) for row in example_messages()[11].points]
+    assert [(p.x, p.y, p.z) for p in path] == [tuple(row[1:4]) for row in next(x for x in example_messages() if isinstance(x, m.Path)).points]
     tool = views["/foxglove/tplfd/test/sample/RobotState"]
     assert (tool.translation.x, tool.rotation.x) == (0.4, 1.0)
     assert summary.statistics.message_count == sum(topic_counts(out).values())

@@ -21,13 +21,14 @@ import pytest
 from tplfd.bus.session import Bus, BusConfig, RawSample
 from tplfd.launch import Launcher, load_cell_config, with_options
 from tplfd.tools.sample_recording import teach_cell
+from tplfd.tools.simulated_cell import SERVICES
 
 CELL_FILE = pathlib.Path(__file__).resolve().parents[2] / "deploy" / "cell.toml"
 CELL = "test"
 TASK = "pick_place"
 N_DEMOS = 5
 SEED = 0
-ALL_SERVICES = ("recorder", "robot", "vision", "learner", "planner")
+ALL_SERVICES = SERVICES          # of the cell file, all but the camera (the simulator feed publishes the images)
 # a fixed small K instead of the K search (4..40): ~8 s of training instead of ~35 s; no hand frame
 # (the hand detector's weights may be absent)
 # The model check (teach refuses a model > 5 mm off its held-out demonstrations) is off here: with

@@ -9,8 +9,11 @@ import sys
 import pytest
 
 from tplfd.bus.session import Bus, BusConfig, open_session, wait_for_services
+from tplfd.launch import load_cell_config
 
-SERVICES = ("recorder", "robot", "camera", "vision", "learner", "planner")
+from service_cells import CELL_FILE
+
+SERVICES = [spec.name for spec in load_cell_config(CELL_FILE).services]     # the cell file's one list
 
 
 def free_endpoint() -> str:

@@ -47,7 +47,6 @@ def example_messages() -> list[m.Message]:
                         size=m.NDArray.from_numpy(rng.uniform(2, 9, n)),
                         descriptors=m.NDArray.from_numpy(rng.random((n, 128), dtype=np.float32))),
         frame,
-        m.Frames(image_id="img-0001", frames=[frame]),
         m.TrainRequest(task="pick_place", indices=[0, 1, 2], config={"max_lead": 25}),
         m.TrainReply(task="pick_place", model_key="tplfd/cell1/learner/model/pick_place",
                      n_demonstrations=3, summary={"relevant_frames": [0, 2]}),

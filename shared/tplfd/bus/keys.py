@@ -20,7 +20,6 @@ from tplfd.errors import InputError
 
 ROOT = "tplfd"
 DEFAULT_CELL = "cell1"
-SERVICES = ("vision", "learner", "planner", "robot", "camera", "recorder")
 
 _SEGMENT = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]*")
 
@@ -69,9 +68,6 @@ class Keys:
     def demos(self, task: str | None = None) -> str:
         """Pattern of the demonstrations of ``task`` (all tasks if None)."""
         return self._key("demo", "*" if task is None else check_segment(task, "task"), "*")
-
-    def vision_frames(self) -> str:
-        return self._key("vision", "frames")
 
     def vision_features(self) -> str:
         return self._key("vision", "features")

@@ -257,17 +257,6 @@ class FramePose(Message, tag="tplfd.FramePose/1"):
         self.position = _array(self.position, (2,), "FramePose.position")
 
 
-class Frames(Message, tag="tplfd.Frames/1"):
-    """The frames found in one image (``vision/frames``)."""
-
-    image_id: str
-    frames: list[FramePose]
-    task: str | None = None
-
-    def __post_init__(self) -> None:
-        limits.check_count("Frames.frames", len(self.frames), limits.MAX_FRAMES, "frames")
-
-
 class TrainRequest(Message, tag="tplfd.TrainRequest/1"):
     """Ask the learner to train ``task`` from the demonstrations it holds (all if ``indices`` is
     None); ``config`` overrides the learner's configuration fields."""
@@ -600,7 +589,7 @@ class RecorderStatus(Message, tag="tplfd.RecorderStatus/1"):
 
 
 MESSAGE_TYPES: tuple[type[Message], ...] = (
-    CameraImage, Demonstration, ImageFeatures, FramePose, Frames, TrainRequest, TrainReply, Model,
+    CameraImage, Demonstration, ImageFeatures, FramePose, TrainRequest, TrainReply, Model,
     Progress, LocaliseRequest, LocaliseReply, Path, Trajectory, PlanRequest, PlanReply, RobotState,
     RobotCommand, TeachCommand, TeachReply, CaptureRequest, Error, RecorderStatus)
 BY_NAME: dict[str, type[Message]] = {}

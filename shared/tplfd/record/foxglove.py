@@ -5,7 +5,7 @@
     demo/<task>/<n>, planner/path -> foxglove.SceneUpdate       (the path as a LinePrimitive)
     robot/state                   -> foxglove.FrameTransform    (base -> tool)
                                  -> foxglove.FrameTransforms   (every UR5 link: tplfd.record.robot_model)
-    vision/frames, localise reply -> foxglove.PosesInFrame      (frame origins and orientations)
+    vision/localise reply         -> foxglove.PosesInFrame      (frame origins and orientations)
 
 on topic ``/foxglove/<key>``; frame ids ``base`` (robot base, metres) and ``camera``. A sample
 that does not decode has no view (it is still recorded as it came). A view that carries the
@@ -108,7 +108,7 @@ def views(sample: RawSample) -> Iterator[tuple[str, object]]:
                                     translation=Vector3(x=x, y=y, z=z),
                                     rotation=Quaternion(x=qx, y=qy, z=qz, w=qw))
         yield topic + robot_model.LINKS_SUFFIX, robot_model.link_transforms_view(message.q, stamp)
-    elif isinstance(message, (messages.Frames, messages.LocaliseReply)):
+    elif isinstance(message, messages.LocaliseReply):
         yield topic, PosesInFrame(timestamp=stamp, frame_id=BASE_FRAME,
                                   poses=[_planar_pose(f) for f in message.frames])
 

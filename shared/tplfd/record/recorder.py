@@ -95,7 +95,7 @@ def recorder_tick(state: RecorderState) -> list[Publication]:
                                      messages=writer.message_count, not_recorded=writer.not_recorded,
                                      gaps=writer.gap_count, problem=writer.failure, stamp=time.time(),
                                      backlog_bytes=backlog, backlog_peak_bytes=peak, shed=shed_count)
-    return [Publication(state.status_key, status)]
+    return [Publication(state.service.keys.status(state.service.name), status)]
 
 
 def overflow_gaps(state: RecorderState, ended_only: bool = True) -> list[Gap]:
