@@ -27,7 +27,8 @@ def test_the_deployment_file_lists_every_service():
     assert [s.name for s in cell.services] == ["recorder", "robot", "camera", "vision", "learner", "planner"]
     assert all(s.module == f"tplfd_services.{s.name}" for s in cell.services)
     assert cell.bus.endpoint == "tcp/127.0.0.1:7447" and cell.bus.cell == "cell1"
-    assert cell.service("robot").subscribes == ("robot/command",)
+    assert cell.service("robot").subscribes == ("robot/command", "robot/stop")
+    assert cell.service("planner").asks == ("vision/localise",)
 
 
 def test_options_become_command_line_arguments():
