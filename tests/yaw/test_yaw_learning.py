@@ -105,3 +105,22 @@ def test_without_yaw_the_model_is_the_position_only_one():
     del legacy["n_yaw"]                                            # models saved before yaw
     mu, _ = TPGMM.from_dict(legacy).reproduce(A[0], b[0], data[0, :, 0])
     np.testing.assert_array_equal(mu, plain.reproduce(A[0], b[0], data[0, :, 0])[0])
+
+
+@pytest.mark.parametrize("oriented", [None, np.array([True, False])])
+def test_the_yaw_leaves_the_position_model_as_it_is_without_it(oriented):
+    """EM runs on the position; the yaw is regressed within its Gaussians (TPGMM.fit): the mixture's
+    position blocks and the reproduced position are those of the position-only model."""
+    data, pos, ang = _demos(5, 4, seed=7)
+    A5, b5 = frames_from_poses(pos, ang if oriented is None else ang * [1, 0])
+    A, b = with_yaw(A5, b5, 4)
+    x = np.concatenate([data[..., :5], encode(data[..., 5], 4)], axis=-1)
+    with_yaw_model = TPGMM(n_components=7).fit(x, A, b, oriented=oriented, n_yaw=2)
+    plain = TPGMM(n_components=7).fit(data[..., :5], A5, b5, oriented=oriented)
+    np.testing.assert_array_equal(with_yaw_model._mix.mu[0][..., :5], plain._mix.mu[0])
+    np.testing.assert_array_equal(with_yaw_model._mix.sigma[0][..., :5, :5], plain._mix.sigma[0])
+    assert np.all(np.linalg.eigvalsh(with_yaw_model._mix.sigma[0]) > 0)
+    _, new_pos, new_ang = _demos(1, 4, seed=30, turns=False)
+    new_A5, new_b5 = frames_from_poses(new_pos[0], new_ang[0] if oriented is None else new_ang[0] * [1, 0])
+    mu, _ = with_yaw_model.reproduce(*with_yaw(new_A5, new_b5, 4), data[0, :, 0])
+    np.testing.assert_allclose(mu[:, :4], plain.reproduce(new_A5, new_b5, data[0, :, 0])[0], atol=1e-9)

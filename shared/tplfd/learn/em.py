@@ -119,6 +119,38 @@ def m_step(blocks: Sequence[np.ndarray], resp: np.ndarray, reg: float) -> Mixtur
     return Mixture(totals / resp.shape[1], mus, sigmas)
 
 
+def extend_by_regression(mu: np.ndarray, sigma: np.ndarray, X: np.ndarray, Y: np.ndarray,
+                         resp: np.ndarray, reg: float) -> tuple[np.ndarray, np.ndarray]:
+    """A block's Gaussians N(mu, sigma) on columns X extended by columns Y, without changing them.
+
+    Per frame and component, Y is regressed on X over the points weighted by the responsibilities,
+    Y = W X + c + e with e ~ N(0, S) (weighted least squares); the joint Gaussian of (X, Y) is the
+    given N(mu, sigma) on X and that conditional: mu_Y = c + W mu, Sigma_YX = W sigma,
+    Sigma_YY = W sigma W^T + S + reg I. It is positive definite whenever sigma is, its X marginal
+    is exactly N(mu, sigma), and with mu, sigma the M-step's of the same responsibilities it is the
+    M-step on (X, Y) itself.
+
+    mu : (P, K, d);  sigma : (P, K, d, d);  X : (P, N, d);  Y : (P, N, e);  resp : (K, N)
+    returns mu : (P, K, d + e), sigma : (P, K, d + e, d + e)
+    """
+    weights = resp / np.maximum(resp.sum(1), np.finfo(float).tiny)[:, None]
+    mx = np.einsum("kn,pnd->pkd", weights, X)
+    my = np.einsum("kn,pnd->pkd", weights, Y)
+    dx, dy = X[:, None] - mx[:, :, None], Y[:, None] - my[:, :, None]      # (P, K, N, d), (P, K, N, e)
+    wdx = dx * weights[None, :, :, None]
+    cxx = _regularise(np.swapaxes(wdx, -1, -2) @ dx, reg)
+    cxy = np.swapaxes(wdx, -1, -2) @ dy                                  # (P, K, d, e)
+    cyy = np.swapaxes(dy * weights[None, :, :, None], -1, -2) @ dy
+    gain = np.swapaxes(np.linalg.solve(cxx, cxy), -1, -2)               # W : (P, K, e, d)
+    residual = _regularise(cyy - gain @ cxy, reg)                      # S + reg I
+    mu_y = my + np.einsum("pked,pkd->pke", gain, mu - mx)
+    sigma_yx = gain @ sigma
+    sigma_yy = sigma_yx @ np.swapaxes(gain, -1, -2) + residual
+    top = np.concatenate([sigma, np.swapaxes(sigma_yx, -1, -2)], axis=-1)
+    bottom = np.concatenate([sigma_yx, sigma_yy], axis=-1)
+    return np.concatenate([mu, mu_y], axis=-1), np.concatenate([top, bottom], axis=-2)
+
+
 def fit_em(blocks: Sequence[np.ndarray], t: np.ndarray, n_components: int, config: GMMConfig,
            progress: Progress | None = None) -> tuple[Mixture, FitReport]:
     """Time-based initialisation, then EM until the log-likelihood gain is below ``config.tol``.

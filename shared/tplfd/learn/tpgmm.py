@@ -52,7 +52,7 @@ from tplfd.errors import InputError
 from tplfd.learn import checks, ring
 from tplfd.learn.component_search import search_minimum
 from tplfd.learn.config import GMMConfig
-from tplfd.learn.em import FitReport, Mixture, Progress, bic, e_step, fit_em
+from tplfd.learn.em import FitReport, Mixture, Progress, bic, e_step, extend_by_regression, fit_em
 from tplfd.learn.frames import bearing, ring_features, seen_from_frames
 from tplfd.learn.gaussian import product, student_t_weights
 from tplfd.learn.gmr import activations, condition_on_time
@@ -129,10 +129,15 @@ class TPGMM:
             raise InputError(f"n_yaw must be 0 or 2 with x and y before it, got {n_yaw} of {dim - 1} columns")
 
         X = seen_from_frames(data, A, b)                                   # (P, N, 1+D)
-        blocks = [X[oriented], ring_features(X[~oriented][..., :dim - n_yaw])]
+        d = dim - n_yaw                                                    # t and the position
+        blocks = [X[oriented][..., :d], ring_features(X[~oriented][..., :d])]
         t = X[0, :, 0]
-        mix, report = self._fit_components(blocks, t, progress)
+        mix, report = self._fit_components(blocks, t, progress)          # on the position only
         resp, _ = e_step(blocks, mix)
+        if n_yaw:                  # the yaw regressed within the position's Gaussians (docstring)
+            mu, sigma = extend_by_regression(mix.mu[0], mix.sigma[0], X[oriented][..., :d],
+                                             X[oriented][..., d:], resp, self.config.reg)
+            mix = Mixture(mix.priors, [mu, mix.mu[1]], [sigma, mix.sigma[1]])
 
         self.oriented, self.n_frames, self.n_dims, self.n_yaw = oriented, n_frames, dim - 1, n_yaw
         self._mix, self.report = mix, report
