@@ -128,6 +128,8 @@ def test_evaluate_command_end_to_end(tmp_path, capsys):
     assert row["yaw_grasp_release"] < np.radians(2)
     placed = row["placed_position"] <= 0.003 and row["placed_angle"] <= np.radians(3)
     assert row["success"] == float(placed)                # 4 demonstrations, K = 20: not always placed
+    assert "not_executed" not in row and row["trajectory_s"] > 1.0     # scored on the executed trajectory
+    assert row["path_success"] in (0.0, 1.0)
     assert f"| pick_place | {int(placed)}/1 |" in out                          # the outcome table
     assert set(result["in_sample"]) == {"all", "relevant"}
     assert result["in_sample"]["relevant"]["parts"] < 0.01

@@ -28,13 +28,13 @@ from tplfd.learn.align import align_demonstrations
 from tplfd.learn.metrics import d_all, d_end, d_start
 from tplfd.learn.yaw import equivalent_error
 from tplfd.model import TaskModel
-from tplfd.reproduce_flow import reproduce, tpgmr_path
+from tplfd.motion import HOME_Q, MotionConfig, UR5Kinematics, plan_trajectory
+from tplfd.reproduce_flow import reproduce, reproduce_from_poses, tpgmr_path
 from tplfd.teach_config import TeachConfig
 from tplfd.teach_flow import TeachReport, teach
 from tplfd.sim import CellConfig, make_task, simulate_demos, simulate_scene
-from tplfd.sim.grip import symmetry_period
 from tplfd.sim.objects import part
-from tplfd.sim.outcome import carried_part, task_outcome
+from tplfd.sim.outcome import carried_part, executed_path, held_yaw_period, task_outcome
 from tplfd.vision.camera import Camera
 
 METRICS = ("d_all", "d_start", "d_end", "parts", "grasp_release")
@@ -236,8 +236,8 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
                     + ", ".join(f"{name} {h * 1e3:.1f}" for name, h in heights.items())
                     + "".join(f"; teach would refuse: {w}" for w in report.warnings))
     scenes, reproduce_time = [], 0.0
-    held = carried_part(task)
-    yaw_period = symmetry_period(part(task.kinds[held])) if held else np.pi
+    yaw_period, carries = held_yaw_period(task), carried_part(task) is not None
+    kinematics = UR5Kinematics() if carries else None
     for k in range(n_scenes):
         image, truth, scene_poses = simulate_scene(task_name, seed, k, cell)
         clock = time.perf_counter()
@@ -249,12 +249,14 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
             continue
         reproduce_time += time.perf_counter() - clock
         row = compare_to_truth(path, truth, camera.table_z, config.work_height, yaw_period)
-        row.update(_outcome_row(task, scene_poses, path))
+        if carries:
+            row["path_success"] = float(task_outcome(task, scene_poses, path).success)
+            row.update(executed_outcome(task, scene_poses, model, located, kinematics))
         expected = expected_positions(diag["relevant_pos"], demo_poses, relevant_parts, scene_poses)
         row["localisation"] = _nan_stat(np.nanmax, np.linalg.norm(located.pos - expected, axis=1))
         scenes.append(row)
         _tell(progress, f"  {task_name} seed {seed} scene {k + 1}: parts {row['parts'] * 1e3:.2f} mm, "
-                        f"grasp/release {row['grasp_release'] * 1e3:.2f} mm")
+                        f"grasp/release {row['grasp_release'] * 1e3:.2f} mm" + _outcome_text(row))
     n_ok = sum("error" not in s for s in scenes)
     return SeedResult(task=task_name, seed=seed, relevant=list(report.relevant),
                       relevant_parts=relevant_parts, lead_parts=lead_parts,
@@ -266,15 +268,38 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
                       refused=report.warnings[0] if report.warnings else None)
 
 
-def _outcome_row(task, poses: dict, path: np.ndarray) -> dict[str, float]:
-    """The task's outcome in the simulated cell (tplfd.sim.outcome) after ``path``: where the
-    carried part was placed against its target (m, rad) and success (1.0 or 0.0); {} for a task
-    that carries nothing."""
-    outcome = task_outcome(task, poses, path)
-    if outcome is None:
-        return {}
+def executed_outcome(task, poses: dict, model: TaskModel, located, kinematics: UR5Kinematics,
+                     motion: MotionConfig = MotionConfig()) -> dict:
+    """The task's outcome in the simulated cell (tplfd.sim.outcome) after the trajectory the planner
+    would execute: the path reproduced for the ``located`` frames, cut in from the robot at home
+    (its tool point and yaw), planned for the simulated UR5 (IK with the yaw and the timing:
+    tplfd.motion.plan_trajectory), the part carried on the tool poses of every sample (forward
+    kinematics). A task that carries a part only.
+
+    returns : "placed_position" (m), "placed_angle" (rad), "success" (1.0 or 0.0), "trajectory_s";
+        or, when the planner would refuse the path, "success" 0.0 and "not_executed" (why)
+    """
+    point, rotation = kinematics.fk(HOME_Q)
+    start = [*point, kinematics.yaw_of(rotation)] if model.yaw else point
+    try:
+        path = reproduce_from_poses(model, located, start=start)
+        trajectory = plan_trajectory(path, motion, q_start=HOME_Q, kinematics=kinematics)
+    except TplfdError as error:
+        return {"placed_position": float("nan"), "placed_angle": float("nan"), "success": 0.0,
+                "not_executed": str(error)}
+    outcome = task_outcome(task, poses, executed_path(trajectory.t, trajectory.q, trajectory.g, kinematics))
     return {"placed_position": outcome.position_error, "placed_angle": outcome.angle_error,
-            "success": float(outcome.success)}
+            "success": float(outcome.success), "trajectory_s": trajectory.duration}
+
+
+def _outcome_text(row: dict) -> str:
+    """The executed outcome of a scene row for the progress line ('' for a task that carries nothing)."""
+    if "success" not in row:
+        return ""
+    if "not_executed" in row:
+        return f", not executed: {row['not_executed']}"
+    return (f", yaw {np.degrees(row.get('yaw_grasp_release', np.nan)):.2f} deg, placed {row['placed_position'] * 1e3:.2f} mm "
+            f"{np.degrees(row['placed_angle']):.2f} deg: {'success' if row['success'] else 'failure'}")
 
 
 def summarise_task(results: Sequence[SeedResult]) -> dict:
@@ -296,6 +321,7 @@ def summarise_task(results: Sequence[SeedResult]) -> dict:
         for key in ("d_all", "parts", "grasp_release"):
             row[f"in-sample {label} {key}"] = _nan_stat(np.nanmean, [r.in_sample[label][key] for r in results])
     row["successes"] = int(sum(s.get("success", 0.0) for s in rows))
+    row["path_successes"] = int(sum(s.get("path_success", 0.0) for s in rows))
     row["outcomes"] = sum("success" in s for s in rows)
     row["teach_s"] = float(np.mean([r.timings["teach"] for r in results]))
     row["reproduce_s"] = float(np.mean([r.timings["reproduce"] for r in results]))
@@ -324,12 +350,15 @@ def table_lines(rows: Sequence[dict]) -> list[str]:
     def deg(row: dict, key: str) -> str:
         return " / ".join("-" if not np.isfinite(row[k]) else f"{np.degrees(row[k]):.2f}" for k in (key, key + "_max"))
 
-    lines += ["", "Task outcome in the simulated cell (the carried part against its target; success "
-              "within 3 mm and 3 deg; yaw and angle up to the part's symmetry; mean / worst):", "",
-              "| task | success | yaw at grasp/release deg | placed mm | placed deg |", "|---" * 5 + "|"]
+    lines += ["", "Task outcome in the simulated cell after the executed trajectory (cut in from home, "
+              "planned for the UR5; the carried part against its target; success within 3 mm and 3 deg; "
+              "yaw and angle up to the part's symmetry; mean / worst; the outcome of the reproduced path "
+              "itself beside it):", "",
+              "| task | success | on the reproduced path | yaw at grasp/release deg | placed mm | placed deg |",
+              "|---" * 6 + "|"]
     for r in rows:
         if r.get("outcomes"):
-            lines.append(f"| {r['task']} | {r['successes']}/{r['outcomes']} | "
+            lines.append(f"| {r['task']} | {r['successes']}/{r['outcomes']} | {r['path_successes']}/{r['outcomes']} | "
                          f"{deg(r, 'yaw_grasp_release')} | {mean_max(r, 'placed_position')} | "
                          f"{deg(r, 'placed_angle')} |")
     lines += ["", "Demonstrations reproduced from their own frames (mm, mean over demos and seeds), "

@@ -5,7 +5,8 @@ import pytest
 
 from tplfd.sim import make_task
 from tplfd.sim.demonstrator import DemonstratorConfig, demonstrate
-from tplfd.sim.outcome import carry, task_outcome
+from tplfd.errors import InputError
+from tplfd.sim.outcome import carry, executed_path, task_outcome
 
 BOUNDS = np.array([[0.25, 0.75], [-0.3, 0.3]])
 
@@ -59,3 +60,28 @@ def test_a_release_off_target_is_measured():
 def test_a_task_without_a_gripper_has_no_outcome():
     task, poses, truth = _scene("glue", 0)
     assert task_outcome(task, poses, truth) is None
+
+
+def test_the_executed_trajectory_places_the_part_and_a_wrist_that_does_not_turn_does_not():
+    """The outcome on the tool poses of a trajectory planned for the UR5 (what evaluate scores)."""
+    from tplfd.motion import UR5Kinematics, plan_trajectory
+
+    task, poses, truth = _scene("sort_boards", 0)
+    kinematics = UR5Kinematics()
+    trajectory = plan_trajectory(truth, kinematics=kinematics)
+    executed = executed_path(trajectory.t, trajectory.q, trajectory.g, kinematics)
+    assert executed.shape == (len(trajectory.t), 6)
+    np.testing.assert_allclose(executed[:, 1:4], trajectory.tool, atol=1e-9)
+    outcome = task_outcome(task, poses, executed)
+    assert outcome.gripped and outcome.success, outcome
+    stuck = trajectory.q.copy()
+    stuck[:, 5] = stuck[0, 5]                       # wrist_3 holds still: the tool keeps its yaw
+    outcome = task_outcome(task, poses, executed_path(trajectory.t, stuck, trajectory.g, kinematics))
+    assert outcome.gripped and not outcome.success and outcome.angle_error > np.radians(3)
+
+
+def test_executed_path_refuses_a_trajectory_of_mismatched_lengths():
+    from tplfd.motion import UR5Kinematics
+
+    with pytest.raises(InputError, match=r"q \(N, 6\)"):
+        executed_path(np.arange(3.0), np.zeros((2, 6)), np.zeros(3), UR5Kinematics())

@@ -85,7 +85,7 @@ def test_the_cut_in_turns_the_tool_in_one_sweep_over_the_free_motion_before_the_
     assert np.max(equivalent_error(joined[approach:, 5], model_yaw, 2 * np.pi)) < 1e-9
 
 
-def test_without_yaw_the_flow_is_the_position_only_one(demos, taught):
+def test_without_yaw_the_flow_is_the_position_only_one_and_with_it_the_positions_are_too(demos, taught):
     camera, observations, paths = demos
     plain, _ = teach_from_observations(observations, [p[:, :5] for p in paths], camera, CONFIG, task=TASK)
     off, _ = teach_from_observations(observations, paths, camera,
@@ -97,6 +97,10 @@ def test_without_yaw_the_flow_is_the_position_only_one(demos, taught):
     b, _ = reproduce(off, image, camera=camera)
     assert a.shape[1] == 5
     np.testing.assert_array_equal(a, b)
+    model, _ = taught                                    # with the yaw: the same positions
+    assert model.tpgmm.n_components == plain.tpgmm.n_components
+    with_yaw, _ = reproduce(model, image, camera=camera)
+    np.testing.assert_allclose(with_yaw[:, :5], a, atol=1e-9)
 
 
 def test_demonstrations_with_and_without_yaw_are_refused(demos):

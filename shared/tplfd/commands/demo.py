@@ -117,7 +117,7 @@ def print_result(result: DemoResult) -> None:
     e = result.errors
     print(f"task {result.task}: relevant frames {result.train_summary.get('relevant')}, "
           f"{result.train_summary.get('n_components')} Gaussians")
-    print("reproduced path vs the scene's true path (mm): " + ", ".join(f"{k} {v * 1e3:.1f}" for k, v in e.items()))
+    print("reproduced path vs the scene's true path: " + ", ".join(metric_text(k, v) for k, v in e.items()))
     print(f"executed by the simulated UR5: trajectory {result.duration:.2f} s, final tool point "
           f"{result.end_error * 1e3:.2f} mm from the path's end")
     if result.outcome is not None:
@@ -126,6 +126,13 @@ def print_result(result: DemoResult) -> None:
               f"{o.position_error * 1e3:.1f} mm and {np.degrees(o.angle_error):.1f} deg from its target: "
               f"{'success' if o.success else 'failure'} (3 mm, 3 deg)")
     print("timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.timings.items()))
+
+
+def metric_text(key: str, value: float) -> str:
+    """One metric of tplfd.evaluate.compare_to_truth: metres shown in mm, the yaw (rad) in deg."""
+    if key.startswith("yaw"):
+        return f"{key} {np.degrees(value):.2f} deg"
+    return f"{key} {value * 1e3:.1f} mm"
 
 
 def save_plot(png: pathlib.Path, result: DemoResult) -> None:

@@ -19,9 +19,13 @@ Orientation-less frames (``oriented[p] == False``) are modelled with ring Gaussi
 
 The tool's yaw (``n_yaw=2``: the last two task columns are (cos n yaw, sin n yaw), yaw.py) is
 modelled by the oriented frames only: the ring frames' blocks leave these columns out, and in
-TP-GMR their Gaussians have no say on them (precision ``_NO_SAY``). In TP-GMR each frame's
-position and yaw are fused apart (their marginals), and the Student-t weights are found on the
-position: a disagreement on the yaw does not move the path.
+TP-GMR their Gaussians have no say on them (precision ``_NO_SAY``). EM runs on the position
+alone; the yaw columns are then regressed on the position within each of its Gaussians, under
+EM's final responsibilities (em.extend_by_regression), so the mixture's position blocks are those
+of the position-only model: with EM on all columns the yaw shared the responsibilities and moved
+the components (pick_place: 0.49 -> 0.87 mm at the parts). In TP-GMR each frame's position and
+yaw are fused apart (their marginals), and the Student-t weights are found on the position: the
+position path is the position-only model's, and a disagreement on the yaw does not move it.
 
 Fusion of the frames (``GMMConfig.fusion``). The paper multiplies the frames' Gaussians (eqs.
 17-18). Each frame's covariance comes from a handful of demonstrations, so in some direction it is

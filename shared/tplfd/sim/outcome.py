@@ -68,6 +68,13 @@ def carried_part(task: Task) -> str | None:
     return None if events is None else task.waypoints[events[0]].frame
 
 
+def held_yaw_period(task: Task) -> float:
+    """The yaw period (rad) of the part the task carries (:func:`tplfd.sim.grip.symmetry_period`:
+    the yaw error at its grasp and release is up to it); pi (a parallel gripper) if it carries none."""
+    held = carried_part(task)
+    return symmetry_period(part(task.kinds[held])) if held else np.pi
+
+
 def grip_points(task: Task, poses: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Every task part's grip point (3,) in the base frame: where the task grasps it, or the middle
     of its height above its centre for a part the task does not grasp."""
@@ -112,6 +119,21 @@ def carry(task: Task, poses: dict[str, np.ndarray], path: np.ndarray) -> tuple[d
             now[held] = np.array([*xy, turn + offset[2]])
             held = None
     return now, carried
+
+
+def executed_path(t, q, g, kinematics) -> np.ndarray:
+    """The tool path a joint trajectory executes, for :func:`carry`: the forward kinematics of
+    every sample, (N, 6) t, x, y, z, g, yaw (the tool's yaw unwrapped along the samples).
+
+    t : (N,) s;  q : (N, 6) rad;  g : (N,) the gripper command;  kinematics : a
+    tplfd.motion.UR5Kinematics (fk, yaw_of)
+    """
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape[1] != 6 or len(q) != len(t) or len(g) != len(t):
+        raise InputError(f"a trajectory needs t (N,), q (N, 6) and g (N,), got {len(t)}, {q.shape}, {len(g)}")
+    poses = [kinematics.fk(row) for row in q]
+    yaw = np.unwrap([kinematics.yaw_of(rotation) for _, rotation in poses])
+    return np.column_stack([t, [point for point, _ in poses], g, yaw])
 
 
 def task_outcome(task: Task, poses: dict[str, np.ndarray], path: np.ndarray) -> Outcome | None:

@@ -155,14 +155,11 @@ def task_after(task_name: str, seed: int, poses: dict, trajectory: messages.Traj
     scene then, rendered in ``cell`` (a tplfd.sim.CellConfig); (Outcome or None, image (H, W, 3))."""
     from tplfd.motion import UR5Kinematics
     from tplfd.sim import make_task
-    from tplfd.sim.outcome import carry, task_outcome
+    from tplfd.sim.outcome import carry, executed_path, task_outcome
     from tplfd.sim.scene import render_scene
 
-    task, kinematics = make_task(task_name), UR5Kinematics()
-    q = np.asarray(trajectory.q, dtype=float)
-    tool = [kinematics.fk(row) for row in q]
-    executed = np.column_stack([trajectory.t, [p for p, _ in tool], trajectory.g,
-                                np.unwrap([kinematics.yaw_of(r) for _, r in tool])])
+    task = make_task(task_name)
+    executed = executed_path(trajectory.t, trajectory.q, trajectory.g, UR5Kinematics())
     placed, _ = carry(task, poses, executed)
     after = render_scene(task, {**poses, **placed}, np.random.default_rng([seed, 2]), cell)
     return task_outcome(task, poses, executed), after
@@ -173,7 +170,8 @@ def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
     """Teach ``task`` over the bus from ``feed``, plan a new scene, execute it; the services
     (``SERVICES`` and the feed's) must be up."""
     from tplfd.evaluate import compare_to_truth
-    from tplfd.sim import simulate_scene
+    from tplfd.sim import make_task, simulate_scene
+    from tplfd.sim.outcome import held_yaw_period
 
     keys = bus.keys
     timings: dict[str, float] = {}
@@ -204,7 +202,8 @@ def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
     end_error = float(np.linalg.norm(executed[-1] - path[-1, 1:4])) if len(executed) else float("nan")
     outcome, after = task_after(task, seed, scene_poses, plan.trajectory, feed.sim_cell)
     return DemoResult(task=task, train_summary=reply.summary, path=path, truth=truth, outcome=outcome, after=after,
-                      errors=compare_to_truth(path, truth, camera.table_z), executed=executed,
+                      errors=compare_to_truth(path, truth, camera.table_z,
+                                              yaw_period=held_yaw_period(make_task(task))), executed=executed,
                       end_error=end_error, duration=float(plan.trajectory.duration), timings=timings,
                       scene=scene, camera=camera,
                       frames_xy=np.array([f.position for f in plan.frames], float).reshape(-1, 2),
