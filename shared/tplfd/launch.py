@@ -17,7 +17,9 @@ that doubles with each recent restart, at most ``max_restarts_per_minute`` times
 after that it is reported as failed and left down. Stopping sends SIGTERM to every child, waits
 ``stop_timeout_s`` and sends SIGKILL to what is left, in three waves: first the services that
 produce, then (after ``drain_s``, so that their last samples reach it) the services marked
-``stop_last`` (the recorder), then the router it started.
+``stop_last`` (the recorder), then the router it started. A launcher that dies without stopping
+them (SIGKILL, an interrupted test) leaves nothing running: each child stops itself once its
+launcher is gone (``TPLFD_PARENT_PID``, :func:`tplfd.bus.service.stop_with_parent`).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ import zenoh
 
 from tplfd.bus import messages
 from tplfd.bus.keys import check_segment
+from tplfd.bus.service import PARENT_ENV
 from tplfd.bus.session import Bus, BusConfig, router_answers
 from tplfd.errors import BusError, InputError
 
@@ -365,7 +368,8 @@ class Launcher:
             self.output.flush()
 
     def _spawn(self, child: _Child) -> None:
-        environment = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        # the children stop when this process is gone (tplfd.bus.service.stop_with_parent)
+        environment = {**os.environ, "PYTHONUNBUFFERED": "1", PARENT_ENV: str(os.getpid())}
         child.process = subprocess.Popen(child.command, stdout=subprocess.PIPE,
                                          stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                          env=environment, start_new_session=True)

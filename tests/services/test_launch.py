@@ -7,6 +7,8 @@ import io
 import os
 import pathlib
 import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -166,3 +168,50 @@ def test_a_crash_loop_is_given_up_after_the_restart_limit(loopback_endpoint):
             assert launcher.failed() == ["crasher"] and launcher.restarts("crasher") == 2
             assert launcher.up() == []
     assert output.getvalue().count("crasher exited with code 2") == 3
+
+
+LAUNCH_AND_WAIT = """
+import dataclasses, sys, time
+from tplfd.bus.session import BusConfig
+from tplfd.launch import Launcher, load_cell_config
+cell = load_cell_config(sys.argv[1])
+recorder = dataclasses.replace(cell.service("recorder"), options={"out": sys.argv[3]})
+cell = dataclasses.replace(cell, bus=BusConfig(endpoint=sys.argv[2], cell="test"), services=(recorder,))
+with Launcher(cell, output=sys.stderr) as launcher:
+    assert launcher.wait_until_up(timeout_s=60.0) == ["recorder"]
+    print(launcher.pid("router"), launcher.pid("recorder"), flush=True)
+    time.sleep(600)
+"""
+
+
+def test_the_children_of_a_killed_launcher_stop_themselves(loopback_endpoint, tmp_path):
+    """The launcher killed with SIGKILL (no stop: an interrupted test, a killed terminal): its
+    router and recorder notice it is gone and stop; the recorder closes a complete file."""
+    launcher = subprocess.Popen([sys.executable, "-c", LAUNCH_AND_WAIT, str(CELL_FILE), loopback_endpoint,
+                                 str(tmp_path / "cell.mcap")], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                                text=True)
+    children: list[int] = []
+    try:
+        children += [int(pid) for pid in launcher.stdout.readline().split()]
+        assert len(children) == 2, "the launcher did not start its router and recorder"
+        os.kill(launcher.pid, signal.SIGKILL)
+        launcher.wait(10)
+        deadline = time.monotonic() + 30.0
+        while any(_running(pid) for pid in children):
+            assert time.monotonic() < deadline, f"still running after their launcher died: {children}"
+            time.sleep(0.1)
+    finally:
+        for pid in children:
+            if _running(pid):
+                os.kill(pid, signal.SIGKILL)
+    with open(tmp_path / "cell.mcap", "rb") as stream:
+        assert make_reader(stream).get_summary() is not None      # closed cleanly: summary written
+
+
+def _running(pid: int) -> bool:
+    """Whether ``pid`` is a live process (a zombie is not: it has exited)."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False

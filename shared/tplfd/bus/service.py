@@ -45,6 +45,7 @@ from __future__ import annotations
 import argparse
 import collections
 import logging
+import os
 import queue
 import signal
 import threading
@@ -129,6 +130,8 @@ class QueuePolicy:
 KEEP_ALL = QueuePolicy()
 LATEST = QueuePolicy(latest=1)
 SHED_REPORT_PERIOD_S = 1.0
+PARENT_ENV = "TPLFD_PARENT_PID"    # set by a supervisor for its children (tplfd.launch)
+PARENT_POLL_S = 0.5
 MAIN_LANE = "main"
 
 
@@ -231,10 +234,30 @@ def in_arrival_order(enqueue: Callable[[Any], None]) -> zenoh.handlers.Callback:
 
 
 def stop_on_signals(stop: threading.Event) -> None:
-    """Set ``stop`` on SIGINT or SIGTERM (only the main thread may install signal handlers)."""
+    """Set ``stop`` on SIGINT or SIGTERM (only the main thread may install signal handlers), and,
+    in a process started by a supervisor that named itself in ``TPLFD_PARENT_PID`` (the launcher),
+    once that supervisor is gone: killed with SIGKILL, or a test interrupted, its services do not
+    run on alone."""
     if threading.current_thread() is threading.main_thread():
         for signum in (signal.SIGINT, signal.SIGTERM):
             signal.signal(signum, lambda *_: stop.set())
+    stop_with_parent(stop)
+
+
+def stop_with_parent(stop: threading.Event) -> None:
+    """Set ``stop`` once the process named by ``TPLFD_PARENT_PID`` is no longer this process's
+    parent (checked every ``PARENT_POLL_S``); nothing if it is not set or not the parent now. The
+    variable is taken out of the environment, so that processes this one starts do not watch it."""
+    named = os.environ.pop(PARENT_ENV, "")
+    if not named.isdigit() or int(named) != os.getppid():
+        return
+
+    def watch() -> None:
+        while not stop.wait(PARENT_POLL_S):
+            if os.getppid() != int(named):
+                log.warning("the supervisor (pid %s) that started this process is gone: stopping", named)
+                stop.set()
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
 class Service:
