@@ -26,14 +26,15 @@ def features_message(image_id: str, observation: Observation) -> messages.ImageF
         hands=[[*map(float, h.box), float(h.confidence)] for h in observation.hands])
 
 
-def observation_of(message: messages.ImageFeatures) -> Observation:
-    """ImageFeatures -> Observation (features and hands) of image ``message.image_id``."""
+def observation_of(message: messages.ImageFeatures, image: np.ndarray | None = None) -> Observation:
+    """ImageFeatures -> Observation (features and hands) of image ``message.image_id``, with the
+    image itself (H, W, 3) uint8 when at hand (the outline frames need it)."""
     features = Features(uv=message.uv.to_numpy(), angle=message.angle.to_numpy(),
                         response=message.response.to_numpy(), size=message.size.to_numpy(),
                         descriptors=message.descriptors.to_numpy(), detector=message.detector,
                         source=f"image {message.image_id}")
     hands = [HandDetection(box=np.asarray(h[:4], float), confidence=float(h[4])) for h in message.hands]
-    return Observation(features, hands)
+    return Observation(features, hands, image)
 
 
 def frame_poses(model: TaskModel, located: LocatedFrames) -> list[messages.FramePose]:

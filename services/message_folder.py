@@ -32,11 +32,15 @@ class MessageFolder:
 
     def write(self, relative: str, message: messages.Message) -> pathlib.Path:
         """Write ``message`` to ``folder/relative``; InputError naming the file if it cannot."""
+        return self.write_bytes(relative, messages.encode(message))
+
+    def write_bytes(self, relative: str, data: bytes) -> pathlib.Path:
+        """Write ``data`` (e.g. an encoded image) to ``folder/relative``, whole or not at all."""
         path = self.folder / relative
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             partial = path.with_suffix(".partial")
-            partial.write_bytes(messages.encode(message))
+            partial.write_bytes(data)
             os.replace(partial, path)
         except OSError as error:
             raise InputError(f"{self.owner}: cannot write {path}: {error.strerror} (the message is "

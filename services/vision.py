@@ -37,7 +37,7 @@ import numpy as np
 
 from tplfd.bus import messages
 from tplfd.bus.service import Answer, Publication, QueuePolicy, Service, run_service, stop_on_signals
-from tplfd.bus.session import BusConfig, RawSample, image_sample
+from tplfd.bus.session import BusConfig, RawSample, image_sample, image_to_keep
 from tplfd.errors import InputError
 from tplfd.model import TaskModel
 from tplfd.observation import Observation, image_observation
@@ -114,15 +114,6 @@ def _put(cache: collections.OrderedDict, key: str, value, capacity: int) -> None
     cache[key] = value
     while len(cache) > capacity:
         cache.popitem(last=False)
-
-
-def image_to_keep(sample: RawSample) -> bool:
-    """Whether an image sample must not be shed (its CameraImage says ``keep``); one that does
-    not decode is kept, so that its error is reported."""
-    try:
-        return image_sample(sample)[0].keep
-    except InputError:
-        return True
 
 
 def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:

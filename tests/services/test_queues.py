@@ -1,5 +1,6 @@
 """Bounded queues: a real vision process under a 30 Hz camera works on the latest image and
-reports what it shed; the learner keeps the features its demonstrations need and a bounded rest."""
+reports what it shed; the learner keeps the features and images its demonstrations need and a
+bounded rest."""
 
 import re
 import time
@@ -8,9 +9,11 @@ import numpy as np
 
 from tplfd.bus import messages as m
 from tplfd.bus.client import publish_image
-from tplfd.bus.session import Bus
+from tplfd.bus.images import encode_image
+from tplfd.bus.session import Bus, RawSample
 from tplfd.sim import simulate_scene
-from tplfd_services.learner import LearnerState, on_demonstration, on_features
+from tplfd_services.learner import LearnerState, on_demonstration, on_features, on_image
+from tplfd_services.learner_store import LearnerStore
 
 from service_cells import CELL, SEED, TASK, BusTap, launched_cell
 
@@ -61,3 +64,29 @@ def test_the_learner_keeps_the_features_of_its_demonstrations_and_a_bounded_rest
     for i in range(20):
         on_features(features(f"image-{i}"), state)
     assert list(state.features) == ["image-1", "image-16", "image-17", "image-18", "image-19"]
+
+
+def image_sample(image_id: str, keep: bool) -> RawSample:
+    """A camera/image sample: a tiny PNG with its CameraImage attachment."""
+    meta = m.CameraImage(image_id=image_id, width=4, height=3, encoding="image/png", stamp=0.0, camera=CAMERA,
+                         keep=keep)
+    return RawSample(f"{KEY}/camera/image", encode_image(np.zeros((3, 4, 3), np.uint8), "image/png"),
+                     "image/png", m.encode(meta), None)
+
+
+def test_the_learner_keeps_the_images_of_its_demonstrations_stores_them_and_not_a_stream(tmp_path):
+    store = LearnerStore(tmp_path / "demonstrations")
+    state = LearnerState(tmp_path, images_capacity=2, store=store)
+    for i in range(6):
+        on_image(image_sample(f"image-{i}", keep=True), state)
+        on_image(image_sample(f"stream-{i}", keep=False), state)    # a stream's image: not kept
+    assert list(state.images) == ["image-4", "image-5"]
+    on_demonstration(m.Demonstration(task=TASK, index=0, image_id="image-4",
+                                     path=[[0, 0.4, 0, 0.2, 0], [1, 0.4, 0, 0.2, 0]], camera=CAMERA), state)
+    for i in range(6, 9):
+        on_image(image_sample(f"image-{i}", keep=True), state)
+    assert list(state.images) == ["image-4", "image-7", "image-8"]   # the demonstration's stays
+    stored = store.load_images(["image-4", "image-7"])
+    assert list(stored) == ["image-4"] and stored["image-4"] == state.images["image-4"]
+    restarted = LearnerState(tmp_path, store=store)
+    assert "1 of the images themselves" in restarted.restore() and list(restarted.images) == ["image-4"]

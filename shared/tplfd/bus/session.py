@@ -223,6 +223,15 @@ def image_sample(sample: RawSample) -> tuple[messages.CameraImage, bytes]:
     return meta, sample.payload
 
 
+def image_to_keep(sample: RawSample) -> bool:
+    """Whether an image sample must not be shed (its CameraImage says ``keep``); one that does
+    not decode is kept, so that its error is reported."""
+    try:
+        return image_sample(sample)[0].keep
+    except InputError:
+        return True
+
+
 class Bus:
     """An open session with typed helpers; a context manager.
 

@@ -5,6 +5,7 @@
     tplfd demo --endpoint tcp/127.0.0.1:7500     # another port (a router is started if none answers)
     tplfd demo --view                            # and watch it live in Foxglove (ws://127.0.0.1:8765)
     tplfd demo --projection top_view             # the ideal top-view camera instead of the cell's
+    tplfd demo --look plain                      # parts of one matte colour: taught by their outlines
 
 Uses the Zenoh router that answers on the endpoint or starts one, launches the services of
 deploy/cell.toml (recorder, robot, camera, vision, learner, planner; each its own process), then:
@@ -49,6 +50,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--projection", choices=("pinhole", "top_view"),
                         help="the simulated camera (default: the cell file's [camera.cell], else the "
                              "simulator's default, tplfd.sim.CellConfig)")
+    parser.add_argument("--look", choices=("textured", "plain", "mixed"),
+                        help="the simulated parts' look (default: the cell file's [camera.cell], else "
+                             "textured); plain parts have no keypoints and are taught by their outline "
+                             "frames (docs/outline.md)")
     parser.add_argument("--no-hands", action="store_true",
                         help="no hand detector (vision) and no hand frame (teach)")
     parser.add_argument("--set", action="append", default=[], metavar="TABLE.FIELD=VALUE",
@@ -62,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
 
     cell_file = args.config or default_cell_file()
     cell = load_cell_config(cell_file)
-    camera_set = [f'cell.projection="{args.projection}"'] if args.projection else []
+    camera_set = ([f'cell.projection="{args.projection}"'] if args.projection else []) + (
+        [f'cell.look="{args.look}"'] if args.look else [])
     feed = CellFeed(cell=simulated_camera_cell(cell_file, camera_set))
     if args.endpoint:
         cell = dataclasses.replace(cell, bus=dataclasses.replace(cell.bus, endpoint=args.endpoint))
