@@ -136,7 +136,9 @@ def test_killed_recorder_leaves_a_readable_file(bus_config, tmp_path):
             for i in range(200):
                 bus.publish(key, robot_state(t=float(i)))
             wait_until(lambda: written and written[-1] >= 200, timeout_s=20)
-            time.sleep(0.3)   # > flush period (0.1 s) + tick: all of it is on disk
+            # on disk: what our reader reads of the file being written (a loaded machine may flush
+            # later than the flush period: waiting a fixed 0.3 s was flaky)
+            wait_until(lambda: len(list(read_samples(out))) >= 200, timeout_s=20)
             os.kill(recorder.pid, signal.SIGKILL)
             recorder.wait(10)
     finally:

@@ -2,6 +2,7 @@
 the service goes on, queries replied or refused, liveliness, progress, clean shutdown."""
 
 import threading
+import time
 
 import pytest
 
@@ -114,10 +115,17 @@ def test_answer_publishes_alongside_the_reply(service, bus_config):
 
 
 def test_liveliness_token_is_up_while_the_service_runs(bus_config):
+    def alive_becomes(expected: list[str]) -> list[str]:
+        """The live services once they are ``expected`` (tokens take a moment to reach the router
+        and go: a single query right away was flaky under load), or after 10 s."""
+        deadline = time.monotonic() + 10.0
+        while (alive := client.alive_services()) != expected and time.monotonic() < deadline:
+            time.sleep(0.05)
+        return alive
     with Bus(bus_config) as client:
         with Service("vision", bus_config), Service("learner", bus_config):
-            assert client.alive_services() == ["learner", "vision"]
-        assert client.alive_services() == []
+            assert alive_becomes(["learner", "vision"]) == ["learner", "vision"]
+        assert alive_becomes([]) == []
 
 
 def test_progress_and_ticks_are_published(service, bus_config):
