@@ -198,5 +198,10 @@ def test_through_a_pinhole_parts_are_located_on_their_top_face_even_when_touchin
         for name, model in lifted.items():
             assert _part_of(model, poses)[1] < 0.5e-3, name          # rigid with the part on its top face
             _assert_located(model, seen, camera, poses, placed[name], (k, name))
+    twins = Task("twins", "two cubes", (task.parts[0], dataclasses.replace(task.parts[0], name="cube_2")), ())
+    side_by_side = {"cube": np.array([0.40, 0.0, 0.0]), "cube_2": np.array([0.40, 0.044, 0.0])}  # one colour
+    image = render_scene(twins, side_by_side, np.random.default_rng(1), PINHOLE)
+    with pytest.raises(FrameNotFoundError, match=r"not found: .* at \(0\.(39\d|40\d), 0\.02\d\) m, has 1\.9\dx .*touching"):
+        locate_outline(lifted["cube"], see(image, lifted["cube"].table, camera), camera)
     with pytest.raises(InputError, match="already on the plane"):
         lifted["box"].lifted(camera, 0.01)

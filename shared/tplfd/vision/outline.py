@@ -381,20 +381,25 @@ def locate_outline(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[n
         why = ("touching another part, or a second part on it?" if ratio > 1.2 else
                "partly covered?" if ratio < 0.8 else "another colour")
         raise FrameNotFoundError(f"{model.name} not found: no region of its size ({size}) and colour; the "
-                                 f"nearest, at ({best.centre[0]:.3f}, {best.centre[1]:.3f}) m, has {ratio:.2f}x its "
+                                 f"nearest, at {_at(best.centre, model, camera)} m, has {ratio:.2f}x its "
                                  f"area and colour {np.round(best.colour).astype(int).tolist()} vs "
                                  f"{np.round(model.colour).astype(int).tolist()} ({why})")
     if len(order) > 1 and costs[order[1]] < costs[order[0]] + AMBIGUOUS_MARGIN:
         other = scene.shapes[order[1]]
         raise FrameNotFoundError(f"{model.name} is ambiguous: two regions match its size ({size}) and colour, at "
-                                 f"({best.centre[0]:.3f}, {best.centre[1]:.3f}) and "
-                                 f"({other.centre[0]:.3f}, {other.centre[1]:.3f}) m")
+                                 f"{_at(best.centre, model, camera)} and {_at(other.centre, model, camera)} m")
     angle = nearest_angle(best.angle(model.period), model.period, model.reference)
     fit = fit_outline(scene.lit, best.colour, model.outline, np.r_[best.centre, angle], camera, model.oriented)
     if fit.seen < MIN_SEEN:
         raise FrameNotFoundError(f"{model.name} not found: its edge is seen along {fit.seen:.0%} of its outline "
-                                 f"at ({fit.pose[0]:.3f}, {fit.pose[1]:.3f}) m (partly covered, or touching "
+                                 f"at {_at(fit.pose[:2], model, camera)} m (partly covered, or touching "
                                  f"another part?)")
     pose = poses_at_height(camera, fit.pose, model.height)[0]
     angle = nearest_angle(pose[2], model.period, model.reference)
     return pose[:2], float(angle), int(round(fit.seen * len(model)))
+
+
+def _at(centre: np.ndarray, model: OutlineModel, camera: Camera) -> str:
+    """A place seen on the table plane, named on the plane of the part's top face: "(x, y)" in metres."""
+    x, y = poses_at_height(camera, np.r_[centre, 0.0], model.height)[0, :2]
+    return f"({x:.3f}, {y:.3f})"
