@@ -181,6 +181,8 @@ def _report(minutes, elapsed, png, published, states, images, features, image_id
               f"{len(recorded[kind])}: lost {sent - len(set(recorded[kind]))}")
     print(f"  gaps reported by the recorder: {len(gaps)}; file {size_mb:.1f} MB, {in_summary} MCAP "
           f"messages (official reader's statistics)")
+    for gap in gaps:
+        print(f"    gap of {gap.metadata['duration_s']} s: {gap.metadata['cause']}")
     print(f"  latency publish -> tap, robot/state:        {_percentiles([r - p for p, r in states.times])}")
     print(f"  latency publish -> recorder log, robot/state: {_percentiles(log_latency['state'])}")
     print(f"  latency publish -> recorder log, images:      {_percentiles(log_latency['image'])}")

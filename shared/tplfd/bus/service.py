@@ -414,11 +414,11 @@ class Service:
     def close(self) -> None:
         """Undeclare everything, stop the threads, close the session (idempotent)."""
         self._stop.set()
-        for lane in self._lanes.values():
-            lane.work.put(None)
         for entity in reversed(self._entities):
             entity.undeclare()
         self._entities.clear()
+        for lane in self._lanes.values():   # after the last sample its subscribers queued: each is handled
+            lane.work.put(None)
         # the workers first handle what is queued (a recorder's backlog)
         for thread in [lane.thread for lane in self._lanes.values()] + self._threads:
             if thread is not threading.current_thread():

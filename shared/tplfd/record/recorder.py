@@ -40,6 +40,7 @@ log = logging.getLogger(__name__)
 STATUS_PERIOD_S = 1.0
 REPORT_WAIT_S = 5.0
 BACKLOG_TIMEOUT_S = 50.0   # within the launcher's drain_timeout_s (60 s)
+QUIET_S = 0.3              # on stop: written until no sample of others came for this long
 
 
 @dataclasses.dataclass
@@ -140,7 +141,8 @@ class Recorder:
 
     def run_forever(self, stop: threading.Event | None = None) -> None:
         """Record until ``stop`` is set (None: until SIGINT / SIGTERM), write the backlog received
-        until then (at most ``BACKLOG_TIMEOUT_S``), then close the file with its summary."""
+        until then and what still arrives, until ``QUIET_S`` without a sample of others (at most
+        ``BACKLOG_TIMEOUT_S`` in all), then close the file with its summary."""
         if stop is None:
             stop = threading.Event()
             stop_on_signals(stop)
@@ -148,7 +150,15 @@ class Recorder:
 
         def drain_then_stop() -> None:
             stop.wait()
-            self.service.drain(BACKLOG_TIMEOUT_S)
+            deadline = time.monotonic() + BACKLOG_TIMEOUT_S
+            # the backlog, and what still arrives (samples a busy recorder has not yet read off
+            # its link), until nothing of others came for QUIET_S
+            while True:
+                self.service.drain(max(0.0, deadline - time.monotonic()))
+                quiet = time.time_ns() - self.service.state.last_foreign_ns > QUIET_S * 1e9
+                if quiet or time.monotonic() >= deadline:
+                    break
+                time.sleep(0.05)
             drained.set()
         threading.Thread(target=drain_then_stop, name="recorder-drain", daemon=True).start()
         try:
