@@ -67,8 +67,7 @@ def run(args: argparse.Namespace) -> int:
 
     cell_file = args.config or default_cell_file()
     cell = load_cell_config(cell_file)
-    camera_set = ([f'cell.projection="{args.projection}"'] if args.projection else []) + (
-        [f'cell.look="{args.look}"'] if args.look else [])
+    camera_set = camera_overrides(args)
     feed = CellFeed(cell=simulated_camera_cell(cell_file, camera_set))
     if args.endpoint:
         cell = dataclasses.replace(cell, bus=dataclasses.replace(cell.bus, endpoint=args.endpoint))
@@ -102,6 +101,13 @@ def run(args: argparse.Namespace) -> int:
     say(f"the scene after the task written to {after}")
     check_recording(record)
     return 0
+
+
+def camera_overrides(args: argparse.Namespace) -> list[str]:
+    """The camera service's ``--set`` overrides of the simulated cell from ``--projection`` and
+    ``--look`` (none: the cell file's)."""
+    return [f'cell.{name}="{value}"' for name, value in (("projection", args.projection), ("look", args.look))
+            if value]
 
 
 def simulated_camera_cell(cell_file, overrides: list[str]):
