@@ -258,12 +258,9 @@ def test_a_killed_service_is_restarted_and_the_pipeline_goes_on(live, service):
     crash = live.error_of("launch", service)
     assert f"{service} was killed by SIGKILL; restarting" in crash.reason
 
-    if service == "vision":   # a new process: the images seen before are gone, new ones come in
-        with pytest.raises(BusError, match=f"image '{image_id}' is not among the last"):
-            live.plan(image_id)
-        image_id = f"scene-after-killing-{service}"
-        live.show_scene(image_id, index=2)
-    after = live.plan(image_id)     # the restarted planner loaded the model from the models folder
+    # the restarted planner loaded the model from the models folder; the restarted vision restored
+    # the scene (a kept image) from its store (tests/services/test_vision_restart.py)
+    after = live.plan(image_id)
     np.testing.assert_allclose(after.path.points, before.path.points, atol=1e-9)
     np.testing.assert_allclose(after.trajectory.q, before.trajectory.q, atol=1e-9)
 
