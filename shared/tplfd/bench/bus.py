@@ -235,9 +235,10 @@ def main(quick: bool = False) -> None:
         throughput(endpoint, "RobotState", 2000 if quick else 20000, publish_state)
         throughput(endpoint, "300 kB images", 50 if quick else 300, publish_image)
     print("end to end, a new scene's image (PNG encoding included) to the planner's trajectory, 5 services:")
-    # quick: a fixed small K instead of the K search of the paper's settings
+    # quick: a fixed small K instead of the K search of the paper's settings, kept unchecked
     image_to_trajectory(3 if quick else 10,
-                        {"teach": {"hands": "off"}, **({"gmm": {"n_components": 12}} if quick else {})})
+                        {"teach": {"hands": "off", **({"max_held_out_mm": 0} if quick else {})},
+                         **({"gmm": {"n_components": 12}} if quick else {})})
 
 
 if __name__ == "__main__":
