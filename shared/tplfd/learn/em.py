@@ -13,11 +13,10 @@ import dataclasses
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from scipy.special import logsumexp
 
 from tplfd.errors import InputError
 from tplfd.learn.config import GMMConfig
-from tplfd.learn.gaussian import log_density
+from tplfd.learn.gaussian import log_density, outer_products
 
 Progress = Callable[[int, int, str], None]
 
@@ -63,9 +62,22 @@ def _regularise(sigma: np.ndarray, reg: float) -> np.ndarray:
 
 def _weighted_scatter(X: np.ndarray, mu: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """sum_n w_kn (x_n - mu_k)(x_n - mu_k)^T per frame.  X (P, N, d), mu (P, K, d), weights (K, N)
-    -> array, shape (P, K, d, d)."""
-    diff = X[:, None] - mu[:, :, None]                                   # (P, K, N, d)
-    return np.swapaxes(diff * weights[None, :, :, None], -1, -2) @ diff
+    -> array, shape (P, K, d, d).
+
+    Expanded as S2 - s1 mu^T - mu s1^T + w mu mu^T with S2 = sum_n w_kn x_n x_n^T, s1 = sum_n w_kn x_n
+    and w = sum_n w_kn: two matrix products over the points ((K, N) @ (N, d*d)) instead of a
+    (P, K, N, d) array of differences; the points are centred on their mean first (the scatter does
+    not change), which keeps the cancellation near the rounding of the centred values.
+    """
+    d = X.shape[-1]
+    centre = X.mean(axis=1, keepdims=True)                               # (P, 1, d)
+    Xc, mc = X - centre, mu - centre
+    s2 = (weights @ outer_products(Xc)).reshape(*mc.shape, d)            # (P, K, d, d)
+    s1 = weights @ Xc                                                    # (P, K, d)
+    cross = s1[..., :, None] * mc[..., None, :]
+    scatter = s2 - cross - np.swapaxes(cross, -1, -2) + weights.sum(1)[None, :, None, None] * (
+        mc[..., :, None] * mc[..., None, :])
+    return 0.5 * (scatter + np.swapaxes(scatter, -1, -2))             # symmetric to the last bit
 
 
 def init_time_based(blocks: Sequence[np.ndarray], t: np.ndarray, n_components: int,
@@ -103,8 +115,10 @@ def log_joint(blocks: Sequence[np.ndarray], mix: Mixture) -> np.ndarray:
 def e_step(blocks: Sequence[np.ndarray], mix: Mixture) -> tuple[np.ndarray, float]:
     """Responsibilities, shape (K, N), and the average log-likelihood mean_n log sum_k L_k(n)."""
     log_l = log_joint(blocks, mix)
-    log_norm = logsumexp(log_l, axis=0)
-    return np.exp(log_l - log_norm), float(log_norm.mean())
+    top = log_l.max(axis=0)                  # log-sum-exp over K (scipy's costs more than the step)
+    resp = np.exp(log_l - top)
+    total = resp.sum(axis=0)
+    return resp / total, float((np.log(total) + top).mean())
 
 
 def m_step(blocks: Sequence[np.ndarray], resp: np.ndarray, reg: float) -> Mixture:
