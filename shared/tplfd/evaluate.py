@@ -11,7 +11,9 @@ canonical time by their key events (:mod:`tplfd.learn.align`), then compared poi
 Which part a learned frame rides on is read from the object poses of the demonstrations
 (:func:`frame_parts`): a frame belongs to a part when its position is fixed in that part's
 coordinates, to the "table" when it does not move at all. The whole evaluation of a simulated
-task (teach on demonstrations, reproduce new scenes, compare) is :func:`evaluate_task`.
+task-seed (teach on demonstrations, reproduce new scenes, compare) is :func:`evaluate_seed`; for a
+task that carries a part it also scores the outcome after the trajectory the planner would execute
+(:func:`executed_outcome`).
 """
 
 from __future__ import annotations

@@ -12,7 +12,10 @@ For each task and seed the demonstrations and the new scenes are simulated in me
 each new scene is reproduced without cut-in and compared with its true path on their key events.
 Prints, per task, how many scenes were reproduced, whether the chosen frames ride on the task's
 parts, the errors at the parts and at grasp/release (mean / worst), and the same errors on the
-demonstrations with all lead frames vs the relevant ones (the paper's Table 2).
+demonstrations with all lead frames vs the relevant ones (the paper's Table 2). For a task that
+carries a part (issue 11): the yaw error at grasp/release and the task outcome after the executed
+trajectory (the path cut in from home, planned for the simulated UR5, the part carried on the tool
+poses of every sample: tplfd.evaluate.executed_outcome), with the reproduced path's own beside it.
 """
 
 from __future__ import annotations
