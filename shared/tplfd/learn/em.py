@@ -16,7 +16,7 @@ import numpy as np
 
 from tplfd.errors import InputError
 from tplfd.learn.config import GMMConfig
-from tplfd.learn.gaussian import log_density, outer_products
+from tplfd.learn.gaussian import Centred, log_density
 
 Progress = Callable[[int, int, str], None]
 
@@ -60,20 +60,20 @@ def _regularise(sigma: np.ndarray, reg: float) -> np.ndarray:
     return sigma + reg * np.eye(d)
 
 
-def _weighted_scatter(X: np.ndarray, mu: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """sum_n w_kn (x_n - mu_k)(x_n - mu_k)^T per frame.  X (P, N, d), mu (P, K, d), weights (K, N)
-    -> array, shape (P, K, d, d).
+def _weighted_scatter(X: np.ndarray, mu: np.ndarray, weights: np.ndarray,
+                      centred: Centred | None = None) -> np.ndarray:
+    """sum_n w_kn (x_n - mu_k)(x_n - mu_k)^T per frame.  X (P, N, d), mu (P, K, d), weights (K, N),
+    centred: ``Centred.of(X)`` if at hand -> array, shape (P, K, d, d).
 
     Expanded as S2 - s1 mu^T - mu s1^T + w mu mu^T with S2 = sum_n w_kn x_n x_n^T, s1 = sum_n w_kn x_n
     and w = sum_n w_kn: two matrix products over the points ((K, N) @ (N, d*d)) instead of a
     (P, K, N, d) array of differences; the points are centred on their mean first (the scatter does
     not change), which keeps the cancellation near the rounding of the centred values.
     """
-    d = X.shape[-1]
-    centre = X.mean(axis=1, keepdims=True)                               # (P, 1, d)
-    Xc, mc = X - centre, mu - centre
-    s2 = (weights @ outer_products(Xc)).reshape(*mc.shape, d)            # (P, K, d, d)
-    s1 = weights @ Xc                                                    # (P, K, d)
+    c = centred if centred is not None else Centred.of(X)
+    mc = mu - c.centre
+    s2 = (weights @ c.outer).reshape(*mc.shape, X.shape[-1])             # (P, K, d, d)
+    s1 = weights @ c.X                                                   # (P, K, d)
     cross = s1[..., :, None] * mc[..., None, :]
     scatter = s2 - cross - np.swapaxes(cross, -1, -2) + weights.sum(1)[None, :, None, None] * (
         mc[..., :, None] * mc[..., None, :])
@@ -104,32 +104,36 @@ def init_time_based(blocks: Sequence[np.ndarray], t: np.ndarray, n_components: i
     return Mixture(counts / counts.sum(), mus, sigmas)
 
 
-def log_joint(blocks: Sequence[np.ndarray], mix: Mixture) -> np.ndarray:
-    """log(prior_k * prod_p N(x_n^(p) | mu_k^(p), Sigma_k^(p))), shape (K, N)."""
+def log_joint(blocks: Sequence[np.ndarray], mix: Mixture,
+              centred: Sequence[Centred] | None = None) -> np.ndarray:
+    """log(prior_k * prod_p N(x_n^(p) | mu_k^(p), Sigma_k^(p))), shape (K, N) (eqs. 9-10).
+    centred : ``Centred.of`` every block, if at hand (fit_em computes them once)."""
     out = np.log(mix.priors)[:, None]
-    for X, mu, sigma in zip(blocks, mix.mu, mix.sigma):
-        out = out + log_density(X, mu, sigma).sum(0)
+    for X, mu, sigma, c in zip(blocks, mix.mu, mix.sigma, centred or [None] * len(blocks)):
+        out = out + log_density(X, mu, sigma, c).sum(0)
     return out
 
 
-def e_step(blocks: Sequence[np.ndarray], mix: Mixture) -> tuple[np.ndarray, float]:
+def e_step(blocks: Sequence[np.ndarray], mix: Mixture,
+           centred: Sequence[Centred] | None = None) -> tuple[np.ndarray, float]:
     """Responsibilities, shape (K, N), and the average log-likelihood mean_n log sum_k L_k(n)."""
-    log_l = log_joint(blocks, mix)
+    log_l = log_joint(blocks, mix, centred)
     top = log_l.max(axis=0)                  # log-sum-exp over K (scipy's costs more than the step)
     resp = np.exp(log_l - top)
     total = resp.sum(axis=0)
     return resp / total, float((np.log(total) + top).mean())
 
 
-def m_step(blocks: Sequence[np.ndarray], resp: np.ndarray, reg: float) -> Mixture:
+def m_step(blocks: Sequence[np.ndarray], resp: np.ndarray, reg: float,
+           centred: Sequence[Centred] | None = None) -> Mixture:
     """Priors, means and covariances weighted by the responsibilities, + reg I on every covariance."""
     totals = resp.sum(1)
     weights = resp / np.maximum(totals, np.finfo(float).tiny)[:, None]
     mus, sigmas = [], []
-    for X in blocks:
-        mu = np.einsum("kn,pnd->pkd", weights, X)
+    for X, c in zip(blocks, centred or [None] * len(blocks)):
+        mu = weights @ X                                                 # (P, K, d)
         mus.append(mu)
-        sigmas.append(_regularise(_weighted_scatter(X, mu, weights), reg))
+        sigmas.append(_regularise(_weighted_scatter(X, mu, weights, c), reg))
     return Mixture(totals / resp.shape[1], mus, sigmas)
 
 
@@ -176,9 +180,10 @@ def fit_em(blocks: Sequence[np.ndarray], t: np.ndarray, n_components: int, confi
     history: list[float] = []
     converged = False
     last = config.max_steps - 1
+    centred = [Centred.of(X) for X in blocks]
     for step in range(1, last + 1):
-        resp, ll = e_step(blocks, mix)
-        mix = m_step(blocks, resp, config.reg)
+        resp, ll = e_step(blocks, mix, centred)
+        mix = m_step(blocks, resp, config.reg, centred)
         history.append(ll)
         if progress is not None:
             progress(step, last, f"EM K={n_components} step {step}: log-likelihood {ll:.6g}")

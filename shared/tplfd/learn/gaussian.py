@@ -2,18 +2,35 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 
-def outer_products(X: np.ndarray) -> np.ndarray:
-    """x x^T of every point, flattened.  X : (P, N, d) -> array, shape (P, N, d*d)."""
-    return (X[..., :, None] * X[..., None, :]).reshape(*X.shape[:-1], X.shape[-1] ** 2)
+@dataclasses.dataclass(frozen=True)
+class Centred:
+    """Points centred on their mean per frame, and their outer products (reused over EM's steps).
+
+    centre : (P, 1, d);  X : (P, N, d), the points minus the centre;  outer : (P, N, d*d), x x^T flattened
+    """
+
+    centre: np.ndarray
+    X: np.ndarray
+    outer: np.ndarray
+
+    @classmethod
+    def of(cls, X: np.ndarray) -> "Centred":
+        """X : (P, N, d)."""
+        centre = X.mean(axis=1, keepdims=True)
+        Xc = X - centre
+        return cls(centre, Xc, (Xc[..., :, None] * Xc[..., None, :]).reshape(*X.shape[:-1], X.shape[-1] ** 2))
 
 
-def log_density(X: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+def log_density(X: np.ndarray, mu: np.ndarray, sigma: np.ndarray, centred: Centred | None = None) -> np.ndarray:
     """Log of eq. 9 for every frame, component and point.
 
     X : array, shape (P, N, d);  mu : array, shape (P, K, d);  sigma : array, shape (P, K, d, d)
+    centred : ``Centred.of(X)``, if at hand
     Returns array, shape (P, K, N).
     The Mahalanobis term (x - mu)^T Sigma^-1 (x - mu) is expanded into x^T Sigma^-1 x - 2 mu^T Sigma^-1 x
     + mu^T Sigma^-1 mu, so every component's term is one matrix product with the points' outer
@@ -22,14 +39,14 @@ def log_density(X: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> np.ndarray:
     cancellation near the rounding of the centred values.
     """
     d = X.shape[-1]
-    centre = X.mean(axis=1, keepdims=True)                           # (P, 1, d)
-    Xc, mc = X - centre, mu - centre
+    c = centred if centred is not None else Centred.of(X)
+    mc = mu - c.centre
     L = np.linalg.cholesky(sigma)                                    # (P, K, d, d)
     L_inv = np.linalg.inv(L)                                         # triangular, d x d
     precision = np.swapaxes(L_inv, -1, -2) @ L_inv                   # Sigma^-1 = L^-T L^-1
     lin = (precision @ mc[..., None])[..., 0]                        # Sigma^-1 mu : (P, K, d)
-    quad = precision.reshape(*precision.shape[:2], d * d) @ np.swapaxes(outer_products(Xc), -1, -2)
-    maha = quad - 2.0 * (lin @ np.swapaxes(Xc, -1, -2)) + (mc * lin).sum(-1)[..., None]
+    quad = precision.reshape(*precision.shape[:2], d * d) @ np.swapaxes(c.outer, -1, -2)
+    maha = quad - 2.0 * (lin @ np.swapaxes(c.X, -1, -2)) + (mc * lin).sum(-1)[..., None]
     log_det = 2.0 * np.log(np.diagonal(L, axis1=-2, axis2=-1)).sum(-1)   # (P, K)
     return -0.5 * (maha + log_det[..., None] + d * np.log(2.0 * np.pi))
 
