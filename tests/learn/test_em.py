@@ -21,11 +21,11 @@ def points():
     return X, mu, sigma
 
 
-def test_log_density_equals_the_density_of_the_differences(points):
+def test_log_density_equals_the_frames_summed_densities_of_the_differences(points):
     X, mu, sigma = points
     got = log_density(X, mu, sigma)
-    want = np.array([[multivariate_normal(mu[p, k], sigma[p, k]).logpdf(X[p]) for k in range(mu.shape[1])]
-                     for p in range(X.shape[0])])
+    want = sum(np.array([multivariate_normal(mu[p, k], sigma[p, k]).logpdf(X[p]) for k in range(mu.shape[1])])
+               for p in range(X.shape[0]))                                  # (K, N), summed over the frames
     assert got.shape == want.shape
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-6)
 
@@ -46,5 +46,5 @@ def test_e_step_responsibilities_sum_to_one_and_the_log_likelihood_is_their_norm
     mix = init_time_based([X], t, 3, 1e-6)
     resp, ll = e_step([X], mix)
     np.testing.assert_allclose(resp.sum(0), 1.0, rtol=1e-12)
-    log_l = np.log(mix.priors)[:, None] + log_density(X, mix.mu[0], mix.sigma[0]).sum(0)
+    log_l = np.log(mix.priors)[:, None] + log_density(X, mix.mu[0], mix.sigma[0])
     np.testing.assert_allclose(ll, np.mean(np.log(np.exp(log_l).sum(0))), rtol=1e-12)

@@ -110,7 +110,7 @@ def log_joint(blocks: Sequence[np.ndarray], mix: Mixture,
     centred : ``Centred.of`` every block, if at hand (fit_em computes them once)."""
     out = np.log(mix.priors)[:, None]
     for X, mu, sigma, c in zip(blocks, mix.mu, mix.sigma, centred or [None] * len(blocks)):
-        out = out + log_density(X, mu, sigma, c).sum(0)
+        out = out + log_density(X, mu, sigma, c)
     return out
 
 

@@ -11,44 +11,49 @@ import numpy as np
 class Centred:
     """Points centred on their mean per frame, and their outer products (reused over EM's steps).
 
-    centre : (P, 1, d);  X : (P, N, d), the points minus the centre;  outer : (P, N, d*d), x x^T flattened
+    centre : (P, 1, d);  X : (P, N, d), the points minus the centre;  outer : (P, N, d*d), x x^T flattened;
+    stacked : (P*(d*d + d), N), every frame's outer products and points, one column per point
     """
 
     centre: np.ndarray
     X: np.ndarray
     outer: np.ndarray
+    stacked: np.ndarray
 
     @classmethod
     def of(cls, X: np.ndarray) -> "Centred":
         """X : (P, N, d)."""
         centre = X.mean(axis=1, keepdims=True)
         Xc = X - centre
-        return cls(centre, Xc, (Xc[..., :, None] * Xc[..., None, :]).reshape(*X.shape[:-1], X.shape[-1] ** 2))
+        outer = (Xc[..., :, None] * Xc[..., None, :]).reshape(*X.shape[:-1], X.shape[-1] ** 2)
+        stacked = np.concatenate([outer, Xc], axis=-1).transpose(0, 2, 1).reshape(-1, X.shape[1])
+        return cls(centre, Xc, outer, np.ascontiguousarray(stacked))
 
 
 def log_density(X: np.ndarray, mu: np.ndarray, sigma: np.ndarray, centred: Centred | None = None) -> np.ndarray:
-    """Log of eq. 9 for every frame, component and point.
+    """Log of eq. 9 summed over the frames: sum_p log N(x_n^(p) | mu_k^(p), Sigma_k^(p)), each
+    component's log of the product over the frames (eq. 10's product, without the prior).
 
     X : array, shape (P, N, d);  mu : array, shape (P, K, d);  sigma : array, shape (P, K, d, d)
     centred : ``Centred.of(X)``, if at hand
-    Returns array, shape (P, K, N).
+    Returns array, shape (K, N).
     The Mahalanobis term (x - mu)^T Sigma^-1 (x - mu) is expanded into x^T Sigma^-1 x - 2 mu^T Sigma^-1 x
-    + mu^T Sigma^-1 mu, so every component's term is one matrix product with the points' outer
-    products (P x (K, d*d) @ (d*d, N)) instead of a (P, K, N, d) array of differences. The points
+    + mu^T Sigma^-1 mu, so all frames' terms are one matrix product with the points' outer products
+    ((K, P*(d*d + d)) @ (P*(d*d + d), N)) instead of a (P, K, N, d) array of differences. The points
     are centred on their mean first (the same Gaussians, shifted), which keeps the expansion's
     cancellation near the rounding of the centred values.
     """
-    d = X.shape[-1]
+    n_frames, k, d = mu.shape
     c = centred if centred is not None else Centred.of(X)
     mc = mu - c.centre
     L = np.linalg.cholesky(sigma)                                    # (P, K, d, d)
     L_inv = np.linalg.inv(L)                                         # triangular, d x d
     precision = np.swapaxes(L_inv, -1, -2) @ L_inv                   # Sigma^-1 = L^-T L^-1
     lin = (precision @ mc[..., None])[..., 0]                        # Sigma^-1 mu : (P, K, d)
-    quad = precision.reshape(*precision.shape[:2], d * d) @ np.swapaxes(c.outer, -1, -2)
-    maha = quad - 2.0 * (lin @ np.swapaxes(c.X, -1, -2)) + (mc * lin).sum(-1)[..., None]
+    coef = np.concatenate([-0.5 * precision.reshape(n_frames, k, d * d), lin], axis=-1)   # (P, K, d*d + d)
     log_det = 2.0 * np.log(np.diagonal(L, axis1=-2, axis2=-1)).sum(-1)   # (P, K)
-    return -0.5 * (maha + log_det[..., None] + d * np.log(2.0 * np.pi))
+    const = -0.5 * ((mc * lin).sum(-1) + log_det + d * np.log(2.0 * np.pi)).sum(0)   # (K,)
+    return coef.transpose(1, 0, 2).reshape(k, -1) @ c.stacked + const[:, None]
 
 
 def log_density_1d(x: np.ndarray, mu: np.ndarray, var: np.ndarray) -> np.ndarray:
