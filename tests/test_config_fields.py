@@ -22,7 +22,7 @@ from tplfd.errors import InputError, TplfdError
 from tplfd.sim.demonstrator import DemonstratorConfig
 from tplfd.observation import image_observation
 from tplfd.reproduce_flow import localise, reproduce_from_poses
-from tplfd.sim import simulate_demos, simulate_scene
+from tplfd.sim import CellConfig, simulate_demos, simulate_scene
 from tplfd.teach_config import TeachConfig
 from tplfd.teach_flow import teach_from_observations
 
@@ -103,9 +103,12 @@ def test_the_table_names_every_config_field():
 
 @pytest.fixture(scope="module")
 def task():
-    """Three demonstrations with the tool's yaw, and a new scene."""
-    camera, images, paths, _ = simulate_demos("pick_place", 3, 0, demonstrator=DemonstratorConfig(yaw=True))
-    scene, _, _ = simulate_scene("pick_place", 0, 0)
+    """Three demonstrations with the tool's yaw, and a new scene, through the top view: there every
+    field read at reproduction shows on scene 0 (through the pinhole its fit is the same with one
+    candidate or ratio 1.01: no twin features compete)."""
+    cell = CellConfig(projection="top_view")
+    camera, images, paths, _ = simulate_demos("pick_place", 3, 0, cell, demonstrator=DemonstratorConfig(yaw=True))
+    scene, _, _ = simulate_scene("pick_place", 0, 0, cell)
     return camera, images, paths, scene
 
 

@@ -100,7 +100,9 @@ def test_the_models_smoothing_shortens_the_path_and_keeps_the_parts(taught):
         return np.linalg.norm(np.diff(path[:, 1:4], axis=0), axis=1).sum()
 
     assert model.smoothing_accel == CONFIG.smoothing_accel > 0
-    assert length(smoothed) < 0.97 * length(raw)                  # the zig-zag between the parts is gone
+    # the zig-zag between the parts is gone: 2.9-4.2 % shorter on scenes 0-3 through the pinhole, whose
+    # raw paths are nearer the truth than the top view's (2.3-6.8 % shorter there)
+    assert length(smoothed) < 0.98 * length(raw)
     table_z = model.camera.table_z
     assert compare_to_truth(smoothed, truth, table_z)["parts"] <= compare_to_truth(raw, truth, table_z)["parts"] + 2e-4
 

@@ -14,8 +14,8 @@ from tplfd.sim.scene import label_image
 QUIET = dict(noise_sigma=0.0, light_variation=0.0, shadow_strength=0.0, scene_light=0.0)
 
 
-def _part_pixels(task_name: str, look: str, seed: int = 3):
-    cell = CellConfig(look=look, **QUIET)
+def _part_pixels(task_name: str, look: str, seed: int = 3, projection: str = "pinhole"):
+    cell = CellConfig(look=look, projection=projection, **QUIET)
     task = make_task(task_name)
     poses = task.sample_poses(np.random.default_rng(seed), cell.table_bounds)
     image = render_scene(task, poses, np.random.default_rng(0), cell)
@@ -30,7 +30,8 @@ def _inner(labels: np.ndarray, index: int) -> np.ndarray:
 
 
 def test_plain_parts_are_one_matte_colour_and_the_two_boards_alike():
-    task, image, labels = _part_pixels("sort_boards", "plain")
+    # the top view: through the pinhole the tall parts' labels hold their shaded side walls too
+    task, image, labels = _part_pixels("sort_boards", "plain", projection="top_view")
     colours = {}
     for index, (name, kind) in enumerate(task.kinds.items()):
         pixels = image[_inner(labels, index)].astype(float)

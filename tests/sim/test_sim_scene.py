@@ -1,4 +1,5 @@
-"""The renderer: parts appear where their poses say, through the camera's homography."""
+"""The renderer: parts appear where their poses say, through the ideal top view's homography (the
+pinhole's geometry: tests/sim/test_sim_pinhole.py)."""
 
 import numpy as np
 import pytest
@@ -8,7 +9,7 @@ from tplfd.sim import TASKS, CellConfig, Task, make_task, render_scene
 from tplfd.sim.objects import LID_CONTACT, holder_cell, part, part_texture
 from tplfd.sim.scene import label_image
 
-QUIET = CellConfig(noise_sigma=0.0, light_variation=0.0, shadow_strength=0.0)
+QUIET = CellConfig(projection="top_view", noise_sigma=0.0, light_variation=0.0, shadow_strength=0.0)
 
 
 def _poses(task: Task, seed: int) -> dict:

@@ -8,6 +8,7 @@ import pytest
 
 from tplfd.errors import InputError
 from tplfd.sim.cell import simulate_scene
+from tplfd.sim.scene import CellConfig
 from tplfd.sim.hand import draw_hand, render_hand_sample
 from tplfd.sim.textures import random_background
 from tplfd.vision.hand_refine import HandRefineConfig, box_iou, refine_hand_box
@@ -19,6 +20,10 @@ TEST_SEED = 20261212          # the detector was trained on seeds 0-2
 # worst 3.0 mm (the net's box centre alone: mean 3.6 mm, worst 12.6 mm)
 HAND_TOLERANCE_M = 0.004
 HAND_MEAN_TOLERANCE_M = 0.0015
+# those figures are the ideal top view's, where the detector was trained; through the default pinhole
+# it found 28 of 30 hand-over scenes of TEST_SEED (the two missed at confidence 0.46 and 0.50, under
+# the 0.5 threshold), centres 0.43 mm mean, 1.06 mm worst on the hand's plane
+TOP_VIEW = CellConfig(projection="top_view")
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +62,7 @@ def test_hand_frame_in_a_cell_scene_is_at_the_true_hand(detector):
     coarse = CnnHandDetector(refine=None)
     errors, coarse_errors = [], []
     for index in range(5):
-        image, _, poses = simulate_scene("handover", seed=TEST_SEED, index=index)
+        image, _, poses = simulate_scene("handover", seed=TEST_SEED, index=index, cell=TOP_VIEW)
         frame = best_hand_frame(detector.detect(image), _camera())
         assert frame is not None
         pos, ang, conf = frame
@@ -159,6 +164,4 @@ def test_bad_weights_and_images_are_input_errors(tmp_path, detector):
 
 
 def _camera():
-    from tplfd.sim.scene import CellConfig
-
-    return CellConfig().camera
+    return TOP_VIEW.camera

@@ -15,7 +15,7 @@ from tplfd.vision.outline import OutlineModel, locate_outline, outline_frames, s
 from tplfd.vision.table_look import foreground, learn_table
 from tplfd.sim.scene import label_image
 
-PLAIN = CellConfig(look="plain")
+PLAIN = CellConfig(look="plain", projection="top_view")   # plain parts through the pinhole: issue 9, under way
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,8 @@
     tplfd evaluate all --seeds 0,1,2,3,4,5,6 --jobs 2 --json numbers.json    # docs/accuracy.md
     tplfd evaluate glue bolt --relevant auto --detector orb --set gmm.auto_range=[4,20]
     tplfd evaluate sort_boards bolt --look plain --table stone       # parts of one matte colour each
-    tplfd evaluate glue --projection pinhole --camera-file calib/camera.json   # a calibrated camera
+    tplfd evaluate glue --camera-file calib/camera.json         # a calibrated camera (the pinhole's)
+    tplfd evaluate glue --projection top_view                     # the ideal camera
 
 For each task and seed the demonstrations and the new scenes are simulated in memory (the seeds of
 ``tplfd sim``), a model is taught with the default TeachConfig (changed only by the options given),
@@ -57,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--table", choices=("wood", "stone", "brick"), default="wood",
                         help="the simulated table top (default wood)")
     parser.add_argument("--projection", choices=("pinhole", "top_view"),
-                        help="the simulated camera (default the cell's: see tplfd.sim.CellConfig)")
+                        help="the simulated camera (default pinhole, tplfd.sim.CellConfig; top_view: the ideal camera)")
     parser.add_argument("--camera-file", metavar="CAMERA_JSON",
                         help="teach and reproduce with this camera model (e.g. from `tplfd calibrate` on "
                              "`tplfd sim calibration` images) instead of the cell's true one")

@@ -4,14 +4,16 @@
     tplfd sim glue --out demos/glue --set cell.noise_sigma=4 --set demonstrator.start_spread=0.05
     tplfd sim sort_boards --out demos/plain --look plain --table stone    # parts of one colour each
     tplfd teach demos/pick_place --model pick_place.model
-    tplfd sim pick_place --out demos/pp_ideal --set cell.projection=top_view   # the ideal camera
+    tplfd sim pick_place --out demos/pp_ideal --projection top_view   # the ideal camera, not the pinhole
     tplfd sim calibration --out calib --views 12     # ChArUco board images for `tplfd calibrate`
 
 Tasks: glue, pick_place, sort_boards, handover, battery_holder, battery_in_holder,
 battery_contact, bolt; "calibration" renders the ChArUco board scene instead
 (tplfd.sim.board: slanted views, the board on the table, touched corners). The same seed
-writes the same files. A config file (--config) may hold the tables [cell]
-(tplfd.sim.CellConfig) and [demonstrator] (tplfd.sim.DemonstratorConfig).
+writes the same files. The camera is a pinhole 1 m above the table, tilted 8 degrees, with mild
+lens distortion (camera.json holds its true model); --projection top_view is the ideal camera. A
+config file (--config) may hold the tables [cell] (tplfd.sim.CellConfig) and [demonstrator]
+(tplfd.sim.DemonstratorConfig).
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--look", choices=("textured", "plain", "mixed"),
                         help="the parts' look (default textured; plain: one matte colour per part)")
     parser.add_argument("--table", choices=("wood", "stone", "brick"), help="the table top (default wood)")
+    parser.add_argument("--projection", choices=("pinhole", "top_view"),
+                        help="the camera (default pinhole; top_view: the ideal camera)")
     parser.add_argument("--views", type=int, default=12,
                         help="calibration: slanted views of the board (default 12)")
     parser.add_argument("--config", help="TOML file with [cell] and [demonstrator] tables")
@@ -39,8 +43,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def look_overrides(args: argparse.Namespace) -> list[str]:
-    """``--look`` and ``--table`` as ``cell.`` overrides (they win over the config file)."""
-    return [f'cell.{name}="{value}"' for name in ("look", "table")
+    """``--look``, ``--table`` and ``--projection`` as ``cell.`` overrides (they win over the config file)."""
+    return [f'cell.{name}="{value}"' for name in ("look", "table", "projection")
             if (value := getattr(args, name, None)) is not None]
 
 

@@ -1,7 +1,7 @@
 """The renderer of the simulated cell: table, parts at their poses and heights, shadows, light, noise.
 
-The camera is a pinhole over the table (:func:`tplfd.sim.optics.pinhole_over_table`: about 1 m
-above it, tilted, with mild barrel distortion) or the ideal top view (a homography of the table
+The camera is a pinhole over the table by default (:func:`tplfd.sim.optics.pinhole_over_table`:
+about 1 m above it, tilted, with mild barrel distortion) or the ideal top view (a homography of the table
 plane, ``CellConfig(projection="top_view")``). Each part is a prism: its top face, textured, at its
 height; its side walls, a darker shade of its edge, wherever the camera sees them; its shadow on
 the table. Parts are drawn from the one farthest from the camera's nadir to the nearest, so a tall
@@ -41,7 +41,8 @@ class CellConfig:
     shadow_strength : darkening at the core of a shadow, 0..1
     light_variation : relative spread of the brightness between scenes and across one image
     noise_sigma : sensor noise, grey levels (std)
-    projection : the camera, "pinhole" or "top_view" (the ideal camera)
+    projection : the camera, "pinhole" (the default: a real camera, 1 m above the table, tilted 8
+        degrees, mild barrel distortion, parts seen at their heights) or "top_view" (the ideal camera)
     camera_height : the pinhole's height above the table, metres
     camera_tilt_deg : its optical axis' angle from the vertical
     camera_azimuth_deg : the side it leans from (direction from the view's centre to the camera, from +x)
@@ -61,7 +62,7 @@ class CellConfig:
     shadow_strength: float = 0.45
     light_variation: float = 0.08
     noise_sigma: float = 2.0
-    projection: str = "top_view"
+    projection: str = "pinhole"
     camera_height: float = 1.0
     camera_tilt_deg: float = 8.0
     camera_azimuth_deg: float = 200.0
