@@ -18,7 +18,7 @@ from tplfd.teach_config import TeachConfig
 from tplfd.teach_flow import teach
 
 TASK, SEED = "pick_place", 0
-PLAIN = CellConfig(look="plain", projection="top_view")   # plain parts through the pinhole: issue 9, under way
+PLAIN = CellConfig(look="plain")
 CONFIG = TeachConfig(gmm=GMMConfig(n_components=30), hands="off")   # one EM fit instead of the K search
 
 
