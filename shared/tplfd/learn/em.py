@@ -97,7 +97,7 @@ def init_time_based(blocks: Sequence[np.ndarray], t: np.ndarray, n_components: i
     weights = members / counts[:, None]
     mus, sigmas = [], []
     for X in blocks:
-        mu = np.einsum("kn,pnd->pkd", weights, X)
+        mu = weights @ X
         scatter = _weighted_scatter(X, mu, members.astype(float))
         mus.append(mu)
         sigmas.append(_regularise(scatter / (counts - 1)[None, :, None, None], reg))
@@ -152,13 +152,14 @@ def extend_by_regression(mu: np.ndarray, sigma: np.ndarray, X: np.ndarray, Y: np
     returns mu : (P, K, d + e), sigma : (P, K, d + e, d + e)
     """
     weights = resp / np.maximum(resp.sum(1), np.finfo(float).tiny)[:, None]
-    mx = np.einsum("kn,pnd->pkd", weights, X)
-    my = np.einsum("kn,pnd->pkd", weights, Y)
-    dx, dy = X[:, None] - mx[:, :, None], Y[:, None] - my[:, :, None]      # (P, K, N, d), (P, K, N, e)
-    wdx = dx * weights[None, :, :, None]
-    cxx = _regularise(np.swapaxes(wdx, -1, -2) @ dx, reg)
-    cxy = np.swapaxes(wdx, -1, -2) @ dy                                  # (P, K, d, e)
-    cyy = np.swapaxes(dy * weights[None, :, :, None], -1, -2) @ dy
+    d = X.shape[-1]
+    Z = np.concatenate([X, Y], axis=-1)                                  # (P, N, d + e)
+    mz = weights @ Z
+    scatter = _weighted_scatter(Z, mz, weights)                          # (P, K, d + e, d + e)
+    mx, my = mz[..., :d], mz[..., d:]
+    cxx = _regularise(scatter[..., :d, :d], reg)
+    cxy = scatter[..., :d, d:]                                           # (P, K, d, e)
+    cyy = scatter[..., d:, d:]
     gain = np.swapaxes(np.linalg.solve(cxx, cxy), -1, -2)               # W : (P, K, e, d)
     residual = _regularise(cyy - gain @ cxy, reg)                      # S + reg I
     mu_y = my + np.einsum("pked,pkd->pke", gain, mu - mx)
