@@ -10,7 +10,7 @@ import toppra.constraint
 
 from tplfd.errors import TrajectoryError
 from tplfd.motion import MotionConfig
-from tplfd.motion.topp_ra import maximum_velocity_curve, acceleration_bands, parametrize
+from tplfd.motion.topp_ra import _creep_across_stops, acceleration_bands, maximum_velocity_curve, parametrize
 from tplfd.motion.trajectory import joint_pieces
 
 
@@ -63,3 +63,24 @@ def test_a_zero_speed_cap_inside_the_path_is_an_error():
     x_cap[5:7] = 0.0           # standing still at one point is possible, moving from it is not
     with pytest.raises(TrajectoryError, match="cannot be followed past s = 0.5000"):
         parametrize(grid, dq, ddq, np.ones(6), x_cap).times()
+
+
+
+def test_an_interval_between_two_forced_stops_is_crept_across_within_the_limits():
+    # The forward pass of a cusp near the end (the path turns back: q'' huge) stops at s = 0.9, one
+    # point before the end where it rests too: the last interval must be crossed all the same.
+    grid = np.linspace(0, 1, 11)
+    dq, ddq = np.ones((11, 6)), np.zeros((11, 6))
+    ddq[9:, 0] = 50.0
+    amax = np.ones(6)
+    x = np.concatenate([np.linspace(0, 0.2, 10) * (1 - np.linspace(0, 1, 10)), [0.0]])
+    x[9] = 1e-14                          # what rounding leaves of a stop: 0.1 um/s, a mm in 10^4 s
+    u = np.diff(x) / (2 * np.diff(grid))
+    profile = _creep_across_stops(grid, x, u, dq, ddq, amax, np.ones(11))
+    times = profile.times()                                   # no longer "cannot be followed"
+    assert np.all(np.isfinite(times)) and np.all(np.diff(times) > 0)
+    assert len(profile.s) == 12 and profile.s[10] == pytest.approx(0.95)
+    assert profile.x[10] > 0 and profile.u[9] == -profile.u[10] > 0
+    for end in (9, 10):                                       # collocation at both ends of the creep
+        accel = dq[end] * profile.u[9] + ddq[end] * profile.x[10]
+        assert np.all(np.abs(accel) <= amax * (1 + 1e-9))

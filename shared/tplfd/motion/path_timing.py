@@ -186,7 +186,10 @@ def time_path(path, grid: np.ndarray, limits: JointLimits) -> SmoothedProfile:
         start, end = smoothed.averaged_span(checks[over])
         covered = (grid >= start[:, None]) & (grid <= end[:, None])         # (excesses, N + 1)
         factor = np.where(covered, use[over][:, None], 1.0).max(axis=0)
-        x_cap = np.minimum(x_cap, (REPAIR_MARGIN * smoothed.sd / factor) ** 2)
+        # The profile may hold creep points between the grid's (topp_ra._creep_across_stops); a
+        # stop it was forced to is not made a zero cap, which would forbid the creep.
+        speed = np.interp(grid, smoothed.s, smoothed.sd)
+        x_cap = np.where(speed > 0, np.minimum(x_cap, (REPAIR_MARGIN * speed / factor) ** 2), x_cap)
     smoothed, use, _ = _smooth_and_check(path, grid, dq, ddq, x_cap, limits)
     return dataclasses.replace(smoothed, slowdown=max(1.0, float(use.max()) * (1 + 1e-9)))
 

@@ -26,6 +26,8 @@ import numpy as np
 from tplfd.errors import TrajectoryError
 
 FLAT = 1e-9   # |q'| below this: the joint does not move along the path here
+STOPPED = 1e-10   # x = sd^2 below this ((10 um/s)^2) is a stop: a mm at that speed takes 100 s
+LONGEST_S = 600.0   # a piece's timing beyond this is refused: the path is all but stuck somewhere
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,11 +51,13 @@ class PhaseProfile:
         """Time at each grid point (N + 1,), from 0: 2 ds / (sd_i + sd_{i+1}) per interval."""
         sd = self.sd
         mean_speed = sd[:-1] + sd[1:]
-        if np.any(mean_speed <= 0):
-            k = int(np.flatnonzero(mean_speed <= 0)[0])
+        with np.errstate(divide="ignore"):
+            spans = 2 * np.diff(self.s) / mean_speed
+        if not np.sum(spans) <= LONGEST_S:
+            k = int(np.argmax(spans))
             raise TrajectoryError(f"the path cannot be followed past s = {self.s[k]:.4f} m: the "
                                   "limits allow no speed there (singular or too sharp)")
-        return np.concatenate([[0.0], np.cumsum(2 * np.diff(self.s) / mean_speed)])
+        return np.concatenate([[0.0], np.cumsum(spans)])
 
 
 def acceleration_bands(dq: np.ndarray, ddq: np.ndarray, amax: np.ndarray
@@ -116,4 +120,33 @@ def parametrize(s: np.ndarray, dq: np.ndarray, ddq: np.ndarray, amax: np.ndarray
         x[i + 1] = max(x[i] + step[i] * u[i], 0.0)
     x[-1] = 0.0
     u[-1] = -x[-2] / step[-1]
+    return _creep_across_stops(s, x, u, dq, ddq, amax, x_max)
+
+
+def _creep_across_stops(s: np.ndarray, x: np.ndarray, u: np.ndarray, dq: np.ndarray, ddq: np.ndarray,
+                        amax: np.ndarray, x_max: np.ndarray) -> PhaseProfile:
+    """The profile with every grid interval that starts and ends at rest crossed by a creep.
+
+    A cusp of the path (it turns back on itself, so |q''| is huge) forces the forward pass to a stop
+    at a grid point; if the next one is a stop too (the path's end, or another cusp), the interval
+    between has no speed at either end and no constant u can cross it. Where the speed caps allow
+    motion at both ends (x_max > 0: the stops come from the acceleration bands, not from a zero
+    cap), it is split at its middle: accelerate at a, then brake at a, with a such that the
+    collocation |q'_j u + q''_j x| <= amax_j holds at both ends for u = a and the middle's
+    x = a ds, and x stays within both ends' caps. A zero cap stays a stop (an error in times()).
+    dq, ddq : array, shape (N + 1, 6); amax : array, shape (6,); x_max : array, shape (N + 1,).
+    """
+    stopped = x < STOPPED
+    stuck = np.flatnonzero(stopped[:-1] & stopped[1:] & (x_max[:-1] > 0) & (x_max[1:] > 0))
+    if stuck.size == 0:
+        return PhaseProfile(s, x, u)
+    x = np.where(stopped, 0.0, x)
+    ds = s[stuck + 1] - s[stuck]
+    with np.errstate(divide="ignore"):
+        a = np.minimum.reduce([(amax / np.abs(dq[end] + ddq[end] * ds[:, None])).min(axis=1)
+                               for end in (stuck, stuck + 1)] + [x_max[stuck] / ds, x_max[stuck + 1] / ds])
+    s = np.insert(s, stuck + 1, s[stuck] + ds / 2)
+    x = np.insert(x, stuck + 1, a * ds)                  # x_mid = 0 + 2 (ds / 2) a
+    u = np.insert(u, stuck, a)                           # the first half; the second brakes:
+    u[stuck + np.arange(stuck.size) + 1] = -a
     return PhaseProfile(s, x, u)
