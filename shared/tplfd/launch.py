@@ -142,7 +142,7 @@ class ServiceSpec:
 
 
 @dataclasses.dataclass(frozen=True)
-class CellConfig:
+class Deployment:
     """A deployment: the bus, the supervisor, the services in start order."""
 
     bus: BusConfig = dataclasses.field(default_factory=BusConfig)
@@ -197,7 +197,7 @@ def _flag(value: Any, where: str) -> bool:
     return value
 
 
-def load_cell_config(path) -> CellConfig:
+def load_cell_config(path) -> Deployment:
     """Read a cell file (TOML: ``[bus]``, ``[supervisor]``, ``[services.NAME]``; its devices,
     ``[robot]``, ``[camera]`` and ``[workspace]``, are read by the services themselves: :mod:`tplfd.hw.cell`).
 
@@ -220,7 +220,7 @@ def load_cell_config(path) -> CellConfig:
                                                supervisor_fields))
         sections = _table(document.get("services", {}), "[services]", set(document.get("services", {})))
         services = tuple(_service_spec(name, section, path) for name, section in sections.items())
-        return CellConfig(bus, services, supervisor)
+        return Deployment(bus, services, supervisor)
     except (InputError, TypeError) as error:
         raise InputError(f"cell file {path}: {error}") from None
 
@@ -230,7 +230,7 @@ def default_cell_file() -> pathlib.Path:
     return pathlib.Path(__file__).with_name("cell.toml")
 
 
-def with_options(cell: CellConfig, extra: dict[str, dict]) -> CellConfig:
+def with_options(cell: Deployment, extra: dict[str, dict]) -> Deployment:
     """The cell with ``extra`` options ({service name: {option: value}}) merged into its services."""
     services = tuple(dataclasses.replace(s, options={**s.options, **extra.get(s.name, {})}) for s in cell.services)
     return dataclasses.replace(cell, services=services)
@@ -257,7 +257,7 @@ class Launcher:
     output : where the children's prefixed output and the launcher's reports go
     """
 
-    def __init__(self, config: CellConfig, services: Iterable[str] | None = None,
+    def __init__(self, config: Deployment, services: Iterable[str] | None = None,
                  output: TextIO | None = None) -> None:
         chosen = set(services) if services is not None else None
         for name in sorted(chosen or ()):

@@ -19,7 +19,7 @@ from tplfd.bus import messages as m
 from tplfd.bus.session import Bus, BusConfig, open_session, router_answers
 from tplfd.bus.service import Service
 from tplfd.errors import BusError, InputError
-from tplfd.launch import CellConfig, Launcher, ServiceSpec, SupervisorConfig, load_cell_config
+from tplfd.launch import Deployment, Launcher, ServiceSpec, SupervisorConfig, load_cell_config
 
 CELL_FILE = pathlib.Path(__file__).resolve().parents[2] / "deploy" / "cell.toml"
 
@@ -60,7 +60,7 @@ def test_a_bad_cell_file_names_the_file_and_the_problem(tmp_path, text, problem)
 
 
 def test_unknown_or_missing_services_are_refused_before_anything_starts():
-    cell = CellConfig(services=(ServiceSpec("ghost", "tplfd_services.no_such_service"),))
+    cell = Deployment(services=(ServiceSpec("ghost", "tplfd_services.no_such_service"),))
     with pytest.raises(InputError, match="tplfd_services.no_such_service is not installed"):
         Launcher(cell)
     with pytest.raises(InputError, match="'robot' is not in the cell"):
@@ -148,7 +148,7 @@ def test_a_killed_router_is_restarted_and_the_services_and_the_recording_go_on(l
 
 def test_a_service_already_running_in_the_cell_is_not_started_twice(loopback_endpoint):
     bus = BusConfig(endpoint=loopback_endpoint, cell="test")
-    cell = CellConfig(bus=bus, services=(ServiceSpec("robot", "tplfd_services.robot"),))
+    cell = Deployment(bus=bus, services=(ServiceSpec("robot", "tplfd_services.robot"),))
     with open_session(BusConfig(endpoint=loopback_endpoint, mode="router")), Service("robot", bus):
         with pytest.raises(BusError, match=r"services \['robot'\] already run in cell 'test'"):
             with Launcher(cell, output=Output()):
@@ -158,7 +158,7 @@ def test_a_service_already_running_in_the_cell_is_not_started_twice(loopback_end
 def test_a_crash_loop_is_given_up_after_the_restart_limit(loopback_endpoint):
     # json.tool rejects the bus options at once (exit 2): a child that crashes on every start
     crasher = ServiceSpec("crasher", "json.tool")
-    cell = CellConfig(bus=BusConfig(endpoint=loopback_endpoint, cell="test"), services=(crasher,),
+    cell = Deployment(bus=BusConfig(endpoint=loopback_endpoint, cell="test"), services=(crasher,),
                       supervisor=SupervisorConfig(restart_backoff_s=0.01, max_restarts_per_minute=2))
     output = Output()
     with open_session(BusConfig(endpoint=loopback_endpoint, mode="router")):
