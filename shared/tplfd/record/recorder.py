@@ -56,6 +56,7 @@ class RecorderState:
     keys: str                                             # what it records
     last_status: float = 0.0
     last_foreign_ns: int = 0                              # receive time of the last sample of others
+    last_foreign_published_ns: int = 0                    # and its publish time
     unreported: list[Gap] = dataclasses.field(default_factory=list)
 
 
@@ -66,6 +67,7 @@ def write_sample(sample: RawSample, state: RecorderState) -> None:
         return
     if sample.key not in state.own_keys:
         state.last_foreign_ns = sample.received_ns
+        state.last_foreign_published_ns = sample.publish_time_ns or sample.received_ns
     state.gaps.on_sample(sample.key, sample.publish_time_ns)
     state.writer.write(sample)
 
@@ -80,9 +82,11 @@ def recorder_tick(state: RecorderState) -> list[Publication]:
     for gap in state.gaps.on_tick(time.time_ns(), time.monotonic_ns(), connected, shed):
         state.writer.add_gap(gap)
         state.unreported.append(gap)
-    # reported once samples of others arrive again (the session is back: a report published
-    # while it is still re-establishing is lost), or after REPORT_WAIT_S whatever comes
-    due = [gap for gap in state.unreported if state.last_foreign_ns > gap.end_ns
+    # reported once samples of others published after the gap arrive (the session is back: a
+    # report published while it is still re-establishing is lost, and so would be one sent on the
+    # strength of samples that were waiting in the socket while the recorder was stopped), or after
+    # REPORT_WAIT_S whatever comes
+    due = [gap for gap in state.unreported if state.last_foreign_published_ns > gap.end_ns
            or time.time_ns() - gap.end_ns > REPORT_WAIT_S * 1e9]
     for gap in due:
         state.unreported.remove(gap)
