@@ -99,13 +99,18 @@ class VisionState:
         restored = 0
         for meta, features in self.store.load():
             try:
-                camera = Camera.from_dict(meta.camera, f"stored image {meta.image_id}: camera") if meta.camera else None
+                camera = camera_of(meta, "stored image")
             except InputError as error:
                 log.error("vision store: image %s skipped: %s", meta.image_id, error)
                 continue
             self.remember(meta.image_id, camera, observation_of(features), keep=True)
             restored += 1
         return f"restored {restored} kept images from {self.store.folder}"
+
+
+def camera_of(meta, what: str = "image") -> Camera | None:
+    """The camera model a CameraImage (or a stored image's metadata) carries, or None."""
+    return Camera.from_dict(meta.camera, f"{what} {meta.image_id}: camera") if meta.camera else None
 
 
 def _put(cache: collections.OrderedDict, key: str, value, capacity: int) -> None:
@@ -120,7 +125,7 @@ def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:
     """A camera image: features + hands, remembered, published on vision/features."""
     meta, data = image_sample(sample)
     image = decode_image(data, f"image {meta.image_id}")
-    camera = Camera.from_dict(meta.camera, f"image {meta.image_id}: camera") if meta.camera else None
+    camera = camera_of(meta)
     observation = image_observation(image, state.config, f"image {meta.image_id}", with_hands=state.hands)
     state.remember(meta.image_id, camera, observation, keep=meta.keep)
     features = features_message(meta.image_id, observation)
@@ -139,7 +144,7 @@ def on_image_arrival(sample: RawSample, state: VisionState) -> None:
     it finds it while the features lane is busy. A bad image is left to :func:`on_image` to report."""
     try:
         meta, data = image_sample(sample)
-        camera = Camera.from_dict(meta.camera, f"image {meta.image_id}: camera") if meta.camera else None
+        camera = camera_of(meta)
     except InputError:
         return
     state.arrived(meta.image_id, data, camera)
