@@ -21,32 +21,38 @@ FUSIONS = ("student_t", "gaussian")
 
 @dataclasses.dataclass(frozen=True)
 class GMMConfig:
-    """TP-GMM EM (section 3.5) with PbDlib's defaults.
+    """TP-GMM EM (section 3.5) with PbDlib's defaults, and TP-GMR's fusion of the frames.
 
+    Why these defaults (K's range, the Student-t fusion and its degrees of freedom):
+    docs/learning.md.
+
+    Parameters
+    ----------
     n_components : "auto" or int
         Number of Gaussians K; "auto" picks K in ``auto_range`` by the BIC (see tpgmm.py).
     reg : float
-        Added to the diagonal of every covariance (initialisation, M-step, GMR).
+        Added to the diagonal of every covariance (initialisation, M-step, GMR); > 0.
     min_steps, max_steps : int
-        EM runs at least ``min_steps`` + 1 (and at least 2) and at most ``max_steps`` steps (PbDlib: 5, 100).
+        EM runs at least ``min_steps`` + 1 (and at least 2) and at most ``max_steps`` steps
+        (PbDlib: 5, 100).
     tol : float
         Stop once the average log-likelihood grows by less than this (PbDlib: 1e-5).
     auto_range : (int, int)
-        Smallest and largest K tried by ``n_components="auto"``. (4, 40): the sim's pick-and-place
-        paths of ~10 segments with dwells need K ~ 30-40 (at K <= 8 the grasp corner is cut by
-        ~7 mm); PbDlib's examples use K of 3 to 8.
-    fusion : "student_t" or "gaussian"
-        How TP-GMR fuses the frames. "gaussian" is the paper's product of Gaussians (eqs. 17-18).
-        "student_t" reads each frame's Gaussian as a Student-t and weights the frames where they
-        disagree (tplfd.learn.gaussian.student_t_weights): with few demonstrations a frame's
-        covariance is too small in some direction, and in a new scene beyond the demonstrated
-        relative poses that frame pulls the path off the parts it does not carry.
-    fusion_dof : float > 0
-        Degrees of freedom of "student_t". Of 1 (a Cauchy), 3 and 6, 1 had the smallest worst error
-        at the parts on 55 of 56 simulated task-seeds and overall (docs/accuracy.md).
-    fusion_smoothing : float >= 0
-        "student_t": the frames' weights are smoothed over time by a Gaussian kernel this fraction
-        of the task's duration wide (0: not smoothed).
+        Smallest and largest K tried by ``n_components="auto"``.
+    fusion : {"student_t", "gaussian"}
+        How TP-GMR fuses the frames. "gaussian" is the paper's product of Gaussians (eqs. 17-18);
+        "student_t" reads each frame's Gaussian as a Student-t and lowers the weight of a frame
+        where it disagrees with the others (tplfd.learn.gaussian.student_t_weights).
+    fusion_dof : float
+        Degrees of freedom of "student_t", > 0.
+    fusion_smoothing : float
+        In [0, 1). "student_t": the frames' weights are smoothed over time by a Gaussian kernel
+        this fraction of the task's duration wide (0: not smoothed).
+
+    Raises
+    ------
+    InputError
+        Naming the field and the value, if one is out of range.
     """
 
     n_components: int | str = "auto"
@@ -82,6 +88,8 @@ class GMMConfig:
 class GroupingConfig:
     """Grouping redundant frames (section 3.4, Algorithm 1).
 
+    Parameters
+    ----------
     eps : float
         Initial threshold of the sigma/mean test (paper: 0.05).
     step : float
@@ -91,6 +99,11 @@ class GroupingConfig:
     angle_floor : float
         Radians. The angle test divides by max(|mean relative angle|, angle_floor); it equals the
         paper's sigma/mean wherever |mean| >= angle_floor (see grouping.py).
+
+    Raises
+    ------
+    InputError
+        Naming the field and the value, if one is out of range.
     """
 
     eps: float = 0.05
@@ -110,6 +123,8 @@ class GroupingConfig:
 class RelevanceConfig:
     """Removing irrelevant frames (section 3.6, Algorithm 2).
 
+    Parameters
+    ----------
     n_relevant : int
         nbRelev, the number of relevant frames kept (paper: 2).
     iter_period : int or None
@@ -118,6 +133,11 @@ class RelevanceConfig:
         iterTot, total iterations; None means 10 * P * n_relevant.
     seed : int or None
         Seed of the random disturbances and demonstration choices.
+
+    Raises
+    ------
+    InputError
+        Naming the field and the value, if one is out of range.
     """
 
     n_relevant: int = 2
@@ -134,7 +154,18 @@ class RelevanceConfig:
                      f"{name} must be None or an int >= 1, got {value!r}")
 
     def resolved(self, n_frames: int) -> tuple[int, int]:
-        """(iter_period, iter_tot) for ``n_frames`` lead frames, defaults filled in."""
+        """Algorithm 2's iteration counts for ``n_frames`` lead frames, defaults filled in.
+
+        Parameters
+        ----------
+        n_frames : int
+            P, the number of lead frames.
+
+        Returns
+        -------
+        iter_period, iter_tot : int
+            Iterations between updates of the policy, and in all.
+        """
         period = self.iter_period if self.iter_period is not None else n_frames
         total = self.iter_tot if self.iter_tot is not None else 10 * n_frames * self.n_relevant
         return period, total
@@ -144,11 +175,18 @@ class RelevanceConfig:
 class CutInConfig:
     """B-spline cut-in (section 3.8).
 
+    Parameters
+    ----------
     n_spatial : int
         Path columns after time that span the x-y-z space of the cut-in (3: x, y, z).
     min_speed : float
         Metres per second; the new segment's speed never drops below this, so a path that pauses
         at the cut-in point still gets a finite joining segment.
+
+    Raises
+    ------
+    InputError
+        Naming the field and the value, if one is out of range.
     """
 
     n_spatial: int = 3

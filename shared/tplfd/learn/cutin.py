@@ -12,9 +12,8 @@
 3. Timing: the new segment starts at the path's first time and lasts its arc length divided by the
    path's moving speed (:func:`moving_speed`: its mean speed where it moves, never below
    ``CutInConfig.min_speed``), sampled at the path's local time step; the kept points keep their
-   durations between each other. (The paper leaves the timing open. The local speed at O_c was
-   used before: near zero where the path rests, so a start at the demonstrations' own start point
-   crawled for 27 s of a 31 s path, 5.7x the demonstrations' 5.5 s.)
+   durations between each other. (The paper leaves the timing open; why not the local speed at
+   O_c: docs/learning.md.)
 Columns after x, y, z (the gripper, ...) take their values at O_c along the new segment; callers
 pass ``latest`` (the first gripper event, the first approach to a relevant frame) so that the
 cut-in cannot skip the part of the task that matters.
@@ -90,11 +89,26 @@ def _join(points: np.ndarray, start: np.ndarray, c: int, n: int | None) -> tuple
 def cut_in(path, start, latest: int | None = None, config: CutInConfig | None = None) -> np.ndarray:
     """Join the new start point to the path (section 3.8).
 
-    path : array, shape (T, 1+D), columns (t, x, y, z, other columns...), T >= 2
-    start : array, shape (3,), the new start point a (x, y, z)
-    latest : int or None, index of the last point the cut-in may take (None: any)
-    Returns the joined path : array, shape (T', 1+D), from a at the path's first time to the
-    path's end.
+    Parameters
+    ----------
+    path : ndarray, shape (T, 1+D)
+        Columns t (s, strictly increasing), x, y, z (m), other columns...; T >= 2.
+    start : ndarray, shape (3,)
+        The new start point a (x, y, z), m.
+    latest : int or None
+        Index of the last point the cut-in may take; None: any.
+    config : CutInConfig or None
+        None: ``CutInConfig()``.
+
+    Returns
+    -------
+    ndarray, shape (T', 1+D)
+        The joined path, from a at the path's first time to the path's end.
+
+    Raises
+    ------
+    InputError
+        If the path or start is malformed, its times do not increase or ``latest`` is out of range.
     """
     config = config if config is not None else CutInConfig()
     path = checks.finite_array("path", path, ndim=2)

@@ -37,15 +37,24 @@ class Mixture:
 
 @dataclasses.dataclass(frozen=True)
 class FitReport:
-    """What EM did: whether it converged, the number of steps, the average log-likelihood per step.
+    """What EM did.
 
-    log_likelihood : array, shape (n_steps,), entry n is the average log-likelihood of the data
-    under the parameters before the n-th M-step (PbDlib's convention).
-    bic : dict K -> BIC, filled when K was chosen automatically.
-    Exact EM never lowers the log-likelihood; ``reg`` on the covariances makes the M-step a
-    slightly regularised one, which can lose a little at the very last step near convergence (that
-    step then stops EM, its gain being below ``tol``): 7.6e-4 with PbDlib's reg = 1e-4 on its data
-    at K = 3; with reg <= 1e-5 no loss was seen in the tests.
+    ``reg`` on the covariances makes the M-step a regularised one, so the log-likelihood may fall
+    a little at the very last step near convergence (docs/learning.md).
+
+    Parameters
+    ----------
+    converged : bool
+        Whether the average log-likelihood grew by less than ``tol`` before ``max_steps``.
+    n_steps : int
+        EM steps run.
+    log_likelihood : ndarray, shape (n_steps,)
+        Entry n is the average log-likelihood of the data under the parameters before the n-th
+        M-step (PbDlib's convention).
+    n_components : int
+        K of the fitted mixture.
+    bic : dict of int to float
+        K -> BIC of every K tried, filled when K was chosen automatically.
     """
 
     converged: bool

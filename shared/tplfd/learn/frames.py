@@ -15,16 +15,28 @@ from tplfd.learn import checks
 def frames_from_poses(pos, ang, n_dims: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """Planar frames for table paths whose columns are (t, x, y, z, g, ...).
 
-    pos : array, shape (..., 2)
+    Only x and y are moved; time, height and the gripper are not.
+
+    Parameters
+    ----------
+    pos : ndarray, shape (..., 2)
         Frame origins on the table, x and y in metres.
-    ang : array, shape (...)
+    ang : ndarray, shape (...)
         Frame orientations in radians (0 for orientation-less frames).
     n_dims : int
         D, the number of task columns after time (>= 2; x and y are the first two).
 
-    Returns A : array, shape (..., 1+D, 1+D) = blockdiag(1, R(ang), 1, ...), and
-    b : array, shape (..., 1+D) = (0, x, y, 0, ...): only x and y are moved; time, height and the
-    gripper are not.
+    Returns
+    -------
+    A : ndarray, shape (..., 1+D, 1+D)
+        blockdiag(1, R(ang), 1, ...).
+    b : ndarray, shape (..., 1+D)
+        (0, x, y, 0, ...).
+
+    Raises
+    ------
+    InputError
+        If the shapes disagree, a value is not finite or ``n_dims`` < 2.
     """
     pos = checks.finite_array("pos", pos)
     ang = checks.finite_array("ang", ang)

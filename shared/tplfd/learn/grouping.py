@@ -34,10 +34,23 @@ from tplfd.learn.config import GroupingConfig
 
 
 def redundancy_ratios(pos: np.ndarray, ang: np.ndarray, angle_floor: float = 1.0) -> np.ndarray:
-    """max(distance ratio, angle ratio) of every pair: the pair is redundant when it is < eps.
+    """max(distance ratio, angle ratio) of every pair of frames (eqs. 1-6).
 
-    pos : array, shape (M, P, 2);  ang : array, shape (M, P) radians.
-    Returns array, shape (P, P), symmetric, with 0 on the diagonal.
+    A pair is redundant when its ratio is below eps (eq. 7).
+
+    Parameters
+    ----------
+    pos : ndarray, shape (M, P, 2)
+        Frame origins in each demonstration, m.
+    ang : ndarray, shape (M, P)
+        Frame orientations, rad.
+    angle_floor : float
+        rad; the angle test divides by max(|mean relative angle|, angle_floor).
+
+    Returns
+    -------
+    ndarray, shape (P, P)
+        Symmetric, 0 on the diagonal.
     """
     x, y = pos[..., 0], pos[..., 1]
     delta_b = np.hypot(x[:, :, None] - x[:, None, :], y[:, :, None] - y[:, None, :])   # eq. 1: (M, P, P)
@@ -69,10 +82,31 @@ def group_redundant(pos, ang, conf, eps: float = 0.05, step: float = 0.01, maxle
                     config: GroupingConfig | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Algorithm 1: group the frames of rigid objects and pick one lead frame per object.
 
-    pos : array, shape (M, P, 2), frame origins per demonstration;  ang : array, shape (M, P), radians
-    conf : array, shape (P,), detection confidence
-    Returns labels : array of int, shape (P,), the object of each frame (0..G-1), and
-    leads : array of int, shape (G,), leads[g] = the most confident frame of object g.
+    Parameters
+    ----------
+    pos : ndarray, shape (M, P, 2)
+        Frame origins in each demonstration, m; M >= 2.
+    ang : ndarray, shape (M, P)
+        Frame orientations, rad.
+    conf : ndarray, shape (P,)
+        Detection confidence of each frame.
+    eps, step, maxlead : float, float, int
+        Algorithm 1's threshold, its increment and the most lead frames; ignored when
+        ``config`` is given.
+    config : GroupingConfig or None
+        All of them and ``angle_floor``; None: ``GroupingConfig(eps, step, maxlead)``.
+
+    Returns
+    -------
+    labels : ndarray of int, shape (P,)
+        The object of each frame, 0..G-1.
+    leads : ndarray of int, shape (G,)
+        ``leads[g]``: the most confident frame of object g.
+
+    Raises
+    ------
+    InputError
+        If the shapes disagree, a value is not finite or there are fewer than 2 demonstrations.
     """
     config = config if config is not None else GroupingConfig(eps=eps, step=step, maxlead=maxlead)
     pos = checks.finite_array("pos", pos, ndim=3)

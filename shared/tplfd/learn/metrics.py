@@ -22,18 +22,70 @@ def _pair(reproduced, demonstrated, same_length: bool) -> tuple[np.ndarray, np.n
 
 
 def d_all(reproduced, demonstrated) -> float:
-    """Mean distance between corresponding points.  reproduced, demonstrated : array, shape (T, K)."""
+    """Mean distance between corresponding points.
+
+    Parameters
+    ----------
+    reproduced : ndarray, shape (T, K)
+        The reproduced path's compared columns (e.g. x, y, z in m).
+    demonstrated : ndarray, shape (T, K)
+        The demonstrated path's, the same columns.
+
+    Returns
+    -------
+    float
+        The mean of the T distances.
+
+    Raises
+    ------
+    InputError
+        If the arrays are empty, not finite or not of the same shape.
+    """
     rep, demo = _pair(reproduced, demonstrated, same_length=True)
     return float(np.linalg.norm(rep - demo, axis=1).mean())
 
 
 def d_start(reproduced, demonstrated) -> float:
-    """Distance between the start points.  reproduced : (T, K), demonstrated : (T', K)."""
+    """Distance between the start points.
+
+    Parameters
+    ----------
+    reproduced : ndarray, shape (T, K)
+        The reproduced path's compared columns (e.g. x, y, z in m).
+    demonstrated : ndarray, shape (T', K)
+        The demonstrated path's, the same columns.
+
+    Returns
+    -------
+    float
+        The distance between the first rows.
+
+    Raises
+    ------
+    InputError
+        If the arrays are empty, not finite or not of the same number of columns.
+    """
     rep, demo = _pair(reproduced, demonstrated, same_length=False)
     return float(np.linalg.norm(rep[0] - demo[0]))
 
 
 def d_end(reproduced, demonstrated) -> float:
-    """Distance between the end points.  reproduced : (T, K), demonstrated : (T', K)."""
+    """Distance between the end points.
+
+    Parameters
+    ----------
+    reproduced, demonstrated : ndarray, shapes (T, K) and (T', K)
+        As in :func:`d_start`.
+
+    Returns
+    -------
+    float
+        The distance between the last rows.
+
+    Raises
+    ------
+    InputError
+        If the arrays are empty, not finite or not of the same number of columns.
+    """
     rep, demo = _pair(reproduced, demonstrated, same_length=False)
     return float(np.linalg.norm(rep[-1] - demo[-1]))

@@ -16,11 +16,7 @@ Reading of the paper implemented here (its text and its Algorithm 2 disagree):
   reward is about, with the mean reward as a baseline so that a worse-than-usual choice lowers
   its frames. probRelev is then floored at 1e-6 and renormalised;
 - output: the nbRelev frames of largest probRelev.
-Why not the literal readings: on the synthetic pick-and-place (P = 25, 2 relevant, K = 5; 3 tasks x
-8 seeds) the literal
-Algorithm 2 update (r * lambda added to every frame) found the right pair in 2 of 24 runs and
-eq. 12 + eq. 16 in 0 of 24, because they add reward to frames that were not used and so drag
-probRelev back towards uniform; restricting the update gave 16 of 24, and the baseline 24 of 24.
+Why not the literal readings (they drag probRelev back towards uniform): docs/learning.md.
 Seedable (``seed``); each iteration costs one reproduction of nbRelev frames, cheap because the
 model's GMR on t is computed once per demonstration (TPGMM.condition).
 """
@@ -58,11 +54,23 @@ def reproduction_cost(model: TPGMM, data: np.ndarray, A: np.ndarray, b: np.ndarr
                       frames, mask: np.ndarray | None = None) -> float:
     """Eq. 14: mean x-y distance between demonstration m and its reproduction with ``frames``.
 
-    data : (M, T, 1+D);  A : (M, P, 1+D, 1+D);  b : (M, P, 1+D);  frames : indices into P.
-    mask : (M, T) bool or None: the points where the path matters (at the parts, the gripper
-        events). With a mask the cost is the mean of eq. 14 over every point and eq. 14 over the
-        masked points, so that both the whole path and its working points count; None or an empty
-        row: eq. 14 alone.
+    Parameters
+    ----------
+    model, data, A, b
+        As in :func:`select_relevant`.
+    m : int
+        The demonstration reproduced.
+    frames : sequence of int
+        The frames used, indices into P.
+    mask : ndarray of bool, shape (M, T), or None
+        The points where the path matters (at the parts, the gripper events). With a mask the
+        cost is the mean of eq. 14 over every point and eq. 14 over the masked points; None or
+        an empty row: eq. 14 alone.
+
+    Returns
+    -------
+    float
+        The cost, m.
     """
     frames = np.asarray(frames)
     mu, _ = model.reproduce(A[m, frames], b[m, frames], data[m, :, 0], frames=frames)
@@ -77,9 +85,34 @@ def select_relevant(model: TPGMM, data, A, b, n_relevant: int = 2, seed: int | N
                     mask: np.ndarray | None = None) -> np.ndarray:
     """Algorithm 2: the n_relevant frames whose reproductions fit the demonstrations best.
 
-    model : fitted TPGMM over P frames;  data : array, shape (M, T, 1+D)
-    A : array, shape (M, P, 1+D, 1+D);  b : array, shape (M, P, 1+D), the frames of the demonstrations
-    Returns indices : array of int, shape (n_relevant,), most relevant first.
+    Parameters
+    ----------
+    model : TPGMM
+        Fitted over the P frames.
+    data : ndarray, shape (M, T, 1+D)
+        The demonstrations, time (s) in column 0.
+    A : ndarray, shape (M, P, 1+D, 1+D)
+        The frames' linear parts in each demonstration.
+    b : ndarray, shape (M, P, 1+D)
+        The frames' offsets in each demonstration.
+    n_relevant, seed : int, int or None
+        nbRelev and the seed of the random choices; ignored when ``config`` is given.
+    config : RelevanceConfig or None
+        All of Algorithm 2's settings; None: ``RelevanceConfig(n_relevant, seed=seed)``.
+    progress : callable(step, total, message) or None
+        Called after every update of the policy.
+    mask : ndarray of bool, shape (M, T), or None
+        The points where the path matters (see :func:`reproduction_cost`).
+
+    Returns
+    -------
+    ndarray of int, shape (n_relevant,)
+        Frame indices, most relevant first.
+
+    Raises
+    ------
+    InputError
+        If the arrays do not match the model or ``n_relevant`` > P.
     """
     config = config if config is not None else RelevanceConfig(n_relevant=n_relevant, seed=seed)
     data, A, b = _check(model, data, A, b, config.n_relevant)
@@ -113,8 +146,28 @@ def select_relevant_exact(model: TPGMM, data, A, b, n_relevant: int = 2,
                           mask: np.ndarray | None = None) -> np.ndarray:
     """Score every combination of n_relevant frames on every demonstration; the best, sorted.
 
-    Same inputs as ``select_relevant``; the score is eq. 14 averaged over all M demonstrations.
-    Refuses more than MAX_EXACT_COMBINATIONS combinations.
+    The score is eq. 14 averaged over all M demonstrations: the reference that
+    :func:`select_relevant` is checked against.
+
+    Parameters
+    ----------
+    model, data, A, b
+        As in :func:`select_relevant`.
+    n_relevant : int
+        Frames per combination.
+    mask : ndarray of bool, shape (M, T), or None
+        The points where the path matters (see :func:`reproduction_cost`).
+
+    Returns
+    -------
+    ndarray of int, shape (n_relevant,)
+        The best combination, ascending.
+
+    Raises
+    ------
+    InputError
+        If the arrays do not match the model, or there are more than
+        ``MAX_EXACT_COMBINATIONS`` combinations.
     """
     data, A, b = _check(model, data, A, b, n_relevant)
     n_comb = math.comb(model.n_frames, n_relevant)

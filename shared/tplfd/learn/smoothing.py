@@ -14,10 +14,9 @@ the parts: centimetres) it is smoothed. One sparse linear solve, (T x n) unknown
 
 The budget is relative to the path's own motion (:func:`relative_accel_scale`): a path of length L
 over a duration D has accelerations of the order L/D^2, so the same task demonstrated k times
-faster has k^2 larger ones. An absolute budget smoothed a fast demonstration far more: glue lost
-its accuracy at the parts (0.8 mm at 4.6 s demonstrations, 3.8 mm at 1.6 s, 16 mm at 1 s). The
-budget ``a`` is given at the simulator's pace, L/D^2 = ``REFERENCE_ACCEL`` (about 1 m in 11 s; the
-simulated tasks lie within 0.76-1.16x of it), and scaled by the path's own L/D^2.
+faster has k^2 larger ones (an absolute budget smoothed fast demonstrations far more:
+docs/learning.md). The budget ``a`` is given at the simulator's pace, L/D^2 = ``REFERENCE_ACCEL``
+(about 1 m in 11 s), and scaled by the path's own L/D^2.
 """
 
 from __future__ import annotations
@@ -59,10 +58,30 @@ def smoothest_path(mu: np.ndarray, sigma: np.ndarray, t: np.ndarray, accel_scale
                    n_spatial: int = 3) -> np.ndarray:
     """The path of least acceleration within the Gaussians N(mu_t, sigma_t) (module docstring).
 
-    mu : array, shape (T, D);  sigma : array, shape (T, D, D);  t : array, shape (T,), increasing
-    accel_scale : m/s^2 > 0, larger keeps closer to mu
-    n_spatial : the first columns smoothed (x, y, z); the others (the gripper) are returned as given
-    Returns array, shape (T, D).
+    Parameters
+    ----------
+    mu : ndarray, shape (T, D)
+        TP-GMR's mean, m (and the gripper).
+    sigma : ndarray, shape (T, D, D)
+        TP-GMR's covariance.
+    t : ndarray, shape (T,)
+        Times, s, strictly increasing.
+    accel_scale : float
+        m/s^2 > 0: the acceleration that costs as much as one standard deviation off the mean;
+        larger keeps closer to ``mu``.
+    n_spatial : int
+        The first columns smoothed (x, y, z); the others (the gripper) are returned as given.
+
+    Returns
+    -------
+    ndarray, shape (T, D)
+        The smoothed path (``mu`` itself, copied, when T < 3).
+
+    Raises
+    ------
+    InputError
+        If the shapes disagree, a value is not finite, ``t`` does not increase, or
+        ``accel_scale`` or ``n_spatial`` is out of range.
     """
     mu = checks.finite_array("mu", mu, ndim=2)
     sigma = checks.finite_array("sigma", sigma, ndim=3)

@@ -8,12 +8,7 @@ Columns of every array: time first, then the D task dimensions (x, y, z, g for o
 ``n_components="auto"`` chooses K by the BIC (Bayesian information criterion) over
 ``GMMConfig.auto_range``: one EM per candidate K, on a coarse grid from the largest K down, then
 bisected around the best grid point (component_search.py; it assumes the BIC has one minimum
-over K); deterministic, 7 to 11 fits for the pipeline's range (4, 40). The BIC counts every path
-point as an independent sample, which they are not (a path is a smooth curve), so it leans
-towards more components than a held-out-demonstration test would. On the synthetic task
-(synthetic.py, M = 5 x 200 points) over (4, 40) it picks K = 11 with P = 2 frames (the minimum of
-all 37 K; 11 fits, 5 s instead of 28 s one K at a time) and K = 14 with P = 6; with the old
-range (2, 8) it picked the top, 8.
+over K); deterministic. What it picks, and why the BIC leans to more components: docs/learning.md.
 
 Orientation-less frames (``oriented[p] == False``) are modelled with ring Gaussians (ring.py).
 
@@ -22,8 +17,7 @@ modelled by the oriented frames only: the ring frames' blocks leave these column
 TP-GMR their Gaussians have no say on them (precision ``_NO_SAY``). EM runs on the position
 alone; the yaw columns are then regressed on the position within each of its Gaussians, under
 EM's final responsibilities (em.extend_by_regression), so the mixture's position blocks are those
-of the position-only model: with EM on all columns the yaw shared the responsibilities and moved
-the components (pick_place: 0.49 -> 0.87 mm at the parts). In TP-GMR each frame's position and
+of the position-only model (EM on all columns moved them: docs/learning.md). In TP-GMR each frame's position and
 yaw are fused apart (their marginals), and the Student-t weights are found on the position: the
 position path is the position-only model's, and a disagreement on the yaw does not move it.
 
@@ -31,7 +25,7 @@ Fusion of the frames (``GMMConfig.fusion``). The paper multiplies the frames' Ga
 17-18). Each frame's covariance comes from a handful of demonstrations, so in some direction it is
 too small: in a new scene whose relative pose of the parts lies beyond the demonstrated ones, a
 frame that does not carry this stretch of the path (the table at the glue line, the box at the
-grasp) then pulls the path off the part that does (3-36 mm on 12 of 56 simulated task-seeds). "student_t"
+grasp) then pulls the path off the part that does (docs/learning.md). "student_t"
 (the default) reads each frame's Gaussian as a Student-t with ``fusion_dof`` degrees of freedom
 and fuses by the most likely point of their product (iteratively reweighted products,
 gaussian.student_t_weights): where the frames agree the weights are equal and the result is the
@@ -87,13 +81,28 @@ class Conditionals:
 
 
 class TPGMM:
-    """Task-parameterised Gaussian mixture model.
+    """Task-parameterised Gaussian mixture model (section 3.5), reproduced by TP-GMR (section 3.7).
 
-    n_components : "auto" or int;  reg : float, added to every covariance;
-    seed : accepted for a stable API; EM here is deterministic (time-based initialisation), so it
-    does not use randomness.
-    After ``fit``: ``report`` (FitReport: converged, n_steps, log_likelihood), ``n_components``,
-    ``n_frames`` (P), ``n_dims`` (D), ``oriented`` (P,) bool.
+    Parameters
+    ----------
+    n_components : "auto" or int
+        Number of Gaussians K; "auto" picks K by the BIC over ``GMMConfig.auto_range``.
+        Ignored when ``config`` is given.
+    reg : float
+        Added to the diagonal of every covariance. Ignored when ``config`` is given.
+    seed : int or None
+        Accepted for a stable API; EM here is deterministic (time-based initialisation).
+    config : GMMConfig or None
+        All EM and fusion settings; None: ``GMMConfig(n_components, reg)``.
+
+    Attributes
+    ----------
+    report : FitReport or None
+        What EM did (converged, n_steps, log_likelihood, bic), after ``fit``.
+    n_frames, n_dims : int
+        P frames and D task dimensions, after ``fit``.
+    oriented : ndarray of bool, shape (P,)
+        False for the orientation-less (ring) frames, after ``fit``.
     """
 
     def __init__(self, n_components: int | str = "auto", reg: float = 1e-5, seed: int | None = None,
@@ -107,15 +116,34 @@ class TPGMM:
     # ---------------------------------------------------------------- fit
     def fit(self, data, A, b, oriented=None, progress: Progress | None = None,
             n_yaw: int = 0) -> "TPGMM":
-        """Fit the model to M demonstrations seen from P frames each.
+        """Fit the model to M demonstrations seen from P frames each (EM, section 3.5).
 
-        data : array, shape (M, T, 1+D), time in column 0
-        A : array, shape (M, P, 1+D, 1+D);  b : array, shape (M, P, 1+D)
-        oriented : array of bool, shape (P,), False = orientation-less frame (ring Gaussian);
-            None = all oriented
-        progress : optional callable(step, total, message)
-        n_yaw : 0, or 2 when the last two task columns are the yaw's (cos, sin) (yaw.py), which
-            the ring frames do not model
+        Parameters
+        ----------
+        data : ndarray, shape (M, T, 1+D)
+            The demonstrations, time (s) in column 0, then x, y, z (m), g, ...; M >= 2.
+        A : ndarray, shape (M, P, 1+D, 1+D)
+            The frames' linear parts in each demonstration.
+        b : ndarray, shape (M, P, 1+D)
+            The frames' offsets in each demonstration.
+        oriented : ndarray of bool, shape (P,), or None
+            False for an orientation-less frame (ring Gaussian); None: all oriented.
+        progress : callable(step, total, message) or None
+            Called as EM advances.
+        n_yaw : {0, 2}
+            2 when the last two task columns are the yaw's (cos, sin) (yaw.py), which the ring
+            frames do not model.
+
+        Returns
+        -------
+        TPGMM
+            ``self``, fitted.
+
+        Raises
+        ------
+        InputError
+            If the arrays' shapes disagree, hold fewer than 2 demonstrations or are not finite,
+            or no K of ``auto_range`` can be initialised.
         """
         data = checks.finite_array("data", data, ndim=3)
         n_demos, n_points, dim = data.shape
@@ -152,8 +180,23 @@ class TPGMM:
         return self
 
     def set_window(self, frame: int, start: float, end: float) -> None:
-        """Let ``frame`` act in TP-GMR only over times [start, end] (faded in and out over
-        ``fusion_smoothing`` of the time span); the frames act over all times after ``fit``."""
+        """Let ``frame`` act in TP-GMR only over times [start, end].
+
+        The frame's weight fades in and out over ``fusion_smoothing`` of the components' time
+        span; after ``fit`` every frame acts over all times.
+
+        Parameters
+        ----------
+        frame : int
+            Index of the frame, in [0, P).
+        start, end : float
+            The window, s; ``start < end``.
+
+        Raises
+        ------
+        InputError
+            If the model is not fitted, the frame does not exist or ``start >= end``.
+        """
         self._require_fitted()
         if not (0 <= frame < self.n_frames and start < end):
             raise InputError(f"window of frame {frame} over [{start}, {end}]: need a frame in "
@@ -205,7 +248,26 @@ class TPGMM:
             raise InputError("the TPGMM is not fitted: call fit() or TPGMM.from_dict() first")
 
     def condition(self, t) -> Conditionals:
-        """GMR on t for every frame (eqs. 19-24), cached for the last few t.  t : array, shape (T,)."""
+        """GMR on t for every frame (eqs. 19-24), in the frames' own coordinates.
+
+        Cached for the last few ``t`` (Algorithm 2 reproduces the same times many times).
+
+        Parameters
+        ----------
+        t : ndarray, shape (T,)
+            Times, s.
+
+        Returns
+        -------
+        Conditionals
+            Per oriented frame the means (P_o, T, D) and precisions (P_o, T, D, D); per ring frame
+            its ring means, covariances and bearings.
+
+        Raises
+        ------
+        InputError
+            If the model is not fitted or ``t`` is not a finite 1-D array.
+        """
         self._require_fitted()
         t = checks.finite_array("t", t, ndim=1)
         key = t.tobytes()
@@ -222,12 +284,31 @@ class TPGMM:
         return self._cache[key]
 
     def reproduce(self, A, b, t, frames: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """TP-GMR path for new frames (section 3.7).
+        """TP-GMR path for new frames (section 3.7, eqs. 17-24).
 
-        A : array, shape (Q, 1+D, 1+D);  b : array, shape (Q, 1+D), the new poses of the frames
-            used: all P (frames=None) or those named by ``frames``, in that order
-        t : array, shape (T,);  frames : Q distinct frame indices or None
-        Returns mu : array, shape (T, D) and sigma : array, shape (T, D, D).
+        Parameters
+        ----------
+        A : ndarray, shape (Q, 1+D, 1+D)
+            The new frames' linear parts: all P (``frames=None``) or those named by ``frames``,
+            in that order.
+        b : ndarray, shape (Q, 1+D)
+            The new frames' offsets, in the same order.
+        t : ndarray, shape (T,)
+            Times, s.
+        frames : sequence of int or None
+            Q distinct frame indices; None: all P frames.
+
+        Returns
+        -------
+        mu : ndarray, shape (T, D)
+            The path's mean at each time (x, y, z in m, g, ...).
+        sigma : ndarray, shape (T, D, D)
+            Its covariance.
+
+        Raises
+        ------
+        InputError
+            If the model is not fitted, or ``frames``, ``A``, ``b`` or ``t`` are malformed.
         """
         self._require_fitted()
         frames = self._check_frames(frames)
@@ -346,7 +427,13 @@ class TPGMM:
 
     # ---------------------------------------------------------------- persistence
     def to_dict(self) -> dict:
-        """JSON-serialisable parameters (plain lists); ``TPGMM.from_dict`` restores the model."""
+        """The fitted model's parameters as plain JSON types; ``TPGMM.from_dict`` restores it.
+
+        Returns
+        -------
+        dict
+            Format version, priors, means, covariances, ring bearings, windows, fusion, report.
+        """
         self._require_fitted()
         mix, report = self._mix, self.report
         return {
@@ -369,7 +456,23 @@ class TPGMM:
 
     @classmethod
     def from_dict(cls, d: dict) -> "TPGMM":
-        """Model from ``to_dict()``'s output; InputError if a field is missing or malformed."""
+        """The model ``to_dict()`` wrote.
+
+        Parameters
+        ----------
+        d : dict
+            ``to_dict()``'s output (parsed JSON).
+
+        Returns
+        -------
+        TPGMM
+            The fitted model.
+
+        Raises
+        ------
+        InputError
+            If the format version differs or a field is missing or malformed.
+        """
         try:
             if d["format"] != _FORMAT_VERSION:
                 raise InputError(f"model format {d['format']!r} is not {_FORMAT_VERSION}")
