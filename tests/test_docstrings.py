@@ -25,6 +25,7 @@ import tplfd.errors
 # module -> the names it makes public (None: its __all__, or every public name defined in it).
 PUBLIC: dict[str, tuple[str, ...] | None] = {
     "tplfd.learn": None,
+    "tplfd.motion": None,
 }
 
 # Lines of prose (summary and extended summary) a docstring may hold before its first section.

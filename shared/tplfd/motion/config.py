@@ -1,15 +1,7 @@
 """Configuration of the motion stage: the UR5's limits, the tool, the control rate.
 
-The limits' defaults and where they come from (docs/motion.md has the reasoning):
-- joint speed 180 deg/s = pi rad/s on every joint, joint ranges +-360 deg (elbow +-180 deg in the
-  URDF of ``example-robot-data``): the UR5 data sheet;
-- joint acceleration 1.4 rad/s^2: URScript's default for ``movej`` (the data sheet gives none);
-- tool speed 0.5 m/s: half the data sheet's typical 1 m/s, twice URScript's ``movel`` default
-  0.25 m/s, a cobot's working speed near people;
-- joint jerk 15 rad/s^3: the acceleration ramps from 0 to 1.4 rad/s^2 in about 0.1 s, URScript's
-  default ``servoj`` lookahead time, over which the controller smooths a streamed target anyway;
-  UR's controller itself takes acceleration steps (its movej profiles are trapezoidal), so any
-  finite jerk streams, and this one keeps the arm from shaking a gripped part.
+The limits' defaults and where each comes from (the UR5 data sheet, URScript's defaults, the jerk
+chosen against the controller's servo period, with its measured cost): docs/motion.md, "Limits".
 """
 
 from __future__ import annotations
@@ -53,8 +45,23 @@ class LimitsConfig:
     """Limits of the UR5, per joint (shoulder pan, shoulder lift, elbow, wrist 1, 2, 3), and the
     tool's speed.
 
-    position_lower, position_upper : rad; velocity : rad/s; acceleration : rad/s^2; jerk : rad/s^3;
-    tool_speed : m/s, the cap on the tool point's speed along the path.
+    Parameters
+    ----------
+    position_lower, position_upper : tuple of 6 float
+        Joint ranges, rad; lower below upper on every joint.
+    velocity : tuple of 6 float
+        rad/s, > 0.
+    acceleration : tuple of 6 float
+        rad/s^2, > 0.
+    jerk : tuple of 6 float
+        rad/s^3, > 0.
+    tool_speed : float
+        m/s, the cap on the tool point's speed along the path.
+
+    Raises
+    ------
+    InputError
+        Naming the field, if one has not 6 finite values, is not positive or the range is empty.
     """
 
     position_lower: tuple[float, ...] = (-TWO_PI, -TWO_PI, -math.pi, -TWO_PI, -TWO_PI, -TWO_PI)
@@ -75,19 +82,46 @@ class LimitsConfig:
         _positive_number("tool_speed", self.tool_speed)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The joint limits as arrays of shape (6,), keyed by field name (not the tool speed)."""
+        """The joint limits as arrays.
+
+        Returns
+        -------
+        dict of str to ndarray, shape (6,)
+            position_lower, position_upper, velocity, acceleration, jerk (not the tool speed).
+        """
         return {name: np.asarray(getattr(self, name), dtype=float)
                 for name in ("position_lower", "position_upper", *JOINT_LIMITS)}
 
     def to_json(self) -> dict:
-        """``{"velocity": [6], "acceleration": [6], "jerk": [6], "position_lower": [6], ..,
-        "tool_speed": m/s}``."""
+        """The limits as JSON types (TRAJ.json's ``limits``).
+
+        Returns
+        -------
+        dict
+            ``{"position_lower": [6], "position_upper": [6], "velocity": [6], "acceleration": [6],
+            "jerk": [6], "tool_speed": m/s}``.
+        """
         return {**{name: [float(v) for v in array] for name, array in self.arrays().items()},
                 "tool_speed": float(self.tool_speed)}
 
     @classmethod
     def from_json(cls, obj: dict) -> "LimitsConfig":
-        """Inverse of :meth:`to_json`; absent keys keep their defaults."""
+        """Inverse of :meth:`to_json`; absent keys keep their defaults.
+
+        Parameters
+        ----------
+        obj : dict
+            Some or all of :meth:`to_json`'s keys.
+
+        Returns
+        -------
+        LimitsConfig
+
+        Raises
+        ------
+        InputError
+            If a key is unknown or a value is out of range.
+        """
         known = {field.name for field in dataclasses.fields(cls)}
         unknown = set(obj) - known
         if unknown:
@@ -100,18 +134,35 @@ class LimitsConfig:
 class MotionConfig:
     """The motion stage: tool, IK, time parametrisation, gripper.
 
-    tool_offset : (3,) m, the tool point in the flange frame ``tool0`` (z out of the flange);
-        (0, 0, 0) makes the flange the tool point. The default is a 2-finger gripper's fingertip.
-    tool_rpy : (3,) rad, the tool orientation in the robot base frame as roll, pitch, yaw; the
-        default points the tool straight down (tool z = -base z).
-    rate : Hz, the control rate at which trajectories are sampled.
-    path_tolerance : m, the largest allowed distance of the executed tool point from the path.
-    gripper_time : s, the gripper's actuation time; the robot stands still for it at each event.
-    timing_grid_spacing : m, the largest step of the time-optimal parametrisation's grid along
-        the path (the joint path's knots are grid points too).
-    max_joint_step : rad, the largest joint change between two path points before the IK calls it
-        a branch flip (a solution that is not continuous along the path).
-    min_singular_value : the smallest singular value of the tool Jacobian accepted at a path point.
+    Parameters
+    ----------
+    limits : LimitsConfig
+        The joint and tool-speed limits.
+    tool_offset : tuple of 3 float
+        m, the tool point in the flange frame ``tool0`` (z out of the flange); (0, 0, 0) makes
+        the flange the tool point. The default is a 2-finger gripper's fingertip.
+    tool_rpy : tuple of 3 float
+        rad, the tool orientation in the robot base frame as roll, pitch, yaw; the default points
+        the tool straight down (tool z = -base z).
+    rate : float
+        Hz, the control rate at which trajectories are sampled.
+    path_tolerance : float
+        m, the largest allowed distance of the executed tool point from the path.
+    gripper_time : float
+        s, the gripper's actuation time; the robot stands still for it at each event.
+    timing_grid_spacing : float
+        m, the largest step of the time-optimal parametrisation's grid along the path (the joint
+        path's knots are grid points too).
+    max_joint_step : float
+        rad, the largest joint change between two path points before the IK calls it a branch
+        flip (a solution that is not continuous along the path).
+    min_singular_value : float
+        The smallest singular value of the tool Jacobian accepted at a path point.
+
+    Raises
+    ------
+    InputError
+        Naming the field, if one is malformed or not positive.
     """
 
     limits: LimitsConfig = dataclasses.field(default_factory=LimitsConfig)

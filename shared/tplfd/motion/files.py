@@ -45,7 +45,26 @@ def metadata_path(csv_path) -> pathlib.Path:
 
 
 def save_trajectory(trajectory: Trajectory, csv_path) -> tuple[pathlib.Path, pathlib.Path]:
-    """Write TRAJ.csv and TRAJ.json beside it (creating the folder); returns both paths."""
+    """Write TRAJ.csv and TRAJ.json beside it (creating the folder).
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        What is written: t, q, tool, g in the CSV; limits, duration, lower bound, deviation and
+        rate in the JSON.
+    csv_path : str or pathlib.Path
+        TRAJ.csv; the JSON is the same name with ``.json``.
+
+    Returns
+    -------
+    csv_path, json_path : pathlib.Path
+        Both files written.
+
+    Raises
+    ------
+    InputError
+        If a file cannot be written.
+    """
     csv_path, json_path = pathlib.Path(csv_path), metadata_path(csv_path)
     table = np.column_stack([trajectory.t, trajectory.q, trajectory.tool, trajectory.g])
     meta = {"limits": trajectory.limits.to_json(), "duration": trajectory.duration,
@@ -62,8 +81,23 @@ def save_trajectory(trajectory: Trajectory, csv_path) -> tuple[pathlib.Path, pat
 
 
 def load_trajectory(csv_path) -> Trajectory:
-    """Read TRAJ.csv and TRAJ.json. The files hold no derivatives: qd, qdd and jerk are
-    finite-difference estimates from q."""
+    """Read TRAJ.csv and TRAJ.json beside it.
+
+    Parameters
+    ----------
+    csv_path : str or pathlib.Path
+        TRAJ.csv (header ``t,q1,...,q6,x,y,z,g``).
+
+    Returns
+    -------
+    Trajectory
+        The files hold no derivatives: qd, qdd and jerk are finite-difference estimates from q.
+
+    Raises
+    ------
+    InputError
+        If a file is missing, unreadable or malformed, or holds fewer than 2 samples.
+    """
     csv_path = pathlib.Path(csv_path)
     table = _read_csv(csv_path, TRAJECTORY_COLUMNS)
     if len(table) < 2:

@@ -61,9 +61,19 @@ class UR5Kinematics:
     Holds the model (what never changes) and one data (the workspace of a computation), so one
     instance is not to be shared between threads.
 
-    tool_offset : (3,) m, the tool point in the flange frame ``tool0``.
-    tool_rpy : (3,) rad, the target tool orientation in the base frame (default: pointing down).
-    limits : the joint position limits the IK respects.
+    Parameters
+    ----------
+    tool_offset : array_like, shape (3,)
+        The tool point in the flange frame ``tool0``, m.
+    tool_rpy : array_like, shape (3,)
+        The target tool orientation in the base frame, roll-pitch-yaw in rad (default: pointing
+        down).
+    limits : LimitsConfig or None
+        The joint position limits the IK respects; None: ``LimitsConfig()``.
+    max_joint_step : float
+        rad; ``ik_path`` halves a step between path points whose joints move more than this.
+    min_singular_value : float
+        The IK refuses a configuration whose Jacobian's smallest singular value is below this.
     """
 
     def __init__(self, tool_offset=(0.0, 0.0, 0.15), tool_rpy=MotionConfig.tool_rpy,
@@ -86,7 +96,17 @@ class UR5Kinematics:
 
     @classmethod
     def from_config(cls, config: MotionConfig) -> "UR5Kinematics":
-        """The kinematics of ``config``'s tool, orientation and limits."""
+        """The kinematics of ``config``'s tool, orientation and limits.
+
+        Parameters
+        ----------
+        config : MotionConfig
+            The tool offset, tool rpy, limits, max joint step and min singular value used.
+
+        Returns
+        -------
+        UR5Kinematics
+        """
         return cls(config.tool_offset, config.tool_rpy, config.limits, config.max_joint_step,
                    config.min_singular_value)
 
@@ -102,12 +122,41 @@ class UR5Kinematics:
         return pin.updateFramePlacement(self.model, self.data, self.tool_id)
 
     def fk(self, q) -> tuple[np.ndarray, np.ndarray]:
-        """The tool pose at ``q`` (6,): position (3,) in m, rotation (3, 3), in the base frame."""
+        """The tool pose at a configuration, in the base frame.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,)
+            Joint angles, rad.
+
+        Returns
+        -------
+        position : ndarray, shape (3,)
+            The tool point, m.
+        rotation : ndarray, shape (3, 3)
+            The tool's orientation.
+        """
         oMf = self._placement(as_configuration(q))
         return oMf.translation.copy(), oMf.rotation.copy()
 
     def fk_path(self, Q) -> np.ndarray:
-        """The tool points of ``Q`` : array, shape (N, 6) -> array, shape (N, 3)."""
+        """The tool points of many configurations.
+
+        Parameters
+        ----------
+        Q : array_like, shape (N, 6)
+            Joint angles, rad.
+
+        Returns
+        -------
+        ndarray, shape (N, 3)
+            The tool points in the base frame, m.
+
+        Raises
+        ------
+        InputError
+            If ``Q`` is not of shape (N, 6).
+        """
         Q = np.asarray(Q, dtype=float)
         if Q.ndim != 2 or Q.shape[1] != 6:
             raise InputError(f"Q must have shape (N, 6), got {Q.shape}")
@@ -116,7 +165,18 @@ class UR5Kinematics:
         return np.array([self._placement(q).translation for q in Q]).reshape(len(Q), 3)
 
     def jacobian(self, q) -> np.ndarray:
-        """The tool Jacobian at ``q``, shape (6, 6), in the base-aligned frame at the tool."""
+        """The tool Jacobian at a configuration, in the base-aligned frame at the tool.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,)
+            Joint angles, rad.
+
+        Returns
+        -------
+        ndarray, shape (6, 6)
+            Rows: linear (m/rad), then angular (rad/rad) velocity of the tool.
+        """
         q = as_configuration(q)
         return pin.computeFrameJacobian(self.model, self.data, q, self.tool_id,
                                         pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
@@ -143,20 +203,58 @@ class UR5Kinematics:
         return float(np.linalg.svd(self.jacobian(q), compute_uv=False)[-1])
 
     def tool_rotation_at(self, yaw: float = 0.0) -> np.ndarray:
-        """The tool's rotation (3, 3) at ``yaw`` (rad about the base's vertical from tool_rpy)."""
+        """The tool's rotation at a yaw about the base's vertical from ``tool_rpy``.
+
+        Parameters
+        ----------
+        yaw : float
+            rad.
+
+        Returns
+        -------
+        ndarray, shape (3, 3)
+        """
         return pin.rpy.rpyToMatrix(0.0, 0.0, float(yaw)) @ self.tool_rotation
 
     def yaw_of(self, rotation: np.ndarray) -> float:
-        """The yaw (rad, in (-pi, pi]) of a tool ``rotation`` (3, 3) about the base's vertical from
-        tool_rpy (the tool's tilt, if any, is ignored)."""
+        """The yaw of a tool rotation about the base's vertical from ``tool_rpy``.
+
+        The tool's tilt, if any, is ignored.
+
+        Parameters
+        ----------
+        rotation : array_like, shape (3, 3)
+            The tool's orientation in the base frame.
+
+        Returns
+        -------
+        float
+            rad, in (-pi, pi].
+        """
         relative = np.asarray(rotation, dtype=float) @ self.tool_rotation.T
         return float(np.arctan2(relative[1, 0], relative[0, 0]))
 
     def ik(self, point, q_seed=None, yaw: float = 0.0) -> np.ndarray:
-        """The configuration (6,) putting the tool point at ``point`` (3,) in the tool orientation
-        turned by ``yaw`` (rad) about the vertical.
+        """The configuration putting the tool point at ``point``, the tool turned by ``yaw``.
 
-        Raises UnreachableError with the reason: out of reach, joint limit or singular.
+        Parameters
+        ----------
+        point : array_like, shape (3,)
+            The tool point in the base frame, m.
+        q_seed : array_like, shape (6,), or None
+            Where the damped least squares start, rad; None: ``HOME_Q``.
+        yaw : float
+            rad about the vertical from ``tool_rpy``.
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            Joint angles, rad, within the limits.
+
+        Raises
+        ------
+        UnreachableError
+            With the reason: out of reach, a joint limit, or singular.
         """
         point = as_points(np.reshape(point, (1, -1)), "point")[0]
         q_seed = HOME_Q if q_seed is None else as_configuration(q_seed, "q_seed")
@@ -218,11 +316,26 @@ class UR5Kinematics:
     def ik_path(self, points, q_seed=None, yaw=None) -> np.ndarray:
         """Configurations along a path, each continued from the previous one (no flips).
 
-        points : array, shape (T, 3), tool points in the base frame, m.
-        q_seed : array, shape (6,), the seed of the first point (default ``HOME_Q``).
-        yaw : array, shape (T,), the tool's yaw at each point (rad, continuous), or None (0).
+        Parameters
+        ----------
+        points : array_like, shape (T, 3)
+            Tool points in the base frame, m.
+        q_seed : array_like, shape (6,), or None
+            The seed of the first point, rad; None: ``HOME_Q``.
+        yaw : array_like, shape (T,), or None
+            The tool's yaw at each point (rad, continuous); None: 0.
 
-        Returns q : array, shape (T, 6). Raises UnreachableError naming the row and the reason.
+        Returns
+        -------
+        ndarray, shape (T, 6)
+            Joint angles, rad.
+
+        Raises
+        ------
+        InputError
+            If ``points`` or ``yaw`` is malformed.
+        UnreachableError
+            Naming the row and the reason.
         """
         points = as_points(points)
         yaw = np.zeros(len(points)) if yaw is None else np.asarray(yaw, dtype=float)

@@ -32,14 +32,24 @@ START_TOLERANCE_Q = 1e-3  # rad: how far q_start may be from the IK solution at 
 class Trajectory:
     """A joint trajectory sampled at the control rate.
 
-    t : array, shape (N,), s from 0 in steps of 1 / rate.
-    q, qd, qdd, jerk : array, shape (N, 6), joint positions (rad) and their derivatives.
-    tool : array, shape (N, 3), the tool point by forward kinematics, m.
-    g : array, shape (N,), the gripper command (0 open, 1 closed).
-    limits : the joint limits the trajectory was planned within.
-    duration : s, the exact duration (the last sample is at rest at or after it).
-    lower_bound : s, a lower bound on the duration of any trajectory within the limits.
-    max_deviation : m, the largest distance of a sampled tool point from the path.
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        s from 0 in steps of 1 / rate.
+    q, qd, qdd, jerk : ndarray, shape (N, 6)
+        Joint positions (rad) and their derivatives (rad/s, rad/s^2, rad/s^3).
+    tool : ndarray, shape (N, 3)
+        The tool point by forward kinematics, m.
+    g : ndarray, shape (N,)
+        The gripper command (0 open, 1 closed).
+    limits : LimitsConfig
+        The joint limits the trajectory was planned within.
+    duration : float
+        s, the exact duration (the last sample is at rest at or after it).
+    lower_bound : float
+        s, a lower bound on the duration of any trajectory within the limits.
+    max_deviation : float
+        m, the largest distance of a sampled tool point from the path.
     """
 
     t: np.ndarray
@@ -110,15 +120,32 @@ def plan_trajectory(path, config: MotionConfig | None = None, q_start=None,
     """The jerk-limited trajectory that follows ``path`` with the tool pointing down, turned by
     the path's yaw about the vertical if it has one.
 
-    path : array, shape (T, 5), columns t, x, y, z, g (base frame, m; g >= 0.5 means closed), or
-        (T, 6) with the tool's yaw (rad) last.
-    config : the limits, tool, rate, tolerance and gripper time (default ``MotionConfig()``).
-    q_start : array, shape (6,), the robot's configuration; it must put the tool at the path's
-        first point (cut the path in from the robot first). Default: the IK from ``HOME_Q``.
-    kinematics : reuse a ``UR5Kinematics`` of the same config (it is built otherwise).
+    Parameters
+    ----------
+    path : array_like, shape (T, 5) or (T, 6)
+        Columns t (s, increasing), x, y, z (base frame, m), g (>= 0.5 means closed), and the
+        tool's yaw (rad) last if there are 6.
+    config : MotionConfig or None
+        The limits, tool, rate, tolerance and gripper time; None: ``MotionConfig()``.
+    q_start : array_like, shape (6,), or None
+        The robot's configuration, rad; it must put the tool at the path's first point (cut the
+        path in from the robot first). None: the IK from ``HOME_Q``.
+    kinematics : UR5Kinematics or None
+        Reused if given (of the same config); built otherwise.
 
-    Raises UnreachableError naming the path row and the reason, InputError for a bad path or
-    start, TrajectoryError if the path cannot be timed within the limits and the tolerance.
+    Returns
+    -------
+    Trajectory
+        Sampled at ``config.rate``.
+
+    Raises
+    ------
+    UnreachableError
+        Naming the path row and the reason.
+    InputError
+        For a bad path or start.
+    TrajectoryError
+        If the path cannot be timed within the limits and the tolerance.
     """
     config = config or MotionConfig()
     kinematics = kinematics or UR5Kinematics.from_config(config)
