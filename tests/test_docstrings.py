@@ -26,6 +26,7 @@ import tplfd.errors
 PUBLIC: dict[str, tuple[str, ...] | None] = {
     "tplfd.learn": None,
     "tplfd.motion": None,
+    "tplfd.pipeline": None,
 }
 
 # Lines of prose (summary and extended summary) a docstring may hold before its first section.

@@ -13,8 +13,18 @@ from tplfd.vision.hands import HandDetection, make_hand_detector
 
 @dataclasses.dataclass
 class Observation:
-    """What vision sees in one image: features, hands (best first), and the image itself when it is
-    at hand (the outline frames need it; a learner that only receives features has none)."""
+    """What vision sees in one image.
+
+    Parameters
+    ----------
+    features : Features
+        The image's keypoints (section 3.3).
+    hands : list of HandDetection
+        The hands found, most confident first.
+    image : ndarray, shape (H, W, 3), uint8, or None
+        The image itself when it is at hand (the outline frames need it; a learner that only
+        receives features has none).
+    """
 
     features: Features
     hands: list[HandDetection]
@@ -23,7 +33,24 @@ class Observation:
 
 def image_observation(image: np.ndarray, vision: VisionConfig, source: str,
                       with_hands: bool = True) -> Observation:
-    """Features (section 3.3) and, when asked, hand detections of one image (H, W, 3) uint8."""
+    """Features (section 3.3) and, when asked, hand detections of one image.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W, 3), uint8
+        The camera image.
+    vision : VisionConfig
+        The detector, its limits and the hand detector.
+    source : str
+        The image's name, kept in the features (in error messages and reports).
+    with_hands : bool
+        Also run the hand detector.
+
+    Returns
+    -------
+    Observation
+        Its features, hands (empty if not asked) and the image.
+    """
     return observation_of(image, detect_features(image, vision, source=source), vision, with_hands)
 
 

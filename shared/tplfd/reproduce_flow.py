@@ -29,7 +29,28 @@ from tplfd.vision.outline import Scene, locate_outline, see
 
 
 def localise(model: TaskModel, observation: Observation, camera: Camera | None = None) -> LocatedFrames:
-    """Find the model's relevant frames in a new image (section 3.7); FrameNotFoundError if one is missing."""
+    """Find the model's relevant frames in a new image (section 3.7).
+
+    Parameters
+    ----------
+    model : TaskModel
+        Its frames: object models (keypoints), outlines, or the hand.
+    observation : Observation
+        The new image's features and hands (and the image itself, for outline frames).
+    camera : Camera or None
+        The new image's camera model; None: the model's.
+
+    Returns
+    -------
+    LocatedFrames
+        Per frame of the model, in its order: name, table position (m, shape (Q, 2)), angle (rad,
+        shape (Q,)) and support (inliers, or the hand's confidence in %).
+
+    Raises
+    ------
+    FrameNotFoundError
+        Naming the frame that is not found (or an outline frame without the image).
+    """
     camera = camera or model.camera
     names, pos, ang, support = [], [], [], []
     vision = VisionConfig(**{**model.config.get("vision", {}), "detector": model.detector})
@@ -63,13 +84,30 @@ def localise(model: TaskModel, observation: Observation, camera: Camera | None =
 
 def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequence[float] | None = None
                          ) -> np.ndarray:
-    """TP-GMR path (eqs. 17-24) for the located frames, then the cut-in from ``start`` (section 3.8)
-    with the model's ``[cut_in]`` settings, never past the approach to the parts (the model's
-    ``work_height``: :func:`cut_in_limit`).
+    """TP-GMR path (eqs. 17-24) for the located frames, then the cut-in from ``start``.
 
-    start : (3,) the robot's current tool point, or (4,) with its yaw (rad), or None for no cut-in
-    returns : array, shape (T', 5), columns t, x, y, z, g (g binarised at 0.5), or (T', 6) with the
-        tool's yaw last for a model that learnt it (tplfd.learn.yaw)
+    The cut-in (section 3.8) uses the model's ``[cut_in]`` settings and never goes past the
+    approach to the parts (the model's ``work_height``: :func:`cut_in_limit`).
+
+    Parameters
+    ----------
+    model : TaskModel
+        The taught model.
+    located : LocatedFrames
+        Its frames located in the new scene, in the model's order.
+    start : array_like, shape (3,) or (4,), or None
+        The robot's current tool point (m), with its yaw (rad) if 4; None: no cut-in.
+
+    Returns
+    -------
+    ndarray, shape (T', 5) or (T', 6)
+        Columns t (s), x, y, z (m, base frame), g (binarised at 0.5), and the tool's yaw (rad)
+        last for a model that learnt it (tplfd.learn.yaw).
+
+    Raises
+    ------
+    InputError
+        If the located frames are not the model's or ``start`` is malformed.
     """
     if located.names != [f.name for f in model.frames]:
         raise InputError(f"located frames {located.names} do not match the model's {[f.name for f in model.frames]}")
@@ -103,13 +141,31 @@ def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequen
 
 def tpgmr_path(tpgmm: TPGMM, A: np.ndarray, b: np.ndarray, duration: float, n_points: int,
                smoothing_accel: float = 0.0, frames: np.ndarray | None = None) -> np.ndarray:
-    """The TP-GMR path (eqs. 17-24) of the model's frames (all, or those named by ``frames``), sampled
-    on ``n_points`` over ``duration``, smoothed within its Gaussians when ``smoothing_accel`` > 0
-    (m/s^2 at the simulator's pace, scaled by the path's own: tplfd.learn.smoothing).
+    """The TP-GMR path (eqs. 17-24) of the model's frames, smoothed within its Gaussians.
 
-    A : array, shape (Q, 1+D, 1+D);  b : array, shape (Q, 1+D), the poses of the Q frames used
-    returns : array, shape (n_points, 1+D), columns t, x, y, z, g (g binarised at 0.5), then the
-        yaw's (cos, sin) for a model with yaw
+    Parameters
+    ----------
+    tpgmm : TPGMM
+        The fitted model.
+    A : ndarray, shape (Q, 1+D, 1+D)
+        The linear parts of the Q frames used.
+    b : ndarray, shape (Q, 1+D)
+        Their offsets.
+    duration : float
+        s, the path's duration.
+    n_points : int
+        Samples over ``duration``.
+    smoothing_accel : float
+        m/s^2 at the simulator's pace, scaled by the path's own (tplfd.learn.smoothing); 0: not
+        smoothed.
+    frames : ndarray of int, shape (Q,), or None
+        The frames used; None: all of the model's.
+
+    Returns
+    -------
+    ndarray, shape (n_points, 1+D)
+        Columns t (s), x, y, z (m), g (binarised at 0.5), then the yaw's (cos, sin) for a model
+        with yaw.
     """
     t = np.linspace(0.0, duration, n_points)
     mu, sigma = tpgmm.reproduce(A, b, t, frames=frames)
@@ -121,9 +177,25 @@ def tpgmr_path(tpgmm: TPGMM, A: np.ndarray, b: np.ndarray, duration: float, n_po
 
 
 def cut_in_limit(path: np.ndarray, frame_pos: np.ndarray, table_z: float, approach_distance: float) -> int:
-    """Last index the cut-in may take: before the first gripper event, the first point within
-    ``approach_distance`` of the table, or of a relevant frame's origin (section 3.8's rule would
-    otherwise skip the grasp)."""
+    """Last index the cut-in may take (section 3.8's rule would otherwise skip the grasp).
+
+    Parameters
+    ----------
+    path : ndarray, shape (T, 5) or (T, 6)
+        Columns t, x, y, z, g[, yaw].
+    frame_pos : ndarray, shape (Q, 2)
+        The relevant frames' origins on the table, m.
+    table_z : float
+        m, the table's height in the base frame.
+    approach_distance : float
+        m.
+
+    Returns
+    -------
+    int
+        The earliest of: the first gripper event, the first point within ``approach_distance``
+        of the table or of a frame's origin, the last point.
+    """
     candidates = [len(path) - 1]
     events = np.flatnonzero(np.diff(path[:, 4]) != 0)
     if events.size:
@@ -142,7 +214,28 @@ def cut_in_limit(path: np.ndarray, frame_pos: np.ndarray, table_z: float, approa
 
 def reproduce(model: TaskModel, image: np.ndarray, start: Sequence[float] | None = None,
               camera: Camera | None = None, source: str = "new image") -> tuple[np.ndarray, LocatedFrames]:
-    """New image -> path: features, localisation of the relevant frames, TP-GMR, cut-in."""
+    """New image -> path: features, localisation of the relevant frames, TP-GMR, cut-in.
+
+    Parameters
+    ----------
+    model : TaskModel
+        The taught model.
+    image : ndarray, shape (H, W, 3), uint8
+        The new scene.
+    start : array_like, shape (3,) or (4,), or None
+        As in :func:`reproduce_from_poses`.
+    camera : Camera or None
+        The image's camera model; None: the model's.
+    source : str
+        The image's name in error messages.
+
+    Returns
+    -------
+    path : ndarray, shape (T', 5) or (T', 6)
+        As in :func:`reproduce_from_poses`.
+    located : LocatedFrames
+        As in :func:`localise`.
+    """
     located = localise(model, scene_observation(model, image, camera, source), camera)
     return reproduce_from_poses(model, located, start), located
 

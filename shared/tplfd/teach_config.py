@@ -17,40 +17,62 @@ from tplfd.vision import VisionConfig
 class TeachConfig:
     """Everything the teach flow needs, one config per stage (paper defaults, section 3).
 
-    n_points : samples per resampled demonstration (T of the TP-GMM data)
-    n_relevant : nbRelev of Algorithm 2 (paper: 2), or "auto": the smallest number of frames whose
+    Why some defaults are what they are (the task cost, the smoothing budget): docs/learning.md.
+
+    Parameters
+    ----------
+    vision, gmm, grouping, relevance, cut_in : VisionConfig, GMMConfig, GroupingConfig, RelevanceConfig, CutInConfig
+        The stages' configs; ``relevance.n_relevant`` must keep its default (nbRelev is
+        ``n_relevant`` here).
+    n_points : int
+        Samples per resampled demonstration (T of the TP-GMM data), >= 10.
+    n_relevant : int or "auto"
+        nbRelev of Algorithm 2 (paper: 2), or "auto": the smallest number of frames whose
         reproduction cost (eq. 14, averaged over the demonstrations) is within ``auto_tolerance``
-        of the best over 1..``auto_max`` frames
-    relevance_method : "rl" (Algorithm 2), "exact" (score every combination), or "auto": exact
-        when C(P, nbRelev) * M reproductions cost no more than Algorithm 2's iterTot, else "rl"
-    relevance_cost : "task" (default): eq. 14 over the whole path averaged with eq. 14 where the
-        tool works (at the parts, around the gripper switches: tplfd.learn.align.where_the_path_matters);
-        "path": eq. 14 alone, the paper's. Over the whole path alone the start, which lies in the
-        robot base frame, made the static table frame beat the hand in a hand-over; at the working
-        points alone any clutter frame ties with the table on a one-part task
-    components : how K of the reproducing model (the relevant frames) is chosen when
-        ``gmm.n_components`` is "auto": "held_out" (leave-one-demonstration-out error at the parts,
-        tplfd.learn.held_out) or "bic" (as for the all-frames model that Algorithm 2 uses)
-    hands : "auto" (a hand frame when a hand is found in every demonstration), "off", "require"
-    work_height : the tool works at the parts below this height above the table, metres: the key
-        events of the alignment (tplfd.learn.align) and the cut-in's approach rule
-    smoothing_accel : m/s^2 at the simulator's pace (scaled by the path's own pace, L/D^2, so that
-        demonstrations k times faster are smoothed alike); the reproduced path is the one of least
-        acceleration within TP-GMR's Gaussians (tplfd.learn.smoothing), this acceleration costing as
-        much as one standard deviation off the mean; 0: TP-GMR's mean as it is. Of 0.3, 0.5 and 1.0 tried on 6 simulated
-        task-seeds, 0.5 lowered both the error at the parts and the path's length on all six
-        (docs/accuracy.md)
-    transfer_frame : when every demonstration grasps and then releases, the reproducing TP-GMM also
-        gets the transfer frame (grasp to release, tplfd.learn.transfer), acting from the lift above
-        the grasp to the arrival above the release (``work_height``), so that the path between the
-        parts heads for the release instead of the demonstrations' average direction
-    yaw : learn the tool's yaw when the demonstrations carry it (tplfd.learn.yaw); false: the
-        position-only model of the paper, the tool at its fixed orientation
-    max_held_out_mm : teach refuses a model whose leave-one-demonstration-out reproduction misses the
-        parts by more than this on average (mm), naming the working points no frame explains;
-        0: no check. ``teach(force=True)`` (``tplfd teach --force``) warns instead
-    outline_frames : candidate frames from the outlines of the matte parts too
-        (tplfd.vision.outline), in one pool with the keypoint frames (Algorithms 1 and 2)
+        of the best over 1..``auto_max`` frames.
+    auto_max : int
+        The most frames ``n_relevant="auto"`` tries.
+    auto_tolerance : float
+        Relative: how far above the best cost the chosen number of frames may be.
+    relevance_method : {"auto", "rl", "exact"}
+        "rl" (Algorithm 2), "exact" (score every combination), or "auto": exact when
+        C(P, nbRelev) * M reproductions cost no more than Algorithm 2's iterTot, else "rl".
+    relevance_cost : {"task", "path"}
+        "task": eq. 14 over the whole path averaged with eq. 14 where the tool works (at the
+        parts, around the gripper switches: tplfd.learn.align.where_the_path_matters); "path":
+        eq. 14 alone, the paper's.
+    components : {"held_out", "bic"}
+        How K of the reproducing model (the relevant frames) is chosen when
+        ``gmm.n_components`` is "auto": leave-one-demonstration-out error at the parts
+        (tplfd.learn.held_out), or the BIC (as for the all-frames model of Algorithm 2).
+    hands : {"auto", "off", "require"}
+        "auto": a hand frame when a hand is found in every demonstration.
+    work_height : float
+        m above the table below which the tool works at the parts: the key events of the
+        alignment (tplfd.learn.align) and the cut-in's approach rule.
+    smoothing_accel : float
+        m/s^2 at the simulator's pace (scaled by the path's own pace, L/D^2): the acceleration
+        that costs as much as one standard deviation off TP-GMR's mean in the smoothest path
+        (tplfd.learn.smoothing); 0: TP-GMR's mean as it is.
+    transfer_frame : bool
+        When every demonstration grasps and then releases, the reproducing TP-GMM also gets the
+        transfer frame (grasp to release, tplfd.learn.transfer), acting from the lift above the
+        grasp to the arrival above the release (``work_height``).
+    yaw : bool
+        Learn the tool's yaw when the demonstrations carry it (tplfd.learn.yaw); False: the
+        position-only model of the paper, the tool at its fixed orientation.
+    outline_frames : bool
+        Candidate frames from the outlines of the matte parts too (tplfd.vision.outline), in one
+        pool with the keypoint frames (Algorithms 1 and 2).
+    max_held_out_mm : float
+        mm; teach refuses a model whose leave-one-demonstration-out reproduction misses the parts
+        by more than this on average, naming the working points no frame explains; 0: no check.
+        ``teach(force=True)`` (``tplfd teach --force``) warns instead.
+
+    Raises
+    ------
+    InputError
+        Naming the field and the value, if one is out of range.
     """
 
     vision: VisionConfig = VisionConfig()
@@ -108,7 +130,23 @@ class TeachConfig:
 
     @classmethod
     def from_tables(cls, tables: dict) -> "TeachConfig":
-        """From a TOML-like dict: tables vision, gmm, grouping, relevance, cut_in, and [teach]."""
+        """The config of a TOML file's tables (``tplfd teach --config``).
+
+        Parameters
+        ----------
+        tables : dict
+            Tables vision, gmm, grouping, relevance, cut_in (each stage's fields) and teach (this
+            class's own fields); absent ones keep their defaults.
+
+        Returns
+        -------
+        TeachConfig
+
+        Raises
+        ------
+        InputError
+            Naming an unknown table or field, or a value out of range.
+        """
         defaults = cls()
         stages = ("vision", "gmm", "grouping", "relevance", "cut_in")
         unknown = sorted(set(tables) - set(stages) - {"teach"})
@@ -125,5 +163,12 @@ class TeachConfig:
             raise InputError(f"[teach]: {error}") from None
 
     def to_dict(self) -> dict:
+        """The config as nested dicts (``tplfd config`` prints them as TOML).
+
+        Returns
+        -------
+        dict
+            One key per field, the stages' configs as dicts of their fields.
+        """
         return dataclasses.asdict(self)
 

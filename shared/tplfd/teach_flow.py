@@ -45,11 +45,40 @@ Progress = Callable[[str, int, int, str], None]      # (stage, step, total, mess
 class TeachReport:
     """Numbers of one teach run, printed by the CLI and published by the learner.
 
-    diagnostics (arrays, not serialised): data (M, T, 5) the aligned demonstrations; frame_pos
-    (M, F, 2) every tracked frame, labels (F,) their groups; lead_pos (M, P, 2), lead_ang (M, P) the
-    lead frames (+ the hand last), A (M, P, 5, 5), b (M, P, 5) their TP-GMM frames,
-    all_frames_model the TP-GMM on all P; relevant_index (Q,) the chosen ones among P,
-    relevant_pos (M, Q, 2), relevant_ang (M, Q); features_uv per demonstration
+    Parameters
+    ----------
+    features : list of int
+        Features detected per demonstration image.
+    tracked : int
+        Keypoint frames matched in all demonstrations.
+    groups : int
+        Groups of redundant frames (Algorithm 1).
+    leads : list of int
+        The lead frames kept, indices into the pool of keypoint then outline frames.
+    relevant : list of str
+        Names of the frames of the model (Algorithm 2's choice).
+    hand_frame : bool
+        Whether a hand frame was among the candidates.
+    n_components, em_converged, em_steps : int, bool, int
+        The reproducing TP-GMM's K and its EM's end.
+    in_sample : dict of str to float
+        Mean d_all (m) of the demonstrations reproduced with all frames and with the relevant ones.
+    timings : dict of str to float
+        s per stage.
+    heights : dict of str to dict
+        Per relevant frame its inferred height above the table (tplfd.vision.heights).
+    outlines : int
+        Outline frames matched in all demonstrations.
+    held_out_mm : float or None
+        The leave-one-demonstration-out error at the parts, mm; None if not checked.
+    warnings : list of str
+        What ``force`` let pass.
+    diagnostics : dict
+        Arrays, not serialised: data (M, T, 5) the aligned demonstrations; frame_pos (M, F, 2)
+        every tracked frame, labels (F,) their groups; lead_pos (M, P, 2), lead_ang (M, P) the
+        lead frames (+ the hand last), A (M, P, 5, 5), b (M, P, 5) their TP-GMM frames,
+        all_frames_model the TP-GMM on all P; relevant_index (Q,) the chosen ones among P,
+        relevant_pos (M, Q, 2), relevant_ang (M, Q); features_uv per demonstration.
     """
 
     features: list[int]
@@ -70,10 +99,23 @@ class TeachReport:
     diagnostics: dict = dataclasses.field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict:
-        """The numbers, JSON-serialisable (without the arrays of ``diagnostics``)."""
+        """The numbers as JSON types.
+
+        Returns
+        -------
+        dict
+            Every field but ``diagnostics``.
+        """
         return {k: v for k, v in dataclasses.asdict(self).items() if k != "diagnostics"}
 
     def lines(self) -> list[str]:
+        """The report as the CLI prints it.
+
+        Returns
+        -------
+        list of str
+            One line per figure, then a ``WARNING:`` line per warning.
+        """
         return [
             f"features per demonstration: {self.features}",
             f"frames matched in all demonstrations: {self.tracked} keypoint frames, {self.outlines} outline frames",
@@ -96,8 +138,34 @@ def teach(demos, config: TeachConfig = TeachConfig(), task: str = "task",
           progress: Progress | None = None, force: bool = False) -> tuple[TaskModel, TeachReport]:
     """The whole training flow of Figure 4 from a DemoSet (images, paths, camera).
 
-    Raises ModelCheckError when the model misses its held-out demonstrations at the parts
-    (``TeachConfig.max_held_out_mm``), unless ``force``: then the report's ``warnings`` say so.
+    Parameters
+    ----------
+    demos : tplfd.demos.DemoSet
+        M demonstration images (H, W, 3) uint8, their paths (T_m, 5) or (T_m, 6) (t in s, x, y, z
+        in m, g, yaw in rad), and the camera.
+    config : TeachConfig
+        Every stage's settings.
+    task : str
+        The model's task name.
+    progress : callable(stage, step, total, message) or None
+        Called as the stages advance.
+    force : bool
+        Write the model even if it fails its held-out check; the report's ``warnings`` say so.
+
+    Returns
+    -------
+    model : TaskModel
+        The relevant frames' object models and the TP-GMM.
+    report : TeachReport
+        What each stage found, and its timings.
+
+    Raises
+    ------
+    InputError
+        If an image has no features, or no frame is seen in every demonstration.
+    ModelCheckError
+        When the model misses its held-out demonstrations at the parts
+        (``TeachConfig.max_held_out_mm``), unless ``force``.
     """
     observations = []
     t0 = time.perf_counter()
@@ -113,8 +181,33 @@ def teach(demos, config: TeachConfig = TeachConfig(), task: str = "task",
 def teach_from_observations(observations: Sequence[Observation], paths: Sequence[np.ndarray], camera: Camera,
                             config: TeachConfig = TeachConfig(), task: str = "task",
                             progress: Progress | None = None, force: bool = False) -> tuple[TaskModel, TeachReport]:
-    """Teach from the vision of each demonstration image and the demonstrated paths (``force``: see
-    :func:`teach`)."""
+    """Teach from the vision of each demonstration image and the demonstrated paths.
+
+    Parameters
+    ----------
+    observations : sequence of Observation
+        What vision saw in each demonstration image (features, hands, the image if at hand).
+    paths : sequence of ndarray, shape (T_m, 5) or (T_m, 6)
+        The demonstrated paths, one per observation: t (s), x, y, z (m), g, and the yaw (rad).
+    camera : Camera
+        The camera model of the images (pixels to table).
+    config, task, progress, force
+        As in :func:`teach`.
+
+    Returns
+    -------
+    model : TaskModel
+    report : TeachReport
+        As in :func:`teach` (no features timing).
+
+    Raises
+    ------
+    InputError
+        If the numbers of observations and paths differ, no frame is seen in every
+        demonstration, or fewer lead frames are found than ``n_relevant``.
+    ModelCheckError
+        When the model fails its held-out check, unless ``force``.
+    """
     if len(observations) != len(paths):
         raise InputError(f"{len(observations)} images but {len(paths)} paths: one image per demonstration")
     timings: dict[str, float] = {}

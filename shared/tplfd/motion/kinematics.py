@@ -170,7 +170,7 @@ class UR5Kinematics:
         Parameters
         ----------
         q : array_like, shape (6,)
-            Joint angles, rad.
+            The configuration where the Jacobian is taken, rad.
 
         Returns
         -------
