@@ -27,6 +27,8 @@ PUBLIC: dict[str, tuple[str, ...] | None] = {
     "tplfd.learn": None,
     "tplfd.motion": None,
     "tplfd.pipeline": None,
+    "tplfd.bus.client": None,
+    "tplfd.bus.service": ("Service", "run_service", "Publication", "Answer", "Later", "QueuePolicy"),
 }
 
 # Lines of prose (summary and extended summary) a docstring may hold before its first section.

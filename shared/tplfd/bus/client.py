@@ -29,18 +29,56 @@ TEACH_PERIOD = 0.1   # s: the scripted demonstrator saves a way point every 0.1 
 
 
 def say(line: str) -> None:
-    """A progress line of the demo on stderr."""
+    """A progress line of the demo on stderr.
+
+    Parameters
+    ----------
+    line : str
+        Printed after ``[demo]``.
+    """
     print(f"[demo] {line}", file=sys.stderr, flush=True)
 
 
 def capture(bus: Bus, request: messages.CaptureRequest, timeout_s: float) -> messages.CameraImage:
-    """Ask the camera service to capture an image now (it publishes it on ``camera/image``); its
-    CameraImage (image id, camera model)."""
+    """Ask the camera service to capture an image now; it publishes it on ``camera/image``.
+
+    Parameters
+    ----------
+    bus : Bus
+        An open session.
+    request : messages.CaptureRequest
+        Why (and optionally which scene) to capture.
+    timeout_s : float
+        s to wait for the answer.
+
+    Returns
+    -------
+    messages.CameraImage
+        The image's id, size, encoding and camera model.
+
+    Raises
+    ------
+    BusError
+        If no camera answers in time or it answers with an error.
+    """
     return bus.query(bus.keys.camera_capture(), request, messages.CameraImage, timeout_s=timeout_s)
 
 
 def go_home(bus: Bus, timeout_s: float) -> None:
-    """Send the robot home (``robot/command``) and wait until it is there and idle."""
+    """Send the robot home (``robot/command``) and wait until it is there and idle.
+
+    Parameters
+    ----------
+    bus : Bus
+        An open session.
+    timeout_s : float
+        s the motion may take.
+
+    Raises
+    ------
+    BusError
+        If the robot does not start moving within 10 s or does not end idle in time.
+    """
     watch = RobotWatch(bus)
     try:
         bus.publish(bus.keys.robot_command(), messages.RobotCommand(command="home"))
@@ -55,8 +93,22 @@ def teach_waypoints(path: np.ndarray, period: float = TEACH_PERIOD) -> np.ndarra
     state; the arm is at rest there). Section 3.2: the user saves way points, the path is
     interpolated between them.
 
-    path : array, shape (T, 5)      t, x, y, z, g; t increasing; or (T, 6) with the tool's yaw last
-    returns : array, shape (K, 4)   x, y, z, g of the way points in order, (K, 5) with the yaw last
+    Parameters
+    ----------
+    path : ndarray, shape (T, 5) or (T, 6)
+        t (s, increasing), x, y, z (m), g; the tool's yaw (rad) last if 6 columns.
+    period : float
+        s between saved way points, > 0.
+
+    Returns
+    -------
+    ndarray, shape (K, 4) or (K, 5)
+        x, y, z, g of the way points in order, with the yaw last if the path has one.
+
+    Raises
+    ------
+    InputError
+        If the path or the period is malformed.
     """
     path = np.asarray(path, dtype=float)
     if path.ndim != 2 or path.shape[1] not in (5, 6) or len(path) < 2:
@@ -71,8 +123,22 @@ def teach_waypoints(path: np.ndarray, period: float = TEACH_PERIOD) -> np.ndarra
 
 
 def pace_speed(waypoints: np.ndarray, period: float) -> float:
-    """A tool speed (m/s) so fast that ``Teacher.path`` spaces the way points (K, 4) by its pause
-    (``period``) alone: the taught path then keeps the demonstration's pace."""
+    """A tool speed so fast that ``Teacher.path`` spaces the way points by its pause alone.
+
+    The taught path then keeps the demonstration's pace.
+
+    Parameters
+    ----------
+    waypoints : ndarray, shape (K, 4) or (K, 5)
+        x, y, z (m), g[, yaw].
+    period : float
+        s, the pause between way points.
+
+    Returns
+    -------
+    float
+        m/s: twice the longest gap between way points over ``period``.
+    """
     gaps = np.linalg.norm(np.diff(waypoints[:, :3], axis=0), axis=1)
     return 2.0 * max(float(gaps.max(initial=0.0)), 1e-3) / period
 
@@ -80,13 +146,38 @@ def pace_speed(waypoints: np.ndarray, period: float) -> float:
 def teach_demonstration(bus: Bus, task: str, index: int, image: messages.CameraImage,
                         waypoints: np.ndarray, timeout_s: float, period: float = TEACH_PERIOD
                         ) -> messages.TeachReply:
-    """Teach demonstration ``index`` of ``task`` in the scene of ``image`` on the robot: move to
-    each way point (K, 4: x, y, z, g, or K, 5 with the tool's yaw), set the gripper where it
-    changes, save; end (the path
+    """Teach demonstration ``index`` of ``task`` in the scene of ``image`` in the robot's teach mode.
+
+    Moves to each way point, sets the gripper where it changes, saves; then ends (the path
     ``period`` s from one way point to the next, see :func:`pace_speed`).
 
-    returns : the robot's reply to "end" (the key of the Demonstration it published). On a
-    rejected step the demonstration is cancelled and the BusError (with the robot's reason) raised.
+    Parameters
+    ----------
+    bus : Bus
+        An open session.
+    task : str
+        The task taught.
+    index : int
+        The demonstration's number.
+    image : messages.CameraImage
+        The scene's image (its id and camera model go into the Demonstration).
+    waypoints : ndarray, shape (K, 4) or (K, 5)
+        x, y, z (m), g, and the tool's yaw (rad) if 5 columns.
+    timeout_s : float
+        s to wait for each reply of the robot.
+    period : float
+        s between way points in the taught path.
+
+    Returns
+    -------
+    messages.TeachReply
+        The robot's reply to "end" (the key of the Demonstration it published).
+
+    Raises
+    ------
+    BusError
+        With the robot's reason, after cancelling the demonstration, if a step is rejected or
+        not answered.
     """
     def send(command: str, **fields) -> messages.TeachReply:
         return bus.query(bus.keys.robot_teach(), messages.TeachCommand(command=command, **fields),
@@ -112,9 +203,22 @@ def teach_demonstration(bus: Bus, task: str, index: int, image: messages.CameraI
 
 def publish_image(bus: Bus, image_id: str, image: np.ndarray, camera: dict,
                   encoding: str = "image/png", keep: bool = True) -> None:
-    """Publish ``image`` (H, W, 3) uint8 on ``camera/image``, encoded as PNG or JPEG.
+    """Publish an image on ``camera/image``, encoded as PNG or JPEG, with its CameraImage.
 
-    keep : vision must process it even if newer images come (False: a stream's image, latest wins)
+    Parameters
+    ----------
+    bus : Bus
+        An open session.
+    image_id : str
+        The image's id (demonstrations and localise requests name it).
+    image : ndarray, shape (H, W, 3), uint8
+        The image.
+    camera : dict
+        The camera model's ``to_dict()``.
+    encoding : {"image/png", "image/jpeg"}
+        How it is encoded on the bus.
+    keep : bool
+        Vision must process it even if newer images come (False: a stream's image, latest wins).
     """
     data = encode_image(image, encoding)
     meta = messages.CameraImage(image_id=image_id, width=image.shape[1], height=image.shape[0],
@@ -123,7 +227,13 @@ def publish_image(bus: Bus, image_id: str, image: np.ndarray, camera: dict,
 
 
 class ErrorWatch:
-    """Prints every Error a service publishes while the demo runs, and keeps them."""
+    """Prints every Error a service publishes while the demo runs, and keeps them in ``errors``.
+
+    Parameters
+    ----------
+    bus : Bus
+        An open session; the watch subscribes to every service's ``error`` key.
+    """
 
     def __init__(self, bus: Bus) -> None:
         self.errors: list[messages.Error] = []
@@ -136,7 +246,15 @@ class ErrorWatch:
 
 
 class FeatureWatch:
-    """Which image ids the vision service has published features for."""
+    """Which image ids the vision service has published features for.
+
+    Parameters
+    ----------
+    bus : Bus
+        An open session; the watch subscribes to ``vision/features``.
+    errors : ErrorWatch
+        Consulted so that a wait ends early when vision reports an error.
+    """
 
     def __init__(self, bus: Bus, errors: ErrorWatch) -> None:
         self._seen: set[str] = set()
@@ -151,6 +269,20 @@ class FeatureWatch:
             self._changed.notify_all()
 
     def wait_for(self, image_ids: list[str], timeout_s: float) -> None:
+        """Wait until vision has published features for every one of ``image_ids``.
+
+        Parameters
+        ----------
+        image_ids : list of str
+            The images waited for.
+        timeout_s : float
+            s.
+
+        Raises
+        ------
+        BusError
+            Naming the images without features, if vision reports an error or the time is up.
+        """
         def vision_failed() -> bool:
             return any(e.service == "vision" for e in self._errors.errors)
 
@@ -164,7 +296,13 @@ class FeatureWatch:
 
 
 class RobotWatch:
-    """The robot's streamed state: the last one, and the tool positions during a motion."""
+    """The robot's streamed state: the last one (``last``), and the tool positions during a motion.
+
+    Parameters
+    ----------
+    bus : Bus
+        An open session; the watch subscribes to ``robot/state`` until :meth:`close`.
+    """
 
     def __init__(self, bus: Bus) -> None:
         self.last: messages.RobotState | None = None
@@ -174,6 +312,7 @@ class RobotWatch:
         self._subscriber = bus.subscribe(bus.keys.robot_state(), self._on_sample)
 
     def close(self) -> None:
+        """Stop watching (undeclare the subscriber)."""
         self._subscriber.undeclare()
 
     def _on_sample(self, sample) -> None:
@@ -186,13 +325,45 @@ class RobotWatch:
             self._changed.notify_all()
 
     def wait_for_state(self, timeout_s: float) -> messages.RobotState:
+        """The last robot state, once there is one.
+
+        Parameters
+        ----------
+        timeout_s : float
+            s to wait for the first state.
+
+        Returns
+        -------
+        messages.RobotState
+
+        Raises
+        ------
+        BusError
+            If no state comes in time.
+        """
         with self._changed:
             if not self._changed.wait_for(lambda: self.last is not None, timeout_s):
                 raise BusError(f"no robot state on robot/state within {timeout_s} s")
             return self.last
 
     def wait_for_motion(self, timeout_s: float) -> np.ndarray:
-        """Wait until the robot has moved and is idle again; the tool trace (N, 3)."""
+        """Wait until the robot has moved and is idle again.
+
+        Parameters
+        ----------
+        timeout_s : float
+            s the motion may take once started (it must start within 10 s).
+
+        Returns
+        -------
+        ndarray, shape (N, 3)
+            The tool positions (m) streamed while it moved, and where it stopped.
+
+        Raises
+        ------
+        BusError
+            If it does not start, or ends stopped or in fault, or not in time.
+        """
         with self._changed:
             started = self._changed.wait_for(lambda: "moving" in self._states, 10.0)
             if not started:

@@ -66,7 +66,21 @@ log = logging.getLogger(__name__)
 class Publication:
     """One output of a handler: a message (JSON) or raw bytes with their encoding.
 
-    attachment : a message (e.g. CameraImage metadata) or bytes sent as the Zenoh attachment
+    Parameters
+    ----------
+    key : str
+        Where it is published (a ``Keys`` key).
+    message : messages.Message or bytes
+        A message, sent as JSON, or raw bytes (an image).
+    encoding : str or None
+        The bytes' encoding (e.g. "image/png"); None for a message.
+    attachment : messages.Message or bytes or None
+        Sent as the Zenoh attachment (e.g. a CameraImage).
+
+    Raises
+    ------
+    InputError
+        If raw bytes come without an encoding, or a message with one.
     """
 
     key: str
@@ -81,7 +95,15 @@ class Publication:
 
 @dataclass(frozen=True)
 class Answer:
-    """What a query handler returns: the reply, and publications to make as well."""
+    """What a query handler returns: the reply, and publications to make as well.
+
+    Parameters
+    ----------
+    reply : messages.Message
+        The query's reply.
+    publish : sequence of Publication
+        Published after the reply.
+    """
 
     reply: messages.Message
     publish: tuple[Publication, ...] | list[Publication] = field(default_factory=tuple)
@@ -89,11 +111,22 @@ class Answer:
 
 @dataclass(frozen=True)
 class Later:
-    """What a query handler returns to reply once the work it started is done, without holding
-    the service meanwhile (other samples, queries and ticks go on, e.g. a robot's state during a
-    move): ``done(state)`` is checked every ``poll_s`` under the state lock; once it holds,
-    ``answer(state)`` gives the reply (an Answer or a message; an exception is an error reply).
-    After ``timeout_s`` the query gets an error reply."""
+    """What a query handler returns to reply once the work it started is done.
+
+    The service is not held meanwhile: other samples, queries and ticks go on (e.g. a robot's
+    state during a move).
+
+    Parameters
+    ----------
+    done : callable(state) -> bool
+        Checked every ``poll_s`` under the state lock.
+    answer : callable(state) -> Answer or messages.Message
+        Gives the reply once ``done`` holds; an exception it raises is an error reply.
+    timeout_s : float
+        s after which the query gets an error reply.
+    poll_s : float
+        s between checks of ``done``.
+    """
 
     done: Callable[[Any], bool]
     answer: Callable[[Any], "Answer | messages.Message"]
@@ -105,15 +138,25 @@ class Later:
 class QueuePolicy:
     """How a subscription's samples wait for its handler.
 
-    latest : None keeps every sample until it is handled; n keeps only the n newest waiting (an
-        older one is shed when a newer one arrives, and the shedding reported)
-    keep : samples for which ``keep(sample)`` is true are never shed (e.g. a demonstration's
-        image among a camera stream); called on Zenoh's thread, so it must be quick
-    max_bytes : None, or the bytes (payload and attachment) that may wait for the handler: a sample
-        that would take the waiting bytes beyond is shed as it arrives (never one that finds the
-        queue empty), and so is every next one until the waiting bytes are under half of
-        ``max_bytes`` again; each such run is an :class:`Overflow` (:meth:`Service.overflows`),
-        for the service to report (it is not reported on the error key by the base)
+    Parameters
+    ----------
+    latest : int or None
+        None keeps every sample until it is handled; n keeps only the n newest waiting (an older
+        one is shed when a newer one arrives, and the shedding reported).
+    keep : callable(RawSample) -> bool, or None
+        Samples for which it is true are never shed (e.g. a demonstration's image among a camera
+        stream); called on Zenoh's thread, so it must be quick.
+    max_bytes : int or None
+        The bytes (payload and attachment) that may wait for the handler: a sample that would take
+        the waiting bytes beyond is shed as it arrives (never one that finds the queue empty), and
+        so is every next one until the waiting bytes are under half of ``max_bytes`` again; each
+        such run is an :class:`Overflow` (:meth:`Service.overflows`), for the service to report
+        (the base does not report it on the error key).
+
+    Raises
+    ------
+    InputError
+        If ``latest`` or ``max_bytes`` is not None or a whole number >= 1.
     """
 
     latest: int | None = None
@@ -263,8 +306,14 @@ def stop_with_parent(stop: threading.Event) -> None:
 class Service:
     """A named service on the bus: session, liveliness token, handlers, errors, progress.
 
-    name : the service's key segment ("vision", "learner", ...)
-    state : whatever the handlers share; passed to every handler and tick
+    Parameters
+    ----------
+    name : str
+        The service's key segment ("vision", "learner", ...).
+    config : BusConfig
+        Where the bus is (endpoint, mode, cell).
+    state : object
+        Whatever the handlers share; passed to every handler and tick.
     """
 
     def __init__(self, name: str, config: BusConfig = BusConfig(), state: Any = None) -> None:
@@ -285,13 +334,28 @@ class Service:
     # -- wiring ---------------------------------------------------------------------------------
     def on_message(self, key: str, message_type: type[messages.Message] | type[RawSample],
                    handler: Handler, policy: QueuePolicy = KEEP_ALL, lane: str = MAIN_LANE) -> None:
-        """Call ``handler(message, state)`` for the samples on ``key``: every one (``KEEP_ALL``,
-        the default) or the latest ones when the handler is slower than they come (``LATEST``).
+        """Call ``handler(message, state)`` for the samples on ``key``.
 
-        message_type : the expected message class, or RawSample to get the sample undecoded
-        (images: see :func:`tplfd.bus.session.image_sample`).
-        lane : the worker that handles them, under its own lock (see the module's doc); the main
-        lane by default, with the queries and ticks.
+        Parameters
+        ----------
+        key : str
+            The key (or key expression) subscribed to.
+        message_type : type of messages.Message, or RawSample
+            The expected message class, or RawSample to get the sample undecoded (images: see
+            :func:`tplfd.bus.session.image_sample`).
+        handler : callable(message, state) -> iterable of Publication or None
+            Its publications are published; an exception is published as an Error.
+        policy : QueuePolicy
+            Every sample (``KEEP_ALL``, the default), or the latest ones when the handler is
+            slower than they come (``LATEST``), or bounded in bytes.
+        lane : str
+            The worker that handles them, under its own lock (see the module's doc); the main
+            lane by default, with the queries and ticks.
+
+        Raises
+        ------
+        InputError
+            If ``key`` has a bounded subscription already.
         """
         if (policy.latest is not None and key in self._shedding) or (policy.max_bytes is not None
                                                                      and key in self._bounds):
@@ -314,13 +378,36 @@ class Service:
         self._entities.append(self.bus.session.declare_subscriber(key, in_arrival_order(enqueue)))
 
     def on_query(self, key: str, request_type: type[messages.Message], handler: QueryHandler) -> None:
-        """Answer queries on ``key``: ``handler(request, state)`` returns the reply or an Answer."""
+        """Answer queries on ``key`` on the main lane.
+
+        Parameters
+        ----------
+        key : str
+            The queryable's key.
+        request_type : type of messages.Message
+            The request's class; a request that does not decode gets an error reply.
+        handler : callable(request, state) -> messages.Message or Answer or Later
+            The reply; an exception is an error reply (and an Error published).
+        """
         def enqueue(query: zenoh.Query) -> None:
             self._lanes[MAIN_LANE].work.put((self._handle_query, (query, key, request_type, handler)))
         self._entities.append(self.bus.session.declare_queryable(key, in_arrival_order(enqueue)))
 
     def every(self, period_s: float, tick: Callable[[Any], Iterable[Publication] | None]) -> None:
-        """Call ``tick(state)`` every ``period_s`` seconds on its own thread (e.g. robot state)."""
+        """Call ``tick(state)`` every ``period_s`` seconds on its own thread (e.g. robot state).
+
+        Parameters
+        ----------
+        period_s : float
+            s, > 0.
+        tick : callable(state) -> iterable of Publication or None
+            Its publications are published; an exception is published as an Error.
+
+        Raises
+        ------
+        InputError
+            If ``period_s`` is not > 0.
+        """
         if not period_s > 0:
             raise InputError(f"tick period must be > 0 s, got {period_s!r}")
 
@@ -336,6 +423,13 @@ class Service:
 
     # -- publishing -----------------------------------------------------------------------------
     def publish(self, publications: Iterable[Publication] | None) -> None:
+        """Publish messages and raw bytes.
+
+        Parameters
+        ----------
+        publications : iterable of Publication, or None
+            Published in order; None: nothing.
+        """
         for pub in publications or ():
             if isinstance(pub.message, bytes):
                 self.bus.publish_bytes(pub.key, pub.message, pub.encoding, pub.attachment)
@@ -343,14 +437,40 @@ class Service:
                 self.bus.publish(pub.key, pub.message, pub.attachment)
 
     def publish_error(self, key: str, reason: str, input_summary: str = "") -> messages.Error:
-        """Publish an Error about an input that came in on ``key``; returns it."""
+        """Publish an Error about an input that came in on ``key``, on the service's error key.
+
+        Parameters
+        ----------
+        key : str
+            Where the refused input came from.
+        reason : str
+            What was wrong, and why.
+        input_summary : str
+            A short description of the input.
+
+        Returns
+        -------
+        messages.Error
+            The message published.
+        """
         error = messages.Error(service=self.name, key=key, reason=reason,
                                input_summary=input_summary, stamp=time.time())
         self.bus.publish(self.error_key, error)
         return error
 
     def progress_callback(self, task: str) -> Callable[[str, int, int, str], None]:
-        """A ``progress(stage, step, total, message="")`` callback publishing Progress messages."""
+        """A callback publishing Progress messages on ``<service>/progress``.
+
+        Parameters
+        ----------
+        task : str
+            The task the progress is about.
+
+        Returns
+        -------
+        callable(stage, step, total, message="")
+            The callback, for the flows' ``progress`` argument.
+        """
         key = self.keys.progress(self.name)
 
         def progress(stage: str, step: int, total: int, message: str = "") -> None:
@@ -362,7 +482,10 @@ class Service:
     def run_forever(self, stop: threading.Event | None = None) -> None:
         """Serve until ``stop`` is set (or :meth:`stop`), then shut down cleanly.
 
-        stop : an event set by :func:`stop_on_signals` before the service was built, so that a
+        Parameters
+        ----------
+        stop : threading.Event or None
+            An event set by :func:`stop_on_signals` before the service was built, so that a
             signal during start-up stops it cleanly too; None: install the signal handlers now.
         """
         if stop is None:
@@ -376,13 +499,36 @@ class Service:
             self.close()
 
     def shed(self, key: str) -> int:
-        """How many samples of ``key`` were shed so far (0 for a key that keeps all)."""
+        """How many samples of ``key`` were shed so far.
+
+        Parameters
+        ----------
+        key : str
+            A subscribed key.
+
+        Returns
+        -------
+        int
+            0 for a key that keeps all.
+        """
         with self._shedding_lock:
             return self._shedding[key].total if key in self._shedding else 0
 
     def overflows(self, key: str, ended_only: bool = True) -> list[Overflow]:
-        """The runs of samples of ``key`` shed over its ``max_bytes`` since the last call (taken:
-        each is returned once); with ``ended_only=False`` also the run under way (then ended)."""
+        """The runs of samples of ``key`` shed over its ``max_bytes`` since the last call.
+
+        Parameters
+        ----------
+        key : str
+            A subscribed key.
+        ended_only : bool
+            False: also the run under way (which then ends).
+
+        Returns
+        -------
+        list of Overflow
+            Each run is returned once; empty for a key without ``max_bytes``.
+        """
         with self._shedding_lock:
             bound = self._bounds.get(key)
             if bound is None:
@@ -394,16 +540,34 @@ class Service:
             return taken
 
     def backlog(self, key: str) -> tuple[int, int, int]:
-        """(bytes waiting, their peak, samples shed in all) of a ``max_bytes`` subscription."""
+        """The backlog of a ``max_bytes`` subscription.
+
+        Parameters
+        ----------
+        key : str
+            A key subscribed with a ``max_bytes`` policy.
+
+        Returns
+        -------
+        waiting, peak, shed : int
+            Bytes waiting, their peak, samples shed in all; zeros for a key without ``max_bytes``.
+        """
         with self._shedding_lock:
             bound = self._bounds.get(key)
             return (bound.waiting, bound.peak, bound.shed) if bound is not None else (0, 0, 0)
 
     def stop(self) -> None:
+        """Make :meth:`run_forever` return (and close the service)."""
         self._stop.set()
 
     def drain(self, timeout_s: float = 5.0) -> None:
-        """Wait until every sample and query received so far has been handled, on every lane."""
+        """Wait until every sample and query received so far has been handled, on every lane.
+
+        Parameters
+        ----------
+        timeout_s : float
+            s at most.
+        """
         deadline = time.monotonic() + timeout_s
         events = [threading.Event() for _ in self._lanes]
         for lane, done in zip(list(self._lanes.values()), events):
@@ -553,11 +717,26 @@ class Service:
 def run_service(name: str, description: str, serve: Callable[[BusConfig, argparse.Namespace], None],
                 add_arguments: Callable[[argparse.ArgumentParser], None] | None = None,
                 argv: list[str] | None = None) -> None:
-    """The ``__main__`` of a service: its own options (``add_arguments``) and the bus options
-    (:func:`~tplfd.bus.session.add_bus_arguments`: --endpoint, --connect, --listen, --mode, --cell,
-    --zenoh-config), logging at INFO, then ``serve(bus_config, args)`` until it returns. A TplfdError
-    (a bad option, an unreadable file, no router) ends the process with status 2 and one line
-    ``NAME: error: ...``, no traceback."""
+    """The ``__main__`` of a service: its options, the bus options, logging, then ``serve``.
+
+    A TplfdError (a bad option, an unreadable file, no router) ends the process with status 2 and
+    one line ``NAME: error: ...``, no traceback.
+
+    Parameters
+    ----------
+    name : str
+        The service's module name (``python -m tplfd_services.NAME``).
+    description : str
+        Its ``--help`` text.
+    serve : callable(BusConfig, argparse.Namespace)
+        Runs the service until it returns.
+    add_arguments : callable(argparse.ArgumentParser) or None
+        Adds the service's own options; the bus options
+        (:func:`~tplfd.bus.session.add_bus_arguments`: --endpoint, --connect, --listen, --mode,
+        --cell, --zenoh-config) are added after them.
+    argv : list of str or None
+        The arguments; None: ``sys.argv[1:]``.
+    """
     parser = argparse.ArgumentParser(prog=f"python -m tplfd_services.{name}", description=description,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     if add_arguments is not None:
