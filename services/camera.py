@@ -77,8 +77,20 @@ def handle_capture(request: messages.CaptureRequest, state: CameraState) -> Answ
 
 
 def main(config: BusConfig, camera: CameraConfig) -> None:
-    """Serve the camera of ``camera`` until SIGINT / SIGTERM; InputError if it cannot be opened or
-    has no camera model."""
+    """Serve the camera of ``camera`` on ``camera/capture`` until SIGINT / SIGTERM.
+
+    Parameters
+    ----------
+    config : BusConfig
+        Where the bus is (endpoint, mode, cell).
+    camera : CameraConfig
+        The camera device (a ``[camera]`` table: ``tplfd.hw.cameras``).
+
+    Raises
+    ------
+    InputError
+        If the device cannot be opened or has no camera model.
+    """
     device = make_camera(camera)
     model = device.camera_model().to_dict()   # a device without a model does not start
     stop = threading.Event()

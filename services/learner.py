@@ -170,7 +170,16 @@ def saved_model_publications(models_dir: pathlib.Path, keys) -> list[Publication
 
 
 def main(bus_config: BusConfig, models_dir: pathlib.Path) -> None:
-    """Serve until SIGINT / SIGTERM."""
+    """Serve the learner (demonstrations, features and images in; ``learner/train``) until SIGINT / SIGTERM.
+
+    Parameters
+    ----------
+    bus_config : BusConfig
+        Where the bus is (endpoint, mode, cell).
+    models_dir : pathlib.Path
+        Where models are written (and its store of demonstrations and features, restored at
+        start); the saved models are published at start.
+    """
     stop = threading.Event()
     stop_on_signals(stop)
     state = LearnerState(models_dir, store=LearnerStore(models_dir / learner_store.FOLDER))

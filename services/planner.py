@@ -112,7 +112,23 @@ def warm_up(state: PlannerState) -> None:
 
 def main(bus_config: BusConfig, models_dir: pathlib.Path, motion: MotionConfig, execute: bool = True,
          localise_timeout_s: float = 30.0, workspace: Workspace | None = None) -> None:
-    """Serve until SIGINT / SIGTERM; ``workspace``: the cell's (default ``Workspace()``)."""
+    """Serve the planner (models in; ``planner/plan``) until SIGINT / SIGTERM.
+
+    Parameters
+    ----------
+    bus_config : BusConfig
+        Where the bus is (endpoint, mode, cell).
+    models_dir : pathlib.Path
+        The saved models loaded at start (newer ones come on ``learner/model/<task>``).
+    motion : MotionConfig
+        The limits, tool and rate of the trajectories planned.
+    execute : bool
+        Send the trajectory to the robot (``robot/command``) when a plan asks it.
+    localise_timeout_s : float
+        s to wait for vision's answer to ``vision/localise``.
+    workspace : Workspace or None
+        The cell's workspace the paths are checked against; None: ``Workspace()``.
+    """
     stop = threading.Event()
     stop_on_signals(stop)
     state = PlannerState(motion, {model.task: model for _, model in saved_models(models_dir)}, execute=execute,

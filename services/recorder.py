@@ -17,7 +17,17 @@ from tplfd.record.writer import RecordConfig
 
 
 def main(bus_config: BusConfig, record_config: RecordConfig, keys: str | None = None) -> None:
-    """Record until SIGINT / SIGTERM."""
+    """Record the bus into MCAP files until SIGINT / SIGTERM.
+
+    Parameters
+    ----------
+    bus_config : BusConfig
+        Where the bus is (endpoint, mode, cell).
+    record_config : RecordConfig
+        Where and how to record (the first file, chunking, rotation, Foxglove views, backlog).
+    keys : str or None
+        The key expression recorded; None: everything of the cell (``tplfd/<cell>/**``).
+    """
     stop = threading.Event()
     stop_on_signals(stop)
     Recorder(bus_config, record_config, keys).run_forever(stop)

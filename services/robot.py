@@ -237,9 +237,21 @@ def tick(state: RobotServiceState) -> list[Publication]:
 
 def main(config: BusConfig, robot_config: RobotConfig | None = None,
          state_rate: float = DEFAULT_STATE_RATE) -> None:
-    """Serve the cell's robot until SIGINT / SIGTERM; state published at ``state_rate`` Hz.
+    """Serve the cell's robot until SIGINT / SIGTERM.
 
-    robot_config : the robot (default: the simulated UR5 on a realtime clock).
+    Parameters
+    ----------
+    config : BusConfig
+        Where the bus is (endpoint, mode, cell).
+    robot_config : RobotConfig or None
+        The robot; None: the simulated UR5 on a realtime clock.
+    state_rate : float
+        Hz at which ``robot/state`` is published, in (0, the control rate].
+
+    Raises
+    ------
+    InputError
+        If the robot does not run on a realtime clock or ``state_rate`` is out of range.
     """
     robot_config = robot_config or load_robot_config(None, SERVICE_ROBOT)
     if getattr(robot_config, "clock", "realtime") != "realtime":

@@ -186,7 +186,20 @@ def warm_up(vision: VisionConfig, hands: bool) -> None:
 
 
 def main(bus_config: BusConfig, vision: VisionConfig, hands: bool = True, store: str | None = None) -> None:
-    """Serve until SIGINT / SIGTERM; kept images in the folder ``store`` (None: in memory only)."""
+    """Serve vision (images in, features out; ``vision/localise``) until SIGINT / SIGTERM.
+
+    Parameters
+    ----------
+    bus_config : BusConfig
+        Where the bus is (endpoint, mode, cell).
+    vision : VisionConfig
+        The detector and its settings.
+    hands : bool
+        Also detect hands in every image.
+    store : str or None
+        The folder where the camera model and features of kept images are stored (and restored
+        at start), so a restarted vision still localises in them; None: in memory only.
+    """
     stop = threading.Event()
     stop_on_signals(stop)
     warm_up(vision, hands)

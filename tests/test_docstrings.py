@@ -29,6 +29,7 @@ PUBLIC: dict[str, tuple[str, ...] | None] = {
     "tplfd.pipeline": None,
     "tplfd.bus.client": None,
     "tplfd.bus.service": ("Service", "run_service", "Publication", "Answer", "Later", "QueuePolicy"),
+    **{f"tplfd_services.{name}": ("main",) for name in ("camera", "learner", "planner", "recorder", "robot", "vision")},
 }
 
 # Lines of prose (summary and extended summary) a docstring may hold before its first section.
