@@ -27,6 +27,7 @@ PUBLIC: dict[str, tuple[str, ...] | None] = {
     "tplfd.learn": None,
     "tplfd.motion": None,
     "tplfd.pipeline": None,
+    "tplfd.hw": None,
     "tplfd.bus.client": None,
     "tplfd.bus.service": ("Service", "run_service", "Publication", "Answer", "Later", "QueuePolicy"),
     **{f"tplfd_services.{name}": ("main",) for name in ("camera", "learner", "planner", "recorder", "robot", "vision")},

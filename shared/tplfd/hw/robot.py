@@ -41,9 +41,19 @@ MODES = ("idle", "executing", "stopping", "moving", "freedrive")
 class RobotConfig:
     """What every robot type's config holds; a type adds its own options (:mod:`tplfd.hw.robots`).
 
-    motion : the limits, tool, control rate and gripper time.
-    workspace : where the tool point may go (every motion is checked against it).
-    home : (6,) rad, the home configuration (elbow up, tool down above the table).
+    Parameters
+    ----------
+    motion : MotionConfig
+        The limits, tool, control rate and gripper time.
+    workspace : Workspace
+        Where the tool point may go (every motion is checked against it).
+    home : tuple of 6 float
+        rad, the home configuration (elbow up, tool down above the table).
+
+    Raises
+    ------
+    InputError
+        If ``home`` is not 6 finite angles within the joint position limits.
     """
 
     motion: MotionConfig = dataclasses.field(default_factory=MotionConfig)
@@ -61,10 +71,23 @@ class RobotConfig:
 class RobotState:
     """What a robot reports, measured (never a command's claim).
 
-    t : s, the robot's own clock; q, qd : (6,) rad, rad/s; tool_position : (3,) m in the base
-    frame; tool_rotation : (3, 3); gripper : 0 open .. 1 closed (measured); gripper_closed : the
-    command; mode : "idle", "executing" (a trajectory), "stopping", "moving" (a joint move such as
-    home) or "freedrive" (the arm is free for a person's hand; it refuses motions).
+    Parameters
+    ----------
+    t : float
+        s, the robot's own clock.
+    q, qd : ndarray, shape (6,)
+        Joint positions (rad) and velocities (rad/s).
+    tool_position : ndarray, shape (3,)
+        m, in the base frame.
+    tool_rotation : ndarray, shape (3, 3)
+        The tool's orientation in the base frame.
+    gripper : float
+        0 open .. 1 closed, measured.
+    gripper_closed : bool
+        The gripper command.
+    mode : {"idle", "executing", "stopping", "moving", "freedrive"}
+        "executing" a trajectory, "moving" a joint move such as home, "freedrive": the arm is
+        free for a person's hand (it refuses motions).
     """
 
     t: float
@@ -78,12 +101,19 @@ class RobotState:
 
     @property
     def busy(self) -> bool:
+        """Whether the mode is anything but idle."""
         return self.mode != "idle"
 
 
 @dataclasses.dataclass(frozen=True)
 class Execute:
-    """Follow a trajectory sampled at the robot's control rate, starting where the robot is."""
+    """Follow a trajectory sampled at the robot's control rate, starting where the robot is.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        From :func:`tplfd.motion.plan_trajectory`, starting at the robot's configuration.
+    """
     trajectory: Trajectory
 
 
@@ -94,13 +124,25 @@ class Stop:
 
 @dataclasses.dataclass(frozen=True)
 class SetGripper:
-    """Close (True) or open (False) the gripper."""
+    """Close or open the gripper.
+
+    Parameters
+    ----------
+    closed : bool
+        True closes it.
+    """
     closed: bool
 
 
 @dataclasses.dataclass(frozen=True)
 class MoveTo:
-    """A synchronised joint move to ``q`` (6,) (a straight line in joint space), rest to rest."""
+    """A synchronised joint move (a straight line in joint space), rest to rest.
+
+    Parameters
+    ----------
+    q : tuple of 6 float
+        The target configuration, rad.
+    """
     q: tuple[float, ...]
 
 
@@ -111,7 +153,13 @@ class Home:
 
 @dataclasses.dataclass(frozen=True)
 class Freedrive:
-    """Free the arm for a person's hand (True), or hold it again (False); only from rest."""
+    """Free the arm for a person's hand, or hold it again; only from rest.
+
+    Parameters
+    ----------
+    on : bool
+        True frees it, False holds it.
+    """
     on: bool
 
 
@@ -121,7 +169,10 @@ Command = Union[Execute, Stop, SetGripper, MoveTo, Home, Freedrive]
 class Robot(abc.ABC):
     """A robot behind tplfd: the checked commands here, the driver's primitives below.
 
-    config : the robot's config (a registered :class:`RobotConfig` subclass).
+    Parameters
+    ----------
+    config : RobotConfig
+        The robot's config (a registered :class:`RobotConfig` subclass).
     """
 
     def __init__(self, config: RobotConfig) -> None:
@@ -144,19 +195,43 @@ class Robot(abc.ABC):
 
     @property
     @abc.abstractmethod
-    def is_connected(self) -> bool: ...
+    def is_connected(self) -> bool:
+        """Whether :meth:`connect` succeeded and :meth:`disconnect` has not been called."""
 
     @abc.abstractmethod
     def get_state(self) -> RobotState:
-        """The measured state now (joints, tool pose, gripper, mode, the robot's time)."""
+        """The measured state now.
+
+        Returns
+        -------
+        RobotState
+            Joints, tool pose, gripper, mode, the robot's time.
+        """
 
     @abc.abstractmethod
     def is_idle(self) -> bool:
-        """Whether the last motion and gripper command are done (freedrive counts as done)."""
+        """Whether the last motion and gripper command are done.
+
+        Returns
+        -------
+        bool
+            Freedrive counts as done.
+        """
 
     @abc.abstractmethod
     def wait_until_idle(self, timeout: float) -> RobotState:
-        """Block until the motion and the gripper are done or ``timeout`` s passed."""
+        """Block until the motion and the gripper are done or ``timeout`` s passed.
+
+        Parameters
+        ----------
+        timeout : float
+            s.
+
+        Returns
+        -------
+        RobotState
+            The state then.
+        """
 
     # -- primitives (the driver's; called only after the checks) ------------------------------
     @abc.abstractmethod
@@ -179,8 +254,21 @@ class Robot(abc.ABC):
 
     # -- the one way in: checked, then handed to the primitives ---------------------------------
     def send_command(self, command: Command) -> None:
-        """Start ``command``; raises TrajectoryError (with the reason) for one the robot must not
-        follow, InputError for something that is no command."""
+        """Check ``command`` (:class:`~tplfd.hw.safety.SafetyGuard`), then start it.
+
+        Parameters
+        ----------
+        command : Execute, Stop, SetGripper, MoveTo, Home or Freedrive
+            What to do.
+
+        Raises
+        ------
+        TrajectoryError
+            With the reason, for a command the robot must not follow (not connected, busy, a
+            trajectory or move outside the limits or the workspace).
+        InputError
+            For something that is no command.
+        """
         if not self.is_connected:
             raise TrajectoryError(f"rejected {type(command).__name__}: the robot is not connected; "
                                   f"call connect() first")

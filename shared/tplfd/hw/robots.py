@@ -24,6 +24,13 @@ CLOCKS = ("stepped", "realtime")
 
 
 def robot_types() -> list[str]:
+    """The registered robot type names.
+
+    Returns
+    -------
+    list of str
+        Sorted.
+    """
     return _TYPES.names()
 
 
@@ -37,18 +44,30 @@ def type_name(config: RobotConfig) -> str:
 class SimUR5Config(RobotConfig):
     """The simulated UR5 (:class:`tplfd.sim.robot.SimulatedUR5`).
 
-    clock : "stepped" (time moves only by ``step()`` and ``wait_until_idle``: tests, benchmarks) or
-        "realtime" (its own thread steps it at the control rate with the wall clock, as a
-        controller runs: the robot service).
-    tick_s : s, how often the realtime clock catches up (each time by whole control cycles).
-    max_catch_up_s : s, at most this much simulated time per tick after a stall (then the
-        simulated time does not run after the wall clock).
-    move_time_scale : control cycles simulated per cycle of the realtime clock while the arm makes a
-        joint move (teach mode's move_to and jog, home) or the gripper moves outside a trajectory:
-        the simulated hand drags the arm this many times faster than the arm would go. What teach
-        mode records does not depend on it (the path is interpolated from the saved way points at
-        the pace of "end"); a trajectory (the reproduction) and a stop always run in real time.
-        1 (default): every motion in real time.
+    Parameters
+    ----------
+    motion, workspace, home
+        As in :class:`~tplfd.hw.robot.RobotConfig`.
+    clock : {"stepped", "realtime"}
+        "stepped": time moves only by ``step()`` and ``wait_until_idle`` (tests, benchmarks);
+        "realtime": its own thread steps it at the control rate with the wall clock, as a
+        controller runs (the robot service).
+    tick_s : float
+        s in (0, 10], how often the realtime clock catches up (each time by whole control cycles).
+    max_catch_up_s : float
+        s in (0, 10], at most this much simulated time per tick after a stall (then the simulated
+        time does not run after the wall clock).
+    move_time_scale : int
+        In [1, 100]: control cycles simulated per cycle of the realtime clock while the arm makes
+        a joint move (teach mode's move_to and jog, home) or the gripper moves outside a
+        trajectory. What teach mode records does not depend on it (the path is interpolated from
+        the saved way points at the pace of "end"); a trajectory and a stop always run in real
+        time. 1: every motion in real time.
+
+    Raises
+    ------
+    InputError
+        Naming the field, if one is out of range.
     """
 
     clock: str = "stepped"
@@ -71,8 +90,27 @@ class SimUR5Config(RobotConfig):
 
 def robot_config(table: dict | None, workspace: Workspace | None = None,
                  where: str = "[robot]") -> RobotConfig:
-    """The config of a ``[robot]`` table: ``type`` (default "sim_ur5") and that type's options
-    (``home`` and the type's own fields); the cell's ``workspace``. InputError naming ``where``."""
+    """The config of a ``[robot]`` table.
+
+    Parameters
+    ----------
+    table : dict or None
+        ``type`` (default "sim_ur5") and that type's options (``home`` and the type's own fields).
+    workspace : Workspace or None
+        The cell's workspace; None: ``Workspace()``.
+    where : str
+        The table's name in error messages.
+
+    Returns
+    -------
+    RobotConfig
+        An instance of the type's registered config class.
+
+    Raises
+    ------
+    InputError
+        Naming ``where``, for an unknown type or option or a bad value.
+    """
     table = dict(table or {})
     name = table.pop("type", "sim_ur5")
     cls = _TYPES.config_class(name, set(table), where, hidden={"motion", "workspace"})
@@ -82,5 +120,21 @@ def robot_config(table: dict | None, workspace: Workspace | None = None,
 
 
 def make_robot(config: RobotConfig) -> Robot:
-    """The robot of ``config``'s type; its driver module is imported here, not before."""
+    """The robot of ``config``'s type; its driver module is imported here, not before.
+
+    Parameters
+    ----------
+    config : RobotConfig
+        An instance of a registered config class.
+
+    Returns
+    -------
+    Robot
+        Not yet connected.
+
+    Raises
+    ------
+    InputError
+        If the config's class is not a registered type.
+    """
     return _TYPES.make(config)

@@ -42,9 +42,14 @@ JOINT_MOVE_SAMPLES = 64     # points of a joint move's line checked against the 
 class SafetyGuard:
     """The checks of one robot: its limits and control rate, its tool's kinematics, the workspace.
 
-    motion : the robot's limits, control rate and tool.
-    workspace : where the tool point may go.
-    kinematics : the forward kinematics of the tool (built from ``motion`` if None).
+    Parameters
+    ----------
+    motion : MotionConfig
+        The robot's limits, control rate and tool.
+    workspace : Workspace
+        Where the tool point may go.
+    kinematics : UR5Kinematics or None
+        The forward kinematics of the tool; None: built from ``motion``.
     """
 
     motion: MotionConfig
@@ -57,12 +62,25 @@ class SafetyGuard:
 
     @property
     def limits(self) -> dict[str, np.ndarray]:
+        """The joint limits, arrays of shape (6,) by name (:meth:`LimitsConfig.arrays`)."""
         return self.motion.limits.arrays()
 
     # -- trajectories ---------------------------------------------------------------------------
     def check_trajectory(self, trajectory: Trajectory, q_now, qd_now) -> None:
-        """Refuse (TrajectoryError) a trajectory the robot at ``q_now``, ``qd_now`` (6,) must not
-        follow; see the module docstring for what is checked."""
+        """Refuse a trajectory the robot must not follow (the module docstring says what is checked).
+
+        Parameters
+        ----------
+        trajectory : Trajectory
+            The trajectory to follow.
+        q_now, qd_now : array_like, shape (6,)
+            The robot's measured configuration (rad) and velocity (rad/s).
+
+        Raises
+        ------
+        TrajectoryError
+            Naming the sample, the joint and the reason.
+        """
         t, q, qd, g = (np.asarray(v, dtype=float) for v in
                        (trajectory.t, trajectory.q, trajectory.qd, trajectory.g))
         n = len(t)
@@ -157,8 +175,24 @@ class SafetyGuard:
 
     # -- joint moves and positions --------------------------------------------------------------
     def check_joint_move(self, q_from, q_to) -> np.ndarray:
-        """Refuse a joint move from ``q_from`` to ``q_to`` (6,) beyond the joint ranges or whose
-        tool point leaves the workspace along the move's line in joint space; returns q_to."""
+        """Refuse a joint move beyond the joint ranges, or whose tool point leaves the workspace
+        along the move's line in joint space.
+
+        Parameters
+        ----------
+        q_from, q_to : array_like, shape (6,)
+            The robot's configuration and the target, rad.
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            ``q_to``, checked.
+
+        Raises
+        ------
+        TrajectoryError
+            Naming the joint, or where along the move the tool point leaves the workspace.
+        """
         q_from = as_configuration(q_from, "the robot's q")
         q_to = as_configuration(q_to, "target q")
         self._check_positions(q_to[None], "the target")
@@ -191,16 +225,46 @@ class SafetyGuard:
 
 
 def gripper_closed(value: float, what: str) -> bool:
-    """Whether a gripper value (0 open .. 1 closed) closes; InputError outside [0, 1] or not finite."""
+    """Whether a gripper value closes the gripper.
+
+    Parameters
+    ----------
+    value : float
+        0 open .. 1 closed.
+    what : str
+        The value's name in the error message.
+
+    Returns
+    -------
+    bool
+        ``value >= 0.5``.
+
+    Raises
+    ------
+    InputError
+        If ``value`` lies outside [0, 1] or is not finite.
+    """
     if not 0.0 <= value <= 1.0:
         raise InputError(f"{what} must lie in [0, 1] (0 open, 1 closed), got {value}")
     return value >= 0.5
 
 
 def check_path_in_workspace(points, workspace: Workspace, what: str = "path") -> None:
-    """Refuse (TrajectoryError) a Cartesian path whose tool points leave the workspace.
+    """Refuse a Cartesian path whose tool points leave the workspace.
 
-    points : array, shape (T, 3), tool points in the base frame, m (a path's x, y, z columns).
+    Parameters
+    ----------
+    points : array_like, shape (T, 3)
+        Tool points in the base frame, m (a path's x, y, z columns).
+    workspace : Workspace
+        The cell's workspace.
+    what : str
+        The path's name in the error message.
+
+    Raises
+    ------
+    TrajectoryError
+        Naming the first row outside and why.
     """
     found = workspace.first_outside(points)
     if found is not None:

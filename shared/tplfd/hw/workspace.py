@@ -22,13 +22,26 @@ from tplfd.errors import InputError
 class Workspace:
     """The region the tool point must stay in, robot base frame, metres.
 
-    table_z : height of the table plane.
-    table_margin : the tool point stays at least this far above the table plane.
-    x_range, y_range : (low, high), the box over the table.
-    z_max : the top of the box.
-    reach : the largest distance of the tool point from the base origin.
-    inner_radius : the smallest distance of the tool point from the base's z axis (the robot's
-        own column).
+    Parameters
+    ----------
+    table_z : float
+        m, height of the table plane.
+    table_margin : float
+        m, the tool point stays at least this far above the table plane.
+    x_range, y_range : (float, float)
+        m, (low, high) of the box over the table.
+    z_max : float
+        m, the top of the box.
+    reach : float
+        m, the largest distance of the tool point from the base origin.
+    inner_radius : float
+        m, the smallest distance of the tool point from the base's z axis (the robot's own
+        column).
+
+    Raises
+    ------
+    InputError
+        Naming the field, if one is not finite, a range is empty or the box is empty.
     """
 
     table_z: float = 0.0
@@ -67,9 +80,17 @@ class Workspace:
         return self.table_z + self.table_margin
 
     def reasons(self, points: np.ndarray) -> list[str | None]:
-        """Why each point is outside (None where it is inside).
+        """Why each point is outside the workspace.
 
-        points : array, shape (N, 3), tool points in the base frame, m.
+        Parameters
+        ----------
+        points : array_like, shape (N, 3)
+            Tool points in the base frame, m.
+
+        Returns
+        -------
+        list of str or None
+            N entries: the reason, or None where the point is inside.
         """
         points = np.asarray(points, dtype=float).reshape(-1, 3)
         x, y, z = points.T
@@ -96,8 +117,18 @@ class Workspace:
         return found
 
     def first_outside(self, points) -> tuple[int, str] | None:
-        """(row, reason) of the first of ``points`` (N, 3) outside the workspace, None if all
-        are inside."""
+        """The first of ``points`` outside the workspace.
+
+        Parameters
+        ----------
+        points : array_like, shape (N, 3)
+            As in :meth:`reasons`.
+
+        Returns
+        -------
+        (int, str) or None
+            Its row and the reason; None if all are inside.
+        """
         for row, reason in enumerate(self.reasons(points)):
             if reason is not None:
                 return row, reason
@@ -105,8 +136,24 @@ class Workspace:
 
     @classmethod
     def from_table(cls, table: dict | None, where: str = "[workspace]") -> "Workspace":
-        """The workspace of a TOML table (absent keys keep their defaults); InputError naming
-        ``where`` for an unknown key or a bad value."""
+        """The workspace of a TOML table (absent keys keep their defaults).
+
+        Parameters
+        ----------
+        table : dict or None
+            The ``[workspace]`` table; None: the defaults.
+        where : str
+            The table's name in error messages.
+
+        Returns
+        -------
+        Workspace
+
+        Raises
+        ------
+        InputError
+            Naming ``where``, for something that is no table, an unknown key or a bad value.
+        """
         if table is not None and not isinstance(table, dict):
             raise InputError(f"{where} must be a table, got {table!r}")
         table = dict(table or {})
