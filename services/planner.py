@@ -26,6 +26,7 @@ import numpy as np
 from tplfd.bus import messages
 from tplfd.bus.service import Answer, Publication, Service, run_service, stop_on_signals
 from tplfd.bus.session import Bus, BusConfig
+from tplfd.bus.stages import Stages
 from tplfd.errors import InputError
 from tplfd.hw.cell import load_workspace
 from tplfd.hw.safety import check_path_in_workspace
@@ -57,27 +58,35 @@ def on_robot_state(message: messages.RobotState, state: PlannerState) -> None:
 
 
 def on_plan(request: messages.PlanRequest, state: PlannerState, bus: Bus, timeout_s: float) -> Answer:
-    """Plan ``request.task`` for image ``request.image_id`` and, by default, execute it."""
+    """Plan ``request.task`` for image ``request.image_id`` and, by default, execute it. The reply
+    says where the time went (``stages``: localise, vision's own as vision.*, reproduce, plan,
+    messages)."""
     model = state.models.get(request.task)
     if model is None:
         raise InputError(f"unknown task {request.task!r}: no model received (known: {sorted(state.models) or 'none'});"
                          " train it first")
     if state.robot is None:
         raise InputError("no robot state received on robot/state: is the robot service running?")
-    reply = bus.query(bus.keys.localise(),
-                      messages.LocaliseRequest(image_id=request.image_id, models=model.to_dict()),
-                      messages.LocaliseReply, timeout_s=timeout_s)
+    stages = Stages()
+    with stages("localise"):
+        reply = bus.query(bus.keys.localise(),
+                          messages.LocaliseRequest(image_id=request.image_id, models=model.to_dict()),
+                          messages.LocaliseReply, timeout_s=timeout_s)
+    stages.add(reply.stages, "vision.")
     located = located_of(model, reply.frames)
     if state.kinematics is None:
         warm_up(state)
-    start = state.robot.tool_position if request.start is None else request.start
-    if model.yaw is not None and request.start is None:     # the cut-in turns from the robot's yaw
-        start = [*start, state.kinematics.yaw_of(state.kinematics.fk(state.robot.q)[1])]
-    path = reproduce_from_poses(model, located, start=np.asarray(start, float))
-    check_path_in_workspace(path[:, 1:4], state.workspace, what=f"the path of {request.task!r}")
-    trajectory = plan_trajectory(path, state.motion, q_start=np.asarray(state.robot.q, float),
-                                 kinematics=state.kinematics)
-    path_msg, trajectory_msg = path_message(request.task, path), trajectory_message(trajectory)
+    with stages("reproduce"):
+        start = state.robot.tool_position if request.start is None else request.start
+        if model.yaw is not None and request.start is None:     # the cut-in turns from the robot's yaw
+            start = [*start, state.kinematics.yaw_of(state.kinematics.fk(state.robot.q)[1])]
+        path = reproduce_from_poses(model, located, start=np.asarray(start, float))
+        check_path_in_workspace(path[:, 1:4], state.workspace, what=f"the path of {request.task!r}")
+    with stages("plan"):
+        trajectory = plan_trajectory(path, state.motion, q_start=np.asarray(state.robot.q, float),
+                                     kinematics=state.kinematics)
+    with stages("messages"):
+        path_msg, trajectory_msg = path_message(request.task, path), trajectory_message(trajectory)
     keys = bus.keys
     publish = [Publication(keys.planner_path(), path_msg), Publication(keys.planner_trajectory(), trajectory_msg)]
     not_executed = why_not_execute(state)
@@ -86,7 +95,8 @@ def on_plan(request: messages.PlanRequest, state: PlannerState, bus: Bus, timeou
                                    messages.RobotCommand(command="execute", trajectory=trajectory_msg)))
     return Answer(messages.PlanReply(task=request.task, image_id=request.image_id, path=path_msg,
                                      trajectory=trajectory_msg, frames=reply.frames,
-                                     executed=not not_executed, not_executed_reason=not_executed),
+                                     executed=not not_executed, not_executed_reason=not_executed,
+                                     stages=stages.as_dict()),
                   publish=publish)
 
 

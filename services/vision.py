@@ -38,6 +38,7 @@ import numpy as np
 from tplfd.bus import messages
 from tplfd.bus.service import Answer, Publication, QueuePolicy, Service, run_service, stop_on_signals
 from tplfd.bus.session import BusConfig, RawSample, image_sample, image_to_keep
+from tplfd.bus.stages import Stages
 from tplfd.errors import InputError
 from tplfd.model import TaskModel
 from tplfd.observation import Observation, image_observation
@@ -153,29 +154,39 @@ def on_image_arrival(sample: RawSample, state: VisionState) -> None:
 def on_localise(request: messages.LocaliseRequest, state: VisionState) -> Answer:
     """Find the frames of ``request.models`` (a TaskModel dict) in the requested image: in the
     whole image's features if they are ready, otherwise in features detected where the model's
-    objects are (issue 13: the same poses, without waiting for the whole image's)."""
-    model = TaskModel.from_dict(request.models, "LocaliseRequest.models")
+    objects are (issue 13: the same poses, without waiting for the whole image's). The reply says
+    where the time went (``stages``: model, decode, features, locate)."""
+    stages = Stages()
+    with stages("model"):
+        model = TaskModel.from_dict(request.models, "LocaliseRequest.models")
     if request.image is not None:
-        image = decode_image(request.image, f"image {request.image_id}")
-        observation = image_observation(image, dataclasses.replace(state.config, detector=model.detector),
-                                        f"image {request.image_id}")
+        with stages("decode"):
+            image = decode_image(request.image, f"image {request.image_id}")
+        with stages("features"):
+            observation = image_observation(image, dataclasses.replace(state.config, detector=model.detector),
+                                            f"image {request.image_id}")
         camera = Camera.from_dict(request.camera, "LocaliseRequest.camera") if request.camera else None
         state.remember(request.image_id, camera, observation)
     elif (known := state.recall(request.image_id)) is not None:
         camera, observation = known
-    elif (arriving := state.arriving_image(request.image_id)) is not None:
-        (camera, image), observation = arriving, None
     else:
-        raise InputError(f"image {request.image_id!r} is not among the last {state.capacity} images "
-                         f"seen on camera/image since vision started at {state.started}, nor the last "
-                         f"{state.kept_capacity} kept ones (stored: {state.store is not None}); send it "
-                         "again or inline in the request")
+        with stages("decode"):
+            arriving = state.arriving_image(request.image_id)
+        if arriving is None:
+            raise InputError(f"image {request.image_id!r} is not among the last {state.capacity} images "
+                             f"seen on camera/image since vision started at {state.started}, nor the last "
+                             f"{state.kept_capacity} kept ones (stored: {state.store is not None}); send it "
+                             "again or inline in the request")
+        (camera, image), observation = arriving, None
     if request.camera:
         camera = Camera.from_dict(request.camera, "LocaliseRequest.camera")
     if observation is None:          # the whole image's features are not ready: where the objects are
-        observation = scene_observation(model, image, camera, f"image {request.image_id}")
-    located = localise(model, observation, camera)
-    return Answer(messages.LocaliseReply(image_id=request.image_id, frames=frame_poses(model, located)))
+        with stages("features"):
+            observation = scene_observation(model, image, camera, f"image {request.image_id}")
+    with stages("locate"):
+        located = localise(model, observation, camera)
+    return Answer(messages.LocaliseReply(image_id=request.image_id, frames=frame_poses(model, located),
+                                         stages=stages.as_dict()))
 
 
 def warm_up(vision: VisionConfig, hands: bool) -> None:

@@ -32,6 +32,12 @@ def test_a_plan_while_the_robot_moves_is_answered_not_executed_with_the_reason(t
                              timeout_s=60.0)
         first = plan()
         assert first.executed and first.not_executed_reason == ""
+        # where the time went: the planner's stages and vision's (features ready: no features stage)
+        assert {"localise", "vision.model", "vision.locate", "reproduce", "plan", "messages"} <= set(first.stages)
+        assert "vision.features" not in first.stages
+        for name, (wall, cpu) in first.stages.items():
+            assert 0.0 <= cpu <= wall + 0.02, (name, wall, cpu)     # one thread's CPU within its wall time
+        assert first.stages["localise"][0] >= sum(first.stages[n][0] for n in first.stages if n.startswith("vision."))
         assert tap.wait_for(lambda _: m.decode(tap.on(f"{KEY}/robot/state")[-1].payload,
                                                m.RobotState).status == "moving")
         second = plan()

@@ -25,8 +25,12 @@ def test_an_image_without_its_features_yet_is_localised_where_the_models_objects
         scene, _, _ = simulate_scene(TASK, SEED, index=k)
         state.arrived(f"arrived-{k}", cv2.imencode(".png", scene)[1].tobytes(), model.camera)
         state.remember(f"whole-{k}", model.camera, image_observation(scene, state.config, "whole", with_hands=False))
-        focused, whole = (on_localise(m.LocaliseRequest(image_id=f"{name}-{k}", models=model.to_dict()),
-                                      state).reply.frames for name in ("arrived", "whole"))
+        replies = [on_localise(m.LocaliseRequest(image_id=f"{name}-{k}", models=model.to_dict()), state).reply
+                   for name in ("arrived", "whole")]
+        focused, whole = (reply.frames for reply in replies)
+        # the reply says where vision's time went: decoding and features only for the arrived image
+        assert set(replies[0].stages) == {"model", "decode", "features", "locate"}
+        assert set(replies[1].stages) == {"model", "locate"}
         assert [f.frame for f in focused] == [f.frame for f in whole] == list(range(len(model.frames)))
         for a, b in zip(focused, whole):
             assert np.linalg.norm(np.subtract(a.position, b.position)) < 0.5e-3

@@ -12,9 +12,13 @@ was published. End to end: the whole cell of deploy/cell.toml (recorder, robot, 
 planner, each its own process; the planner without executing), pick_place taught once; then per run
 a new scene's image is published and the planner asked at once (localise, TP-GMR, cut-in, IK,
 timing; vision localises in features where the model's objects are, while its features lane
-computes the whole image's): times from the image published to the trajectory arriving on
-``planner/trajectory``, and to the whole image's features on ``vision/features`` (each run waits
-for them before the next).
+computes the whole image's): times from the image published (after its PNG encoding, printed
+apart) to each hop of the chain seen on the bus (the planner and vision starting on their queries,
+their echoes on ``<query key>/request``; vision's reply; the trajectory arriving on
+``planner/trajectory``) and to the whole image's features on ``vision/features`` (each run waits
+for them before the next); then where the time went inside the services, wall and CPU per stage
+(``PlanReply.stages``, :mod:`tplfd.bus.stages`), and the load average, without which no wall
+figure of this shared machine means much.
 """
 
 from __future__ import annotations
@@ -166,9 +170,16 @@ class _Arrivals:
             return self.times[name]
 
 
+# the hops the end-to-end run times, each from the image published (after PNG encoding)
+HOPS = (("planner/plan/request", "the planner starts on the plan"),
+        ("vision/localise/request", "vision starts on the localisation"),
+        ("vision/localise/reply", "vision has localised"),
+        ("planner/trajectory", "the trajectory arrives"))
+
+
 def image_to_trajectory(runs: int, teach_config: dict) -> None:
     """The end-to-end figure (see the module doc); ``teach_config`` for the one training."""
-    from tplfd.bus.client import publish_image
+    from tplfd.bus.images import encode_image
     from tplfd.tools.simulated_cell import teach_over_bus
     from tplfd.launch import default_cell_file, with_options
     from tplfd.launch import Launcher, load_cell_config
@@ -192,25 +203,35 @@ def image_to_trajectory(runs: int, teach_config: dict) -> None:
                       f"(config {teach_config})")
                 features = _Arrivals(bus, bus.keys.vision_features(),
                                      lambda s: messages.decode(s.payload, messages.ImageFeatures).image_id)
-                trajectories = _Arrivals(bus, bus.keys.planner_trajectory(), lambda s: "last")
-                to_features, to_trajectory, planning = [], [], []
+                hops = {key: _Arrivals(bus, f"tplfd/{CELL}/{key}", lambda s: "last") for key, _ in HOPS}
+                to_features, encoding, hop_s, stages = [], [], {key: [] for key, _ in HOPS}, []
                 for run in range(runs):
                     scene, _, _ = simulate_scene(E2E_TASK, 0, index=run)
                     image_id = f"bench-scene-{run}"
-                    trajectories.times.pop("last", None)
+                    for arrivals in hops.values():
+                        arrivals.times.pop("last", None)
+                    clock = time.perf_counter()
+                    data = encode_image(scene, "image/png")
                     published = time.perf_counter()
-                    publish_image(bus, image_id, scene, camera.to_dict())
-                    asked = time.perf_counter()
-                    bus.query(bus.keys.plan(), messages.PlanRequest(task=E2E_TASK, image_id=image_id),
-                              messages.PlanReply, timeout_s=120.0)
-                    arrived = trajectories.wait("last")
-                    to_trajectory.append(arrived - published)
-                    planning.append(arrived - asked)
+                    encoding.append(published - clock)
+                    bus.publish_image(data, messages.CameraImage(
+                        image_id=image_id, width=scene.shape[1], height=scene.shape[0], encoding="image/png",
+                        stamp=time.time(), camera=camera.to_dict(), keep=True))
+                    reply = bus.query(bus.keys.plan(), messages.PlanRequest(task=E2E_TASK, image_id=image_id),
+                                      messages.PlanReply, timeout_s=120.0)
+                    for key, arrivals in hops.items():
+                        hop_s[key].append(arrivals.wait("last") - published)
+                    stages.append(reply.stages)
                     to_features.append(features.wait(image_id) - published)
-    print(f"  image published -> trajectory on planner/trajectory: {_spread(to_trajectory)}")
-    print(f"  of which plan asked -> trajectory (localise, TP-GMR, cut-in, IK, timing): "
-          f"{_spread(planning)}")
+    print(f"  PNG encoding of the new image (before it is published, not counted): {_spread(encoding)}")
+    for key, what in HOPS:
+        print(f"  image published -> {what} ({key}): {_spread(hop_s[key])}")
     print(f"  image published -> its whole-image features from vision (meanwhile): {_spread(to_features)}")
+    print("  inside the services (PlanReply.stages; wall and the handling thread's CPU, median ms):")
+    for name in stages[0]:
+        wall, cpu = (np.median([run[name][i] for run in stages if name in run]) * 1e3 for i in (0, 1))
+        print(f"    {name:22s} wall {wall:7.0f}  cpu {cpu:6.0f}")
+    print(f"  load average during the runs: {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
 
 
 def main(quick: bool = False) -> None:

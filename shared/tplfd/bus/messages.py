@@ -318,8 +318,15 @@ class LocaliseRequest(Message, tag="tplfd.LocaliseRequest/1"):
 
 
 class LocaliseReply(Message, tag="tplfd.LocaliseReply/1"):
+    """The frames' poses in image ``image_id``.
+
+    stages : {stage: [wall s, CPU s]} where vision's time went (``tplfd.bus.stages``), e.g.
+        ``decode``, ``features``, ``locate``; informative only
+    """
+
     image_id: str
     frames: list[FramePose]
+    stages: dict[str, list[float]] = {}
 
     def __post_init__(self) -> None:
         limits.check_count("LocaliseReply.frames", len(self.frames), limits.MAX_FRAMES, "frames")
@@ -403,6 +410,9 @@ class PlanReply(Message, tag="tplfd.PlanReply/1"):
     executed : True if the planner sent the trajectory to the robot (``robot/command`` execute;
         a refusal by the robot then comes on ``robot/error``); False if it did not
     not_executed_reason : why it was not sent ("" when it was), e.g. the robot is moving
+    stages : {stage: [wall s, CPU s]} where the planner's time went (``tplfd.bus.stages``):
+        ``localise`` (the query to vision, as the planner waited for it), vision's own stages as
+        ``vision.<stage>``, ``reproduce``, ``plan``, ``messages``; informative only
     """
 
     task: str
@@ -412,6 +422,7 @@ class PlanReply(Message, tag="tplfd.PlanReply/1"):
     frames: list[FramePose] = []
     executed: bool = False
     not_executed_reason: str = ""
+    stages: dict[str, list[float]] = {}
 
     def __post_init__(self) -> None:
         limits.check_count("PlanReply.frames", len(self.frames), limits.MAX_FRAMES, "frames")
