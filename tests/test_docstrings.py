@@ -28,6 +28,7 @@ PUBLIC: dict[str, tuple[str, ...] | None] = {
     "tplfd.motion": None,
     "tplfd.pipeline": None,
     "tplfd.hw": None,
+    "tplfd.vision": None,
     "tplfd.bus.client": None,
     "tplfd.bus.service": ("Service", "run_service", "Publication", "Answer", "Later", "QueuePolicy"),
     **{f"tplfd_services.{name}": ("main",) for name in ("camera", "learner", "planner", "recorder", "robot", "vision")},
@@ -99,7 +100,7 @@ def parameters_of(obj: object, owner: object) -> list[str]:
     """The parameters a caller passes: a class's constructor's, a method's without self/cls."""
     target = obj
     if inspect.isclass(obj):
-        if "__init__" not in vars(obj) and not dataclasses.is_dataclass(obj):
+        if getattr(obj, "_is_protocol", False) or ("__init__" not in vars(obj) and not dataclasses.is_dataclass(obj)):
             return []
         target = obj.__init__
     try:

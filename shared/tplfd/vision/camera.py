@@ -52,15 +52,45 @@ class Camera(abc.ABC):
 
     @abc.abstractmethod
     def rays(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The rays of pixels.  uv : (N, 2) -> origins (N, 3), directions (N, 3), base frame."""
+        """The rays of pixels, in the base frame.
+
+        Parameters
+        ----------
+        uv : ndarray, shape (N, 2)
+            Pixels.
+
+        Returns
+        -------
+        origins : ndarray, shape (N, 3)
+            m.
+        directions : ndarray, shape (N, 3)
+            Unit vectors.
+        """
 
     @abc.abstractmethod
     def point_to_pixel(self, xyz: np.ndarray) -> np.ndarray:
-        """Project base-frame points.  xyz : (N, 3) -> uv : (N, 2), pixels."""
+        """Project base-frame points into the image.
+
+        Parameters
+        ----------
+        xyz : ndarray, shape (N, 3)
+            m, base frame.
+
+        Returns
+        -------
+        ndarray, shape (N, 2)
+            Pixels.
+        """
 
     @abc.abstractmethod
     def to_dict(self) -> dict:
-        """JSON-serialisable form, the layout of ``camera.json``."""
+        """The camera as JSON types.
+
+        Returns
+        -------
+        dict
+            The layout of ``camera.json`` (docs/camera.md).
+        """
 
     def _plane(self, z: float | None) -> float:
         z = self.table_z if z is None else float(z)
@@ -69,10 +99,24 @@ class Camera(abc.ABC):
         return z
 
     def pixel_to_table(self, uv: np.ndarray, z: float | None = None) -> np.ndarray:
-        """Points seen at pixels on the horizontal plane at height ``z`` (default the table).
+        """Points seen at pixels on the horizontal plane at height ``z``.
 
-        uv : array, shape (N, 2) pixels;  z : plane height in the base frame, metres
-        returns : xy, array, shape (N, 2), metres
+        Parameters
+        ----------
+        uv : ndarray, shape (N, 2)
+            Pixels.
+        z : float or None
+            m, the plane's height in the base frame; None: the table.
+
+        Returns
+        -------
+        ndarray, shape (N, 2)
+            x, y on the plane, m.
+
+        Raises
+        ------
+        InputError
+            If ``z`` is not finite or a pixel's ray does not meet the plane in front of the camera.
         """
         z = self._plane(z)
         origin, direction = self.rays(_points(uv, 2, "pixels"))
@@ -87,19 +131,39 @@ class Camera(abc.ABC):
         return origin[:, :2] + scale[:, None] * direction[:, :2]
 
     def table_to_pixel(self, xy: np.ndarray, z: float | None = None) -> np.ndarray:
-        """Pixels of points on the horizontal plane at ``z`` (default the table).
+        """Pixels of points on the horizontal plane at ``z``.
 
-        xy : array, shape (N, 2) metres -> uv : array, shape (N, 2) pixels
+        Parameters
+        ----------
+        xy : ndarray, shape (N, 2)
+            m on the plane.
+        z : float or None
+            As in :meth:`pixel_to_table`.
+
+        Returns
+        -------
+        ndarray, shape (N, 2)
+            Pixels.
         """
         xy = _points(xy, 2, "points")
         return self.point_to_pixel(np.column_stack([xy, np.full(len(xy), self._plane(z))]))
 
     def angle_to_table(self, uv: np.ndarray, angle: np.ndarray, z: float | None = None) -> np.ndarray:
-        """Map image orientations to orientations on the plane at ``z`` (default the table).
+        """Map image orientations to orientations on the plane at ``z``.
 
-        uv : array, shape (N, 2)      where the orientations are measured, pixels
-        angle : array, shape (N,)     direction in the image, radians, atan2(dv, du)
-        returns : array, shape (N,)   direction on the plane, radians, atan2(dy, dx)
+        Parameters
+        ----------
+        uv : ndarray, shape (N, 2)
+            Where the orientations are measured, pixels.
+        angle : ndarray, shape (N,)
+            Direction in the image, rad, atan2(dv, du).
+        z : float or None
+            m, the plane's height; None: the table.
+
+        Returns
+        -------
+        ndarray, shape (N,)
+            Direction on the plane, rad, atan2(dy, dx).
         """
         uv = _points(uv, 2, "pixels")
         direction = np.stack([np.cos(angle), np.sin(angle)], axis=-1)
@@ -108,14 +172,42 @@ class Camera(abc.ABC):
         return np.arctan2(d[:, 1], d[:, 0])
 
     def angle_to_image(self, xy: np.ndarray, angle: np.ndarray, z: float | None = None) -> np.ndarray:
-        """Inverse of :meth:`angle_to_table`: xy (N, 2) plane points, angle (N,) -> (N,) image radians."""
+        """Inverse of :meth:`angle_to_table`.
+
+        Parameters
+        ----------
+        xy : ndarray, shape (N, 2)
+            Points on the plane, m.
+        angle : ndarray, shape (N,)
+            Direction on the plane, rad, atan2(dy, dx).
+        z
+            As in :meth:`angle_to_table`.
+
+        Returns
+        -------
+        ndarray, shape (N,)
+            Direction in the image, rad, atan2(dv, du).
+        """
         xy = _points(xy, 2, "points")
         direction = np.stack([np.cos(angle), np.sin(angle)], axis=-1)
         d = self.table_to_pixel(xy + 1e-4 * direction, z) - self.table_to_pixel(xy, z)
         return np.arctan2(d[:, 1], d[:, 0])
 
     def metres_per_pixel(self, uv: np.ndarray | None = None, z: float | None = None) -> float:
-        """Mean scale of the mapping near ``uv`` (default: the origin pixel) on the plane at ``z``."""
+        """Mean scale of the mapping near some pixels on the plane at ``z``.
+
+        Parameters
+        ----------
+        uv : ndarray, shape (N, 2), or None
+            Pixels; None: the origin pixel.
+        z : float or None
+            m, the plane's height; None: the table.
+
+        Returns
+        -------
+        float
+            m per pixel (the square root of the mapping's Jacobian determinant, averaged).
+        """
         uv = np.zeros((1, 2)) if uv is None else _points(uv, 2, "pixels")
         xy = self.pixel_to_table(uv, z)
         J = np.stack([self.pixel_to_table(uv + [1.0, 0.0], z) - xy,
@@ -129,8 +221,26 @@ class Camera(abc.ABC):
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "camera") -> "Camera":
-        """Build from the ``camera.json`` layout (a pinhole when its keys are present, else the top
-        view); ``source`` names the origin in error messages."""
+        """The camera of the ``camera.json`` layout.
+
+        Parameters
+        ----------
+        data : dict
+            A pinhole camera when its keys (K, dist, base_to_camera, image_size) are present,
+            else the top view.
+        source : str
+            Names the origin in error messages.
+
+        Returns
+        -------
+        Camera
+            A PinholeCamera or a TopViewCamera.
+
+        Raises
+        ------
+        InputError
+            Naming ``source``, if ``data`` is no object or a field is missing or malformed.
+        """
         if not isinstance(data, dict):
             raise InputError(f"{source}: a camera must be a JSON object, got {type(data).__name__}")
         try:
@@ -142,7 +252,22 @@ class Camera(abc.ABC):
 
     @classmethod
     def load(cls, path: str | pathlib.Path) -> "Camera":
-        """Read ``camera.json``; a missing or malformed file is an InputError naming it."""
+        """Read ``camera.json``.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file.
+
+        Returns
+        -------
+        Camera
+
+        Raises
+        ------
+        InputError
+            Naming the file, if it is missing, not JSON or malformed.
+        """
         path = pathlib.Path(path)
         if not path.is_file():
             raise InputError(f"{path}: camera file not found (a demonstration folder needs camera.json)")
@@ -153,7 +278,13 @@ class Camera(abc.ABC):
         return Camera.from_dict(data, source=str(path))
 
     def save(self, path: str | pathlib.Path) -> None:
-        """Write ``camera.json``."""
+        """Write ``camera.json``.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file (overwritten).
+        """
         pathlib.Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
 
 
@@ -318,8 +449,21 @@ def top_view_camera(origin_xy: tuple[float, float], metres_per_pixel: float,
                     swap_axes: bool = True, table_z: float = 0.0) -> TopViewCamera:
     """An ideal top-view camera: pixel (0, 0) at table point ``origin_xy``.
 
-    With ``swap_axes`` (the usual mounting over a UR5 table) image u runs along -y of the base and
-    image v along -x, i.e. the axes of image and table are swapped and mirrored.
+    Parameters
+    ----------
+    origin_xy : (float, float)
+        m, the table point seen at pixel (0, 0).
+    metres_per_pixel : float
+        m, the scale.
+    swap_axes : bool
+        True (the usual mounting over a UR5 table): image u runs along -y of the base and image v
+        along -x, i.e. the axes of image and table are swapped and mirrored.
+    table_z : float
+        m, the table plane's height in the base frame.
+
+    Returns
+    -------
+    TopViewCamera
     """
     s = float(metres_per_pixel)
     x0, y0 = origin_xy

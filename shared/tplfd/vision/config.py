@@ -11,30 +11,52 @@ from tplfd.errors import InputError
 class VisionConfig:
     """Features, matching across demonstrations, new-scene localisation and the hand detector.
 
-    detector : name in :data:`tplfd.vision.features.DETECTORS` ("sift", "orb", "akaze", or one
+    Parameters
+    ----------
+    detector : str
+        A name in :data:`tplfd.vision.features.DETECTORS` ("sift", "orb", "akaze", or one
         registered by the user).
-    max_features : keep at most this many keypoints per image, strongest response first.
-    ratio : Lowe ratio test of nearest-neighbour matching (best / second best distance).
-    mutual : keep a match only if it is the nearest neighbour both ways.
-    geometric_threshold_px : reprojection tolerance of the geometric check, pixels.
-    angle_tolerance_deg, scale_tolerance : how far a keypoint's own orientation / size may disagree
-        with the fitted motion of its object.
-    min_cluster_size : fewest matches moving together that pass the geometric check.
-    object_radius_m : how far from its tracked features an object model gathers more features.
-    support_fraction : an object model keeps a feature seen, rigidly placed, in at least this
-        fraction of the demonstrations.
-    locate_candidates : nearest neighbours of each model feature tried in a new image (more than
-        one, so that a symmetric part's twin features compete in the fit instead of failing the
-        ratio test).
-    locate_ratio : keep a candidate whose descriptor distance is within this factor of the best.
-    min_inliers : fewest model features a new-scene fit needs.
-    ambiguity_fraction, ambiguity_margin : a fit is rejected as ambiguous when a second, distinct
-        pose has nearly as many inliers: best - second < max(margin, fraction * best).  A part
-        whose distinguishing features are fewer than ``fraction`` of its features (a nearly
-        symmetric part) is reported ambiguous rather than risk a flipped localisation.
-    max_hypotheses : one-point fit hypotheses tried per object (the best descriptor matches).
-    hand_detector : name in :data:`tplfd.vision.hands.HAND_DETECTORS`.
-    hand_threshold : least confidence of a hand detection.
+    max_features : int
+        Keep at most this many keypoints per image, strongest response first.
+    ratio : float
+        In (0, 1]: Lowe ratio test of nearest-neighbour matching (best / second best distance).
+    mutual : bool
+        Keep a match only if it is the nearest neighbour both ways.
+    geometric_threshold_px : float
+        Pixels, the reprojection tolerance of the geometric check.
+    angle_tolerance_deg, scale_tolerance : float
+        How far a keypoint's own orientation (degrees, in (0, 90)) / size (relative, in (0, 1))
+        may disagree with the fitted motion of its object.
+    min_cluster_size : int
+        Fewest matches moving together that pass the geometric check.
+    object_radius_m : float
+        m, how far from its tracked features an object model gathers more features.
+    support_fraction : float
+        In (0, 1]: an object model keeps a feature seen, rigidly placed, in at least this fraction
+        of the demonstrations.
+    locate_candidates : int
+        Nearest neighbours of each model feature tried in a new image (more than one, so that a
+        symmetric part's twin features compete in the fit instead of failing the ratio test).
+    locate_ratio : float
+        >= 1: keep a candidate whose descriptor distance is within this factor of the best.
+    min_inliers : int
+        Fewest model features a new-scene fit needs.
+    ambiguity_fraction, ambiguity_margin : float, int
+        A fit is rejected as ambiguous when a second, distinct pose has nearly as many inliers:
+        best - second < max(margin, fraction * best). A part whose distinguishing features are
+        fewer than ``fraction`` of its features (a nearly symmetric part) is reported ambiguous
+        rather than risk a flipped localisation.
+    max_hypotheses : int
+        One-point fit hypotheses tried per object (the best descriptor matches).
+    hand_detector : str
+        A name in :data:`tplfd.vision.hands.HAND_DETECTORS`.
+    hand_threshold : float
+        Least confidence of a hand detection.
+
+    Raises
+    ------
+    InputError
+        Naming the field and the value, for an unknown detector or a value out of range.
     """
 
     detector: str = "sift"

@@ -22,13 +22,22 @@ from tplfd.vision.image import as_gray
 class Features:
     """The keypoints of one image.
 
-    uv : array, shape (N, 2)           position, pixels (u right, v down)
-    angle : array, shape (N,)          orientation in the image, radians, atan2(dv, du)
-    response : array, shape (N,)       detector response (the frame's confidence)
-    size : array, shape (N,)           keypoint diameter, pixels
-    descriptors : array, shape (N, L)  float32 (L2 distance) or uint8 packed bits (Hamming distance)
-    detector : str                     name of the detector that found them
-    source : str                       the image they come from, for messages
+    Parameters
+    ----------
+    uv : ndarray, shape (N, 2)
+        Positions, pixels (u right, v down).
+    angle : ndarray, shape (N,)
+        Orientations in the image, rad, atan2(dv, du).
+    response : ndarray, shape (N,)
+        Detector responses (the frames' confidence).
+    size : ndarray, shape (N,)
+        Keypoint diameters, pixels.
+    descriptors : ndarray, shape (N, L)
+        float32 (L2 distance) or uint8 packed bits (Hamming distance).
+    detector : str
+        Name of the detector that found them.
+    source : str
+        The image they come from, for messages.
     """
 
     uv: np.ndarray
@@ -48,7 +57,17 @@ class Features:
         return self.descriptors.dtype == np.uint8
 
     def subset(self, index: np.ndarray) -> "Features":
-        """The features at ``index`` (integer array or boolean mask of length N)."""
+        """The features at ``index``.
+
+        Parameters
+        ----------
+        index : ndarray
+            Integer indices, or a boolean mask of length N.
+
+        Returns
+        -------
+        Features
+        """
         return dataclasses.replace(self, uv=self.uv[index], angle=self.angle[index],
                                    response=self.response[index], size=self.size[index],
                                    descriptors=self.descriptors[index])
@@ -66,18 +85,39 @@ DETECTORS: dict[str, Detector] = {}
 
 
 def register_detector(name: str, detect: Callable[[np.ndarray, VisionConfig], tuple[np.ndarray, ...]]) -> None:
-    """Make ``detect`` selectable as ``VisionConfig(detector=name)``."""
+    """Make ``detect`` selectable as ``VisionConfig(detector=name)``.
+
+    Parameters
+    ----------
+    name : str
+        The detector's name (replaces one of that name).
+    detect : callable(gray, config) -> (uv, angle, response, size, descriptors)
+        ``gray`` : ndarray, shape (H, W), uint8; the arrays have the shapes of :class:`Features`.
+    """
     DETECTORS[name] = Detector(detect)
 
 
 def detect_features(image: np.ndarray, config: VisionConfig, source: str = "image") -> Features:
     """Detect and describe keypoints.
 
-    image : array, shape (H, W, 3) BGR or (H, W), uint8
-    source : the image's name for error messages (e.g. its file name)
-    returns : Features with at most ``config.max_features`` keypoints, strongest first
+    Parameters
+    ----------
+    image : ndarray, shape (H, W, 3) BGR or (H, W), uint8
+        The image.
+    config : VisionConfig
+        The detector and ``max_features``.
+    source : str
+        The image's name for error messages (e.g. its file name).
 
-    A corrupt or empty image, or an image without any feature, is an InputError naming ``source``.
+    Returns
+    -------
+    Features
+        At most ``config.max_features`` keypoints, strongest first.
+
+    Raises
+    ------
+    InputError
+        Naming ``source``, for a corrupt or empty image, or an image without any feature.
     """
     gray = as_gray(image, source)
     uv, angle, response, size, descriptors = DETECTORS[config.detector].detect(gray, config)

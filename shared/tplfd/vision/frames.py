@@ -15,11 +15,18 @@ from tplfd.vision.features import Features
 class CandidateFrames:
     """P candidate frames seen in M demonstrations, on the table plane.
 
-    pos : array, shape (M, P, 2)     frame origin b_{i,m}, table metres (robot base frame)
-    ang : array, shape (M, P)        frame orientation alpha_{i,m}, table radians (A = rot(alpha))
-    conf : array, shape (P,)         detection confidence (mean detector response)
-    oriented : array, shape (P,)     False for frames without an orientation (hands)
-    descriptors : array, shape (P, L) descriptor of each frame in the reference demonstration
+    Parameters
+    ----------
+    pos : ndarray, shape (M, P, 2)
+        Frame origins b_{i,m} on the table, m (robot base frame).
+    ang : ndarray, shape (M, P)
+        Frame orientations alpha_{i,m} on the table, rad (A = rot(alpha)).
+    conf : ndarray, shape (P,)
+        Detection confidence (mean detector response).
+    oriented : ndarray of bool, shape (P,)
+        False for frames without an orientation (hands).
+    descriptors : ndarray, shape (P, L)
+        Descriptor of each frame in the reference demonstration.
     """
 
     pos: np.ndarray
@@ -36,8 +43,26 @@ def candidate_frames(features_list: list[Features], tracks: np.ndarray, camera: 
                      reference: int = 0) -> CandidateFrames:
     """Turn tracked keypoints into frames on the table, mapping orientations through the camera.
 
-    features_list : M Features, one per demonstration
-    tracks : array, shape (P, M), int    from :func:`tplfd.vision.matching.match_across`
+    Parameters
+    ----------
+    features_list : list of Features
+        M, one per demonstration image.
+    tracks : ndarray of int, shape (P, M)
+        From :func:`tplfd.vision.matching.match_across`.
+    camera : Camera
+        The images' camera model (pixels to table).
+    reference : int
+        The demonstration whose descriptors the frames keep.
+
+    Returns
+    -------
+    CandidateFrames
+        P frames, all oriented.
+
+    Raises
+    ------
+    InputError
+        If ``tracks`` is not of shape (P >= 1, M).
     """
     tracks = np.asarray(tracks)
     if tracks.ndim != 2 or tracks.shape[1] != len(features_list) or tracks.shape[0] == 0:

@@ -33,8 +33,12 @@ DEFAULT_WEIGHTS = pathlib.Path(__file__).with_name("hand_detector.pt")
 class HandDetection:
     """One detected hand.
 
-    box : array, shape (4,)   (u0, v0, u1, v1) pixels of the image, u1/v1 exclusive
-    confidence : float        in [0, 1]
+    Parameters
+    ----------
+    box : ndarray, shape (4,)
+        (u0, v0, u1, v1) pixels of the image, u1 and v1 exclusive.
+    confidence : float
+        In [0, 1].
     """
 
     box: np.ndarray
@@ -47,36 +51,93 @@ class HandDetection:
 
 
 class HandDetector(Protocol):
-    """Anything that finds hands in a (H, W, 3) uint8 BGR image."""
+    """Anything that finds hands in an image."""
 
     def detect(self, image: np.ndarray) -> list[HandDetection]:
-        ...
+        """The hands in ``image``.
+
+        Parameters
+        ----------
+        image : ndarray, shape (H, W, 3), uint8
+            BGR.
+
+        Returns
+        -------
+        list of HandDetection
+            Those at least as confident as the detector's threshold.
+        """
 
 
 HAND_DETECTORS: dict[str, Callable[[VisionConfig], HandDetector]] = {}
 
 
 def register_hand_detector(name: str, factory: Callable[[VisionConfig], HandDetector]) -> None:
-    """Make ``factory(config)`` selectable as ``VisionConfig(hand_detector=name)``."""
+    """Make ``factory(config)`` selectable as ``VisionConfig(hand_detector=name)``.
+
+    Parameters
+    ----------
+    name : str
+        The detector's name (replaces one of that name).
+    factory : callable(VisionConfig) -> HandDetector
+        Builds the detector (``hand_threshold`` is the config's).
+    """
     HAND_DETECTORS[name] = factory
 
 
 def make_hand_detector(name: str = "cnn", config: VisionConfig | None = None) -> HandDetector:
-    """The registered hand detector ``name``; an unknown name is an InputError listing the known ones."""
+    """The registered hand detector ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A name in :data:`HAND_DETECTORS`.
+    config : VisionConfig or None
+        Passed to the factory; None: ``VisionConfig()``.
+
+    Returns
+    -------
+    HandDetector
+
+    Raises
+    ------
+    InputError
+        For an unknown name, listing the known ones.
+    """
     if name not in HAND_DETECTORS:
         raise InputError(f"hand detector {name!r} is unknown; choose one of {sorted(HAND_DETECTORS)}")
     return HAND_DETECTORS[name](config if config is not None else VisionConfig())
 
 
 def best_hand(detections: Sequence[HandDetection]) -> HandDetection | None:
-    """The most confident detection (section 3.3: the others are ignored), None if there is none."""
+    """The most confident detection (section 3.3: the others are ignored).
+
+    Parameters
+    ----------
+    detections : sequence of HandDetection
+
+    Returns
+    -------
+    HandDetection or None
+        None if there is none.
+    """
     return max(detections, key=lambda d: d.confidence, default=None)
 
 
 def best_hand_frame(detections: Sequence[HandDetection], camera: Camera) -> tuple[np.ndarray, float, float] | None:
     """The best hand as an orientation-less frame on the table.
 
-    returns : (pos (2,) table metres of the box centre, orientation 0.0, confidence), or None
+    Parameters
+    ----------
+    detections : sequence of HandDetection
+        The hands found in an image.
+    camera : Camera
+        The image's camera model.
+
+    Returns
+    -------
+    (ndarray, float, float) or None
+        The box centre on the table (m, shape (2,)), the orientation 0.0 and the confidence;
+        None if there is no detection.
     """
     hand = best_hand(detections)
     if hand is None:

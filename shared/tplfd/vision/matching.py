@@ -54,7 +54,17 @@ def nearest_neighbours(distances: np.ndarray, k: int) -> tuple[np.ndarray, np.nd
 def match_pair(a: Features, b: Features, config: VisionConfig) -> tuple[np.ndarray, np.ndarray]:
     """Descriptor matches between two images: nearest neighbour, ratio test, mutual check.
 
-    returns : ia, ib : arrays, shape (K,), int -- feature ``ia[k]`` of ``a`` matches ``ib[k]`` of ``b``
+    Parameters
+    ----------
+    a, b : Features
+        The two images' features.
+    config : VisionConfig
+        ``ratio`` and ``mutual``.
+
+    Returns
+    -------
+    ia, ib : ndarray of int, shape (K,)
+        Feature ``ia[k]`` of ``a`` matches ``ib[k]`` of ``b``.
     """
     if len(a) == 0 or len(b) == 0:
         return np.zeros(0, int), np.zeros(0, int)
@@ -106,14 +116,27 @@ def geometric_check(a: Features, b: Features, ia: np.ndarray, ib: np.ndarray,
 
 
 def match_across(features_list: list[Features], config: VisionConfig, reference: int = 0) -> np.ndarray:
-    """Features matched in every demonstration.
+    """Features matched in every demonstration (descriptors, then a geometric check).
 
-    features_list : M Features, one per demonstration image (M >= 2)
-    reference : the demonstration whose features are tracked
-    returns : tracks : array, shape (P, M), int -- ``tracks[p, m]`` indexes feature p in image m
+    Parameters
+    ----------
+    features_list : list of Features
+        M >= 2, one per demonstration image.
+    config : VisionConfig
+        The matching and geometric-check settings.
+    reference : int
+        The demonstration whose features are tracked.
 
-    No feature matched across all images is an InputError naming the image where the last ones
-    were lost.
+    Returns
+    -------
+    ndarray of int, shape (P, M)
+        ``tracks[p, m]`` indexes tracked feature p in image m.
+
+    Raises
+    ------
+    InputError
+        For fewer than 2 images, a bad ``reference``, or no feature matched across all images
+        (naming the image where the last ones were lost).
     """
     m_count = len(features_list)
     if m_count < 2:

@@ -45,16 +45,26 @@ DISTINCT_FACTOR = 5.0      # two poses differ when they place a model feature th
 class ObjectModel:
     """What is needed to find one relevant object again.
 
-    name : str                       how messages name it (e.g. "frame 12")
-    detector : str                   the detector its descriptors come from
-    xy : array, shape (K, 2)         model feature positions in the lead frame, metres
-    ang : array, shape (K,)          model feature orientations in the lead frame, radians
-    size : array, shape (K,)         keypoint sizes, pixels
-    descriptors : array, shape (K, L)
-    demo_poses : array, shape (M, 3) the lead frame (x, y, angle) on the plane of its features in
-                                     each demonstration, by the rigid fit of the whole object
-    height : float                   that plane's height above the table, metres (its features are
-                                     back-projected there: tplfd.vision.heights)
+    Parameters
+    ----------
+    name : str
+        How messages name it (e.g. "frame 12").
+    detector : str
+        The detector its descriptors come from.
+    xy : ndarray, shape (K, 2)
+        Model feature positions in the lead frame, m.
+    ang : ndarray, shape (K,)
+        Model feature orientations in the lead frame, rad.
+    size : ndarray, shape (K,)
+        Keypoint sizes, pixels.
+    descriptors : ndarray, shape (K, L)
+        The model features' descriptors.
+    demo_poses : ndarray, shape (M, 3)
+        The lead frame (x, y in m, angle in rad) on the plane of its features in each
+        demonstration, by the rigid fit of the whole object.
+    height : float
+        m, that plane's height above the table (its features are back-projected there:
+        tplfd.vision.heights).
     """
 
     name: str
@@ -70,7 +80,13 @@ class ObjectModel:
         return len(self.xy)
 
     def to_dict(self) -> dict:
-        """Plain JSON types (lists, numbers, strings)."""
+        """The model as plain JSON types.
+
+        Returns
+        -------
+        dict
+            Every field as lists, numbers and strings, and the descriptors' dtype.
+        """
         return {"name": self.name, "detector": self.detector, "xy": self.xy.tolist(), "ang": self.ang.tolist(),
                 "size": self.size.tolist(), "descriptor_dtype": self.descriptors.dtype.name,
                 "descriptors": self.descriptors.tolist(), "demo_poses": self.demo_poses.tolist(),
@@ -78,7 +94,24 @@ class ObjectModel:
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "object model") -> "ObjectModel":
-        """Inverse of :meth:`to_dict`; malformed data is an InputError naming ``source``."""
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        data : dict
+            :meth:`to_dict`'s output (parsed JSON).
+        source : str
+            Names the origin in error messages.
+
+        Returns
+        -------
+        ObjectModel
+
+        Raises
+        ------
+        InputError
+            Naming ``source``, if a field is missing or an array is malformed.
+        """
         keys = ("name", "detector", "xy", "ang", "size", "descriptor_dtype", "descriptors", "demo_poses")
         missing = [k for k in keys if not isinstance(data, dict) or k not in data]
         if missing:
@@ -106,17 +139,38 @@ def build_object_model(features_list: list[Features], tracks: np.ndarray, member
                        height: float = 0.0) -> ObjectModel:
     """Gather every demonstration feature that moves rigidly with a group of redundant frames.
 
-    features_list : M Features, one per demonstration
-    tracks : array, shape (P, M), int     from :func:`tplfd.vision.matching.match_across`
-    members : array, shape (G,), int      the group's frames (rows of ``tracks``), lead included
-    lead : int                            the group's lead frame (a row of ``tracks``)
-    name : how messages name the object (default "frame <lead>")
-    height : height of the object's features above the table, metres: they are back-projected on
-        that plane (tplfd.vision.heights infers it)
-
     A demonstration whose tracks hopped to the twin half of a nearly symmetric part is placed by the
     model of the other demonstrations instead (see :func:`_consensus_motions`); one where that model
     is ambiguous keeps its tracked pose and is logged as a warning.
+
+    Parameters
+    ----------
+    features_list, tracks
+        As in :func:`tplfd.vision.frames.candidate_frames`.
+    members : ndarray of int, shape (G,)
+        The group's frames (rows of ``tracks``), lead included.
+    lead : int
+        The group's lead frame (a row of ``tracks``).
+    camera : Camera
+        The images' camera model.
+    config : VisionConfig
+        ``object_radius_m``, ``support_fraction`` and the fit's tolerances.
+    name : str or None
+        How messages name the object; None: "frame <lead>".
+    height : float
+        m, height of the object's features above the table: they are back-projected on that
+        plane (tplfd.vision.heights infers it).
+
+    Returns
+    -------
+    ObjectModel
+        Its features in the lead frame's coordinates, and the lead frame's pose in each
+        demonstration.
+
+    Raises
+    ------
+    InputError
+        If ``tracks``, ``members`` or ``lead`` are malformed.
     """
     tracks = np.asarray(tracks)
     members = np.unique(np.asarray(members, dtype=int))
@@ -322,8 +376,19 @@ def build_object_models(features_list: list[Features], tracks: np.ndarray, label
                         camera: Camera, config: VisionConfig) -> list[ObjectModel]:
     """One object model per group of redundant frames (section 3.4's groups and lead frames).
 
-    labels : array, shape (P,), int   group of each track;  leads : array, shape (G,), int  lead of each group
-    returns : G models, named "frame <lead>"
+    Parameters
+    ----------
+    features_list, tracks, camera, config
+        As in :func:`build_object_model`.
+    labels : ndarray of int, shape (P,)
+        The group of each track.
+    leads : ndarray of int, shape (G,)
+        The lead of each group.
+
+    Returns
+    -------
+    list of ObjectModel
+        G models, named "frame <lead>".
     """
     labels = np.asarray(labels)
     return [build_object_model(features_list, tracks, np.flatnonzero(labels == labels[lead]), int(lead), camera,
@@ -336,7 +401,18 @@ def fitted_lead_poses(models: list[ObjectModel]) -> tuple[np.ndarray, np.ndarray
     A lead keypoint's own orientation scatters by degrees between demonstrations; the fit over all
     of an object's features is consistent to a fraction of a degree, and it is where :func:`locate`
     puts the lead frame in a new scene.
-    returns : pos : array, shape (M, G, 2); ang : array, shape (M, G)
+
+    Parameters
+    ----------
+    models : list of ObjectModel
+        G models of the same M demonstrations.
+
+    Returns
+    -------
+    pos : ndarray, shape (M, G, 2)
+        m.
+    ang : ndarray, shape (M, G)
+        rad.
     """
     poses = np.stack([model.demo_poses for model in models], axis=1)
     return poses[:, :, :2], poses[:, :, 2]
@@ -346,12 +422,33 @@ def locate(model: ObjectModel, features: Features, camera: Camera,
            config: VisionConfig) -> tuple[np.ndarray, float, int]:
     """Find the object in a new image and place its lead frame.
 
-    features : Features of the new image
-    returns : pos : array, shape (2,), metres (base frame, on the plane of the object's features:
-        ``model.height`` above the table); ang : float, table radians; n_inliers : int
+    Parameters
+    ----------
+    model : ObjectModel
+        The object.
+    features : Features
+        The new image's, of the model's detector.
+    camera : Camera
+        The new image's camera model.
+    config : VisionConfig
+        The localisation settings (candidates, inliers, ambiguity).
 
-    Not found (too few model features agree on one pose) or ambiguous (a distinct pose explains
-    nearly as many) is a FrameNotFoundError naming the object and the image.
+    Returns
+    -------
+    pos : ndarray, shape (2,)
+        m, base frame, on the plane of the object's features (``model.height`` above the table).
+    ang : float
+        rad on the table.
+    n_inliers : int
+        Model features in agreement with the pose.
+
+    Raises
+    ------
+    FrameNotFoundError
+        Naming the object and the image, if too few model features agree on one pose or a
+        distinct pose explains nearly as many (ambiguous).
+    InputError
+        If the features come from another detector than the model's.
     """
     a, b, n_inliers = _fit_pose(model, features, camera, config)
     return _as_xy(b), float(np.angle(a)), n_inliers
