@@ -34,7 +34,23 @@ from tplfd.sim.tasks import make_task
 
 @dataclasses.dataclass(frozen=True)
 class SimSummary:
-    """What :func:`simulate` wrote: the folder, the names, the demonstrations' durations (s)."""
+    """What :func:`simulate` wrote.
+
+    Parameters
+    ----------
+    task : str
+        The task's name.
+    out_dir : pathlib.Path
+        The demonstration folder.
+    demo_names, scene_names : list of str
+        The demonstrations' and the evaluation scenes' names.
+    durations : list of float
+        s, each demonstration's duration.
+    samples : list of int
+        Each demonstration's number of path samples.
+    relevant : list of str
+        The parts the path is defined in.
+    """
 
     task: str
     out_dir: pathlib.Path
@@ -57,8 +73,34 @@ def simulate_demos(task_name: str, n_demos: int = 5, seed: int = 0,
                    demonstrator: DemonstratorConfig = DemonstratorConfig()):
     """Demonstrations of a task, in memory, the moving parts' poses spread over their ranges.
 
-    returns : camera (Camera), images list of (H, W, 3) uint8, paths list of (T_m, 5),
-        poses list of dict name -> (3,) x, y, theta
+    Parameters
+    ----------
+    task_name : str
+        A key of :data:`tplfd.sim.TASKS`.
+    n_demos : int
+        Demonstrations, >= 1.
+    seed : int
+        The scenes' and the demonstrator's draws.
+    cell : CellConfig
+        The simulated cell.
+    demonstrator : DemonstratorConfig
+        How the demonstrator moves and varies.
+
+    Returns
+    -------
+    camera : Camera
+        The cell's true camera model.
+    images : list of ndarray, shape (H, W, 3), uint8
+        One BGR image per demonstration.
+    paths : list of ndarray, shape (T_m, 5) or (T_m, 6)
+        As :func:`tplfd.sim.demonstrate` records them.
+    poses : list of dict of str to ndarray, shape (3,)
+        Each scene's item poses, x, y (m), theta (rad).
+
+    Raises
+    ------
+    InputError
+        For an unknown task or ``n_demos`` < 1.
     """
     task = make_task(task_name)
     if n_demos < 1:
@@ -75,7 +117,21 @@ def simulate_scene(task_name: str, seed: int = 0, index: int = 0,
                    demonstrator: DemonstratorConfig = DemonstratorConfig()):
     """A new scene of a task and the path a perfect reproduction gives in it.
 
-    returns : image (H, W, 3) uint8, truth path (T, 5), poses dict name -> (3,) x, y, theta
+    Parameters
+    ----------
+    task_name, seed, cell, demonstrator
+        As in :func:`simulate_demos`.
+    index : int
+        Which scene of the seed.
+
+    Returns
+    -------
+    image : ndarray, shape (H, W, 3), uint8
+        BGR.
+    path : ndarray, shape (T, 5) or (T, 6)
+        The ideal demonstration in this scene (the truth a reproduction is compared with).
+    poses : dict of str to ndarray, shape (3,)
+        The items' poses, x, y (m), theta (rad).
     """
     task = make_task(task_name)
     rng = np.random.default_rng([seed, 1, index])
@@ -86,7 +142,26 @@ def simulate_scene(task_name: str, seed: int = 0, index: int = 0,
 def simulate(task_name: str, out_dir: str | pathlib.Path, n_demos: int = 5, n_scenes: int = 10,
              seed: int = 0, cell: CellConfig = CellConfig(),
              demonstrator: DemonstratorConfig = DemonstratorConfig()) -> SimSummary:
-    """Write the demonstration folder of a task (see :mod:`tplfd.demos`) with evaluation scenes."""
+    """Write the demonstration folder of a task (see :mod:`tplfd.demos`) with evaluation scenes.
+
+    Parameters
+    ----------
+    task_name, n_demos, seed, cell, demonstrator
+        As in :func:`simulate_demos`.
+    out_dir : str or pathlib.Path
+        The folder written (created).
+    n_scenes : int
+        Evaluation scenes, >= 0 (their images, truth paths and poses).
+
+    Returns
+    -------
+    SimSummary
+
+    Raises
+    ------
+    InputError
+        For an unknown task, a bad count, or a folder that cannot be written.
+    """
     task = make_task(task_name)
     if n_scenes < 0:
         raise InputError(f"n_scenes must be >= 0, got {n_scenes}")

@@ -33,17 +33,38 @@ from tplfd.sim.tasks import Task
 class DemonstratorConfig:
     """How the scripted demonstrator moves and varies.
 
-    rate_hz : samples per second of the recorded path
-    speed : mean tool speed of a segment, m/s (its duration is length / speed, at least min_segment_s)
-    trace_speed : mean speed along a trace (glue line, circle), m/s
-    dwell_s : pause at a waypoint where the gripper changes state
-    start_spread : the start point lies uniformly within this radius (horizontal) of its mean, m
-    transfer_bump : range (lo, hi) of the sideways deviation of a motion between parts, m
-    approach_spread : std of the horizontal offset of a free (approach) waypoint, m
-    timing_spread : relative spread of the demonstration's pace (uniform +-)
-    precise_noise : std of the error at a precise waypoint, m
-    yaw_noise : std of the tool's yaw error at a precise waypoint, rad
-    yaw : record the tool's yaw (column 5) in a task with a gripper; False: the fixed orientation
+    Parameters
+    ----------
+    rate_hz : float
+        Samples per second of the recorded path.
+    speed : float
+        m/s, mean tool speed of a segment (its duration is length / speed, at least
+        ``min_segment_s``).
+    min_segment_s : float
+        s, the shortest segment.
+    trace_speed : float
+        m/s, mean speed along a trace (glue line, circle).
+    dwell_s : float
+        s, pause at a waypoint where the gripper changes state.
+    start_spread : float
+        m, the start point lies uniformly within this radius (horizontal) of its mean.
+    transfer_bump : (float, float)
+        m, range (lo, hi) of the sideways deviation of a motion between parts.
+    approach_spread : float
+        m, std of the horizontal offset of a free (approach) waypoint.
+    timing_spread : float
+        Relative spread of the demonstration's pace (uniform +-), in [0, 0.5).
+    precise_noise : float
+        m, std of the error at a precise waypoint.
+    yaw_noise : float
+        rad, std of the tool's yaw error at a precise waypoint.
+    yaw : bool
+        Record the tool's yaw (column 5) in a task with a gripper; False: the fixed orientation.
+
+    Raises
+    ------
+    InputError
+        Naming the field, if one is out of range.
     """
 
     rate_hz: float = 20.0
@@ -178,10 +199,27 @@ def demonstrate(task: Task, poses: dict[str, np.ndarray], rng: np.random.Generat
                 config: DemonstratorConfig = DemonstratorConfig()) -> np.ndarray:
     """Record the path of ``task`` for parts at ``poses``.
 
-    poses : dict name -> (3,) x, y, theta     the poses of the task's parts
-    rng : numpy Generator, or None            the human variation; None gives the ideal path
-    returns : array, shape (T, 5)             t, x, y, z, g at config.rate_hz, t from 0, or
-        (T, 6) with the tool's yaw last (rad) for a task with a gripper
+    Parameters
+    ----------
+    task : Task
+        The task demonstrated.
+    poses : dict of str to ndarray, shape (3,)
+        The poses (x, y in m, theta in rad) of the task's parts.
+    rng : numpy.random.Generator or None
+        The human variation; None gives the ideal path.
+    config : DemonstratorConfig
+        How it moves and varies.
+
+    Returns
+    -------
+    ndarray, shape (T, 5) or (T, 6)
+        t (s, from 0, at ``config.rate_hz``), x, y, z (m), g, and the tool's yaw (rad) last for
+        a task with a gripper.
+
+    Raises
+    ------
+    InputError
+        If ``poses`` lacks one of the task's parts.
     """
     missing = [p.name for p in task.parts if p.name not in poses]
     if missing:

@@ -96,13 +96,30 @@ def draw_hand(canvas: np.ndarray, center_uv, size_px: float, angle: float,
               skin_rgb=None, rng: np.random.Generator | None = None) -> np.ndarray:
     """Draw a top-view hand into ``canvas`` in place and return its bounding box.
 
-    canvas : array, shape (H, W, 3), uint8, BGR      drawn into in place
-    center_uv : (u, v)     pixel where the centre of the hand's bounding box lands
-    size_px : float        length of the hand, wrist to the tip of the middle finger, pixels
-    angle : float          direction the fingers point in the image, radians, atan2(dv, du)
-    skin_rgb : (3,)        skin colour RGB 0-255; default a tone drawn from ``rng`` (or a medium tone)
-    rng : numpy Generator  finger pose, spread, curl, left/right; None gives an open right hand
-    returns : array, shape (4,)   (u0, v0, u1, v1) of the skin pixels, u1/v1 exclusive, clipped
+    Parameters
+    ----------
+    canvas : ndarray, shape (H, W, 3), uint8
+        BGR, drawn into in place.
+    center_uv : (float, float)
+        Pixel (u, v) where the centre of the hand's bounding box lands.
+    size_px : float
+        Length of the hand, wrist to the tip of the middle finger, pixels, in [8, 2000].
+    angle : float
+        rad, direction the fingers point in the image, atan2(dv, du).
+    skin_rgb : array_like, shape (3,), or None
+        Skin colour RGB 0-255; None: a tone drawn from ``rng`` (or a medium tone).
+    rng : numpy.random.Generator or None
+        Finger pose, spread, curl, left/right; None gives an open right hand.
+
+    Returns
+    -------
+    ndarray, shape (4,)
+        (u0, v0, u1, v1) of the skin pixels, u1 and v1 exclusive, clipped to the canvas.
+
+    Raises
+    ------
+    InputError
+        If the canvas, the size or the skin colour is malformed.
     """
     canvas_ok = isinstance(canvas, np.ndarray) and canvas.dtype == np.uint8 and canvas.ndim == 3
     if not canvas_ok or canvas.shape[2] != 3:
@@ -161,11 +178,29 @@ def render_hand_sample(rng: np.random.Generator, size: tuple[int, int] = (240, 3
                        ) -> tuple[np.ndarray, np.ndarray]:
     """A training image for a hand detector: a random background with 0..max_hands hands.
 
-    rng : numpy Generator   everything random comes from it
-    size : (H, W)           image size in pixels
-    size_range : (lo, hi)   hand lengths in pixels (the simulated cell draws its 0.15 m hand
-                            at ~205 px in a 960 px wide image)
-    returns : image (H, W, 3) uint8 BGR, boxes (K, 4) float (u0, v0, u1, v1) of the K hands drawn
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Everything random comes from it.
+    size : (int, int)
+        (H, W) image size in pixels, at least 64 x 64.
+    max_hands : int
+        The most hands drawn.
+    size_range : (float, float)
+        (lo, hi) hand lengths in pixels (the simulated cell draws its 0.15 m hand at ~205 px in a
+        960 px wide image).
+
+    Returns
+    -------
+    image : ndarray, shape (H, W, 3), uint8
+        BGR.
+    boxes : ndarray, shape (K, 4)
+        (u0, v0, u1, v1) of the K hands drawn.
+
+    Raises
+    ------
+    InputError
+        If ``size`` is below 64 x 64.
     """
     H, W = size
     if H < 64 or W < 64:

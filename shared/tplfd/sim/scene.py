@@ -31,27 +31,51 @@ SIDE_SHADE = 0.55     # brightness of a part's side walls relative to the edge o
 class CellConfig:
     """The simulated work cell.
 
-    image_size : (H, W) pixels of the camera
-    metres_per_pixel : resolution of the textures on the table (and of the ideal top view)
-    origin_xy : table point (x, y) of pixel (0, 0) of the ideal top view, metres in the robot base
-        frame; its image u runs along -y and v along -x (the axes are swapped, as over a UR5 table).
-        The pinhole looks at the centre of that view.
-    table_seed : seed of the table's texture (the same table in every scene)
-    shadow_slope : (du, dv) shadow offset in top-view pixels per pixel of part height (light from the side)
-    shadow_strength : darkening at the core of a shadow, 0..1
-    light_variation : relative spread of the brightness between scenes and across one image
-    noise_sigma : sensor noise, grey levels (std)
-    projection : the camera, "pinhole" (the default: a real camera, 1 m above the table, tilted 8
-        degrees, mild barrel distortion, parts seen at their heights) or "top_view" (the ideal camera)
-    camera_height : the pinhole's height above the table, metres
-    camera_tilt_deg : its optical axis' angle from the vertical
-    camera_azimuth_deg : the side it leans from (direction from the view's centre to the camera, from +x)
-    camera_focal_px : fx = fy, pixels
-    camera_distortion : OpenCV distortion coefficients (k1, k2, p1, p2, k3)
-    look : the parts' look, "textured", "plain" (one matte colour each) or "mixed" (tplfd.sim.looks)
-    table : the table top, "wood", "stone" or "brick"
-    scene_light : spread of the light between scenes: brightness x (1 +- it), colour temperature
-        +- half of it
+    Parameters
+    ----------
+    image_size : (int, int)
+        (H, W) pixels of the camera, at least 32 x 32.
+    metres_per_pixel : float
+        m, resolution of the textures on the table (and of the ideal top view).
+    origin_xy : (float, float)
+        Table point (x, y) of pixel (0, 0) of the ideal top view, m in the robot base frame; its
+        image u runs along -y and v along -x (as over a UR5 table). The pinhole looks at the
+        centre of that view.
+    table_seed : int
+        Seed of the table's texture (the same table in every scene).
+    shadow_slope : (float, float)
+        (du, dv) shadow offset in top-view pixels per pixel of part height (light from the side).
+    shadow_strength : float
+        Darkening at the core of a shadow, 0..1.
+    light_variation : float
+        Relative spread of the brightness between scenes and across one image, in [0, 0.5).
+    noise_sigma : float
+        Sensor noise, grey levels (std).
+    projection : {"pinhole", "top_view"}
+        "pinhole": a real camera (1 m above the table, tilted 8 degrees, mild barrel distortion,
+        parts seen at their heights); "top_view": the ideal camera.
+    camera_height : float
+        m, the pinhole's height above the table, in [0.2, 5].
+    camera_tilt_deg : float
+        Degrees, its optical axis' angle from the vertical, in [0, 45].
+    camera_azimuth_deg : float
+        Degrees, the side it leans from (direction from the view's centre to the camera, from +x).
+    camera_focal_px : float
+        fx = fy, pixels.
+    camera_distortion : tuple of float
+        OpenCV distortion coefficients (k1, k2, p1, p2, k3), 4, 5, 8, 12 or 14 of them.
+    look : {"textured", "plain", "mixed"}
+        The parts' look: "plain" is one matte colour each (tplfd.sim.looks).
+    table : {"wood", "stone", "brick"}
+        The table top.
+    scene_light : float
+        Spread of the light between scenes, in [0, 0.5): brightness x (1 +- it), colour
+        temperature +- half of it.
+
+    Raises
+    ------
+    InputError
+        Naming the field, if one is out of range.
     """
 
     image_size: tuple[int, int] = (720, 960)
@@ -233,10 +257,26 @@ def render_scene(task, poses: dict[str, np.ndarray], rng: np.random.Generator,
                  config: CellConfig = CellConfig()) -> np.ndarray:
     """Render the scene of ``task`` with its parts at ``poses``.
 
-    task : tplfd.sim.tasks.Task            which parts (and clutter) the scene holds
-    poses : dict name -> (3,) x, y, theta  the pose of every part and clutter item of the task
-    rng : numpy Generator                  lighting, noise, the hand's finger pose
-    returns : image, shape (H, W, 3), uint8 BGR
+    Parameters
+    ----------
+    task : Task
+        Which parts (and clutter) the scene holds.
+    poses : dict of str to ndarray, shape (3,)
+        The pose (x, y in m, theta in rad) of every part and clutter item of the task.
+    rng : numpy.random.Generator
+        Lighting, noise, the hand's finger pose.
+    config : CellConfig
+        The cell: camera, table, looks, light.
+
+    Returns
+    -------
+    ndarray, shape (H, W, 3), uint8
+        The image, BGR.
+
+    Raises
+    ------
+    InputError
+        If ``poses`` lacks one of the task's items.
     """
     missing = [name for name in task.part_names if name not in poses]
     if missing:
@@ -270,9 +310,17 @@ def render_scene(task, poses: dict[str, np.ndarray], rng: np.random.Generator,
 def label_image(task, poses: dict[str, np.ndarray], config: CellConfig = CellConfig()) -> np.ndarray:
     """Which part covers each pixel: the ground truth of a rendered scene.
 
-    returns : array, shape (H, W), int16: the index into ``task.part_names`` of the part seen at
-        each pixel (more than half covered, its top face or its sides), -1 for the table. The hand
-        is left out (it has no fixed outline; :func:`tplfd.sim.hand.draw_hand` returns its box).
+    Parameters
+    ----------
+    task, poses, config
+        As in :func:`render_scene`.
+
+    Returns
+    -------
+    ndarray of int16, shape (H, W)
+        The index into ``task.part_names`` of the part seen at each pixel (more than half
+        covered, its top face or its sides), -1 for the table. The hand is left out (it has no
+        fixed outline; :func:`tplfd.sim.hand.draw_hand` returns its box).
     """
     labels = np.full(config.image_size, -1, np.int16)
     for index, layer in _layers(task, poses, config):

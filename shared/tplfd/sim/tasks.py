@@ -129,8 +129,24 @@ def pick_and_place(start: tuple[float, float, float], item: str, grasp_z: float,
 class Task:
     """A task of the simulated cell.
 
-    parts : the task's parts and where they may lie; clutter : catalogue kinds of the items that
-    are not part of the task (placed anywhere, anew in every scene); waypoints : the path.
+    Parameters
+    ----------
+    name : str
+        The task's name (``tplfd sim NAME``).
+    description : str
+        One line on what it does.
+    parts : tuple of Placement
+        The task's parts and where they may lie (ranges of x, y in m and theta in rad).
+    waypoints : tuple of Waypoint
+        The path, each way point in a part's frame (or the base's).
+    clutter : tuple of str
+        Catalogue kinds of the items that are not part of the task (placed anywhere, anew in
+        every scene).
+
+    Raises
+    ------
+    InputError
+        If part names repeat, a way point names an unknown part or a clutter kind is unknown.
     """
 
     name: str
@@ -158,6 +174,7 @@ class Task:
 
     @property
     def part_names(self) -> list[str]:
+        """Every item's name: task parts, then clutter (the keys of :attr:`kinds`)."""
         return list(self.kinds)
 
     @property
@@ -167,11 +184,31 @@ class Task:
 
     def sample_poses(self, rng: np.random.Generator, bounds: np.ndarray, margin: float = 0.01,
                      attempts: int = 200) -> dict[str, np.ndarray]:
-        """Poses of every part and clutter item, uniform over their ranges, on the table and not
-        overlapping (a new scene: the parts may lie anywhere in their ranges).
+        """Poses of every part and clutter item of a new scene.
 
-        bounds : array, shape (2, 2)   table [[x_min, x_max], [y_min, y_max]], metres
-        returns : dict name -> array (3,) x, y, theta
+        Uniform over their ranges, on the table and not overlapping (the parts may lie anywhere
+        in their ranges).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The draws.
+        bounds : ndarray, shape (2, 2)
+            The table, [[x_min, x_max], [y_min, y_max]], m.
+        margin : float
+            m, how far every item stays inside the table.
+        attempts : int
+            Tries of a placement without overlap.
+
+        Returns
+        -------
+        dict of str to ndarray, shape (3,)
+            Name -> x, y (m), theta (rad).
+
+        Raises
+        ------
+        TplfdError
+            If no placement without overlap is found in ``attempts`` tries.
         """
         bounds = np.asarray(bounds, dtype=float)
         poses = self._place(list(self.parts) + self._clutter(bounds), rng, bounds, margin, attempts)
@@ -190,8 +227,26 @@ class Task:
         uniform as in :meth:`sample_poses`. A scene whose cells admit no placement without overlap
         (after a few draws inside them) makes the whole design drawn anew.
 
-        bounds : array, shape (2, 2)   table [[x_min, x_max], [y_min, y_max]], metres
-        returns : list of n dicts name -> array (3,) x, y, theta
+        Parameters
+        ----------
+        rng, bounds, margin
+            As in :meth:`sample_poses`.
+        n : int
+            Scenes, >= 1.
+        attempts : int
+            Designs drawn before giving up.
+
+        Returns
+        -------
+        list of dict of str to ndarray, shape (3,)
+            n scenes: name -> x, y (m), theta (rad).
+
+        Raises
+        ------
+        InputError
+            If ``n`` < 1.
+        TplfdError
+            If no design places every scene without overlap in ``attempts`` tries.
         """
         if n < 1:
             raise InputError(f"n must be at least 1, got {n}")
@@ -304,7 +359,22 @@ TASKS: dict[str, Task] = {task.name: task for task in [
 
 
 def make_task(name: str) -> Task:
-    """The task ``name`` of :data:`TASKS`; unknown names are an InputError listing the known ones."""
+    """The task ``name`` of :data:`TASKS`.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`TASKS`.
+
+    Returns
+    -------
+    Task
+
+    Raises
+    ------
+    InputError
+        For an unknown name, listing the known ones.
+    """
     if name not in TASKS:
         raise InputError(f"unknown task {name!r}; known tasks: {', '.join(TASKS)}")
     return TASKS[name]
