@@ -56,7 +56,8 @@ from typing import Any, Callable, Iterable
 import zenoh
 
 from tplfd.bus import messages
-from tplfd.bus.session import Bus, BusConfig, RawSample, add_bus_arguments, bus_config_from_args
+from tplfd.bus.options import add_bus_arguments, bus_config_from_args
+from tplfd.bus.session import Bus, BusConfig, RawSample
 from tplfd.errors import InputError, TplfdError
 
 log = logging.getLogger(__name__)

@@ -13,7 +13,6 @@ control) come from a Zenoh JSON5 file (``deploy/*.json5``) given as ``zenoh_conf
 
 from __future__ import annotations
 
-import argparse
 import json
 import threading
 import time
@@ -25,9 +24,9 @@ import zenoh
 from tplfd import limits
 from tplfd.bus import messages
 from tplfd.bus.keys import DEFAULT_CELL, Keys, check_segment
+from tplfd.bus.options import DEFAULT_ENDPOINT
 from tplfd.errors import BusError, InputError
 
-DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 MODES = ("client", "peer", "router")
 
 M = TypeVar("M", bound=messages.Message)
@@ -118,28 +117,6 @@ def _endpoint_list(text: str, mode: str) -> list[str]:
     if isinstance(value, dict):
         value = value.get(mode)
     return [str(e) for e in value or []]
-
-
-def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
-    """The bus options every command shares: --endpoint, --mode, --connect, --listen, --cell,
-    --zenoh-config."""
-    group = parser.add_argument_group("bus")
-    group.add_argument("--endpoint", default=DEFAULT_ENDPOINT,
-                       help=f"Zenoh router endpoint (default {DEFAULT_ENDPOINT})")
-    group.add_argument("--mode", choices=("client", "peer"), default="client",
-                       help="join as a client of the router (default) or as a peer")
-    group.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
-                       help="Zenoh endpoint to connect to instead of --endpoint, repeatable")
-    group.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
-                       help="Zenoh endpoint to listen on (peers), repeatable")
-    group.add_argument("--cell", default=DEFAULT_CELL, help=f"work cell (default {DEFAULT_CELL})")
-    group.add_argument("--zenoh-config", default=None, metavar="FILE.json5",
-                       help="Zenoh config file for TLS, authentication, access control")
-
-
-def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
-    return BusConfig(endpoint=args.endpoint, mode=args.mode, cell=args.cell, zenoh_config=args.zenoh_config,
-                     connect=tuple(getattr(args, "connect", ())), listen=tuple(getattr(args, "listen", ())))
 
 
 def open_session(config: BusConfig) -> zenoh.Session:

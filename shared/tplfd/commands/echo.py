@@ -9,8 +9,7 @@ from __future__ import annotations
 import argparse
 import queue
 
-from tplfd.bus.describe import describe
-from tplfd.bus.session import Bus, add_bus_arguments, bus_config_from_args
+from tplfd.bus.options import add_bus_arguments, bus_config_from_args
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -22,6 +21,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from tplfd.bus.describe import describe
+    from tplfd.bus.session import Bus
+
     samples: queue.Queue = queue.Queue()
     printed = 0
     with Bus(bus_config_from_args(args)) as bus:

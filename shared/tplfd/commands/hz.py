@@ -9,8 +9,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from tplfd.bus.rate import RateMeter
-from tplfd.bus.session import Bus, add_bus_arguments, bus_config_from_args
+from tplfd.bus.options import add_bus_arguments, bus_config_from_args
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -21,6 +20,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from tplfd.bus.rate import RateMeter
+    from tplfd.bus.session import Bus
+
     meter = RateMeter()
     with Bus(bus_config_from_args(args)) as bus:
         bus.subscribe(args.keys, lambda sample: meter.add(time.monotonic(), len(sample.payload)))

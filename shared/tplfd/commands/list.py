@@ -14,9 +14,7 @@ import json
 import time
 from collections import Counter
 
-from tplfd.bus import messages
-from tplfd.bus.schema_docs import documentation
-from tplfd.bus.session import Bus, add_bus_arguments, bus_config_from_args
+from tplfd.bus.options import add_bus_arguments, bus_config_from_args
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,6 +26,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from tplfd.bus import messages
+    from tplfd.bus.schema_docs import documentation
+    from tplfd.bus.session import Bus
+
     if args.schemas:
         print(documentation() if args.markdown else json.dumps(messages.json_schemas(), indent=2))
         return 0

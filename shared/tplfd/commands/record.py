@@ -15,7 +15,7 @@ import argparse
 import threading
 
 from tplfd.bus.service import stop_on_signals
-from tplfd.bus.session import add_bus_arguments, bus_config_from_args
+from tplfd.bus.options import add_bus_arguments, bus_config_from_args
 from tplfd.errors import InputError
 from tplfd.record.recorder import Recorder, add_record_arguments, record_config_from_args
 from tplfd.record.recover import is_complete, recover

@@ -11,9 +11,7 @@ from __future__ import annotations
 import argparse
 import threading
 
-from tplfd.bus.service import stop_on_signals
-from tplfd.bus.session import Bus, add_bus_arguments, bus_config_from_args
-from tplfd.record.replay import ReplayConfig, replay
+from tplfd.bus.options import add_bus_arguments, bus_config_from_args
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,6 +24,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from tplfd.bus.service import stop_on_signals
+    from tplfd.bus.session import Bus
+    from tplfd.record.replay import ReplayConfig, replay
+
     config = ReplayConfig(rate=None if args.fast else args.rate, loop=args.loop, keys=args.keys)
     stop = threading.Event()
     stop_on_signals(stop)

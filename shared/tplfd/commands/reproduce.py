@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import pathlib
 import time
-
-import numpy as np
 
 
 def _point(text: str) -> tuple[float, float, float]:
@@ -25,7 +24,7 @@ def _point(text: str) -> tuple[float, float, float]:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
         values = ()
-    if len(values) != 3 or not np.all(np.isfinite(values)):
+    if len(values) != 3 or not all(map(math.isfinite, values)):
         raise argparse.ArgumentTypeError(f"needs x,y,z in metres, got {text!r}")
     return values
 
@@ -33,6 +32,8 @@ def _point(text: str) -> tuple[float, float, float]:
 def _check_start(start: tuple[float, ...], cell_config: str | None) -> None:
     """InputError unless the --start tool point lies in the cell's workspace (a start out of reach
     would cut in from nowhere the robot can be)."""
+    import numpy as np
+
     from tplfd.errors import InputError
     from tplfd.hw.cell import load_workspace
 
@@ -57,6 +58,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from tplfd.demos import load_path_csv, read_image, write_path_csv
     from tplfd.model import TaskModel
     from tplfd.outputs import check_output_file

@@ -12,8 +12,7 @@ from __future__ import annotations
 import argparse
 import threading
 
-from tplfd.bus.service import stop_on_signals
-from tplfd.bus.session import DEFAULT_ENDPOINT, BusConfig, open_session
+from tplfd.bus.options import DEFAULT_ENDPOINT
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -25,6 +24,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from tplfd.bus.service import stop_on_signals
+    from tplfd.bus.session import BusConfig, open_session
+
     config = BusConfig(mode="router", listen=tuple(args.listen or ()), zenoh_config=args.zenoh_config)
     stop = threading.Event()
     stop_on_signals(stop)

@@ -13,8 +13,7 @@ from __future__ import annotations
 import argparse
 import threading
 
-from tplfd.bus import messages
-from tplfd.bus.session import Bus, add_bus_arguments, bus_config_from_args
+from tplfd.bus.options import add_bus_arguments, bus_config_from_args
 from tplfd.errors import BusError
 
 
@@ -25,6 +24,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from tplfd.bus import messages
+    from tplfd.bus.session import Bus
+
     sent, at_rest = threading.Event(), threading.Event()
     with Bus(bus_config_from_args(args)) as bus:
         def on_state(sample) -> None:

@@ -17,8 +17,6 @@ import pathlib
 import sys
 import time
 
-import numpy as np
-
 from tplfd import config as config_files
 from tplfd.outputs import check_output_file
 
@@ -95,6 +93,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _plot(png: str, demos, model, report) -> None:
     """The first demonstration with its features, groups, relevant frames, paths and reproduction."""
+    import numpy as np
+
     from tplfd.model import LocatedFrames
     from tplfd.reproduce_flow import reproduce_from_poses
     from tplfd.plot import plot_teach

@@ -14,8 +14,7 @@ from __future__ import annotations
 import argparse
 import threading
 
-from tplfd.bus.session import add_bus_arguments, bus_config_from_args
-from tplfd.bus.service import stop_on_signals
+from tplfd.bus.options import add_bus_arguments, bus_config_from_args
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,6 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from tplfd.bus.service import stop_on_signals
     from tplfd.live_view import LiveView
 
     stop = threading.Event()
