@@ -34,10 +34,8 @@ commands are refused until it is. A bad teach command (no "begin", fewer than 2 
 
 Timing: the robot runs its own clock (the simulator: a thread stepping it at the 500 Hz control
 rate with the wall clock, ``tplfd.hw.robots.SimUR5Config``); the state is published at
-``--state-rate`` Hz (default 100; up to the control rate). Measured on the 2-core machine, 10 s
-with its own clock (load ~10 from other work): 7 % of a core at 100 Hz, 18 % at 500 Hz; before,
-with the recorder and router, the recorder took 3 % and 11 %, the router 2 % and 4 % (387 B per
-state, none lost).
+``--state-rate`` Hz (default 100; up to the control rate). What a state rate costs:
+docs/hardware.md.
 """
 
 from __future__ import annotations
