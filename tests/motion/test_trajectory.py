@@ -14,6 +14,7 @@ from tplfd.motion import LimitsConfig, MotionConfig, plan_trajectory
 from tplfd.motion.lower_bound import distance_time
 from tplfd.motion.path_timing import SmoothedProfile
 from tplfd.motion.reference import toppra_duration
+from tplfd.motion.trajectory import _time_piece, joint_pieces
 
 SLACK = 1 + 1e-6
 
@@ -122,6 +123,22 @@ def test_q_start_must_hold_the_tool_at_the_path_start(path, kinematics):
     q0 = kinematics.ik(path[0, 1:4])
     planned = plan_trajectory(path, q_start=q0, kinematics=kinematics)
     np.testing.assert_array_equal(planned.q[0], q0)
+
+
+def test_a_stop_forced_at_a_corner_does_not_make_the_timing_jump(kinematics, config):
+    # The start of a reproduced glue path (mm): a corner 3 mm in, where TOPP-RA stops. A repair
+    # round once made that stop a zero speed cap when rounding left its speed at 1e-9 instead of
+    # 0, and 1e-9 rad on the knots changed the duration by 0.19 s.
+    mm = [[400.0, 0.0, 280.0], [402.85, -1.41, 281.2], [404.43, -2.65, 280.8],
+          [404.43, -3.48, 278.84], [404.42, -4.28, 276.9], [404.41, -5.03, 275.0],
+          [404.38, -5.68, 273.16], [404.35, -6.22, 271.38], [404.29, -6.61, 269.66],
+          [404.2, -6.84, 267.97], [404.08, -6.9, 266.23], [403.92, -6.8, 264.33]]
+    path = np.column_stack([np.arange(12.0), np.array(mm) / 1e3, np.zeros(12)])
+    piece = joint_pieces(path, config, kinematics)[0][0]
+    durations = [_time_piece(dataclasses.replace(
+        piece, q=piece.q + np.random.default_rng(seed).normal(0, 1e-9, piece.q.shape)),
+        config).duration for seed in range(8)]
+    assert max(durations) - min(durations) < 1e-4
 
 
 def test_averaged_profile_is_the_moving_average_of_its_reference():

@@ -35,12 +35,13 @@ import functools
 
 import numpy as np
 
-from tplfd.motion.topp_ra import PhaseProfile, parametrize
+from tplfd.motion.topp_ra import STOPPED, PhaseProfile, parametrize
 
 JERK_SHARE_PATH = 0.5
 JERK_SHARE_ACCELERATION = 0.8
 REPAIR_ROUNDS = 4
 REPAIR_MARGIN = 0.97         # a lowered speed cap aims this far below the limit
+ROUNDING = 1e-6              # an excess up to this share is rounding, removed by the slowdown
 CHECK_STEP = 1e-3            # s; the limits are checked every millisecond of each piece
 WINDOW_BISECTIONS = 6
 
@@ -179,18 +180,25 @@ def time_path(path, grid: np.ndarray, limits: JointLimits) -> SmoothedProfile:
             ((JERK_SHARE_PATH * limits.jerk / third) ** (2 / 3)).min(axis=1)])
     for _ in range(REPAIR_ROUNDS):
         smoothed, use, checks = _smooth_and_check(path, grid, dq, ddq, x_cap, limits)
-        over = use > 1
+        over = use > 1 + ROUNDING
         if not np.any(over):
-            return smoothed
+            return _slowed(smoothed, use)
         # Lower TOPP-RA's cap over the s-span each excess averaged over, by its ratio.
         start, end = smoothed.averaged_span(checks[over])
         covered = (grid >= start[:, None]) & (grid <= end[:, None])         # (excesses, N + 1)
         factor = np.where(covered, use[over][:, None], 1.0).max(axis=0)
         # The profile may hold creep points between the grid's (topp_ra._creep_across_stops); a
-        # stop it was forced to is not made a zero cap, which would forbid the creep.
+        # stop it was forced to (x below topp_ra.STOPPED, exactly 0 or not) is not made a zero
+        # cap, which would forbid the creep.
         speed = np.interp(grid, smoothed.s, smoothed.sd)
-        x_cap = np.where(speed > 0, np.minimum(x_cap, (REPAIR_MARGIN * speed / factor) ** 2), x_cap)
+        x_cap = np.where(speed**2 >= STOPPED,
+                         np.minimum(x_cap, (REPAIR_MARGIN * speed / factor) ** 2), x_cap)
     smoothed, use, _ = _smooth_and_check(path, grid, dq, ddq, x_cap, limits)
+    return _slowed(smoothed, use)
+
+
+def _slowed(smoothed: SmoothedProfile, use: np.ndarray) -> SmoothedProfile:
+    """``smoothed`` played slower by its largest limit use ``use`` (M,) if that exceeds 1."""
     return dataclasses.replace(smoothed, slowdown=max(1.0, float(use.max()) * (1 + 1e-9)))
 
 
