@@ -64,6 +64,51 @@ def test_fk_path_of_many_configurations_is_pinocchios_pose_by_pose():
     assert tool.fk_path(np.zeros((0, 6))).shape == (0, 3)
 
 
+def test_jacobians_of_many_configurations_are_pinocchios_one_by_one():
+    tool = UR5Kinematics(tool_offset=(0.01, -0.02, 0.15))
+    Q = np.random.default_rng(3).uniform(-2 * np.pi, 2 * np.pi, size=(30, 6))
+    np.testing.assert_allclose(tool.jacobians(Q), [tool.jacobian(q) for q in Q], atol=1e-12)
+
+
+def test_ik_of_chosen_rows_is_the_ik_of_every_row_there(kinematics):
+    s = np.linspace(0, 1, 40)
+    points = np.column_stack([0.3 + 0.4 * s, -0.3 + 0.6 * s, 0.3 - 0.28 * s])
+    yaw = 0.8 * np.sin(np.pi * s)
+    rows = np.array([0, 7, 8, 25, 39])
+    np.testing.assert_allclose(kinematics.ik_path(points, yaw=yaw, rows=rows),
+                               kinematics.ik_path(points, yaw=yaw)[rows], atol=1e-8)
+    with pytest.raises(InputError, match="rows must be increasing"):
+        kinematics.ik_path(points, rows=[0, 7, 7])
+
+
+def test_a_failure_between_chosen_rows_names_the_first_row_that_fails():
+    wide = LimitsConfig()
+    limits = dataclasses.replace(wide, position_lower=(-0.3, *wide.position_lower[1:]),
+                                 position_upper=(0.3, *wide.position_upper[1:]))
+    narrow = UR5Kinematics.from_config(MotionConfig(limits=limits))
+    points = np.column_stack([np.full(21, 0.5), np.linspace(0.0, 0.4, 21), np.full(21, 0.1)])
+    with pytest.raises(UnreachableError) as every_row:
+        narrow.ik_path(points)
+    with pytest.raises(UnreachableError) as ends_only:
+        narrow.ik_path(points, rows=[0, 20])
+    assert str(ends_only.value) == str(every_row.value)
+    assert str(ends_only.value).startswith("path row 14: ")  # a row between the ends fails first
+
+
+def test_checked_configurations_name_the_row_of_a_joint_limit_or_a_singularity(kinematics):
+    points = np.array([[0.5, 0.0, 0.1], [0.5, 0.1, 0.1], [0.5, 0.2, 0.1]])
+    Q = kinematics.ik_path(points)
+    kinematics.check_configurations(points, Q, [10, 11, 12])
+    beyond = Q.copy()
+    beyond[1, 2] = 3.5                                        # the elbow past pi
+    with pytest.raises(UnreachableError, match=r"path row 11: .*joint limit: elbow_joint"):
+        kinematics.check_configurations(points, beyond, [10, 11, 12])
+    stretched = Q.copy()
+    stretched[2, 2] = 0.0                                     # elbow straight: singular
+    with pytest.raises(UnreachableError, match=r"path row 12: .*is singular"):
+        kinematics.check_configurations(points, stretched, [10, 11, 12])
+
+
 def test_home_points_the_tool_down_above_the_table(kinematics):
     position, rotation = kinematics.fk(HOME_Q)
     np.testing.assert_allclose(rotation, DOWN, atol=1e-9)

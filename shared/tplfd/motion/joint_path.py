@@ -9,6 +9,8 @@ or with a little noise, gives a smooth joint path (small q''', which the jerk li
 the speed cubed) instead of a spline that wiggles through every sample. The spline q(s) is cubic
 (continuous q''); where the tool point between two knots strays more than half the tolerance from
 the polyline, the interval is split at its Cartesian midpoint (solved by IK) until it does not.
+Only the knots are solved by IK (:func:`knot_rows` chooses them before any IK); the tool at q(s)
+between them is what the deviation check measures.
 """
 
 from __future__ import annotations
@@ -94,6 +96,12 @@ class JointPath:
         spline = self.spline
         return np.stack([spline(s, nu) for nu in range(4)])
 
+    def configurations(self, s) -> np.ndarray:
+        """q at ``s`` : array, shape (N,) -> shape (N, 6)."""
+        if len(self.s) == 1:
+            return np.repeat(self.q[:1], len(s), axis=0)
+        return self.spline(s)
+
     def dense_s(self) -> np.ndarray:
         """CHECKS_PER_INTERVAL samples per knot interval, knots included, shape (M,)."""
         fractions = np.linspace(0, 1, CHECKS_PER_INTERVAL + 1)[:-1]
@@ -136,10 +144,23 @@ def _split(kinematics: UR5Kinematics, path: JointPath, rows: np.ndarray,
     return refined, np.concatenate([rows, rows[intervals]])[order]
 
 
+def path_poses(points: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """The coordinates s is the arc length in: (x, y, z, ROTATION_LENGTH x yaw), shape (n, 4)."""
+    return np.column_stack([points, ROTATION_LENGTH * np.asarray(yaw, dtype=float)])
+
+
+def knot_rows(points: np.ndarray, yaw: np.ndarray, tolerance: float) -> np.ndarray:
+    """The rows (k,) of ``points`` (n, 3) with ``yaw`` (n,) that a joint path within
+    ``tolerance`` starts from: the Douglas-Peucker selection at KNOT_DEVIATION_SHARE of it."""
+    return simplified_rows(path_poses(points, yaw), KNOT_DEVIATION_SHARE * tolerance)
+
+
 def build_joint_path(kinematics: UR5Kinematics, points: np.ndarray, q: np.ndarray,
-                     rows: np.ndarray, tolerance: float, yaw: np.ndarray | None = None) -> JointPath:
-    """The joint path through ``points`` (n, 3) with IK solutions ``q`` (n, 6), refined until the
-    tool stays within ``tolerance / 2`` of the polyline.
+                     keep: np.ndarray, rows: np.ndarray, tolerance: float,
+                     yaw: np.ndarray | None = None) -> JointPath:
+    """The joint path through ``points`` (n, 3) with IK solutions ``q`` (k, 6) at the knots
+    ``points[keep]`` (``keep`` (k,) from :func:`knot_rows`), refined until the tool stays within
+    ``tolerance / 2`` of the polyline.
 
     rows : array, shape (n,), the path rows of the points, to name them in errors.
     yaw : array, shape (n,), the tool's yaw at the points (rad), or None (0: position only).
@@ -148,10 +169,8 @@ def build_joint_path(kinematics: UR5Kinematics, points: np.ndarray, q: np.ndarra
     does not converge.
     """
     yaw = np.zeros(len(points)) if yaw is None else np.asarray(yaw, dtype=float)
-    poses = np.column_stack([points, ROTATION_LENGTH * yaw])
-    keep = simplified_rows(poses, KNOT_DEVIATION_SHARE * tolerance)
-    arc = arc_length(poses)
-    path, rows = JointPath(arc[keep], q[keep], arc, points, yaw), rows[keep]
+    arc = arc_length(path_poses(points, yaw))
+    path, rows = JointPath(arc[keep], q, arc, points, yaw), rows[keep]
     if len(keep) == 1:
         return path
     for refinement in range(MAX_REFINEMENTS + 1):

@@ -4,7 +4,10 @@ The IK is a damped least-squares (Levenberg-Marquardt) iteration on the SE(3) er
 ``log6(oMf^-1 oMdes)``, as in Pinocchio's CLIK example. Along a path each point is seeded with the
 solution of the previous one, so the solution stays on one branch (no elbow or wrist flips); a
 joint jump larger than ``max_joint_step`` between two points is retried over halves of the step,
-and one that does not shrink with the step is reported as an error, not followed.
+and one that does not shrink with the step is reported as an error, not followed. ``ik_path`` can
+solve chosen rows only (the planner's knots), each continued from the one before over the straight
+line between them; ``check_configurations`` then checks the configurations the planner
+interpolates at the other rows (joint limits and singular values, the Jacobians of all at once).
 
 The tool's yaw (issue 11) turns the tool about the base's vertical from ``tool_rpy``: the target
 rotation is Rz(yaw) @ Rpy(tool_rpy), so yaw 0 is the fixed orientation of a position-only path.
@@ -258,12 +261,13 @@ class UR5Kinematics:
         """
         point = as_points(np.reshape(point, (1, -1)), "point")[0]
         q_seed = HOME_Q if q_seed is None else as_configuration(q_seed, "q_seed")
-        shoulder = self.model.jointPlacements[1].translation
-        distance = float(np.linalg.norm(point - shoulder))
-        if distance > self.reach:
-            raise UnreachableError(f"point {point.round(4).tolist()} is out of reach: "
-                                   f"{distance:.3f} m from the shoulder, the arm reaches "
-                                   f"at most {self.reach:.3f} m")
+        return self._ik(point, q_seed, float(yaw))
+
+    def _ik(self, point: np.ndarray, q_seed: np.ndarray, yaw: float) -> np.ndarray:
+        """:meth:`ik` of a checked ``point`` (3,) and ``q_seed`` (6,)."""
+        problem = self._reach_problem(point)
+        if problem:
+            raise UnreachableError(problem)
         oMdes = pin.SE3(self.tool_rotation_at(yaw), point)
         q, converged = self._solve(oMdes, q_seed.copy())
         if not converged:
@@ -278,18 +282,55 @@ class UR5Kinematics:
                 reason = "out of reach"
             raise UnreachableError(f"point {point.round(4).tolist()} is {reason}: the IK stops "
                                    f"{residual * 1e3:.1f} mm away")
-        outside = np.flatnonzero((q < self.lower) | (q > self.upper))
-        if len(outside):
-            j = int(outside[0])
-            raise UnreachableError(
-                f"point {point.round(4).tolist()} breaks a joint limit: {self.joint_names[j]} "
-                f"would be {q[j]:.3f} rad, outside [{self.lower[j]:.3f}, {self.upper[j]:.3f}]")
-        sigma = self._smallest_singular_value(q)
-        if sigma < self.min_singular_value:
-            raise UnreachableError(f"point {point.round(4).tolist()} is singular: smallest "
-                                   f"singular value of the Jacobian {sigma:.4f} < "
-                                   f"{self.min_singular_value}")
+        problem = (self._limit_problem(point, q)
+                   or self._singular_problem(point, self._smallest_singular_value(q)))
+        if problem:
+            raise UnreachableError(problem)
         return q
+
+    def _reach_problem(self, point: np.ndarray) -> str | None:
+        """Why ``point`` (3,) is beyond the arm's reach from the shoulder, or None."""
+        distance = float(np.linalg.norm(point - self.model.jointPlacements[1].translation))
+        if distance <= self.reach:
+            return None
+        return (f"point {point.round(4).tolist()} is out of reach: {distance:.3f} m from the "
+                f"shoulder, the arm reaches at most {self.reach:.3f} m")
+
+    def _limit_problem(self, point: np.ndarray, q: np.ndarray) -> str | None:
+        """Which joint limit ``q`` (6,), the configuration at ``point`` (3,), breaks, or None."""
+        outside = np.flatnonzero((q < self.lower) | (q > self.upper))
+        if len(outside) == 0:
+            return None
+        j = int(outside[0])
+        return (f"point {point.round(4).tolist()} breaks a joint limit: {self.joint_names[j]} "
+                f"would be {q[j]:.3f} rad, outside [{self.lower[j]:.3f}, {self.upper[j]:.3f}]")
+
+    def _singular_problem(self, point: np.ndarray, sigma: float) -> str | None:
+        """Why the smallest singular value ``sigma`` of the Jacobian at ``point`` is too small."""
+        if sigma >= self.min_singular_value:
+            return None
+        return (f"point {point.round(4).tolist()} is singular: smallest singular value of the "
+                f"Jacobian {sigma:.4f} < {self.min_singular_value}")
+
+    def jacobians(self, Q) -> np.ndarray:
+        """:meth:`jacobian` at every configuration of ``Q`` (N, 6) -> (N, 6, 6)."""
+        Q = np.asarray(Q, dtype=float).reshape(-1, 6)
+        if self.chain is not None:
+            return self.chain.jacobians(Q)
+        return np.array([self.jacobian(q) for q in Q]).reshape(len(Q), 6, 6)
+
+    def check_configurations(self, points: np.ndarray, Q: np.ndarray, rows) -> None:
+        """Raise UnreachableError naming the first of ``rows`` (N,) whose configuration in ``Q``
+        (N, 6) breaks a joint limit or is singular, as :meth:`ik` would (``points`` (N, 3): the
+        tool points there, named in the message)."""
+        sigma = np.linalg.svd(self.jacobians(Q), compute_uv=False)[:, -1]
+        bad = np.flatnonzero(np.any((Q < self.lower) | (Q > self.upper), axis=1)
+                             | (sigma < self.min_singular_value))
+        if len(bad):
+            i = int(bad[0])
+            problem = (self._limit_problem(points[i], Q[i])
+                       or self._singular_problem(points[i], float(sigma[i])))
+            raise UnreachableError(f"path row {rows[i]}: {problem}")
 
     def _follow(self, q_from: np.ndarray, p_from: np.ndarray, p_to: np.ndarray,
                 depth: int = 0) -> np.ndarray:
@@ -298,7 +339,7 @@ class UR5Kinematics:
         a jump that persists over a step of 1/2^CONTINUATION_DEPTH is a singularity or a flip.
 
         p_from, p_to : (4,) x, y, z, yaw."""
-        q = self.ik(p_to[:3], q_from, p_to[3])
+        q = self._ik(p_to[:3], q_from, p_to[3])
         step = np.abs(q - q_from)
         if step.max() <= self.max_joint_step:
             return q
@@ -313,7 +354,7 @@ class UR5Kinematics:
         q_middle = self._follow(q_from, p_from, middle, depth + 1)
         return self._follow(q_middle, middle, p_to, depth + 1)
 
-    def ik_path(self, points, q_seed=None, yaw=None) -> np.ndarray:
+    def ik_path(self, points, q_seed=None, yaw=None, rows=None) -> np.ndarray:
         """Configurations along a path, each continued from the previous one (no flips).
 
         Parameters
@@ -324,16 +365,21 @@ class UR5Kinematics:
             The seed of the first point, rad; None: ``HOME_Q``.
         yaw : array_like, shape (T,), or None
             The tool's yaw at each point (rad, continuous); None: 0.
+        rows : array_like, shape (K,), or None
+            Increasing row indices to solve; None: every row. Each is continued from the one
+            before over the straight line between their poses; where that fails, row by row
+            through the rows between, so an error names the first row that fails. Every row is
+            checked to be within the arm's reach.
 
         Returns
         -------
-        ndarray, shape (T, 6)
-            Joint angles, rad.
+        ndarray, shape (K, 6)
+            Joint angles at ``rows``, rad (K = T by default).
 
         Raises
         ------
         InputError
-            If ``points`` or ``yaw`` is malformed.
+            If ``points``, ``yaw`` or ``rows`` is malformed.
         UnreachableError
             Naming the row and the reason.
         """
@@ -342,13 +388,38 @@ class UR5Kinematics:
         if yaw.shape != (len(points),) or not np.all(np.isfinite(yaw)):
             raise InputError(f"yaw must be {len(points)} finite angles in rad, one per point, "
                              f"got shape {yaw.shape}")
+        rows = np.arange(len(points)) if rows is None else np.asarray(rows, dtype=int)
+        if (rows.ndim != 1 or len(rows) == 0 or np.any(np.diff(rows) <= 0) or rows[0] < 0
+                or rows[-1] >= len(points)):
+            raise InputError(f"rows must be increasing indices into the {len(points)} points")
+        self._check_reach(points)
         poses = np.column_stack([points, yaw])
-        Q = np.empty((len(points), 6))
+        Q = np.empty((len(rows), 6))
         seed = HOME_Q if q_seed is None else as_configuration(q_seed, "q_seed")
-        for row, pose in enumerate(poses):
+        try:
+            Q[0] = self._ik(poses[rows[0], :3], seed, poses[rows[0], 3])
+        except UnreachableError as error:
+            raise UnreachableError(f"path row {rows[0]}: {error}") from None
+        for i in range(1, len(rows)):
             try:
-                Q[row] = (self.ik(pose[:3], seed, pose[3]) if row == 0
-                          else self._follow(Q[row - 1], poses[row - 1], pose))
+                Q[i] = self._follow(Q[i - 1], poses[rows[i - 1]], poses[rows[i]])
+            except UnreachableError:
+                Q[i] = self._row_by_row(Q[i - 1], poses, rows[i - 1], rows[i])
+        return Q
+
+    def _check_reach(self, points: np.ndarray) -> None:
+        """Raise UnreachableError naming the first row of ``points`` (T, 3) beyond the reach."""
+        shoulder = self.model.jointPlacements[1].translation
+        far = np.flatnonzero(np.linalg.norm(points - shoulder, axis=1) > self.reach)
+        if len(far):
+            raise UnreachableError(f"path row {far[0]}: {self._reach_problem(points[far[0]])}")
+
+    def _row_by_row(self, q: np.ndarray, poses: np.ndarray, first: int, last: int) -> np.ndarray:
+        """The configuration at row ``last`` of ``poses`` (T, 4: x, y, z, yaw), continued from
+        ``q`` at row ``first`` through every row between; an error names its row."""
+        for row in range(first + 1, last + 1):
+            try:
+                q = self._follow(q, poses[row - 1], poses[row])
             except UnreachableError as error:
                 raise UnreachableError(f"path row {row}: {error}") from None
-        return Q
+        return q

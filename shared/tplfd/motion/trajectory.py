@@ -19,7 +19,7 @@ import numpy as np
 
 from tplfd.errors import InputError, TrajectoryError
 from tplfd.motion.config import LimitsConfig, MotionConfig
-from tplfd.motion.joint_path import JointPath, build_joint_path
+from tplfd.motion.joint_path import JointPath, build_joint_path, knot_rows
 from tplfd.motion.kinematics import UR5Kinematics, as_configuration
 from tplfd.motion.lower_bound import segment_lower_bound
 from tplfd.motion.path_timing import CHECK_STEP, JointLimits, SmoothedProfile, time_path
@@ -162,13 +162,22 @@ def joint_pieces(path, config: MotionConfig, kinematics: UR5Kinematics, q_start=
     points, closed = path[:, 1:4], path[:, 4] >= 0.5
     yaw = path[:, 5] if path.shape[1] == 6 else np.zeros(len(path))
     seed = None if q_start is None else as_configuration(q_start, "q_start")
-    Q = kinematics.ik_path(points, seed, yaw)
+    bounds = _segment_bounds(closed)
+    # IK at the knots only; the rows between are checked on the joint path below.
+    keeps = [a + knot_rows(points[a:b + 1], yaw[a:b + 1], config.path_tolerance)
+             for a, b in bounds]
+    knots = np.unique(np.concatenate(keeps))
+    Q = kinematics.ik_path(points, seed, yaw, rows=knots)
     if q_start is not None:
         _check_start(kinematics, q_start, points[0], Q[0], config.path_tolerance)
         Q[0] = q_start
-    bounds = _segment_bounds(closed)
-    pieces = [build_joint_path(kinematics, points[a:b + 1], Q[a:b + 1], np.arange(a, b + 1),
-                               config.path_tolerance, yaw[a:b + 1]) for a, b in bounds]
+    pieces = []
+    for (a, b), keep in zip(bounds, keeps):
+        rows = np.arange(a, b + 1)
+        piece = build_joint_path(kinematics, points[rows], Q[np.searchsorted(knots, keep)],
+                                 keep - a, rows, config.path_tolerance, yaw[rows])
+        kinematics.check_configurations(points[rows], piece.configurations(piece.path_s), rows)
+        pieces.append(piece)
     return pieces, [float(closed[a]) for a, _ in bounds]
 
 
