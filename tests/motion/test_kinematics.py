@@ -39,6 +39,14 @@ def workspace_grid() -> np.ndarray:
     return points[(points[:, 2] <= 0.2) | (np.hypot(points[:, 0], points[:, 1]) <= 0.75)]
 
 
+def narrow_pan() -> UR5Kinematics:
+    """The kinematics with the shoulder pan joint limited to +-0.3 rad."""
+    wide = LimitsConfig()
+    limits = dataclasses.replace(wide, position_lower=(-0.3, *wide.position_lower[1:]),
+                                 position_upper=(0.3, *wide.position_upper[1:]))
+    return UR5Kinematics.from_config(MotionConfig(limits=limits))
+
+
 def test_flange_forward_kinematics_matches_the_dh_table():
     flange = UR5Kinematics(tool_offset=(0.0, 0.0, 0.0))
     rng = np.random.default_rng(0)
@@ -82,10 +90,7 @@ def test_ik_of_chosen_rows_is_the_ik_of_every_row_there(kinematics):
 
 
 def test_a_failure_between_chosen_rows_names_the_first_row_that_fails():
-    wide = LimitsConfig()
-    limits = dataclasses.replace(wide, position_lower=(-0.3, *wide.position_lower[1:]),
-                                 position_upper=(0.3, *wide.position_upper[1:]))
-    narrow = UR5Kinematics.from_config(MotionConfig(limits=limits))
+    narrow = narrow_pan()
     points = np.column_stack([np.full(21, 0.5), np.linspace(0.0, 0.4, 21), np.full(21, 0.1)])
     with pytest.raises(UnreachableError) as every_row:
         narrow.ik_path(points)
@@ -155,10 +160,7 @@ def test_a_path_over_the_shoulder_axis_is_singular(kinematics):
 
 
 def test_a_joint_limit_names_the_joint_and_the_row():
-    wide = LimitsConfig()
-    limits = dataclasses.replace(wide, position_lower=(-0.3, *wide.position_lower[1:]),
-                                 position_upper=(0.3, *wide.position_upper[1:]))
-    narrow = UR5Kinematics.from_config(MotionConfig(limits=limits))
+    narrow = narrow_pan()
     points = np.column_stack([np.full(5, 0.5), np.linspace(0.0, 0.4, 5), np.full(5, 0.1)])
     with pytest.raises(UnreachableError, match=r"path row \d: .*joint limit: shoulder_pan_joint"):
         narrow.ik_path(points)
