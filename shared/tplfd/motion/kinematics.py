@@ -313,16 +313,41 @@ class UR5Kinematics:
                 f"Jacobian {sigma:.4f} < {self.min_singular_value}")
 
     def jacobians(self, Q) -> np.ndarray:
-        """:meth:`jacobian` at every configuration of ``Q`` (N, 6) -> (N, 6, 6)."""
+        """:meth:`jacobian` at every configuration of ``Q``, all at once.
+
+        Parameters
+        ----------
+        Q : array_like, shape (N, 6)
+            Joint angles, rad.
+
+        Returns
+        -------
+        ndarray, shape (N, 6, 6)
+            The tool Jacobians in the base-aligned frame at the tool (linear rows first).
+        """
         Q = np.asarray(Q, dtype=float).reshape(-1, 6)
         if self.chain is not None:
             return self.chain.jacobians(Q)
         return np.array([self.jacobian(q) for q in Q]).reshape(len(Q), 6, 6)
 
     def check_configurations(self, points: np.ndarray, Q: np.ndarray, rows) -> None:
-        """Raise UnreachableError naming the first of ``rows`` (N,) whose configuration in ``Q``
-        (N, 6) breaks a joint limit or is singular, as :meth:`ik` would (``points`` (N, 3): the
-        tool points there, named in the message)."""
+        """Check configurations the planner interpolates between its IK solutions, as :meth:`ik`
+        checks its own: joint limits and the smallest singular value of the Jacobian.
+
+        Parameters
+        ----------
+        points : ndarray, shape (N, 3)
+            The tool points the configurations are for, m (named in the message).
+        Q : ndarray, shape (N, 6)
+            The configurations, rad.
+        rows : array_like, shape (N,)
+            Their path rows.
+
+        Raises
+        ------
+        UnreachableError
+            Naming the first row that breaks a joint limit or is singular, and the reason.
+        """
         sigma = np.linalg.svd(self.jacobians(Q), compute_uv=False)[:, -1]
         bad = np.flatnonzero(np.any((Q < self.lower) | (Q > self.upper), axis=1)
                              | (sigma < self.min_singular_value))
