@@ -13,6 +13,7 @@ import pytest
 from tplfd.bus.examples import robot_state
 from tplfd.bus.service import Publication, Service
 from tplfd.bus.session import Bus
+from tplfd.model import TaskModel
 from tplfd.record.recorder import Recorder
 from tplfd.record.writer import RecordConfig
 
@@ -55,6 +56,17 @@ def test_plan_a_path_follows_it_within_the_tolerance():
     trajectory = example("02_plan_a_path").main([])
     assert trajectory.duration > 0 and trajectory.max_deviation < 0.005
     assert np.allclose(trajectory.tool[-1], [0.5, 0.0, 0.15], atol=0.005)
+
+
+@pytest.mark.slow
+def test_teach_a_folder_writes_a_model_that_loads_back(tmp_path, capsys):
+    out = tmp_path / "model.json"
+    model, report = example("05_teach_a_folder").main([str(tmp_path / "demos"), "--demos", "4", "--out", str(out)])
+    assert (tmp_path / "demos" / "demo_04.csv").exists() and not (tmp_path / "demos" / "demo_05.csv").exists()
+    loaded = TaskModel.load(out)
+    assert [f.name for f in loaded.frames] == [f.name for f in model.frames] == report.relevant
+    assert loaded.task == "pick_place" and len(report.relevant) == 2
+    assert "relevant frames" in capsys.readouterr().out
 
 
 def test_a_plain_zenoh_client_reads_the_robot_state(robot_publishing):
