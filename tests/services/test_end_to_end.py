@@ -7,9 +7,11 @@ import json
 
 import numpy as np
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from mcap.reader import make_reader
 
 from tplfd.bus import messages as m
+from tplfd.motion.links import link_names
 from tplfd.record.writer import ATTACHMENT_SUFFIX
 
 from service_cells import CELL, N_DEMOS, TASK, fingerprint
@@ -116,6 +118,18 @@ def test_every_json_sample_in_the_recording_decodes_from_its_embedded_schema(tau
             assert schema.encoding == "jsonschema"
             decoded[type(m.decode(message.data)).schema_name() == schema.name] += 1
     assert decoded[False] == 0 and decoded[True] > 100
+
+
+def test_the_cell_s_recording_holds_the_ur5_and_every_link_s_transforms(taught_session):
+    """The log of the whole cell replays in Foxglove as a moving arm (issue 14): the URDF, and per
+    recorded robot state a FrameTransforms of every UR5 link."""
+    _, records = read_with_mcap(taught_session.recording)
+    descriptions = [json.loads(msg.data)["data"] for c, msg in records if c.topic == "/robot_description"]
+    links = [FrameTransforms.FromString(msg.data) for c, msg in records
+             if c.topic == f"/foxglove/{KEY}/robot/state/links"]
+    assert len(descriptions) >= 1 and all("<robot" in urdf for urdf in descriptions)
+    assert len(links) > 100
+    assert all(sorted(t.child_frame_id for t in f.transforms) == sorted(link_names()) for f in links)
 
 
 def test_the_model_in_the_recording_is_the_one_the_learner_saved(taught_session):
