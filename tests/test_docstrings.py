@@ -30,6 +30,8 @@ PUBLIC: dict[str, tuple[str, ...] | None] = {
     "tplfd.hw": None,
     "tplfd.vision": None,
     "tplfd.sim": None,
+    "tplfd.model": None,
+    "tplfd.demos": None,
     "tplfd.bus.client": None,
     "tplfd.bus.service": ("Service", "run_service", "Publication", "Answer", "Later", "QueuePolicy"),
     **{f"tplfd_services.{name}": ("main",) for name in ("camera", "learner", "planner", "recorder", "robot", "vision")},

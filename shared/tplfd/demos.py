@@ -47,11 +47,18 @@ IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 class DemoSet:
     """The demonstrations of one folder, in the order of their numbers.
 
+    Parameters
+    ----------
     camera : Camera
-    images : list of arrays, shape (H, W, 3), uint8 BGR
-    paths : list of arrays, shape (T_m, 5)      columns t, x, y, z, g (T_m, 6) with yaw last
-    names : list of str                          e.g. "demo_01"
+        The folder's camera.json.
+    images : list of ndarray, shape (H, W, 3), uint8
+        BGR, one per demonstration.
+    paths : list of ndarray, shape (T_m, 5) or (T_m, 6)
+        Columns t (s), x, y, z (m), g, and the yaw (rad) last if the file has one.
+    names : list of str
+        E.g. "demo_01".
     path_files, image_files : list of pathlib.Path
+        Where each came from.
     """
 
     camera: Camera
@@ -66,13 +73,22 @@ class DemoSet:
 class SceneSet:
     """New scenes with the paths a perfect reproduction gives (the simulator's evaluation set).
 
+    Parameters
+    ----------
     camera : Camera
-    images : list of arrays, shape (H, W, 3), uint8 BGR
-    truths : list of arrays, shape (T_s, 5)
-    names : list of str                           e.g. "scene_01"
-    task : str                                    the task name from truth.json
-    relevant : list of str                        the parts the task's path is defined in
-    poses : dict name -> {part: (3,) x, y, theta}  object poses per demo and per scene
+        The folder's camera.json.
+    images : list of ndarray, shape (H, W, 3), uint8
+        BGR, one per scene.
+    truths : list of ndarray, shape (T_s, 5) or (T_s, 6)
+        The truth path of each scene, columns as a demonstration's.
+    names : list of str
+        E.g. "scene_01".
+    task : str
+        The task name from truth.json.
+    relevant : list of str
+        The parts the task's path is defined in.
+    poses : dict of str to dict of str to ndarray, shape (3,)
+        Demonstration or scene name -> part -> x, y (m), theta (rad).
     """
 
     camera: Camera
@@ -87,9 +103,22 @@ class SceneSet:
 def load_path_csv(path: str | pathlib.Path) -> np.ndarray:
     """Read a path file with header ``t,x,y,z,g`` or ``t,x,y,z,yaw,g``.
 
-    returns : array, shape (T, 5) with columns t, x, y, z, g, or (T, 6) with columns
-    t, x, y, z, g, yaw (the yaw last, so that column 4 is always the gripper); T >= 2, time
-    strictly increasing, gripper in [0, 1], yaw finite without a jump over pi between rows
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file.
+
+    Returns
+    -------
+    ndarray, shape (T, 5) or (T, 6)
+        Columns t (s), x, y, z (m), g, and the yaw (rad) last, so that column 4 is always the
+        gripper; T >= 2, time strictly increasing, gripper in [0, 1], yaw finite without a jump
+        over pi between rows.
+
+    Raises
+    ------
+    InputError
+        Naming the file (and the line), if it is unreadable, too large or malformed.
     """
     path = pathlib.Path(path)
     try:
@@ -152,8 +181,20 @@ def _check_path(data: np.ndarray, source: str) -> None:
 
 
 def write_path_csv(path: str | pathlib.Path, data: np.ndarray) -> None:
-    """Write a path, array (T, 5) of t, x, y, z, g with the header ``t,x,y,z,g``, or (T, 6) of
-    t, x, y, z, g, yaw with the header ``t,x,y,z,yaw,g``."""
+    """Write a path file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file written.
+    data : ndarray, shape (T, 5) or (T, 6)
+        t, x, y, z, g (header ``t,x,y,z,g``), or t, x, y, z, g, yaw (header ``t,x,y,z,yaw,g``).
+
+    Raises
+    ------
+    InputError
+        If ``data`` is not a valid path (the checks of :func:`load_path_csv`).
+    """
     data = np.asarray(data, dtype=float)
     _check_path(data, str(path))
     if data.shape[1] == 6:
@@ -165,8 +206,24 @@ def write_path_csv(path: str | pathlib.Path, data: np.ndarray) -> None:
 
 
 def read_image(path: pathlib.Path) -> np.ndarray:
-    """Read an image as (H, W, 3) uint8 BGR; unreadable, over the size limits (checked on its
-    header before decoding) -> InputError naming the file."""
+    """Read an image file.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        Any OpenCV-readable image.
+
+    Returns
+    -------
+    ndarray, shape (H, W, 3), uint8
+        BGR.
+
+    Raises
+    ------
+    InputError
+        Naming the file, if it is unreadable or over the size limits (checked on its header
+        before decoding).
+    """
     try:
         data = path.read_bytes()
     except OSError as error:
@@ -242,7 +299,23 @@ def _check_same_size(images: list[np.ndarray], files: list[pathlib.Path]) -> Non
 
 
 def load_demo_folder(path: str | pathlib.Path) -> DemoSet:
-    """Read and validate a demonstration folder (see the module docstring)."""
+    """Read and validate a demonstration folder (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The folder.
+
+    Returns
+    -------
+    DemoSet
+
+    Raises
+    ------
+    InputError
+        Naming the file and the problem (no camera.json, unpaired or malformed files, images of
+        different sizes).
+    """
     _, camera, names, image_files, path_files, images, paths = _read_pairs(
         path, "demo", "demo", "demonstrations")
     return DemoSet(camera=camera, images=images, paths=paths, names=names, path_files=path_files,
@@ -250,7 +323,22 @@ def load_demo_folder(path: str | pathlib.Path) -> DemoSet:
 
 
 def load_scenes(path: str | pathlib.Path) -> SceneSet:
-    """Read the evaluation scenes of a folder: scene_XX images, truth_XX.csv paths and truth.json."""
+    """Read the evaluation scenes of a folder: scene_XX images, truth_XX.csv paths and truth.json.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The folder of the scenes (the simulator writes them beside the demonstrations).
+
+    Returns
+    -------
+    SceneSet
+
+    Raises
+    ------
+    InputError
+        Naming the file, if one is missing or malformed.
+    """
     folder, camera, names, _, _, images, truths = _read_pairs(path, "scene", "truth", "scenes")
     truth_file = folder / "truth.json"
     try:
@@ -276,9 +364,28 @@ def _write_image(path: pathlib.Path, image: np.ndarray) -> None:
 
 def write_demo_folder(path: str | pathlib.Path, camera: Camera, images: list[np.ndarray],
                       paths: list[np.ndarray]) -> list[str]:
-    """Write camera.json and demo_XX.png / demo_XX.csv; returns the demo names.
+    """Write camera.json and demo_XX.png / demo_XX.csv (creating the folder).
 
-    images : list of arrays, shape (H, W, 3) uint8;  paths : list of arrays, shape (T_m, 5)
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The folder.
+    camera : Camera
+        Written as camera.json.
+    images : list of ndarray, shape (H, W, 3), uint8
+        BGR, one per demonstration.
+    paths : list of ndarray, shape (T_m, 5) or (T_m, 6)
+        One per image.
+
+    Returns
+    -------
+    list of str
+        The demonstrations' names.
+
+    Raises
+    ------
+    InputError
+        If images and paths differ in number, or a file cannot be written.
     """
     if len(images) != len(paths):
         raise InputError(f"{len(images)} images but {len(paths)} paths: one path per image")
@@ -295,9 +402,32 @@ def write_demo_folder(path: str | pathlib.Path, camera: Camera, images: list[np.
 def write_scenes(path: str | pathlib.Path, images: list[np.ndarray], truths: list[np.ndarray],
                  task: str, demo_poses: list[dict], scene_poses: list[dict],
                  relevant: list[str] = ()) -> list[str]:
-    """Write scene_XX.png, truth_XX.csv and truth.json; returns the scene names.
+    """Write scene_XX.png, truth_XX.csv and truth.json (creating the folder).
 
-    poses : part name -> (x, y, theta);  relevant : the parts the task's path is defined in
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The folder.
+    images : list of ndarray, shape (H, W, 3), uint8
+        BGR, one per scene.
+    truths : list of ndarray, shape (T_s, 5) or (T_s, 6)
+        One per scene.
+    task : str
+        The task's name.
+    demo_poses, scene_poses : list of dict of str to array_like, shape (3,)
+        Part name -> (x, y, theta) in each demonstration and each scene.
+    relevant : sequence of str
+        The parts the task's path is defined in.
+
+    Returns
+    -------
+    list of str
+        The scenes' names.
+
+    Raises
+    ------
+    InputError
+        If images, truths and scene poses differ in number, or a file cannot be written.
     """
     if len(images) != len(truths) or len(images) != len(scene_poses):
         raise InputError(f"{len(images)} scene images, {len(truths)} truth paths and "

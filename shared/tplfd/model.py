@@ -23,10 +23,22 @@ log = logging.getLogger(__name__)
 
 @dataclasses.dataclass
 class FrameSpec:
-    """One relevant frame of a model: an object (found by its features), a part found by its outline
-    (tplfd.vision.outline), or the hand, seen on the plane ``height`` metres above the table (inferred
-    at teach time: tplfd.vision.heights; an outline is fitted on the table plane and its frame moved
-    to that height: OutlineModel.lifted)."""
+    """One relevant frame of a model.
+
+    Parameters
+    ----------
+    name : str
+        How messages name it.
+    kind : {"object", "outline", "hand"}
+        An object found by its features, a part found by its outline (tplfd.vision.outline), or
+        the hand.
+    object_model : ObjectModel or OutlineModel or None
+        How to find it, for kinds "object" and "outline"; None for the hand.
+    height : float
+        m, the plane above the table the frame is seen on (inferred at teach time:
+        tplfd.vision.heights; an outline is fitted on the table plane and its frame moved to that
+        height: OutlineModel.lifted).
+    """
 
     name: str
     kind: str                                        # "object" | "outline" | "hand"
@@ -34,6 +46,13 @@ class FrameSpec:
     height: float = 0.0
 
     def to_dict(self) -> dict:
+        """The frame as JSON types.
+
+        Returns
+        -------
+        dict
+            name, kind, height and the object model's ``to_dict()`` (or None).
+        """
         return {"name": self.name, "kind": self.kind, "height": float(self.height),
                 "object_model": None if self.object_model is None else self.object_model.to_dict()}
 
@@ -42,12 +61,31 @@ class FrameSpec:
 class TaskModel:
     """A trained task: camera, relevant frames and how to find them, the TP-GMM, the settings.
 
-    duration : seconds of the reproduced path (the demonstrations' mean)
-    n_points : samples of the reproduced path
-    summary : what teach found (numbers for people), not needed to reproduce
-    transfer_frame : the TP-GMM has one more frame after ``frames``: the transfer frame
-        (tplfd.learn.transfer), placed by a first TP-GMR pass with the visual frames
-    yaw : how the TP-GMM carries the tool's yaw (tplfd.learn.yaw), None for a position-only model
+    Parameters
+    ----------
+    task : str
+        The task's name.
+    camera : Camera
+        The demonstrations' camera model (the default for new images).
+    frames : list of FrameSpec
+        The relevant frames, in the TP-GMM's order.
+    tpgmm : TPGMM
+        Fitted on the relevant frames (and the transfer frame).
+    duration : float
+        s, of the reproduced path (the demonstrations' mean).
+    n_points : int
+        Samples of the reproduced path.
+    detector : str
+        The feature detector the object models' descriptors come from.
+    config : dict
+        The TeachConfig it was taught with (``TeachConfig.to_dict()``).
+    summary : dict
+        What teach found (numbers for people), not needed to reproduce.
+    transfer_frame : bool
+        The TP-GMM has one more frame after ``frames``: the transfer frame (tplfd.learn.transfer),
+        placed by a first TP-GMR pass with the visual frames.
+    yaw : YawEncoding or None
+        How the TP-GMM carries the tool's yaw (tplfd.learn.yaw); None for a position-only model.
     """
 
     task: str
@@ -78,6 +116,12 @@ class TaskModel:
         return CutInConfig(**self.config.get("cut_in", {}))
 
     def to_dict(self) -> dict:
+        """The model as JSON types, versioned by ``MODEL_FORMAT`` (the model file, the Model message).
+
+        Returns
+        -------
+        dict
+        """
         return {"format": MODEL_FORMAT, "task": self.task, "camera": self.camera.to_dict(),
                 "frames": [f.to_dict() for f in self.frames], "tpgmm": self.tpgmm.to_dict(),
                 "duration": self.duration, "n_points": self.n_points, "detector": self.detector,
@@ -86,6 +130,25 @@ class TaskModel:
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "model") -> "TaskModel":
+        """The model :meth:`to_dict` wrote.
+
+        Parameters
+        ----------
+        data : dict
+            A model file's JSON (what :meth:`to_dict` wrote).
+        source : str
+            The file (or message) named in error messages.
+
+        Returns
+        -------
+        TaskModel
+            Ready to reproduce.
+
+        Raises
+        ------
+        InputError
+            Naming ``source``, for another format or a missing or malformed field.
+        """
         if not isinstance(data, dict) or data.get("format") != MODEL_FORMAT:
             found = data.get("format") if isinstance(data, dict) else type(data).__name__
             raise InputError(f"{source}: not a tplfd model (format {found!r}, expected {MODEL_FORMAT!r})")
@@ -115,6 +178,18 @@ class TaskModel:
                              f"{error}") from None
 
     def save(self, path: str | pathlib.Path) -> None:
+        """Write the model file (JSON, one line).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file, e.g. ``<task>.model.json``.
+
+        Raises
+        ------
+        InputError
+            If it cannot be written.
+        """
         try:
             pathlib.Path(path).write_text(json.dumps(self.to_dict()) + "\n")
         except OSError as error:
@@ -122,6 +197,22 @@ class TaskModel:
 
     @classmethod
     def load(cls, path: str | pathlib.Path) -> "TaskModel":
+        """Read a model file.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            A file :meth:`save` wrote.
+
+        Returns
+        -------
+        TaskModel
+
+        Raises
+        ------
+        InputError
+            Naming the file, if it is missing, too large, not UTF-8 JSON or not a model.
+        """
         path = pathlib.Path(path)
         try:
             limits.check_count(str(path), path.stat().st_size, limits.MAX_LARGE_MESSAGE_BYTES, "bytes")
@@ -140,8 +231,16 @@ class TaskModel:
 class LocatedFrames:
     """The model's relevant frames in a new scene.
 
-    names : Q names;  pos : array, shape (Q, 2) table metres;  ang : array, shape (Q,) radians
-    support : array, shape (Q,) int, model features (or hand confidence x 100) backing each pose
+    Parameters
+    ----------
+    names : list of str
+        Q names, in the model's order.
+    pos : ndarray, shape (Q, 2)
+        m on the table (base frame).
+    ang : ndarray, shape (Q,)
+        rad.
+    support : ndarray of int, shape (Q,)
+        Model features (or the hand's confidence x 100) backing each pose.
     """
 
     names: list[str]
@@ -150,11 +249,34 @@ class LocatedFrames:
     support: np.ndarray
 
     def to_dict(self) -> dict:
+        """The frames as JSON types.
+
+        Returns
+        -------
+        dict
+            names, pos, ang, support as lists.
+        """
         return {"names": self.names, "pos": self.pos.tolist(), "ang": self.ang.tolist(),
                 "support": self.support.tolist()}
 
     @classmethod
     def from_dict(cls, data: dict) -> "LocatedFrames":
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        data : dict
+            names, pos, ang and support, as :meth:`to_dict` writes them.
+
+        Returns
+        -------
+        LocatedFrames
+
+        Raises
+        ------
+        InputError
+            If a field is missing or malformed.
+        """
         try:
             return cls(list(data["names"]), np.asarray(data["pos"], float).reshape(-1, 2),
                        np.asarray(data["ang"], float), np.asarray(data["support"], int))
@@ -173,8 +295,19 @@ def _yaw_encoding(section: dict | None, source: str) -> YawEncoding | None:
 
 
 def saved_models(folder: str | pathlib.Path) -> list[tuple[pathlib.Path, TaskModel]]:
-    """The models saved as ``<task>.model.json`` in ``folder`` (none if it does not exist), with
-    their files; a file that is not a readable model is logged and skipped."""
+    """The models saved as ``<task>.model.json`` in a folder.
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+        Where to look; a folder that does not exist holds none.
+
+    Returns
+    -------
+    list of (pathlib.Path, TaskModel)
+        Each file and its model, sorted by file name; a file that is not a readable model is
+        logged and skipped.
+    """
     folder = pathlib.Path(folder)
     found = []
     for file in sorted(folder.glob("*.model.json")) if folder.is_dir() else []:
