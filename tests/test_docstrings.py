@@ -3,10 +3,15 @@ method there has a summary, a ``Parameters`` section naming each parameter, ``Re
 ``Yields``) when it returns something, ``Raises`` naming each of our errors it raises itself, and
 no more than a few lines of prose outside the sections (lab notes go to docs/).
 
-The public API is :data:`PUBLIC`: the ``__all__`` of each library package that declares one, the
-flows' names (:mod:`tplfd.pipeline`), the client module :mod:`tplfd.bus.client`, and the services'
-entry points (each service's ``main``, :func:`tplfd.bus.service.run_service`,
-:class:`tplfd.bus.service.Service`). Static: it reads docstrings and source, runs nothing.
+The public API is :data:`PUBLIC`: the ``__all__`` of each library package that declares one
+(learn, vision, motion, sim, hw), the flows' names (:mod:`tplfd.pipeline`), the model and the
+demonstration folder (:mod:`tplfd.model`, :mod:`tplfd.demos`), the client module
+:mod:`tplfd.bus.client` and the session, the services' entry points (each service's ``main``,
+:func:`tplfd.bus.service.run_service`, :class:`tplfd.bus.service.Service`), and the recorder,
+reader and replay of :mod:`tplfd.record`. Not in it: the message classes (their fields are
+docs/messages.md, generated from their schemas) and the key builders of
+:class:`tplfd.bus.keys.Keys` (docs/architecture.md's key table). Static: it reads docstrings and
+source, runs nothing.
 """
 
 from __future__ import annotations
@@ -32,6 +37,12 @@ PUBLIC: dict[str, tuple[str, ...] | None] = {
     "tplfd.sim": None,
     "tplfd.model": None,
     "tplfd.demos": None,
+    "tplfd.sim.robot": ("SimulatedUR5",),
+    "tplfd.bus.session": ("Bus", "BusConfig"),
+    "tplfd.record.recorder": ("Recorder",),
+    "tplfd.record.writer": ("RecordConfig",),
+    "tplfd.record.reader": ("RecordedSample", "key_filter", "read_samples", "topic_counts"),
+    "tplfd.record.replay": ("ReplayConfig", "replay"),
     "tplfd.bus.client": None,
     "tplfd.bus.service": ("Service", "run_service", "Publication", "Answer", "Later", "QueuePolicy"),
     **{f"tplfd_services.{name}": ("main",) for name in ("camera", "learner", "planner", "recorder", "robot", "vision")},

@@ -70,9 +70,11 @@ class Keys:
         return self._key("demo", "*" if task is None else check_segment(task, "task"), "*")
 
     def vision_features(self) -> str:
+        """ImageFeatures of every image vision processed (vision -> learner)."""
         return self._key("vision", "features")
 
     def learner_model(self, task: str) -> str:
+        """The Model of ``task`` (learner -> planner)."""
         return self._key("learner", "model", check_segment(task, "task"))
 
     def learner_models(self) -> str:
@@ -84,15 +86,19 @@ class Keys:
         return self._key(check_segment(service, "service"), "progress")
 
     def planner_path(self) -> str:
+        """The planned Path (planner -> recorder, view)."""
         return self._key("planner", "path")
 
     def planner_trajectory(self) -> str:
+        """The planned Trajectory (planner -> recorder, view)."""
         return self._key("planner", "trajectory")
 
     def robot_state(self) -> str:
+        """The robot's RobotState, streamed (robot -> planner, view, recorder)."""
         return self._key("robot", "state")
 
     def robot_command(self) -> str:
+        """RobotCommands to the robot (planner -> robot)."""
         return self._key("robot", "command")
 
     def robot_stop(self) -> str:

@@ -36,15 +36,30 @@ M = TypeVar("M", bound=messages.Message)
 class BusConfig:
     """How a process joins the bus.
 
-    endpoint : the router's endpoint; what clients and peers connect to (unless ``connect`` is
-        given) and what a router listens on (unless ``listen`` is given).
-    mode : "client" (default; needs a router), "peer" (connects, may also listen) or "router".
-    listen, connect : explicit Zenoh endpoints, e.g. ("tcp/127.0.0.1:7448",).
-    multicast_scouting : off unless asked; it does not work on machines like CI's.
-    connect_timeout_s : how long to try the router before raising BusError.
-    cell : the work cell, the second segment of every key.
-    zenoh_config : a Zenoh JSON5 file (TLS, authentication, access control); when given, an empty
+    Parameters
+    ----------
+    endpoint : str
+        The router's endpoint, e.g. "tcp/127.0.0.1:7447": what clients and peers connect to
+        (unless ``connect`` is given) and what a router listens on (unless ``listen`` is given).
+    mode : {"client", "peer", "router"}
+        "client" needs a router; a "peer" connects and may also listen.
+    listen, connect : tuple of str
+        Explicit Zenoh endpoints, e.g. ("tcp/127.0.0.1:7448",).
+    multicast_scouting : bool
+        Off unless asked; it does not work on machines like CI's.
+    connect_timeout_s : float
+        s to try the router before raising BusError, > 0.
+    cell : str
+        The work cell, the second segment of every key.
+    zenoh_config : str or None
+        A Zenoh JSON5 file (TLS, authentication, access control); when given, an empty
         ``listen`` / ``connect`` keeps the file's endpoints.
+
+    Raises
+    ------
+    InputError
+        For an unknown mode, an endpoint that is not ``proto/address``, a timeout <= 0 or a bad
+        cell name.
     """
 
     endpoint: str = DEFAULT_ENDPOINT
@@ -68,10 +83,23 @@ class BusConfig:
 
     @property
     def keys(self) -> Keys:
+        """The key space of this cell."""
         return Keys(self.cell)
 
     def zenoh(self) -> zenoh.Config:
-        """The zenoh.Config of this bus configuration."""
+        """The zenoh.Config of this bus configuration.
+
+        Returns
+        -------
+        zenoh.Config
+            The file's (if any), with the mode, endpoints, scouting, timeout and message-size
+            limit set.
+
+        Raises
+        ------
+        InputError
+            If the ``zenoh_config`` file cannot be read.
+        """
         try:
             config = zenoh.Config.from_file(self.zenoh_config) if self.zenoh_config else zenoh.Config()
         except zenoh.ZError as error:
@@ -100,9 +128,14 @@ class BusConfig:
 
 
     def where(self) -> str:
-        """Where this process joins the bus, read from the Zenoh config it opens (the file's
-        endpoints when a ``zenoh_config`` file gives them), e.g. "client connecting to
-        tls/host:7447 (deploy/service.json5)"."""
+        """Where this process joins the bus, read from the Zenoh config it opens.
+
+        Returns
+        -------
+        str
+            E.g. "client connecting to tls/host:7447 (deploy/service.json5)": the file's endpoints
+            when a ``zenoh_config`` file gives them.
+        """
         config = self.zenoh()
         ends = {verb: _endpoint_list(config.get_json(f"{key}/endpoints"), self.mode)
                 for verb, key in (("connecting to", "connect"), ("listening on", "listen"))}
@@ -214,6 +247,16 @@ class Bus:
 
     Every put carries a timestamp of this session, so recorders log the true publish time, and is
     reliable with congestion control BLOCK: a fast publisher waits rather than drops samples.
+
+    Parameters
+    ----------
+    config : BusConfig
+        Where the bus is.
+
+    Raises
+    ------
+    BusError
+        If no router answers or the endpoint cannot be listened on.
     """
 
     def __init__(self, config: BusConfig = BusConfig()) -> None:
@@ -230,6 +273,7 @@ class Bus:
         self.close()
 
     def close(self) -> None:
+        """Close the session (idempotent)."""
         if not self.session.is_closed():
             self.session.close()
 
@@ -243,8 +287,20 @@ class Bus:
             return publisher
 
     def wait_for_subscribers(self, key: str, timeout_s: float = 5.0) -> None:
-        """Block until some subscriber matches ``key`` (so a first put is not lost); BusError
-        after ``timeout_s``."""
+        """Block until some subscriber matches ``key``, so that a first put is not lost.
+
+        Parameters
+        ----------
+        key : str
+            The key about to be published.
+        timeout_s : float
+            s.
+
+        Raises
+        ------
+        BusError
+            If nothing subscribes within ``timeout_s``.
+        """
         deadline = time.monotonic() + timeout_s
         while not self._publisher(key).matching_status.matching:
             if time.monotonic() > deadline:
@@ -253,23 +309,66 @@ class Bus:
 
     def publish(self, key: str, message: messages.Message,
                 attachment: messages.Message | bytes | None = None) -> None:
-        """Publish a message as JSON with its schema in the Zenoh encoding."""
+        """Publish a message as JSON with its schema in the Zenoh encoding.
+
+        Parameters
+        ----------
+        key : str
+            Where.
+        message : messages.Message
+            What.
+        attachment : messages.Message or bytes or None
+            Sent as the Zenoh attachment.
+        """
         self.publish_bytes(key, messages.encode(message), messages.encoding_of(message), attachment)
 
     def publish_bytes(self, key: str, payload: bytes, encoding: str,
                       attachment: messages.Message | bytes | None = None) -> None:
-        """Publish raw bytes (e.g. an encoded image) with their encoding and attachment."""
+        """Publish raw bytes (e.g. an encoded image) with their encoding and attachment.
+
+        Parameters
+        ----------
+        key : str
+            Where.
+        payload : bytes
+            What.
+        encoding : str
+            Its Zenoh encoding, e.g. "image/png".
+        attachment : messages.Message or bytes or None
+            Sent as the Zenoh attachment (a message JSON-encoded).
+        """
         if isinstance(attachment, messages.Message):
             attachment = messages.encode(attachment)
         self._publisher(key).put(payload, encoding=encoding, attachment=attachment,
                                  timestamp=self.session.new_timestamp())
 
     def publish_image(self, image: bytes, meta: messages.CameraImage) -> None:
-        """Publish an encoded camera image on ``camera/image`` with its metadata as attachment."""
+        """Publish an encoded camera image on ``camera/image`` with its metadata as attachment.
+
+        Parameters
+        ----------
+        image : bytes
+            PNG or JPEG.
+        meta : messages.CameraImage
+            Its id, size, encoding (the Zenoh encoding) and camera model.
+        """
         self.publish_bytes(self.keys.camera_image(), image, meta.encoding, meta)
 
     def subscribe(self, key: str, callback: Callable[[RawSample], None]) -> zenoh.Subscriber:
-        """Call ``callback(RawSample)`` for every sample on ``key`` (on a Zenoh thread)."""
+        """Call ``callback(RawSample)`` for every sample on ``key`` (on a Zenoh thread).
+
+        Parameters
+        ----------
+        key : str
+            A key or key expression.
+        callback : callable(RawSample)
+            Must be quick: it runs on Zenoh's thread.
+
+        Returns
+        -------
+        zenoh.Subscriber
+            ``undeclare()`` it to stop.
+        """
         return self.session.declare_subscriber(key, lambda sample: callback(RawSample.from_zenoh(sample)))
 
     def query(self, key: str, request: messages.Message, reply_type: type[M],
@@ -277,9 +376,31 @@ class Bus:
         """Send ``request`` to the queryable on ``key`` and return its reply.
 
         Waits (within ``timeout_s``) for a queryable on ``key`` to be known, so a service that has
-        just started is not missed. Raises BusError if nothing answers within ``timeout_s`` or the
-        service answers with an error (its reason is in the message); InputError if the reply does
-        not decode.
+        just started is not missed.
+
+        Parameters
+        ----------
+        key : str
+            The queryable's key.
+        request : messages.Message
+            The request.
+        reply_type : type of messages.Message
+            The reply expected.
+        timeout_s : float
+            s.
+
+        Returns
+        -------
+        messages.Message
+            The reply, of ``reply_type``.
+
+        Raises
+        ------
+        BusError
+            If nothing answers within ``timeout_s`` or the service answers with an error (its
+            reason is in the message).
+        InputError
+            If the reply does not decode.
         """
         deadline = time.monotonic() + timeout_s
         with self.session.declare_querier(key, timeout=timeout_s) as querier:
@@ -300,7 +421,18 @@ class Bus:
                        f"(`tplfd list` shows the live services)")
 
     def alive_services(self, timeout_s: float = 1.0) -> list[str]:
-        """Names of the services whose liveliness tokens are up in this cell, sorted."""
+        """Names of the services whose liveliness tokens are up in this cell.
+
+        Parameters
+        ----------
+        timeout_s : float
+            s to wait for the tokens' answers.
+
+        Returns
+        -------
+        list of str
+            Sorted.
+        """
         replies = self.session.liveliness().get(self.keys.alive_all(), timeout=timeout_s)
         return sorted({self.keys.service_of_alive(str(r.ok.key_expr)) for r in replies if r.ok})
 

@@ -29,7 +29,21 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class RecordedSample:
-    """One recorded bus sample; times in nanoseconds since the Unix epoch."""
+    """One recorded bus sample.
+
+    Parameters
+    ----------
+    key : str
+        The Zenoh key it was published on.
+    payload : bytes
+        Its bytes (JSON or an image).
+    encoding : str
+        Its Zenoh encoding.
+    attachment : bytes or None
+        Its Zenoh attachment.
+    log_time_ns, publish_time_ns : int
+        When the recorder received it and when it was published, ns since the Unix epoch.
+    """
 
     key: str
     payload: bytes
@@ -40,7 +54,23 @@ class RecordedSample:
 
 
 def key_filter(keys: str | None):
-    """A predicate ``key -> bool`` for a Zenoh key expression (None: every key)."""
+    """A predicate telling whether a key matches a Zenoh key expression.
+
+    Parameters
+    ----------
+    keys : str or None
+        The key expression; None: every key.
+
+    Returns
+    -------
+    callable(str) -> bool
+        True for a key the expression intersects.
+
+    Raises
+    ------
+    InputError
+        If ``keys`` is not a Zenoh key expression.
+    """
     if keys is None:
         return lambda key: True
     try:
@@ -70,9 +100,27 @@ def _records(path: str | pathlib.Path) -> Iterator[tuple[Channel, Message]]:
 
 
 def read_samples(path: str | pathlib.Path, keys: str | None = None) -> Iterator[RecordedSample]:
-    """The bus samples of a log in write (= receive) order, optionally filtered by a key
-    expression; Foxglove views are skipped (but those that carry a sample's bytes: the sample),
-    attachments joined to their samples."""
+    """The bus samples of a log in write (= receive) order.
+
+    Foxglove views are skipped (but those that carry a sample's bytes: the sample); attachments
+    are joined to their samples. A truncated end (a killed recorder) ends the samples quietly.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The MCAP file.
+    keys : str or None
+        Only the samples whose key this expression intersects; None: all.
+
+    Yields
+    ------
+    RecordedSample
+
+    Raises
+    ------
+    InputError
+        If the file does not exist or ``keys`` is not a key expression.
+    """
     wanted = key_filter(keys)
     pending: tuple[int, bytes] | None = None   # (sequence, data) of the last attachment
     for channel, message in _records(path):
@@ -94,5 +142,21 @@ def read_samples(path: str | pathlib.Path, keys: str | None = None) -> Iterator[
 
 
 def topic_counts(path: str | pathlib.Path) -> Counter:
-    """Number of messages per topic, Foxglove views and attachment channels included."""
+    """Number of messages per topic, Foxglove views and attachment channels included.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The MCAP file.
+
+    Returns
+    -------
+    collections.Counter
+        Topic -> messages.
+
+    Raises
+    ------
+    InputError
+        If the file does not exist.
+    """
     return Counter(channel.topic for channel, _ in _records(path))

@@ -113,10 +113,27 @@ def overflow_gaps(state: RecorderState, ended_only: bool = True) -> list[Gap]:
 
 
 class Recorder:
-    """Records ``keys`` (default: the whole cell) into the series of ``record_config.out``; a
-    context manager.
+    """Records bus samples into the series of files of ``record_config.out``; a context manager.
 
-    streams : keys of periodic streams whose silences are gaps (default: ``robot/state``)
+    Parameters
+    ----------
+    bus_config : BusConfig
+        Where the bus is.
+    record_config : RecordConfig
+        How to write.
+    keys : str or None
+        The key expression recorded; None: the whole cell (``tplfd/<cell>/**``).
+    name : str
+        The service name it runs as (its status and error keys).
+    streams : tuple of str or None
+        Keys of periodic streams whose silences are gaps; None: ``robot/state``.
+
+    Raises
+    ------
+    InputError
+        If ``keys`` is not a key expression.
+    BusError
+        If no router answers.
     """
 
     def __init__(self, bus_config: BusConfig, record_config: RecordConfig, keys: str | None = None,
@@ -144,9 +161,16 @@ class Recorder:
             log.warning("%s (not published: the session is closed)", reason)
 
     def run_forever(self, stop: threading.Event | None = None) -> None:
-        """Record until ``stop`` is set (None: until SIGINT / SIGTERM), write the backlog received
-        until then and what still arrives, until ``QUIET_S`` without a sample of others (at most
-        ``BACKLOG_TIMEOUT_S`` in all), then close the file with its summary."""
+        """Record until stopped, then write the backlog and close the file with its summary.
+
+        After the stop it writes what was received and what still arrives, until ``QUIET_S``
+        without a sample of others (at most ``BACKLOG_TIMEOUT_S`` in all).
+
+        Parameters
+        ----------
+        stop : threading.Event or None
+            Set to stop; None: until SIGINT / SIGTERM.
+        """
         if stop is None:
             stop = threading.Event()
             stop_on_signals(stop)

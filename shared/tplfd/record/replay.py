@@ -20,9 +20,22 @@ from tplfd.record.reader import RecordedSample, key_filter, read_samples
 
 @dataclass(frozen=True)
 class ReplayConfig:
-    """rate : speed factor on the recorded timing (2.0 = twice as fast); None = as fast as possible
-    loop : start again at the end until stopped
-    keys : replay only the keys this expression intersects (None: all)"""
+    """How a log is replayed.
+
+    Parameters
+    ----------
+    rate : float or None
+        Speed factor on the recorded timing (2.0 = twice as fast), > 0; None: as fast as possible.
+    loop : bool
+        Start again at the end until stopped.
+    keys : str or None
+        Replay only the keys this expression intersects; None: all.
+
+    Raises
+    ------
+    InputError
+        If ``rate`` is not > 0 or ``keys`` is not a key expression.
+    """
 
     rate: float | None = 1.0
     loop: bool = False
@@ -37,10 +50,30 @@ class ReplayConfig:
 def replay(bus: Bus, path: str | pathlib.Path, config: ReplayConfig = ReplayConfig(),
            stop: threading.Event | None = None,
            on_sample: Callable[[RecordedSample], None] | None = None) -> int:
-    """Publish the samples of ``path``; returns how many were published.
+    """Publish the samples of a log with their recorded timing.
 
-    stop : set it to end the replay early (needed with ``loop``)
-    on_sample : called after each sample is published (progress)
+    Parameters
+    ----------
+    bus : Bus
+        An open session.
+    path : str or pathlib.Path
+        The MCAP file.
+    config : ReplayConfig
+        Rate, loop and keys.
+    stop : threading.Event or None
+        Set it to end the replay early (needed with ``loop``).
+    on_sample : callable(RecordedSample) or None
+        Called after each sample is published (progress).
+
+    Returns
+    -------
+    int
+        Samples published.
+
+    Raises
+    ------
+    InputError
+        If the file does not exist.
     """
     stop = stop or threading.Event()
     published = 0

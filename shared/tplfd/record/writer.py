@@ -67,20 +67,36 @@ COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none"
 class RecordConfig:
     """How the recorder writes.
 
-    out : the first file of the series, e.g. ``recordings/teach.mcap``; the next ones (restart,
+    Parameters
+    ----------
+    out : str
+        The first file of the series, e.g. ``recordings/teach.mcap``; the next ones (restart,
         rotation, after a write failure) are ``teach_1.mcap``, ``teach_2.mcap``, ...
-    chunk_size : bytes of messages per MCAP chunk (small: a killed recorder loses at most one)
-    flush_period_s : the longest time data stays in memory
-    rotate_bytes, rotate_s : start a new file after this many bytes / seconds (None: never)
-    foxglove : also write the Foxglove views (images, paths, poses)
-    compression : "zstd", "lz4" or "none"
-    retry_s, max_retry_s : after a write failure, first retry after retry_s, doubling up to
-        max_retry_s
-    gap_s : a silence of a periodic stream, or a delay of the recorder itself, longer than this is
-        reported as a gap (:mod:`tplfd.record.gaps`)
-    backlog_bytes : the most bytes of samples that may wait to be written (the recorder's memory
-        under a stream faster than its disk or CPU); what comes beyond is not recorded, and said
-        as a gap (:class:`tplfd.bus.service.QueuePolicy` ``max_bytes``)
+    chunk_size : int
+        Bytes of messages per MCAP chunk (small: a killed recorder loses at most one).
+    flush_period_s : float
+        s, the longest time data stays in memory.
+    rotate_bytes, rotate_s : int or None, float or None
+        Start a new file after this many bytes / seconds; None: never.
+    foxglove : bool
+        Also write the Foxglove views (images, paths, poses, the UR5).
+    compression : {"zstd", "lz4", "none"}
+        The chunks' compression.
+    retry_s, max_retry_s : float
+        s; after a write failure, the first retry after ``retry_s``, doubling up to
+        ``max_retry_s``.
+    gap_s : float
+        s; a silence of a periodic stream, or a delay of the recorder itself, longer than this is
+        reported as a gap (:mod:`tplfd.record.gaps`).
+    backlog_bytes : int
+        The most bytes of samples that may wait to be written (the recorder's memory under a
+        stream faster than its disk or CPU); what comes beyond is not recorded, and said as a gap
+        (:class:`tplfd.bus.service.QueuePolicy` ``max_bytes``).
+
+    Raises
+    ------
+    InputError
+        Naming the field, if one is out of range (``out`` must end in .mcap).
     """
 
     out: str

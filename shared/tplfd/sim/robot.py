@@ -51,9 +51,12 @@ class SimulatedUR5(Robot):
     The velocity and acceleration it reports are measured (backward differences of its positions,
     as encoders give them), never a trajectory's claims; a stop brakes from them.
 
-    config : a SimUR5Config (default: stepped clock).
-    wall_clock : seconds of the clock a realtime robot follows (``time.monotonic``; a test gives
-        its own).
+    Parameters
+    ----------
+    config : SimUR5Config or None
+        None: ``SimUR5Config()`` (a stepped clock).
+    wall_clock : callable() -> float
+        s of the clock a realtime robot follows (``time.monotonic``; a test gives its own).
     """
 
     def __init__(self, config: SimUR5Config | None = None,
@@ -106,7 +109,12 @@ class SimulatedUR5(Robot):
             self.connected = False
 
     def get_state(self) -> RobotState:
-        """The state now: a realtime robot first steps the cycles due by the wall clock."""
+        """The state now: a realtime robot first steps the cycles due by the wall clock.
+
+        Returns
+        -------
+        RobotState
+        """
         with self._lock:
             if self.realtime and self.connected:
                 self.advance()
@@ -115,6 +123,23 @@ class SimulatedUR5(Robot):
                               self.gripper, self.gripper_closed, self.mode)
 
     def wait_until_idle(self, timeout: float) -> RobotState:
+        """Block (realtime) or step (stepped clock) until the motion and the gripper are done.
+
+        Parameters
+        ----------
+        timeout : float
+            s of wall time (realtime) or of simulated time (stepped).
+
+        Returns
+        -------
+        RobotState
+            The state then.
+
+        Raises
+        ------
+        TrajectoryError
+            If the robot is not connected.
+        """
         if not self.connected:
             raise TrajectoryError("the simulated UR5 is not connected: call connect() first")
         if self.realtime:
@@ -196,7 +221,13 @@ class SimulatedUR5(Robot):
         return self.mode != "idle"
 
     def step(self) -> None:
-        """Advance one control cycle; the robot is idle once a motion is done and at rest."""
+        """Advance one control cycle; the robot is idle once a motion is done and at rest.
+
+        Raises
+        ------
+        TrajectoryError
+            If the robot is not connected.
+        """
         with self._lock:
             if not self.connected:
                 raise TrajectoryError("the simulated UR5 is not connected: call connect() first")
