@@ -88,6 +88,12 @@ def test_replay_a_log_counts_what_a_recording_holds(robot_publishing, tmp_path, 
     assert "robot states:" in capsys.readouterr().out
 
 
+def test_every_readme_snippet_is_one_the_tests_run():
+    """Each Python snippet of the README carries the marker by which one test below picks it."""
+    markers = ("import json, zenoh", "TPGMM(n_components=8)", "load_demo_folder")
+    assert [sum(marker in snippet for marker in markers) for snippet in readme_snippets()] == [1] * len(markers)
+
+
 def test_the_readme_s_plain_zenoh_client_runs(robot_publishing, capsys):
     snippet = next(s for s in readme_snippets() if "import json, zenoh" in s)
     snippet = snippet.replace("tcp/127.0.0.1:7447", robot_publishing.endpoint).replace("tplfd/cell1/", "tplfd/test/")
