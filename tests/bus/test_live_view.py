@@ -133,3 +133,23 @@ def test_the_shipped_layout_is_the_generated_one():
     assert shipped.read_text(encoding="utf-8") == layout_json("cell1")
     panels = [item["content"]["panelType"] for item in json.loads(layout_json("cell1"))["content"]["items"]]
     assert panels == ["ThreeDee", "Image", "RawMessages"]
+
+
+@pytest.mark.parametrize("command", ["launch", "demo"])
+def test_launch_and_demo_serve_the_live_view_with_view(bus_config, command):
+    """``tplfd launch --view`` and ``tplfd demo --view`` (issue 14): their parsed options start the
+    live view on --view-port (a Foxglove client connects); without --view nothing listens."""
+    import argparse
+    import importlib
+
+    from tplfd.live_view import view_if_asked
+
+    parser = argparse.ArgumentParser()
+    importlib.import_module(f"tplfd.commands.{command}").add_arguments(parser)
+    port = free_port()
+    with view_if_asked(parser.parse_args(["--view", "--view-port", str(port)]), bus_config):
+        with websockets.sync.client.connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL]) as ws:
+            assert ws.subprotocol == SUBPROTOCOL
+    unused = free_port()
+    with view_if_asked(parser.parse_args(["--view-port", str(unused)]), bus_config), socket.socket() as probe:
+        assert probe.connect_ex(("127.0.0.1", unused)) != 0
