@@ -56,17 +56,29 @@ MAX_BACKOFF_S = 5.0
 
 @dataclasses.dataclass(frozen=True)
 class SupervisorConfig:
-    """How the launcher supervises.
+    """How the launcher supervises (the ``[supervisor]`` table).
 
-    restart_backoff_s : wait before the first restart; doubled for each restart in the last minute
-        (at most 5 s)
-    max_restarts_per_minute : restarts of one service allowed in any 60 s before it is left down
-    stop_timeout_s : how long SIGTERM may take before SIGKILL
-    startup_timeout_s : how long the router it starts may take to answer
-    drain_s : on stop, the time between the producers' exit and the stop of the ``stop_last``
-        services, for the producers' last samples to reach them
-    drain_timeout_s : how long SIGTERM may take a ``stop_last`` service (a recorder writing its
-        backlog) before SIGKILL
+    Parameters
+    ----------
+    restart_backoff_s : float
+        s to wait before the first restart; doubled for each restart in the last minute (at most
+        5 s).
+    max_restarts_per_minute : int
+        Restarts of one service allowed in any 60 s before it is left down.
+    stop_timeout_s : float
+        s SIGTERM may take before SIGKILL.
+    startup_timeout_s : float
+        s the router it starts may take to answer.
+    drain_s : float
+        s, on stop, between the producers' exit and the stop of the ``stop_last`` services, for
+        the producers' last samples to reach them.
+    drain_timeout_s : float
+        s SIGTERM may take a ``stop_last`` service (a recorder writing its backlog) before SIGKILL.
+
+    Raises
+    ------
+    InputError
+        Naming the field, if one is negative or not a number.
     """
 
     restart_backoff_s: float = 0.5
@@ -89,18 +101,32 @@ class SupervisorConfig:
 
 @dataclasses.dataclass(frozen=True)
 class ServiceSpec:
-    """One service of the cell.
+    """One service of the cell (a ``[services.NAME]`` table).
 
-    module : what ``python -m`` runs, e.g. "tplfd_services.robot"
-    options : command-line options, ``{"state-rate": 100}`` -> ``--state-rate 100``; ``true`` is a
-        bare flag, ``false`` leaves it out, a list repeats the option
-    publishes, subscribes, answers, asks : key expressions under ``tplfd/<cell>/`` that the
-        service publishes, subscribes to, answers queries on (queryables) and sends queries to;
-        every service also publishes ``<name>/error``, holds ``alive/<name>`` and echoes each
-        query it answers on ``<key>/request`` and ``<key>/reply`` (not listed)
-    stop_last : stopped after the others have exited and their last samples arrived (a recorder)
-    cell_file : the cell file, handed to the service as ``--cell-config FILE`` (set when its
-        table says ``cell_config = true``: it reads its devices, e.g. ``[robot]``, ``[workspace]``)
+    Parameters
+    ----------
+    name : str
+        The service's name (a key segment).
+    module : str
+        What ``python -m`` runs, e.g. "tplfd_services.robot".
+    options : dict
+        Command-line options, ``{"state-rate": 100}`` -> ``--state-rate 100``; ``true`` is a bare
+        flag, ``false`` leaves it out, a list repeats the option.
+    publishes, subscribes, answers, asks : tuple of str
+        Key expressions under ``tplfd/<cell>/`` that the service publishes, subscribes to,
+        answers queries on (queryables) and sends queries to; every service also publishes
+        ``<name>/error``, holds ``alive/<name>`` and echoes each query it answers on
+        ``<key>/request`` and ``<key>/reply`` (not listed).
+    stop_last : bool
+        Stopped after the others have exited and their last samples arrived (a recorder).
+    cell_file : str or None
+        The cell file, handed to the service as ``--cell-config FILE`` (set when its table says
+        ``cell_config = true``: it reads its devices, e.g. ``[robot]``, ``[workspace]``).
+
+    Raises
+    ------
+    InputError
+        If the name is not a key segment or the module not a dotted module name.
     """
 
     name: str
@@ -119,7 +145,12 @@ class ServiceSpec:
             raise InputError(f"service {self.name}: module {self.module!r} is not a dotted module name")
 
     def arguments(self) -> list[str]:
-        """The options as command-line arguments."""
+        """The options as command-line arguments.
+
+        Returns
+        -------
+        list of str
+        """
         arguments: list[str] = []
         for option, value in self.options.items():
             for item in value if isinstance(value, list) else [value]:
@@ -130,7 +161,18 @@ class ServiceSpec:
         return arguments
 
     def command(self, bus: BusConfig) -> list[str]:
-        """The full command line of the service on ``bus``."""
+        """The full command line of the service.
+
+        Parameters
+        ----------
+        bus : BusConfig
+            The bus it joins (endpoint, cell, mode, Zenoh config file).
+
+        Returns
+        -------
+        list of str
+            ``python -m MODULE --endpoint E --cell C ... OPTIONS``.
+        """
         command = [sys.executable, "-m", self.module, "--endpoint", bus.endpoint, "--cell", bus.cell]
         if bus.mode != "client":
             command += ["--mode", bus.mode]
@@ -143,7 +185,22 @@ class ServiceSpec:
 
 @dataclasses.dataclass(frozen=True)
 class Deployment:
-    """A deployment: the bus, the supervisor, the services in start order."""
+    """A deployment: the bus, the supervisor, the services in start order (a parsed cell file).
+
+    Parameters
+    ----------
+    bus : BusConfig
+        The ``[bus]`` table.
+    services : tuple of ServiceSpec
+        In start order.
+    supervisor : SupervisorConfig
+        The ``[supervisor]`` table.
+
+    Raises
+    ------
+    InputError
+        If a service is listed more than once.
+    """
 
     bus: BusConfig = dataclasses.field(default_factory=BusConfig)
     services: tuple[ServiceSpec, ...] = ()
@@ -156,6 +213,22 @@ class Deployment:
             raise InputError(f"services {repeated} are listed more than once")
 
     def service(self, name: str) -> ServiceSpec:
+        """The service called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A service of the cell.
+
+        Returns
+        -------
+        ServiceSpec
+
+        Raises
+        ------
+        InputError
+            If the cell has no such service.
+        """
         for spec in self.services:
             if spec.name == name:
                 return spec
@@ -198,11 +271,24 @@ def _flag(value: Any, where: str) -> bool:
 
 
 def load_cell_config(path) -> Deployment:
-    """Read a cell file (TOML: ``[bus]``, ``[supervisor]``, ``[services.NAME]``; its devices,
-    ``[robot]``, ``[camera]`` and ``[workspace]``, are read by the services themselves: :mod:`tplfd.hw.cell`).
+    """Read a cell file.
 
-    Raises InputError naming the file and the problem (unreadable, not TOML, unknown keys,
-    invalid values).
+    Its ``[bus]``, ``[supervisor]`` and ``[services.NAME]``; its devices (``[robot]``, ``[camera]``,
+    ``[workspace]``) are read by the services themselves (:mod:`tplfd.hw.cell`).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The TOML file, e.g. deploy/cell.toml.
+
+    Returns
+    -------
+    Deployment
+
+    Raises
+    ------
+    InputError
+        Naming the file and the problem (unreadable, not TOML, unknown keys, invalid values).
     """
     path = pathlib.Path(path)
     try:
@@ -226,7 +312,12 @@ def load_cell_config(path) -> Deployment:
 
 
 def default_cell_file() -> pathlib.Path:
-    """The cell file shipped with tplfd: deploy/cell.toml, packaged as ``tplfd/cell.toml``."""
+    """The cell file shipped with tplfd: deploy/cell.toml, packaged as ``tplfd/cell.toml``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
     return pathlib.Path(__file__).with_name("cell.toml")
 
 
@@ -252,9 +343,21 @@ class _Child:
 class Launcher:
     """Starts and supervises the router (unless one answers) and the chosen services.
 
-    config : the cell
-    services : names of the services to run, in the cell's order (default: all of them)
-    output : where the children's prefixed output and the launcher's reports go
+    A context manager: ``with`` starts, exit stops.
+
+    Parameters
+    ----------
+    config : Deployment
+        The cell.
+    services : iterable of str or None
+        Names of the services to run, in the cell's order; None: all of them.
+    output : text stream or None
+        Where the children's prefixed output and the launcher's reports go; None: stderr.
+
+    Raises
+    ------
+    InputError
+        For a service the cell lacks or whose module is not installed.
     """
 
     def __init__(self, config: Deployment, services: Iterable[str] | None = None,
@@ -281,7 +384,19 @@ class Launcher:
 
     # -- public ---------------------------------------------------------------------------------
     def start(self) -> "Launcher":
-        """Start the router if none answers, then every service; returns self."""
+        """Start the router if none answers, then every service.
+
+        Returns
+        -------
+        Launcher
+            ``self``.
+
+        Raises
+        ------
+        BusError
+            If the router it started does not answer, or a chosen service already runs in the
+            cell.
+        """
         bus = self.config.bus
         if not router_answers(bus.endpoint):
             self._spawn(_Child(ROUTER, [sys.executable, "-m", "tplfd.cli", "router", "--listen",
@@ -300,30 +415,75 @@ class Launcher:
         return self
 
     def up(self) -> list[str]:
-        """The launched services whose liveliness tokens are up, sorted."""
+        """The launched services whose liveliness tokens are up.
+
+        Returns
+        -------
+        list of str
+            Sorted.
+        """
         with self._up_changed:
             return sorted(self._up & {spec.name for spec in self.specs})
 
     def wait_until_up(self, timeout_s: float = 20.0, services: Iterable[str] | None = None) -> list[str]:
-        """Wait until ``services`` (default: all launched) are up or ``timeout_s`` passed; returns
-        which launched services are up."""
+        """Wait until services are up or the time is up.
+
+        Parameters
+        ----------
+        timeout_s : float
+            s.
+        services : iterable of str or None
+            The services waited for; None: all launched.
+
+        Returns
+        -------
+        list of str
+            The launched services that are up, sorted.
+        """
         wanted = set(services) if services is not None else {spec.name for spec in self.specs}
         with self._up_changed:
             self._up_changed.wait_for(lambda: wanted <= self._up, timeout_s)
         return self.up()
 
     def pid(self, name: str) -> int | None:
-        """The process id of the running ``name`` (a service or "router"), None if it is down."""
+        """The process id of a running child.
+
+        Parameters
+        ----------
+        name : str
+            A service or "router".
+
+        Returns
+        -------
+        int or None
+            None if it is down.
+        """
         child = self._children.get(name)
         process = child.process if child else None
         return process.pid if process is not None and process.poll() is None else None
 
     def restarts(self, name: str) -> int:
-        """How many times ``name`` was restarted."""
+        """How many times a child was restarted.
+
+        Parameters
+        ----------
+        name : str
+            A launched service, or "router" if the launcher started one.
+
+        Returns
+        -------
+        int
+        """
         return len(self._children[name].restarts)
 
     def failed(self) -> list[str]:
-        """Services given up on after too many restarts, sorted."""
+        """Services given up on after too many restarts.
+
+        Returns
+        -------
+        list of str
+            Sorted.
+        """
         return sorted(name for name, child in self._children.items() if child.failed)
 
     def stop(self) -> None:
@@ -359,7 +519,13 @@ class Launcher:
 
     # -- internals ------------------------------------------------------------------------------
     def report(self, line: str) -> None:
-        """A line of the launcher's own on the output."""
+        """Write a line of the launcher's own on the output.
+
+        Parameters
+        ----------
+        line : str
+            Written after the ``[launch]`` prefix.
+        """
         self._write(f"[{LAUNCH}] {line}\n")
 
     def _write(self, text: str) -> None:

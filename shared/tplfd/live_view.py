@@ -39,8 +39,24 @@ DEFAULT_PORT = 8765
 
 
 class LiveView:
-    """A Foxglove WebSocket server on ``host:port`` (0: any free port, see :attr:`port`) showing the
-    bus of ``config``; started on ``with``, stopped on exit."""
+    """A Foxglove WebSocket server showing the bus; started on ``with``, stopped on exit.
+
+    Parameters
+    ----------
+    config : BusConfig
+        The bus shown (every key of its cell).
+    host : str
+        The address it listens on.
+    port : int
+        In 0..65535; 0: any free port (see :attr:`port`).
+    model_period_s : float
+        s between sends of the UR5's model (so that a client connecting later gets it), > 0.
+
+    Raises
+    ------
+    InputError
+        If ``port`` or ``model_period_s`` is out of range.
+    """
 
     def __init__(self, config: BusConfig, host: str = "127.0.0.1", port: int = DEFAULT_PORT,
                  model_period_s: float = 2.0) -> None:
@@ -91,8 +107,13 @@ class LiveView:
             self._server.stop()
 
     def show(self, sample: RawSample) -> None:
-        """Send one bus sample to the connected clients: its Foxglove views, and the message itself
-        if it is a tplfd JSON message."""
+        """Send one bus sample to the connected clients.
+
+        Parameters
+        ----------
+        sample : RawSample
+            Sent as its Foxglove views, and as the message itself if it is a tplfd JSON message.
+        """
         log_time = sample.publish_time_ns or sample.received_ns or time.time_ns()
         for topic, proto in sample_views(sample):
             self._protobuf_channel(topic, proto).log(proto.SerializeToString(), log_time=log_time)
