@@ -57,8 +57,9 @@ log = logging.getLogger(__name__)
 class VisionState:
     """The service's memory: the camera and observation of the last ``capacity`` images of the
     stream and of the last ``kept_capacity`` kept ones (stored in ``store`` too), and the encoded
-    bytes and camera of the last ``capacity`` images whose features are not ready yet
-    (``arriving``). Both lanes use it, so the caches are read and written under ``lock``."""
+    bytes (the pixels once the features lane has decoded them) and camera of the last ``capacity``
+    images whose features are not ready yet (``arriving``). Both lanes use it, so the caches are
+    read and written under ``lock``."""
 
     config: VisionConfig
     hands: bool = True
@@ -83,6 +84,14 @@ class VisionState:
             if self.kept.get(image_id) is None and self.images.get(image_id) is None:
                 _put(self.arriving, image_id, (data, camera), self.capacity)
 
+    def decoded(self, image_id: str, image: np.ndarray) -> None:
+        """The pixels (H, W, 3) of an arriving image, decoded by the features lane: a localisation
+        asked meanwhile takes them instead of decoding the image again."""
+        with self.lock:
+            known = self.arriving.get(image_id)
+            if known is not None:
+                self.arriving[image_id] = (image, known[1])
+
     def recall(self, image_id: str) -> tuple[Camera | None, Observation] | None:
         with self.lock:
             return self.kept.get(image_id) or self.images.get(image_id)
@@ -91,7 +100,10 @@ class VisionState:
         """The camera and decoded pixels (H, W, 3) of an image whose features are not ready, or None."""
         with self.lock:
             known = self.arriving.get(image_id)
-        return None if known is None else (known[1], decode_image(known[0], f"image {image_id}"))
+        if known is None:
+            return None
+        pixels, camera = known
+        return camera, pixels if isinstance(pixels, np.ndarray) else decode_image(pixels, f"image {image_id}")
 
     def restore(self) -> str:
         """The kept images of the store, back in memory; what was restored, in words."""
@@ -126,6 +138,7 @@ def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:
     """A camera image: features + hands, remembered, published on vision/features."""
     meta, data = image_sample(sample)
     image = decode_image(data, f"image {meta.image_id}")
+    state.decoded(meta.image_id, image)
     camera = camera_of(meta)
     observation = image_observation(image, state.config, f"image {meta.image_id}", with_hands=state.hands)
     state.remember(meta.image_id, camera, observation, keep=meta.keep)
@@ -213,6 +226,10 @@ def main(bus_config: BusConfig, vision: VisionConfig, hands: bool = True, store:
     """
     stop = threading.Event()
     stop_on_signals(stop)
+    # one OpenCV thread per lane: the two lanes are the parallelism of this 2-core machine's vision
+    # (OpenCV's pool, shared by both, runs one lane's work serially while the other holds it), and
+    # the localisation's stages then count all of its CPU (tplfd.bus.stages: the calling thread's)
+    cv2.setNumThreads(1)
     warm_up(vision, hands)
     state = VisionState(vision, hands, store=None if store is None else VisionStore(pathlib.Path(store)))
     log.info("vision: %s", state.restore())

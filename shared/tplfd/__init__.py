@@ -23,5 +23,10 @@ import os
 # worker threads cost more than they share: on the loaded 2-core machine a 119 x 198 descriptor
 # distance took 18 ms of CPU with them and 0.3 ms without; `tplfd reproduce` 190 -> 130 ms of CPU.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# One OpenMP thread too (before torch is first imported), for the same reason: torch runs the hand
+# detector's small CNN on OpenMP (and MKL) threads, one per core, which spin while they wait; on the
+# loaded 2-core machine one 720 x 960 detection took 770-1490 ms wall and 150-240 ms of CPU with
+# them, 66-71 ms wall and 11 ms of CPU without (issue 13). OpenCV uses pthreads, not OpenMP.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 __version__ = "0.1.0"

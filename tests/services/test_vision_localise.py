@@ -24,6 +24,9 @@ def test_an_image_without_its_features_yet_is_localised_where_the_models_objects
     for k in (4, 5):                                           # scenes the model was not taught on
         scene, _, _ = simulate_scene(TASK, SEED, index=k)
         state.arrived(f"arrived-{k}", cv2.imencode(".png", scene)[1].tobytes(), model.camera)
+        if k == 5:                  # the features lane has decoded it: the localisation takes its pixels
+            state.decoded(f"arrived-{k}", scene)
+            assert state.arriving_image(f"arrived-{k}")[1] is scene
         state.remember(f"whole-{k}", model.camera, image_observation(scene, state.config, "whole", with_hands=False))
         replies = [on_localise(m.LocaliseRequest(image_id=f"{name}-{k}", models=model.to_dict()), state).reply
                    for name in ("arrived", "whole")]
