@@ -58,7 +58,7 @@ def test_a_killed_vision_localises_in_the_kept_images_it_had_seen(taught_session
             assert vision.wait(10) == -signal.SIGKILL
             vision = start_vision(bus_config, store)
             wait_for_services(bus, ["vision"], timeout_s=60)
-            assert localise(bus, "kept-scene", model) == before
+            assert localise(bus, "kept-scene", model).frames == before.frames   # (its stages are timings)
             assert "is not among the last" in localise(bus, "stream-scene", model)
         finally:
             vision.kill()
