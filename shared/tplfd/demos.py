@@ -385,7 +385,7 @@ def write_demo_folder(path: str | pathlib.Path, camera: Camera, images: list[np.
     Raises
     ------
     InputError
-        If images and paths differ in number, or a file cannot be written.
+        If images and paths differ in number, a path is not valid, or an image cannot be written.
     """
     if len(images) != len(paths):
         raise InputError(f"{len(images)} images but {len(paths)} paths: one path per image")
@@ -427,7 +427,8 @@ def write_scenes(path: str | pathlib.Path, images: list[np.ndarray], truths: lis
     Raises
     ------
     InputError
-        If images, truths and scene poses differ in number, or a file cannot be written.
+        If images, truths and scene poses differ in number, a truth is not a valid path, or an
+        image cannot be written.
     """
     if len(images) != len(truths) or len(images) != len(scene_poses):
         raise InputError(f"{len(images)} scene images, {len(truths)} truth paths and "

@@ -160,7 +160,7 @@ def simulate(task_name: str, out_dir: str | pathlib.Path, n_demos: int = 5, n_sc
     Raises
     ------
     InputError
-        For an unknown task, a bad count, or a folder that cannot be written.
+        For an unknown task, a bad count, or an image that cannot be written.
     """
     task = make_task(task_name)
     if n_scenes < 0:
