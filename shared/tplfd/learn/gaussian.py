@@ -85,7 +85,7 @@ def student_t_weights(mu: np.ndarray, precision: np.ndarray, dof: float, iterati
     is far from where the other frames put the point loses weight instead of pulling it away.
     The iteration starts from the plain product (all w = 1) and stops when no weight changes by
     more than ``tol`` of itself, or after ``iterations`` (where two frames disagree by many standard
-    deviations it converges slowly; past 10-20 iterations the simulated tasks' paths move < 0.02 mm).
+    deviations it converges slowly; why 20 is enough: docs/learning.md).
 
     mu : array, shape (Q, T, D);  precision : array, shape (Q, T, D, D);  dof : float > 0
     Returns w : array, shape (Q, T), each in (0, (dof + D) / dof].

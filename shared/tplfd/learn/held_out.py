@@ -1,8 +1,8 @@
 """The number of Gaussians by held-out demonstrations (leave one out), for the model that reproduces.
 
 The BIC counts every path point as an independent sample, which a smooth path is not, and it
-weighs the whole path alike; on the simulated tasks it chose K = 15-18 where the corners at the
-grasp needed ~40 (3.8 mm vs 0.9-2.0 mm at the parts, see docs/accuracy.md). Here each candidate K is
+weighs the whole path alike; on the simulated tasks it chose too few Gaussians for the corners at
+the grasp (the figures: docs/accuracy.md). Here each candidate K is
 scored by what matters: every demonstration m is reproduced (TP-GMR, section 3.7) from a TP-GMM
 fitted on the other M - 1 demonstrations, with m's own frames, and the error is measured where
 ``mask`` says the path matters (the tool working at the parts), averaged over m. K is searched with

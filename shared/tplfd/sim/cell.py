@@ -10,9 +10,8 @@ scene k of seed s from generator (s, 1, k).
 The demonstrations are spread over the poses the parts will take, the new scenes are not. A user
 teaching a cobot is told to vary the parts' positions and orientations over their range (the
 paper's demonstrations do), and a handful of demonstrations drawn independently often cover a
-narrow part of it by chance: with uniform draws, pick_place seed 2's five demonstrations held the
-cube's theta within 0.38..1.14 rad of its -1.5..1.5 range, and TP-GMR extrapolated the new scenes
-outside it by 7-10 mm. So the demonstrated poses of the task's moving parts form a Latin hypercube
+narrow part of it by chance, and TP-GMR then extrapolates the new scenes outside it (measured:
+docs/accuracy.md, "What was changed to get here"). So the demonstrated poses of the task's moving parts form a Latin hypercube
 over x, y and theta (:meth:`Task.sample_spread_poses`: each fifth of each range holds one of five
 demonstrations), while every new scene is uniform over the whole range
 (:meth:`Task.sample_poses`) and may land anywhere in it, between or beside the demonstrations.
