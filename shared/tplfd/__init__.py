@@ -3,7 +3,7 @@
 Subpackages (the maths knows no bus):
     tplfd.learn    TP-GMM, ring Gaussians, TP-GMR, frame grouping (Alg. 1), relevance (Alg. 2), cut-in
     tplfd.vision   visual features, matching, hand detector, camera (pixel -> table)
-    tplfd.motion   UR5 kinematics (Pinocchio), jerk-limited trajectories (Ruckig)
+    tplfd.motion   UR5 kinematics (Pinocchio), jerk-limited trajectories (TOPP-RA, averaged in time)
     tplfd.sim      simulated work cell: scenes, tasks, scripted demonstrator, simulated UR5
     tplfd.bus      Zenoh key space, message types, service base
     tplfd.record   MCAP recording and replay
