@@ -39,6 +39,8 @@ PUBLIC: dict[str, tuple[str, ...] | None] = {
     "tplfd.demos": None,
     "tplfd.sim.robot": ("SimulatedUR5",),
     "tplfd.bus.session": ("Bus", "BusConfig"),
+    "tplfd.bus.messages": ("encode", "decode", "encoding_of", "max_bytes", "json_schema", "json_schemas"),
+    "tplfd.bus.images": ("encode_image",),
     "tplfd.record.recorder": ("Recorder",),
     "tplfd.record.writer": ("RecordConfig",),
     "tplfd.record.reader": ("RecordedSample", "key_filter", "read_samples", "topic_counts"),

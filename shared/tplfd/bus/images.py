@@ -11,7 +11,24 @@ SUFFIX_OF_ENCODING = {"image/png": ".png", "image/jpeg": ".jpg"}
 
 
 def encode_image(image: np.ndarray, encoding: str) -> bytes:
-    """``image`` (H, W, 3) uint8 as PNG or JPEG bytes (``encoding`` "image/png" / "image/jpeg")."""
+    """An image as PNG or JPEG bytes.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W, 3), uint8
+        BGR.
+    encoding : {"image/png", "image/jpeg"}
+        The format.
+
+    Returns
+    -------
+    bytes
+
+    Raises
+    ------
+    InputError
+        For another encoding, or an image OpenCV cannot encode.
+    """
     if encoding not in SUFFIX_OF_ENCODING:
         raise InputError(f"image encoding {encoding!r} is not one of {', '.join(SUFFIX_OF_ENCODING)}")
     ok, data = cv2.imencode(SUFFIX_OF_ENCODING[encoding], image)

@@ -618,26 +618,75 @@ _ANY_DECODER = msgspec.json.Decoder(Union[MESSAGE_TYPES])  # type: ignore[valid-
 
 
 def encode(message: Message) -> bytes:
-    """The JSON bytes of ``message``."""
+    """The JSON bytes of a message (with its ``schema`` tag).
+
+    Parameters
+    ----------
+    message : Message
+        Any tplfd message.
+
+    Returns
+    -------
+    bytes
+        UTF-8 JSON.
+    """
     return _ENCODER.encode(message)
 
 
 def encoding_of(message: Message | type[Message]) -> str:
-    """Zenoh encoding of a message sample, e.g. "application/json;tplfd.RobotState/1"."""
+    """The Zenoh encoding of a message sample.
+
+    Parameters
+    ----------
+    message : Message or type of Message
+        A message or its class.
+
+    Returns
+    -------
+    str
+        E.g. "application/json;tplfd.RobotState/1".
+    """
     return f"{JSON_ENCODING};{message.schema_name()}"
 
 
 def max_bytes(cls: type[Message]) -> int:
-    """The most JSON bytes a message of type ``cls`` may have (docs/messages.md, Limits)."""
+    """The most JSON bytes a message of a type may have (docs/messages.md, Limits).
+
+    Parameters
+    ----------
+    cls : type of Message
+        The message type.
+
+    Returns
+    -------
+    int
+        Bytes: the large limit for the types that may carry points, an image, features or a
+        model (``LARGE_TYPES``), else the small one.
+    """
     return limits.MAX_LARGE_MESSAGE_BYTES if cls in LARGE_TYPES else limits.MAX_SMALL_MESSAGE_BYTES
 
 
 def decode(data: bytes | bytearray | memoryview | str, expected: type[M] | None = None) -> M:
-    """Decode one message; ``expected`` restricts it to one type.
+    """Decode one message.
 
-    Raises InputError naming the problem: more bytes than the type's limit (checked before
-    decoding), malformed JSON, no ``schema`` field, an unknown type, a version this tplfd does not
-    read, the wrong type for ``expected``, an invalid field or one over its limit.
+    Parameters
+    ----------
+    data : bytes, bytearray, memoryview or str
+        The JSON.
+    expected : type of Message or None
+        The only type accepted; None: any tplfd message.
+
+    Returns
+    -------
+    Message
+        Of type ``expected`` if given.
+
+    Raises
+    ------
+    InputError
+        Naming the problem: more bytes than the type's limit (checked before decoding),
+        malformed JSON, no ``schema`` field, an unknown type, a version this tplfd does not read,
+        the wrong type for ``expected``, an invalid field or one over its limit.
     """
     _check_bytes(len(data), expected)
     try:
@@ -687,12 +736,29 @@ def _explain(data: Any, expected: type[Message] | None, error: msgspec.DecodeErr
 
 
 def json_schemas() -> dict[str, Any]:
-    """JSON Schema of every message: ``{"$defs": {...}, "messages": {schema name: ref}}``."""
+    """The JSON Schema of every message.
+
+    Returns
+    -------
+    dict
+        ``{"$defs": {...}, "messages": {schema name: ref}}``.
+    """
     refs, components = msgspec.json.schema_components(MESSAGE_TYPES)
     return {"$defs": components,
             "messages": {cls.schema_name(): ref for cls, ref in zip(MESSAGE_TYPES, refs)}}
 
 
 def json_schema(cls: type[Message]) -> dict[str, Any]:
-    """A standalone JSON Schema of one message type."""
+    """A standalone JSON Schema of one message type.
+
+    Parameters
+    ----------
+    cls : type of Message
+        E.g. ``RobotState``.
+
+    Returns
+    -------
+    dict
+        The schema, with its own ``$defs``.
+    """
     return msgspec.json.schema(cls)
