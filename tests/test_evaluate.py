@@ -7,7 +7,8 @@ import pytest
 
 from tplfd import cli
 from tplfd.errors import InputError
-from tplfd.evaluate import TABLE, UNKNOWN, compare_to_truth, expected_positions, frame_parts, summarise
+from tplfd.calibrated import comparison_lines, scene_differences
+from tplfd.evaluate import TABLE, UNKNOWN, SeedResult, compare_to_truth, expected_positions, frame_parts, summarise
 
 
 def path_with_grasp(duration=10.0, n=300, grasp=0.3, release=0.7):
@@ -135,21 +136,62 @@ def test_evaluate_command_end_to_end(tmp_path, capsys):
     assert result["in_sample"]["relevant"]["parts"] < 0.01
 
 
-def test_evaluate_jobs_in_processes_give_the_numbers_of_one_process(tmp_path, capsys):
-    fast = ["battery_contact", "--seeds", "0,1", "--demos", "3", "--scenes", "1", "--quiet",
+def test_evaluate_jobs_in_processes_give_the_numbers_of_one_process_calibrated_camera_too(tmp_path, capsys):
+    """--camera calibrated: the seed's board scene calibrated, each task-seed run with the true and the
+    calibrated camera, paired scene by scene; the same numbers in one process or two."""
+    fast = ["battery_contact", "--seeds", "0", "--demos", "3", "--scenes", "1", "--quiet", "--camera", "calibrated",
             "--set", "gmm.n_components=12", "--set", 'teach.hands="off"']
     numbers = []
     for jobs in ("1", "2"):
         path = tmp_path / f"jobs{jobs}.json"
-        assert cli.main(["evaluate", *fast, "--jobs", jobs, "--json", str(path)]) == 0
+        assert cli.main(["evaluate", *fast, "--jobs", jobs, "--json", str(path),
+                         "--calibration-dir", str(tmp_path / jobs)]) == 0
         numbers.append(json.loads(path.read_text()))
-    capsys.readouterr()
+    out = capsys.readouterr().out
+    assert "The calibrated camera against the true one" in out and "| battery_contact | 1 x 1 | 1 / 1 |" in out
 
-    def without_timings(seeds):
-        return [{k: v for k, v in r.items() if k != "timings"} for r in seeds]
+    def leaves(value, path=""):
+        """{path: value} of a JSON value's leaves, timings left out."""
+        if isinstance(value, dict):
+            return {k: v for key, item in value.items() if key != "timings" for k, v in leaves(item, f"{path}/{key}").items()}
+        if isinstance(value, list):
+            return {k: v for i, item in enumerate(value) for k, v in leaves(item, f"{path}[{i}]").items()}
+        return {path: value}
 
-    assert [r["seed"] for r in numbers[1]["battery_contact"]] == [0, 1]
-    assert without_timings(numbers[1]["battery_contact"]) == without_timings(numbers[0]["battery_contact"])
+    assert leaves(numbers[1]["true"]) == leaves(numbers[0]["true"])
+    # the calibration differs in the last digits between runs (cv2.calibrateCamera's threads)
+    one, two = leaves(numbers[0]), leaves(numbers[1])
+    floats = {k for k, v in one.items() if isinstance(v, float)}
+    assert {k: two[k] for k in floats} == pytest.approx({k: one[k] for k in floats}, rel=1e-9, abs=1e-12, nan_ok=True)
+    assert {k: v for k, v in two.items() if k not in floats} == {k: v for k, v in one.items() if k not in floats}
+    calibration = numbers[0]["calibration"]["0"]
+    assert calibration["rms_views_px"] < 0.3 and calibration["table_worst"] < 0.5e-3
+    (true,), (calibrated,) = numbers[0]["true"]["battery_contact"], numbers[0]["calibrated"]["battery_contact"]
+    ((scene,),) = numbers[0]["differences"]["battery_contact"]
+    assert scene["parts_difference"] == pytest.approx(calibrated["scenes"][0]["parts"] - true["scenes"][0]["parts"])
+    assert true["scenes"][0]["parts"] != calibrated["scenes"][0]["parts"]     # another camera model was used
+    assert (tmp_path / "1" / "seed_0" / "calibrated.json").exists()
+
+
+def _seed_result(task, seed, parts):
+    return SeedResult(task=task, seed=seed, relevant=[], relevant_parts=[], lead_parts=[], covers_task=True,
+                      n_components=1, heights={"lid": 0.035, "table": 0.0}, in_sample={},
+                      scenes=[{"parts": p, "grasp_release": 2 * p} if p is not None else {"error": "not found"}
+                              for p in parts], timings={})
+
+
+def test_scene_differences_pair_the_scenes_and_the_table_counts_the_goal():
+    true, calibrated = _seed_result("glue", 0, [0.0005, 0.0006, 0.0004]), _seed_result("glue", 0, [0.0006, 0.0010, None])
+    rows = scene_differences(true, calibrated)
+    assert [r["parts_difference"] for r in rows[:2]] == pytest.approx([0.0001, 0.0004])
+    assert np.isnan(rows[2]["parts_difference"]) and rows[2]["parts_true"] == 0.0004
+    figures = {0: {"rms_views_px": 0.06, "rms_table_px": 0.07, "table_mean": 4e-5, "table_worst": 1.5e-4,
+                   "touch_worst": 3e-4, "centre_error": 1e-3}}
+    lines = comparison_lines(figures, "touched", {"glue": [(true, calibrated)]})
+    row = next(line for line in lines if line.startswith("| glue"))
+    assert "| 3 / 2 |" in row and "+0.10, +0.40, -" in row and "| 0.40 | 1/3 |" in row and "lid 35.0/35.0" in row
+    with pytest.raises(InputError, match="the runs differ"):
+        scene_differences(true, _seed_result("glue", 1, [0.0005, 0.0006, 0.0004]))
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -158,6 +200,8 @@ def test_evaluate_jobs_in_processes_give_the_numbers_of_one_process(tmp_path, ca
     (["glue", "--scenes", "0"], "--scenes must be at least 1"),
     (["glue", "--demos", "1"], "--demos must be at least 2"),
     (["glue", "--set", "vision.nope=1"], "nope"),
+    (["glue", "--camera", "calibrated", "--camera-file", "camera.json"], "leave out --camera-file"),
+    (["glue", "--camera", "calibrated", "--projection", "top_view"], "needs the pinhole cell"),
 ])
 def test_evaluate_command_refuses_bad_options(argv, message, capsys):
     assert cli.main(["evaluate", *argv]) == 2

@@ -3,6 +3,7 @@
     views = [detect_board(image, spec, name) for name, image in images]
     result = calibrate(views, table_view, spec, touched=read_touched("touched.csv"))
     result.camera.save("camera.json")
+    result = calibrate_images("table.png", ["view_01.png", ...], spec, touched="touched.csv")  # the files
 
 1. Intrinsics and distortion (k1, k2, p1, p2, k3) by ``cv2.calibrateCamera`` over every view (the
    board at several slants: a board only ever flat on the table cannot tell the focal length from
@@ -17,7 +18,7 @@
 Figures: the reprojection error (RMS px) of the intrinsics over all views and of the table view;
 the table-point error: the table view's corners seen through the final camera on the table plane
 against where the board placement puts them (mean / worst, mm); with touched points, how far each
-lies from the fitted board. Accuracy on simulated boards: docs/calibration.md.
+lies from the fitted board. Accuracy on simulated boards: docs/camera.md.
 """
 
 from __future__ import annotations
@@ -30,8 +31,8 @@ import cv2
 import numpy as np
 
 from tplfd.errors import InputError
-from tplfd.vision.board import BoardSpec, BoardView
-from tplfd.vision.camera import PinholeCamera
+from tplfd.vision.board import BoardSpec, BoardView, detect_board
+from tplfd.vision.camera import Camera, PinholeCamera
 
 MIN_VIEWS = 3                 # views for intrinsics
 TOUCH_TOLERANCE = 0.002       # m: a touched point farther from the fitted board is an error
@@ -220,3 +221,40 @@ def calibrate(views: list[BoardView], table: BoardView, spec: BoardSpec, image_s
     placed = (table.xyz @ board_to_base[:3, :3].T + board_to_base[:3, 3])[:, :2]
     error = np.linalg.norm(seen - placed, axis=1)
     return Calibration(camera, rms_views, rms_table, (float(error.mean()), float(error.max())), residuals)
+
+
+def calibrate_images(table_image: str | pathlib.Path, views: list[str | pathlib.Path], spec: BoardSpec,
+                     touched: str | pathlib.Path | None = None,
+                     board_origin: tuple[float, float, float] | None = None, table_z: float = 0.0,
+                     intrinsics_file: str | pathlib.Path | None = None, fit_k3: bool = False) -> Calibration:
+    """:func:`calibrate` on image files (what ``tplfd calibrate`` runs): read, detect the board, calibrate.
+
+    table_image : the board lying on the table;  views : the slanted views (for the intrinsics)
+    touched : touched.csv (:func:`read_touched`), or ``board_origin`` (x, y, theta) with ``table_z``
+    intrinsics_file : a pinhole camera.json whose K and dist are kept;  fit_k3 : see :func:`intrinsics`
+    An unreadable image, images of different sizes, a board not found in one (each named) or a bad
+    placement is an InputError.
+    """
+    from tplfd.demos import read_image
+
+    fixed = None
+    if intrinsics_file is not None:
+        given = Camera.load(intrinsics_file)
+        if not given.perspective:
+            raise InputError(f"{intrinsics_file}: holds no pinhole intrinsics (K, dist)")
+        fixed = (given.K, given.dist)
+    names = [str(table_image), *map(str, views)]
+    images = {name: read_image(pathlib.Path(name)) for name in names}
+    sizes = {image.shape[:2] for image in images.values()}
+    if len(sizes) != 1:
+        raise InputError(f"the images differ in size ({sorted(sizes)}): one camera, one size")
+    height, width = sizes.pop()
+    found = {name: detect_board(image, spec, name) for name, image in images.items()}
+    if (touched is None) == (board_origin is None):
+        raise InputError("give the board's placement either by its origin on the table or by touched corners")
+    if not np.isfinite(table_z):
+        raise InputError(f"the table's height must be finite, got {table_z}")
+    points = read_touched(touched) if touched is not None else None
+    placement = None if points is not None else board_on_table(board_origin[:2], board_origin[2], table_z)
+    return calibrate([found[name] for name in names[1:]], found[names[0]], spec, (width, height),
+                     board_to_base=placement, touched=points, fixed=fixed, fit_k3=fit_k3)

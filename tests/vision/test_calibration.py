@@ -7,11 +7,11 @@ import cv2
 import numpy as np
 import pytest
 
+from tplfd.calibrated import calibrated_camera
 from tplfd.calibration import board_from_touches, board_on_table, read_touched
 from tplfd.cli import main
 from tplfd.errors import InputError
 from tplfd.sim import CellConfig
-from tplfd.sim.board import simulate_calibration
 from tplfd.vision.board import BoardSpec
 from tplfd.vision.camera import Camera, PinholeCamera
 
@@ -20,8 +20,10 @@ CELL = CellConfig(projection="pinhole")
 
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
+    """The board scene of seed 3 (6 views), calibrated from its files as `tplfd evaluate --camera
+    calibrated` does: the folder also holds calibrated.json."""
     out = tmp_path_factory.mktemp("calibration")
-    simulate_calibration(out, n_views=6, seed=3, config=CELL)
+    calibrated_camera(3, out, CELL, "touched", n_views=6)
     return out
 
 
@@ -55,6 +57,19 @@ def test_calibration_from_views_and_touched_corners_meets_the_goals(folder, caps
     assert isinstance(calibrated, PinholeCamera) and calibrated.image_size == (960, 720)
     assert abs(calibrated.K[0, 0] - truth.K[0, 0]) < 3.0
     assert _table_error(calibrated, truth, [(0.3, 0.65), (-0.2, 0.2)]) < 0.5e-3
+
+
+def test_the_evaluations_calibrated_camera_is_the_written_file_and_close_to_the_truth(folder, tmp_path):
+    written, truth = Camera.load(folder / "calibrated.json"), Camera.load(folder / "camera.json")
+    assert isinstance(written, PinholeCamera) and written.K[0, 0] != truth.K[0, 0]
+    assert _table_error(written, truth, [(0.3, 0.65), (-0.2, 0.2)]) < 0.5e-3
+    result, camera = calibrated_camera(4, tmp_path, CELL, "origin", n_views=3)
+    assert len(result.touch_residuals) == 0 and result.rms_table < 0.3
+    assert _table_error(camera, truth, [(0.3, 0.65), (-0.2, 0.2)]) < 0.5e-3
+    with pytest.raises(InputError, match="pinhole cell"):
+        calibrated_camera(0, tmp_path, CellConfig(projection="top_view"))
+    with pytest.raises(InputError, match="placement must be one of"):
+        calibrated_camera(0, tmp_path, CELL, "guessed")
 
 
 def test_calibration_with_fixed_intrinsics_and_a_given_origin(folder, capsys):

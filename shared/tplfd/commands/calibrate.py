@@ -17,7 +17,6 @@ pose or inconsistent touched points is an error naming the image or point; nothi
 from __future__ import annotations
 
 import argparse
-import pathlib
 
 
 def _triple(text: str) -> tuple[float, float, float]:
@@ -48,34 +47,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from tplfd.calibration import board_on_table, calibrate, read_touched
-    from tplfd.demos import read_image
-    from tplfd.errors import InputError
-    from tplfd.vision.board import BoardSpec, detect_board
-    from tplfd.vision.camera import Camera
+    from tplfd.calibration import calibrate_images
+    from tplfd.vision.board import BoardSpec
 
     spec = BoardSpec.load(args.board) if args.board else BoardSpec()
-    fixed = None
-    if args.intrinsics:
-        given = Camera.load(args.intrinsics)
-        if not given.perspective:
-            raise InputError(f"{args.intrinsics}: holds no pinhole intrinsics (K, dist)")
-        fixed = (given.K, given.dist)
-    images = {name: read_image(pathlib.Path(name)) for name in [args.table_image, *args.views]}
-    sizes = {image.shape[:2] for image in images.values()}
-    if len(sizes) != 1:
-        raise InputError(f"the images differ in size ({sorted(sizes)}): one camera, one size")
-    height, width = sizes.pop()
-    views = {name: detect_board(image, spec, name) for name, image in images.items()}
-    touched = read_touched(args.touched) if args.touched else None
-    placement = None if touched is not None else board_on_table(args.board_origin[:2], args.board_origin[2],
-                                                                 args.table_z)
-    if not np.isfinite(args.table_z):
-        raise InputError(f"--table-z must be finite, got {args.table_z}")
-    result = calibrate([views[name] for name in args.views], views[args.table_image], spec, (width, height),
-                       board_to_base=placement, touched=touched, fixed=fixed, fit_k3=args.fit_k3)
+    result = calibrate_images(args.table_image, args.views, spec, touched=args.touched,
+                              board_origin=args.board_origin, table_z=args.table_z,
+                              intrinsics_file=args.intrinsics, fit_k3=args.fit_k3)
     print("\n".join(result.lines()))
     result.camera.save(args.out)
     print(f"camera written to {args.out}")
