@@ -1,4 +1,7 @@
-"""The renderer through the pinhole: top faces at their heights, side walls, the true camera.json."""
+"""The renderer through the pinhole: top faces at their heights, side walls, the true camera.json, the
+ChArUco board scene (`tplfd sim calibration`)."""
+
+import json
 
 import numpy as np
 import pytest
@@ -57,3 +60,27 @@ def test_a_simulated_folder_carries_the_true_pinhole(tmp_path):
     tilt = np.degrees(np.arccos(camera.rotation[2] @ [0.0, 0.0, -1.0]))    # optical axis from the vertical
     assert tilt == pytest.approx(PINHOLE.camera_tilt_deg, abs=1e-6)
     assert camera.centre[2] == pytest.approx(PINHOLE.camera_height, abs=0.02)
+
+
+def test_sim_calibration_renders_the_charuco_board_scene_through_the_true_camera(tmp_path, capsys):
+    from tplfd.calibration import board_on_table, read_touched
+    from tplfd.cli import main
+    from tplfd.demos import read_image
+    from tplfd.vision.board import BoardSpec, detect_board
+    from tplfd.vision.camera import Camera
+
+    assert main(["sim", "calibration", "--out", str(tmp_path), "--views", "1", "--seed", "5"]) == 0
+    assert "1 slanted views" in capsys.readouterr().out
+    camera, spec = Camera.load(tmp_path / "camera.json"), BoardSpec.load(tmp_path / "board.json")
+    np.testing.assert_allclose(camera.K, CellConfig().camera.K)                 # the cell's true model
+    np.testing.assert_allclose(camera.base_to_camera, CellConfig().camera.base_to_camera)
+    placement = json.loads((tmp_path / "placement.json").read_text())
+    board_to_base = board_on_table(placement["origin_xy"], placement["theta"], placement["table_z"])
+    view = detect_board(read_image(tmp_path / "table.png"), spec, "table.png")
+    assert len(view.ids) == len(spec.corners())                            # the whole board lies in view
+    truth = camera.table_to_pixel((view.xyz @ board_to_base[:3, :3].T + board_to_base[:3, 3])[:, :2])
+    assert np.abs(view.uv - truth).max() < 0.5                              # drawn where the true camera puts it
+    ids, touched = read_touched(tmp_path / "touched.csv")
+    on_board = spec.corners()[ids] @ board_to_base[:3, :3].T + board_to_base[:3, 3]
+    assert 0 < np.abs(touched - on_board).max() < 0.002                     # touched with a hand's error
+    assert len(detect_board(read_image(tmp_path / "view_01.png"), spec, "view_01.png").ids) >= 6   # held slanted

@@ -103,6 +103,27 @@ def test_a_board_not_found_or_cut_off_is_named_and_nothing_written(folder, tmp_p
         assert not out.exists()
 
 
+def test_a_board_seen_along_one_row_of_corners_is_a_singular_pose_named_and_nothing_written(folder, tmp_path, capsys):
+    spec, table = BoardSpec(), cv2.imread(str(folder / "table.png"))
+    placement = json.loads((folder / "placement.json").read_text())
+    board_to_base = board_on_table(placement["origin_xy"], placement["theta"], 0.0)
+    # a band around the first row of inner corners: whole markers either side, no other row's corners
+    x = np.linspace(-0.01, spec.size[0] + 0.01, 40)
+    band = np.array([*zip(x, np.full(40, spec.square_m - 0.036)), *zip(x[::-1], np.full(40, spec.square_m + 0.036))])
+    on_table = (np.column_stack([band, np.zeros(80), np.ones(80)]) @ board_to_base.T)[:, :2]
+    mask = np.zeros(table.shape[:2], np.uint8)
+    cv2.fillPoly(mask, [Camera.load(folder / "camera.json").table_to_pixel(on_table).astype(np.int32)], 255)
+    strip = np.full_like(table, 128)
+    strip[mask > 0] = table[mask > 0]
+    cv2.imwrite(str(tmp_path / "strip.png"), strip)
+    out = tmp_path / "camera.json"
+    code = main(["calibrate", str(tmp_path / "strip.png"), "--intrinsics", str(folder / "camera.json"),
+                 "--board-origin", "0.3,0.1,0", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and "strip.png: the board corners found lie on one line: the pose is singular" in err
+    assert not out.exists()
+
+
 def test_intrinsics_need_three_views(folder, tmp_path, capsys):
     code = main(["calibrate", str(folder / "table.png"), str(folder / "view_01.png"), "--board-origin", "0.3,0.1,0",
                  "--out", str(tmp_path / "camera.json")])
@@ -123,6 +144,11 @@ def test_inconsistent_touched_points_are_named(folder, tmp_path, capsys):
         board_from_touches(spec, np.array([0, 1, 2]), points[:3])
     with pytest.raises(InputError, match="do not exist"):
         board_from_touches(spec, np.array([0, 7, 999]), points[:3])
+    (tmp_path / "moved.csv").write_text("corner,x,y,z\n" + "".join(f"{i},{p[0]},{p[1]},{p[2]}\n" for i, p in zip(ids, moved)))
+    code = main(["calibrate", str(folder / "table.png"), "--intrinsics", str(folder / "camera.json"),
+                 "--touched", str(tmp_path / "moved.csv"), "--out", str(tmp_path / "camera.json")])
+    assert code == 2 and f"touched point 3 (corner {ids[2]})" in capsys.readouterr().err
+    assert not (tmp_path / "camera.json").exists()
     lines = (folder / "touched.csv").read_text().splitlines()
     (tmp_path / "bad.csv").write_text("\n".join(lines[:2] + ["5,0.3,nan,0.0"]) + "\n")
     code = main(["calibrate", str(folder / "table.png"), "--intrinsics", str(folder / "camera.json"),
