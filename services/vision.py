@@ -20,17 +20,22 @@ not hold up a localisation: every image is also remembered as it arrives, undeco
 features are ready, and a localisation of an image whose whole-image features are not ready
 detects features only where the model's objects are
 (:func:`tplfd.reproduce_flow.scene_observation`: a coarse pass, then windows at full resolution).
+A localisation goes first: the features lane starts decoding an image, and then detecting in
+it, only when no localisation is under way (or after ``YIELD_S``); a localisation of an image the
+features lane has decoded takes its pixels.
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
 import dataclasses
 import logging
 import pathlib
 import threading
 import time
+from collections.abc import Iterator
 
 import cv2
 import numpy as np
@@ -51,6 +56,7 @@ from tplfd_services.convert import features_message, frame_poses, observation_of
 from tplfd_services.vision_store import VisionStore
 
 log = logging.getLogger(__name__)
+YIELD_S = 2.0      # how long the features lane waits at most for localisations under way
 
 
 @dataclasses.dataclass
@@ -71,6 +77,26 @@ class VisionState:
     started: str = dataclasses.field(default_factory=lambda: time.strftime("%H:%M:%S"))
     arriving: collections.OrderedDict = dataclasses.field(default_factory=collections.OrderedDict)
     lock: threading.Lock = dataclasses.field(default_factory=threading.Lock)
+    localising: int = 0              # localisations under way, which the features lane lets go first
+    turn: threading.Condition = dataclasses.field(default_factory=threading.Condition)
+
+    @contextlib.contextmanager
+    def localisation(self) -> Iterator[None]:
+        """A localisation under way (the features lane waits for it before its next detection)."""
+        with self.turn:
+            self.localising += 1
+        try:
+            yield
+        finally:
+            with self.turn:
+                self.localising -= 1
+                self.turn.notify_all()
+
+    def after_localisations(self, timeout_s: float = YIELD_S) -> None:
+        """Wait until no localisation is under way, at most ``timeout_s`` (localisations without
+        pause do not starve the images' features)."""
+        with self.turn:
+            self.turn.wait_for(lambda: self.localising == 0, timeout_s)
 
     def remember(self, image_id: str, camera: Camera | None, observation: Observation, keep: bool = False) -> None:
         cache, capacity = (self.kept, self.kept_capacity) if keep else (self.images, self.capacity)
@@ -137,9 +163,14 @@ def _put(cache: collections.OrderedDict, key: str, value, capacity: int) -> None
 def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:
     """A camera image: features + hands, remembered, published on vision/features."""
     meta, data = image_sample(sample)
+    # a localisation under way goes first, before the decoding and before the detection: the
+    # whole image's detection beside it took a localisation from ~370 to ~600 ms wall (vision's
+    # share of the loaded machine split between the two; issue 13)
+    state.after_localisations()
     image = decode_image(data, f"image {meta.image_id}")
     state.decoded(meta.image_id, image)
     camera = camera_of(meta)
+    state.after_localisations()
     observation = image_observation(image, state.config, f"image {meta.image_id}", with_hands=state.hands)
     state.remember(meta.image_id, camera, observation, keep=meta.keep)
     features = features_message(meta.image_id, observation)
@@ -168,7 +199,13 @@ def on_localise(request: messages.LocaliseRequest, state: VisionState) -> Answer
     """Find the frames of ``request.models`` (a TaskModel dict) in the requested image: in the
     whole image's features if they are ready, otherwise in features detected where the model's
     objects are (issue 13: the same poses, without waiting for the whole image's). The reply says
-    where the time went (``stages``: model, decode, features, locate)."""
+    where the time went (``stages``: model, decode, features, locate). The features lane starts
+    no detection while it runs."""
+    with state.localisation():
+        return _localise(request, state)
+
+
+def _localise(request: messages.LocaliseRequest, state: VisionState) -> Answer:
     stages = Stages()
     with stages("model"):
         model = TaskModel.from_dict(request.models, "LocaliseRequest.models")

@@ -2,17 +2,21 @@
 features are not computed yet is localised in features detected where the model's objects are,
 at the poses the whole image's features give (issue 13; the model from ``taught_session``)."""
 
+import threading
+
 import cv2
 import numpy as np
 import pytest
 
 from tplfd.bus import messages as m
+from tplfd.bus.keys import Keys
+from tplfd.bus.session import RawSample
 from tplfd.errors import InputError
 from tplfd.model import TaskModel
 from tplfd.observation import image_observation
 from tplfd.sim import simulate_scene
 from tplfd.vision import VisionConfig
-from tplfd_services.vision import VisionState, on_localise
+from tplfd_services.vision import VisionState, on_image, on_localise
 
 from service_cells import SEED, TASK
 
@@ -48,3 +52,23 @@ def test_an_image_never_seen_is_named_in_the_error(taught_session):
     model = TaskModel.load(taught_session.models / f"{TASK}.model.json")
     with pytest.raises(InputError, match="image 'nowhere' is not among the last 64 images seen"):
         on_localise(m.LocaliseRequest(image_id="nowhere", models=model.to_dict()), VisionState(VisionConfig()))
+
+
+def test_the_features_lane_lets_a_localisation_under_way_go_first(taught_session):
+    model = TaskModel.load(taught_session.models / f"{TASK}.model.json")
+    state = VisionState(VisionConfig(detector=model.detector), hands=False)
+    scene, _, _ = simulate_scene(TASK, SEED, index=4)
+    data = cv2.imencode(".png", scene)[1].tobytes()
+    meta = m.CameraImage(image_id="new", width=scene.shape[1], height=scene.shape[0], encoding="image/png",
+                         stamp=0.0, camera=model.camera.to_dict(), keep=True)
+    sample = RawSample("tplfd/cell1/camera/image", data, "image/png", m.encode(meta), None)
+    state.arrived("new", data, model.camera)
+    published = []
+    with state.localisation():
+        lane = threading.Thread(target=lambda: published.extend(on_image(sample, state, Keys("cell1"))))
+        lane.start()
+        lane.join(0.5)
+        assert lane.is_alive() and not published          # waiting for the localisation, not decoding
+        assert isinstance(state.arriving["new"][0], bytes)
+    lane.join(60.0)
+    assert len(published) == 1 and state.recall("new") is not None
