@@ -301,7 +301,8 @@ def _outcome_text(row: dict) -> str:
     if "not_executed" in row:
         return f", not executed: {row['not_executed']}"
     return (f", yaw {np.degrees(row.get('yaw_grasp_release', np.nan)):.2f} deg, placed {row['placed_position'] * 1e3:.2f} mm "
-            f"{np.degrees(row['placed_angle']):.2f} deg: {'success' if row['success'] else 'failure'}")
+            f"{np.degrees(row['placed_angle']):.2f} deg: {'success' if row['success'] else 'failure'}, "
+            f"trajectory {row['trajectory_s']:.1f} s")
 
 
 def summarise_task(results: Sequence[SeedResult]) -> dict:
@@ -315,7 +316,7 @@ def summarise_task(results: Sequence[SeedResult]) -> dict:
            "refused": sum(r.refused is not None for r in results),
            "relevant parts": sorted({"+".join(r.relevant_parts) for r in results})}
     for key in ("parts", "grasp_release", "d_all", "d_end", "d_start", "localisation",
-                "yaw_grasp_release", "placed_position", "placed_angle"):
+                "yaw_grasp_release", "placed_position", "placed_angle", "trajectory_s"):
         values = [s.get(key, float("nan")) for s in rows]
         row[key] = _nan_stat(np.nanmean, values) if rows else float("nan")
         row[key + "_max"] = _nan_stat(np.nanmax, values) if rows else float("nan")
@@ -356,13 +357,16 @@ def table_lines(rows: Sequence[dict]) -> list[str]:
               "planned for the UR5; the carried part against its target; success within 3 mm and 3 deg; "
               "yaw and angle up to the part's symmetry; mean / worst; the outcome of the reproduced path "
               "itself beside it):", "",
-              "| task | success | on the reproduced path | yaw at grasp/release deg | placed mm | placed deg |",
-              "|---" * 6 + "|"]
+              "| task | success | on the reproduced path | yaw at grasp/release deg | placed mm | placed deg | "
+              "trajectory s |",
+              "|---" * 7 + "|"]
     for r in rows:
         if r.get("outcomes"):
+            seconds = " / ".join("-" if not np.isfinite(r[k]) else f"{r[k]:.1f}"
+                                 for k in ("trajectory_s", "trajectory_s_max"))
             lines.append(f"| {r['task']} | {r['successes']}/{r['outcomes']} | {r['path_successes']}/{r['outcomes']} | "
                          f"{deg(r, 'yaw_grasp_release')} | {mean_max(r, 'placed_position')} | "
-                         f"{deg(r, 'placed_angle')} |")
+                         f"{deg(r, 'placed_angle')} | {seconds} |")
     lines += ["", "Demonstrations reproduced from their own frames (mm, mean over demos and seeds), "
               "all lead frames vs the relevant frames:", "",
               "| task | d_all all | d_all relevant | parts all | parts relevant | "

@@ -19,7 +19,7 @@ from tplfd.learn import TPGMM, frames_from_poses
 from tplfd.learn.cutin import cut_in
 from tplfd.learn.smoothing import relative_accel_scale, smoothest_path
 from tplfd.learn.transfer import transfer_frame, transfer_points
-from tplfd.learn.yaw import turn_from
+from tplfd.learn.yaw import free_rows, hold_free, yaw_spread
 from tplfd.model import LocatedFrames, TaskModel
 from tplfd.observation import Observation, observation_of
 from tplfd.vision import Camera, VisionConfig, locate
@@ -114,15 +114,17 @@ def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequen
     A, b = frames_from_poses(located.pos, located.ang)
     frames = model.yaw.frames if model.yaw else (lambda *ab: ab)
     A, b = frames(A, b)
-    path = tpgmr_path(model.tpgmm, A, b, model.duration, model.n_points, model.smoothing_accel,
-                      frames=np.arange(len(model.frames)))
+    used = np.arange(len(model.frames))
+    path = tpgmr_path(model.tpgmm, A, b, model.duration, model.n_points, model.smoothing_accel, frames=used)
     points = transfer_points(path) if model.transfer_frame else None
     if points is not None:                # the grasp and release of the visual frames' path
         A_t, b_t = frames(*transfer_frame(*points))
+        used = np.arange(len(model.frames) + 1)
         path = tpgmr_path(model.tpgmm, np.concatenate([A, A_t[None]]), np.concatenate([b, b_t[None]]),
-                          model.duration, model.n_points, model.smoothing_accel)
+                          model.duration, model.n_points, model.smoothing_accel, frames=used)
+    free = free_yaw_rows(model.tpgmm, model.yaw.order, path[:, 0], used) if model.yaw else None
     if model.yaw:
-        path = model.yaw.path(path)
+        path = model.yaw.path(path, free)
     if start is None:
         return path
     start = np.asarray(start, dtype=float)
@@ -132,11 +134,21 @@ def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequen
     joined = cut_in(path, start[:3], latest=latest, config=model.cut_in)
     if model.yaw and start.size == 4:
         # The tool turns from the robot's yaw over the whole free motion before the approach to the
-        # parts (the rows the cut-in may take), not over the cut-in's few new rows alone: a wrist
-        # turn squeezed into a centimetre of path, or following the model's wiggles of yaw between
-        # Gaussians, is curvature of q(s) that the jerk limit pays for in speed (docs/motion.md).
-        joined[:, 5] = turn_from(joined[:, 5], start[3], len(joined) - len(path) + latest)
+        # parts (the rows the cut-in may take, and on to the first row a frame determines the yaw),
+        # not over the cut-in's few new rows alone: a wrist turn squeezed into a centimetre of path
+        # is curvature of q(s) that the jerk limit pays for in speed (docs/motion.md).
+        row = np.arange(len(joined)) - (len(joined) - len(path))          # the path's row of each
+        joined_free = (row < latest) | free[np.clip(row, 0, len(path) - 1)]
+        joined[:, 5] = hold_free(joined[:, 5], joined_free, model.yaw.period, start=start[3])
     return joined
+
+
+def free_yaw_rows(tpgmm: TPGMM, order: int, t: np.ndarray, frames: np.ndarray | None = None) -> np.ndarray:
+    """The rows (T,) bool of a TP-GMR path at times t (T,) where none of the ``frames`` used (None:
+    all) determines the tool's yaw (tplfd.learn.yaw.free_rows: the demonstrated yaws relative to
+    every frame disagree there), from each frame's GMR on t of the yaw columns (eqs. 19-24)."""
+    mu, sigma, acting = tpgmm.yaw_moments(t, frames)
+    return free_rows(yaw_spread(mu, sigma, order), acting)
 
 
 def tpgmr_path(tpgmm: TPGMM, A: np.ndarray, b: np.ndarray, duration: float, n_points: int,

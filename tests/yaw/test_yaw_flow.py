@@ -66,7 +66,9 @@ def test_the_cut_in_turns_from_the_robots_yaw_and_the_model_file_keeps_the_yaw(d
     assert joined[0, 5] == pytest.approx(2.5)
     assert np.abs(np.diff(joined[:, 5])).max() < 0.5                     # a smooth turn, no spin
     grasp = _switches(joined)[0]
-    assert equivalent_error(joined[grasp, 5], path[_switches(path)[0], 5], 2 * np.pi) < 1e-6
+    turn = joined[grasp, 5] - 2.5                                        # the nearest equivalent grip:
+    assert equivalent_error(joined[grasp, 5], path[_switches(path)[0], 5], model.yaw.period) < 1e-6
+    assert abs(turn) <= model.yaw.period / 2 + 0.1                      # about half the symmetry's period at most
 
 
 @pytest.mark.slow
@@ -82,7 +84,7 @@ def test_the_cut_in_turns_the_tool_in_one_sweep_over_the_free_motion_before_the_
     assert approach > 3 and np.all(turn * np.sign(turn.sum()) >= 0)      # one way, no wiggle, not squeezed
     assert np.abs(turn).max() < 2 * abs(turn.sum()) / approach            # a smoothstep peaks at 1.5x the mean
     model_yaw = path[len(path) - len(joined) + approach:, 5]              # the model's from the approach on
-    assert np.max(equivalent_error(joined[approach:, 5], model_yaw, 2 * np.pi)) < 1e-9
+    assert np.max(equivalent_error(joined[approach:, 5], model_yaw, model.yaw.period)) < 1e-9
 
 
 def test_without_yaw_the_flow_is_the_position_only_one_and_with_it_the_positions_are_too(demos, taught):

@@ -5,7 +5,9 @@ import pytest
 
 from tplfd.learn import TPGMM, frames_from_poses
 from tplfd.learn.synthetic import demonstrate, random_poses
-from tplfd.learn.yaw import circular_mean, decode, encode, equivalent_error, symmetry_order, with_yaw
+from tplfd.learn.yaw import (circular_mean, decode, encode, equivalent_error, hold_free, symmetry_order,
+                             with_yaw)
+from tplfd.reproduce_flow import free_yaw_rows
 
 GRIP = 0.3        # the tool's yaw relative to the object at the grasp, rad
 PLACE = -0.5      # relative to the box at the release
@@ -124,3 +126,52 @@ def test_the_yaw_leaves_the_position_model_as_it_is_without_it(oriented):
     new_A5, new_b5 = frames_from_poses(new_pos[0], new_ang[0] if oriented is None else new_ang[0] * [1, 0])
     mu, _ = with_yaw_model.reproduce(*with_yaw(new_A5, new_b5, 4), data[0, :, 0])
     np.testing.assert_allclose(mu[:, :4], plain.reproduce(new_A5, new_b5, data[0, :, 0])[0], atol=1e-9)
+
+
+def _new_scene(order, seed):
+    new, new_pos, new_ang = _demos(1, order, seed=seed, turns=False)
+    return new[0, :, 0], (*with_yaw(*frames_from_poses(new_pos[0], new_ang[0]), order),), new_ang[0]
+
+
+def test_a_yaw_the_task_leaves_free_does_not_turn_the_wrist():
+    """Each demonstrator grips at a yaw of its own, whatever the parts' angles (an upright battery):
+    no frame sees the yaws agree, so the reproduced yaw holds the robot's, and the mean without it."""
+    data, pos, ang = _demos(6, 2, seed=11)
+    data[..., 5] = np.random.default_rng(11).uniform(-0.6, 0.6, (6, 1))    # one yaw per demonstration
+    model, _, _ = _fit(data, pos, ang, 2)
+    t, (A, b), _ = _new_scene(2, seed=12)
+    mu, _ = model.reproduce(A, b, t)
+    free = free_yaw_rows(model, 2, t)
+    assert free.all()
+    reference = circular_mean(data[..., 5])
+    assert np.degrees(np.ptp(decode(mu[:, 4:6], 2, reference))) > 5      # the decoded noise would turn it
+    np.testing.assert_array_equal(decode(mu[:, 4:6], 2, reference, free), reference)
+    held = hold_free(decode(mu[:, 4:6], 2, reference, free), free, np.pi, start=0.25)
+    np.testing.assert_array_equal(held, 0.25)
+
+
+def test_a_yaw_the_frames_set_is_reproduced_and_the_tool_turns_to_it_the_shortest_way():
+    data, pos, ang = _demos(6, 4, seed=13)
+    model, _, _ = _fit(data, pos, ang, 4)
+    t, (A, b), new_ang = _new_scene(4, seed=14)
+    mu, _ = model.reproduce(A, b, t)
+    free = free_yaw_rows(model, 4, t)
+    assert 0 < free.mean() < 0.3 and not free[[20, 110]].any()            # the grasp and release are set
+    yaw = decode(mu[:, 4:6], 4, circular_mean(data[..., 5]), free)
+    start = float(yaw[20]) + np.pi / 2 + 0.3                                # a quarter turn and a bit away
+    held = hold_free(yaw, free | (np.arange(len(t)) < 15), np.pi / 2, start=start)   # turning on the way
+    assert held[0] == start
+    for row, target in ((20, new_ang[0] + GRIP), (110, new_ang[1] + PLACE)):
+        assert equivalent_error(held[row], target, np.pi / 2) < np.radians(1)
+    np.testing.assert_allclose(held[20], start - 0.3, atol=np.radians(1))  # 0.3 rad, not a quarter turn
+    assert np.abs(np.diff(held)).max() < 0.2
+
+
+def test_hold_free_turns_between_constrained_stretches_and_holds_around_them():
+    yaw = np.array([9.0, 9.0, 0.1, 0.2, 9.0, 9.0, 3.0, 3.0, 9.0])
+    free = np.array([1, 1, 0, 0, 1, 1, 0, 0, 1], dtype=bool)
+    out = hold_free(yaw, free, np.pi)
+    np.testing.assert_allclose(out[[0, 1, 2, 3]], [0.1, 0.1, 0.1, 0.2])            # held before the first
+    np.testing.assert_allclose(out[[6, 7, 8]], 3.0 - np.pi)                         # the nearer equivalent
+    assert out[3] > out[4] > out[5] > out[6]                                        # turned in between
+    np.testing.assert_allclose(hold_free(yaw, np.ones(9, bool), np.pi, start=0.5), 0.5)

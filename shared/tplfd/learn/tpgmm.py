@@ -319,6 +319,25 @@ class TPGMM:
             weights = weights * self._frame_weights(A, b, t, frames)
         return product(mus, precisions * weights[..., None, None])         # eqs. 17-18
 
+    def yaw_moments(self, t, frames: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each used oriented frame's Gaussian of the yaw columns at t (GMR on t, eqs. 19-24), in the
+        frame's own coordinates (a rotation by the frame's angle moves the mean, not its spread);
+        ring frames carry no yaw and are left out.  t : array, shape (T,);  frames : as in
+        :meth:`reproduce`.
+        Returns mu : (Q_o, T, n_yaw), sigma : (Q_o, T, n_yaw, n_yaw) and acting : (Q_o, T) bool
+        (inside the frame's time window, :meth:`set_window`).
+        """
+        self._require_fitted()
+        if not self.n_yaw:
+            raise InputError("this TPGMM carries no yaw (n_yaw = 0)")
+        frames = self._check_frames(frames)
+        frames = frames[self.oriented[frames]]
+        cond = self.condition(t)
+        sigma = np.linalg.inv(cond.precision[self._index_in_block[frames]])
+        mu = cond.mu[self._index_in_block[frames]]
+        acting = self._window_weights(cond.t, frames) > 0.5
+        return mu[..., -self.n_yaw:], sigma[..., -self.n_yaw:, -self.n_yaw:], acting
+
     def _time_span(self) -> tuple[float, float]:
         """The first and last of the components' time centres, s."""
         block = 0 if self._mix.mu[0].shape[0] else 1

@@ -26,6 +26,18 @@ path the equivalent nearest the previous sample is taken (the tool never spins b
 samples), and the whole path is shifted by the multiple of 2 pi / n that brings its mean nearest
 the demonstrations' mean yaw (``reference``): the same equivalent in every new scene, not one
 that spins the wrist by a quarter turn from one scene to the next.
+
+Where the task leaves the yaw free (:func:`free_rows`). TP-GMR gives each frame's Gaussian of
+(c, s) at t (eqs. 19-20 and the mixture's second moment): its spread across the circle at its mean,
+over the mean's length, is the spread of the demonstrated yaws relative to that frame
+(:func:`yaw_spread`). Where no frame sees them agree within :data:`AGREEMENT` (the test of
+:func:`symmetry_order`), no frame determines the yaw: an upright battery gripped at whatever yaw
+the hand came with, the free motion between parts. The fused Gaussian is no test: the product of
+frames that each know nothing (spread 16-50 deg) is several times tighter than any of them (6 deg,
+battery_in_holder), as if the frames were independent evidence of one yaw. On free rows the
+decoded yaw is noise (atan2 of a short mean) that turned the wrist by 30-50 deg and back;
+:func:`hold_free` holds the yaw there (the robot's, before the first constrained row) and turns
+only between constrained stretches, the shortest way under the symmetry's period.
 """
 
 from __future__ import annotations
@@ -99,16 +111,83 @@ def with_yaw(A: np.ndarray, b: np.ndarray, order: int) -> tuple[np.ndarray, np.n
     return out_A, out_b
 
 
-def decode(cs: np.ndarray, order: int, reference: float) -> np.ndarray:
+def decode(cs: np.ndarray, order: int, reference: float, free: np.ndarray | None = None) -> np.ndarray:
     """Yaw (T,) from TP-GMR's (c, s) columns (T, 2) (module docstring): continuous along the path,
-    its mean the equivalent nearest ``reference`` (rad)."""
+    its mean the equivalent nearest ``reference`` (rad); with ``free`` (T,) bool, the mean over the
+    other (constrained) rows, and the free rows held (:func:`hold_free`; all free: ``reference``)."""
     cs = np.asarray(cs, dtype=float)
     if cs.ndim != 2 or cs.shape[1] != 2 or len(cs) == 0:
         raise InputError(f"the yaw columns must have shape (T, 2), got {cs.shape}")
     period = 2.0 * np.pi / order
     yaw = np.unwrap(np.arctan2(cs[:, 1], cs[:, 0]) / order, period=period)
-    shift = np.round((reference - yaw.mean()) / period)
-    return yaw + shift * period
+    if free is None:
+        return yaw + np.round((reference - yaw.mean()) / period) * period
+    free = _rows_mask(free, len(yaw))
+    if free.all():
+        return np.full(len(yaw), float(reference))
+    yaw = hold_free(yaw, free, period)
+    return yaw + np.round((reference - yaw[~free].mean()) / period) * period
+
+
+def yaw_spread(mu: np.ndarray, sigma: np.ndarray, order: int) -> np.ndarray:
+    """The spread (rad) of the yaw atan2(s, c) / n under a Gaussian N(mu, sigma) of (c, s): its
+    standard deviation across the circle at the mean, over the mean's length (to first order;
+    samples on the unit circle that agree give a mean of length 1, scattered ones a short mean).
+
+    mu : array, shape (..., 2);  sigma : array, shape (..., 2, 2)  ->  array, shape (...)
+    """
+    mu, sigma = np.asarray(mu, dtype=float), np.asarray(sigma, dtype=float)
+    length = np.maximum(np.linalg.norm(mu, axis=-1), 1e-12)
+    across = np.stack([-mu[..., 1], mu[..., 0]], axis=-1) / length[..., None]
+    variance = np.einsum("...i,...ij,...j->...", across, sigma, across)
+    return np.sqrt(np.maximum(variance, 0.0)) / length / order
+
+
+def free_rows(spread: np.ndarray, acting: np.ndarray) -> np.ndarray:
+    """Rows where no frame determines the yaw (module docstring): no acting frame's
+    :func:`yaw_spread` is within :data:`AGREEMENT`.
+
+    spread : array, shape (Q, T), rad;  acting : array, shape (Q, T) bool (a frame outside its
+    time window has no say)  ->  array, shape (T,) bool
+    """
+    return ~np.any(np.asarray(acting, dtype=bool) & (np.asarray(spread) <= AGREEMENT), axis=0)
+
+
+def hold_free(yaw: np.ndarray, free: np.ndarray, period: float, start: float | None = None) -> np.ndarray:
+    """The yaw (T,) with its ``free`` rows (T,) bool held: the constrained stretches keep their
+    course, each moved by whole ``period`` (rad) to the equivalent nearest where the tool comes
+    from (``start``, the robot's yaw at row 0, for the first; the previous stretch's end for the
+    next); between two, the tool turns over the free rows (a smoothstep); before the first it
+    turns from ``start`` (none: it holds the first stretch's yaw); after the last it holds.
+    Nothing constrained: ``start`` held (none: the yaw as given).
+    """
+    out = np.asarray(yaw, dtype=float).copy()
+    free = _rows_mask(free, len(out))
+    previous_row, previous = None, None
+    if start is not None:                                 # the robot's yaw: where row 0 comes from
+        previous_row, previous = 0, float(start)
+        out[0], free[0] = previous, True
+    edges = np.flatnonzero(np.diff(np.r_[0, (~free).astype(int), 0]))
+    if edges.size == 0:
+        return out if start is None else np.full(len(out), previous)
+    for first, last in zip(edges[::2], edges[1::2] - 1):
+        if previous is not None:
+            out[first:last + 1] += np.round((previous - out[first]) / period) * period
+            gap = first - previous_row
+            u = np.arange(1, gap) / gap
+            out[previous_row + 1:first] = previous + (out[first] - previous) * u * u * (3 - 2 * u)
+        else:
+            out[:first] = out[first]
+        previous_row, previous = last, out[last]
+    out[previous_row + 1:] = previous
+    return out
+
+
+def _rows_mask(free, n_rows: int) -> np.ndarray:
+    free = np.asarray(free, dtype=bool).copy()
+    if free.shape != (n_rows,):
+        raise InputError(f"the free rows must be a mask of shape ({n_rows},), got {free.shape}")
+    return free
 
 
 def equivalent_error(yaw, target, period: float) -> np.ndarray:
@@ -136,9 +215,15 @@ class YawEncoding:
         """:func:`with_yaw` at this order: A (..., 5, 5), b (..., 5) -> (..., 7, 7), (..., 7)."""
         return with_yaw(A, b, self.order)
 
-    def path(self, columns: np.ndarray) -> np.ndarray:
-        """TP-GMR's path (T, 7) t, x, y, z, g, cos, sin -> (T, 6) t, x, y, z, g, yaw."""
-        return np.column_stack([columns[:, :5], decode(columns[:, 5:7], self.order, self.reference)])
+    @property
+    def period(self) -> float:
+        """The yaw after which the grip is the same again, 2 pi / n (rad)."""
+        return 2.0 * np.pi / self.order
+
+    def path(self, columns: np.ndarray, free: np.ndarray | None = None) -> np.ndarray:
+        """TP-GMR's path (T, 7) t, x, y, z, g, cos, sin -> (T, 6) t, x, y, z, g, yaw; ``free``
+        (T,) bool: the rows where the yaw is free, held (:func:`decode`)."""
+        return np.column_stack([columns[:, :5], decode(columns[:, 5:7], self.order, self.reference, free)])
 
     def to_dict(self) -> dict:
         return {"order": self.order, "reference": self.reference}
@@ -162,17 +247,3 @@ def learn_encoding(data: np.ndarray, frame_angles: np.ndarray) -> YawEncoding:
     switches = np.flatnonzero(np.diff(closed.astype(int))) + 1
     order = symmetry_order(data[:, switches, 5], frame_angles)
     return YawEncoding(order, circular_mean(data[..., 5]))
-
-
-def turn_from(yaw: np.ndarray, start: float, n_rows: int) -> np.ndarray:
-    """A path's yaw (T,) whose first ``n_rows`` (the cut-in from the robot) turn the tool from the
-    robot's yaw ``start`` to the path's the shortest way round (a smoothstep); the rest is moved by
-    whole turns, if need be, to go on from there (the same orientations)."""
-    yaw = np.asarray(yaw, dtype=float)
-    n_rows = int(np.clip(n_rows, 0, len(yaw) - 1))
-    target = yaw[n_rows]
-    delta = float(np.angle(np.exp(1j * (target - start))))
-    out = yaw + (start + delta - target)
-    u = np.arange(n_rows) / max(n_rows, 1)
-    out[:n_rows] = start + delta * u * u * (3 - 2 * u)
-    return out
