@@ -68,3 +68,22 @@ def test_plan_command_follows_a_yaw_file_and_refuses_one_past_the_wrist(tmp_path
     assert cli.main(["plan", str(bad), "--out", str(tmp_path / "spin_traj.csv")]) == 2
     assert "wrist_3_joint would be" in capsys.readouterr().err
     assert not (tmp_path / "spin_traj.csv").exists()
+
+
+def test_a_yaw_the_wrist_cannot_reach_from_where_it_starts_is_refused_and_reachable_from_elsewhere(kinematics):
+    """The same tool orientation with the last joint wound near its +2 pi limit, or not: a turn of
+    the yaw by -0.6 rad (the last joint by +0.6 rad) is past the limit from the one start and
+    planned from the other."""
+    from tplfd.motion import HOME_Q
+
+    wound, unwound = HOME_Q.copy(), HOME_Q.copy()
+    wound[5], unwound[5] = 2 * np.pi - 0.3, -0.3
+    start_point, rotation = kinematics.fk(wound)
+    path = _path(-0.6)
+    path[:, 1:4] += start_point - path[0, 1:4]
+    path[:, 5] += kinematics.yaw_of(rotation)
+    with pytest.raises(UnreachableError, match=r"path row \d+: .*wrist_3_joint would be"):
+        plan_trajectory(path, q_start=wound, kinematics=kinematics)
+    trajectory = plan_trajectory(path, q_start=unwound, kinematics=kinematics)
+    end = kinematics.yaw_of(kinematics.fk(trajectory.q[-1])[1])
+    assert abs(np.angle(np.exp(1j * (end - path[-1, 5])))) < 1e-4 and trajectory.q[-1, 5] < wound[5]
