@@ -322,10 +322,28 @@ class TPGMM:
     def yaw_moments(self, t, frames: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each used oriented frame's Gaussian of the yaw columns at t (GMR on t, eqs. 19-24), in the
         frame's own coordinates (a rotation by the frame's angle moves the mean, not its spread);
-        ring frames carry no yaw and are left out.  t : array, shape (T,);  frames : as in
-        :meth:`reproduce`.
-        Returns mu : (Q_o, T, n_yaw), sigma : (Q_o, T, n_yaw, n_yaw) and acting : (Q_o, T) bool
-        (inside the frame's time window, :meth:`set_window`).
+        ring frames carry no yaw and are left out.
+
+        Parameters
+        ----------
+        t : ndarray, shape (T,)
+            Times, s.
+        frames : sequence of int or None
+            Distinct frame indices, as in :meth:`reproduce`; None: all P frames.
+
+        Returns
+        -------
+        mu : ndarray, shape (Q_o, T, n_yaw)
+            The mean of (cos n yaw, sin n yaw) relative to each of the Q_o oriented frames used.
+        sigma : ndarray, shape (Q_o, T, n_yaw, n_yaw)
+            Its covariance (the spread of the demonstrated yaws relative to the frame at t).
+        acting : ndarray, shape (Q_o, T), bool
+            Inside the frame's time window (:meth:`set_window`).
+
+        Raises
+        ------
+        InputError
+            If the model is not fitted, carries no yaw, or ``frames`` or ``t`` are malformed.
         """
         self._require_fitted()
         if not self.n_yaw:
