@@ -92,12 +92,13 @@ def student_t_weights(mu: np.ndarray, precision: np.ndarray, dof: float, iterati
     """
     dim = mu.shape[-1]
     w = np.ones(mu.shape[:2])
+    pulled = (precision @ mu[..., None])[..., 0]                        # P_q mu_q, (Q, T, D)
     for _ in range(iterations):
-        weighted = precision * w[..., None, None]
-        # the mean of product(mu, weighted), by a solve: the covariance is not needed here
-        x = np.linalg.solve(weighted.sum(0), np.einsum("qtij,qtj->ti", weighted, mu)[..., None])[..., 0]
+        # the mean of product(mu, w P), by a solve: the covariance is not needed here
+        x = np.linalg.solve(np.einsum("qt,qtij->tij", w, precision),
+                            (w[..., None] * pulled).sum(0)[..., None])[..., 0]
         diff = mu - x[None]
-        maha = np.einsum("qti,qtij,qtj->qt", diff, precision, diff)
+        maha = (diff * (precision @ diff[..., None])[..., 0]).sum(-1)        # (Q, T)
         new = (dof + dim) / (dof + maha)
         done = np.max(np.abs(new - w) / new) < tol
         w = new

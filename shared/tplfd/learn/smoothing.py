@@ -10,7 +10,7 @@ simulated tasks. The path kept is the one of least acceleration that stays withi
 with S_t the covariance of TP-GMR's Gaussian at t (eq. 18) and a (``accel_scale``, m/s^2) the
 acceleration that costs as much as one standard deviation off the mean. Where the Gaussians are
 tight (at the parts: under a millimetre) the path stays on the mean; where they are wide (between
-the parts: centimetres) it is smoothed. One sparse linear solve, (T x n) unknowns.
+the parts: centimetres) it is smoothed. One banded linear solve, (T x n) unknowns.
 
 The budget is relative to the path's own motion (:func:`relative_accel_scale`): a path of length L
 over a duration D has accelerations of the order L/D^2, so the same task demonstrated k times
@@ -23,19 +23,36 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sparse
-import scipy.sparse.linalg as sparse_linalg
+from scipy import linalg
 
 from tplfd.errors import InputError
 from tplfd.learn import checks
 
 
-def second_derivative(t: np.ndarray) -> sparse.csr_matrix:
-    """Divided differences of second order on the instants t, shape (T-2, T): row i estimates x''(t_{i+1})."""
+def _second_difference_weights(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The weights (3 arrays (T-2,)) of x_i, x_{i+1}, x_{i+2} in the estimate of x''(t_{i+1})."""
     h = np.diff(t)
     left, right = h[:-1], h[1:]
     span = left + right
-    return sparse.diags([2 / (left * span), -2 / (left * right), 2 / (right * span)], [0, 1, 2],
+    return 2 / (left * span), -2 / (left * right), 2 / (right * span)
+
+
+def second_derivative(t: np.ndarray) -> sparse.csr_matrix:
+    """Divided differences of second order on the instants t, shape (T-2, T): row i estimates x''(t_{i+1})."""
+    return sparse.diags(list(_second_difference_weights(t)), [0, 1, 2],
                         shape=(t.size - 2, t.size), format="csr")
+
+
+def _roughness_bands(t: np.ndarray) -> list[np.ndarray]:
+    """The diagonals 0, 1, 2 (lengths T, T-1, T-2) of D^T D, D = second_derivative(t)."""
+    d0, d1, d2 = _second_difference_weights(t)
+    main, first = np.zeros(t.size), np.zeros(t.size - 1)
+    main[:-2] += d0**2
+    main[1:-1] += d1**2
+    main[2:] += d2**2
+    first[:-1] += d0 * d1
+    first[1:] += d1 * d2
+    return [main, first, d0 * d2]
 
 
 REFERENCE_ACCEL = 0.5 / 60.0   # m/s^2, L/D^2 of a path at the simulator's pace (1 m in ~11 s)
@@ -98,13 +115,17 @@ def smoothest_path(mu: np.ndarray, sigma: np.ndarray, t: np.ndarray, accel_scale
     if np.any(np.diff(t) <= 0):
         raise InputError("t must be strictly increasing")
     precision = np.linalg.inv(sigma[:, :n_spatial, :n_spatial])           # (T, n, n)
-    # block diagonal of the T precisions, built at once (sparse.block_diag loops over the blocks)
-    fit = sparse.bsr_matrix((precision, np.arange(n_points), np.arange(n_points + 1)),
-                            shape=(n_points * n_spatial, n_points * n_spatial)).tocsr()
-    curvature = second_derivative(t)
-    roughness = sparse.kron(curvature.T @ curvature, sparse.identity(n_spatial)) / accel_scale**2
-    rhs = np.einsum("tij,tj->ti", precision, mu[:, :n_spatial]).ravel()
-    smooth = sparse_linalg.spsolve((fit + roughness).tocsc(), rhs).reshape(n_points, n_spatial)
+    # The normal equations (P + kron(D^T D, I_n) / a^2) x = P mu, unknowns ordered (t, dim): a
+    # symmetric positive definite band matrix of half-width 2n, stored as scipy's upper band form
+    # (row u - k holds the k-th superdiagonal) and solved by a banded Cholesky factorisation.
+    n, u = n_spatial, 2 * n_spatial
+    bands = np.zeros((u + 1, n_points * n))
+    for k in range(n):                           # the precisions: block diagonal, offsets < n
+        bands[u - k].reshape(n_points, n)[:, k:] += precision[:, np.arange(n - k), np.arange(k, n)]
+    for m, diagonal in enumerate(_roughness_bands(t)):   # D^T D's diagonal m at offset m n
+        bands[u - m * n, m * n:] += np.repeat(diagonal, n) / accel_scale**2
+    rhs = (precision @ mu[:, :n_spatial, None]).ravel()
+    smooth = linalg.solveh_banded(bands, rhs).reshape(n_points, n_spatial)
     out = mu.copy()
     out[:, :n_spatial] = smooth
     return out

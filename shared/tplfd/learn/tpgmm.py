@@ -391,8 +391,10 @@ class TPGMM:
         if is_oriented.any():
             Ao, bo, Ao_inv = A_s[is_oriented], b_s[is_oriented], A_inv[is_oriented]
             mus.append(np.einsum("qij,qtj->qti", Ao, cond.mu[pos[is_oriented]]) + bo[:, None])
-            precisions.append(np.einsum("qji,qtjk,qkl->qtil", Ao_inv, cond.precision[pos[is_oriented]],
-                                        Ao_inv))
+            # A^-T P A^-1 per frame and time, by matmul (a three-operand einsum loops over all four
+            # indices: 8 ms of the 20 ms of a pick_place reproduction)
+            precisions.append(np.swapaxes(Ao_inv, 1, 2)[:, None] @ cond.precision[pos[is_oriented]]
+                              @ Ao_inv[:, None])
         if not is_oriented.all():
             mu_r, prec_r = self._ring_as_normal(cond, pos[~is_oriented], A_s[~is_oriented],
                                                 b_s[~is_oriented], A_inv[~is_oriented], mus, precisions)
@@ -442,7 +444,7 @@ class TPGMM:
         mu, sigma = ring.to_normal(cond.ring_mu[pos], cond.ring_sigma[pos], u)
         d = mu.shape[-1]                                                   # D - n_yaw: no yaw
         mu = np.einsum("rij,rtj->rti", A_s[:, :d, :d], mu) + b_s[:, None, :d]
-        sigma = np.einsum("rij,rtjk,rlk->rtil", A_s[:, :d, :d], sigma, A_s[:, :d, :d])
+        sigma = A_s[:, None, :d, :d] @ sigma @ np.swapaxes(A_s[:, None, :d, :d], 2, 3)
         if not self.n_yaw:
             return mu, np.linalg.inv(sigma)
         full_mu = np.zeros((*mu.shape[:-1], self.n_dims))
