@@ -2,9 +2,11 @@
 
 Per benchmark path (pick-and-place and glue, their true paths and the paths reproduced from a model
 taught on five simulated demonstrations, a line, a wavy line): the planned duration, TOPP-RA's
-(the ``toppra`` package: joint velocity and acceleration limits, the same tool-speed cap, no jerk
-limit, the same joint path and gripper dwells) and their ratio, the planning time per second of
-motion, the peak use of each limit (joint velocity, acceleration, jerk from the trajectory's own
+(joint velocity and acceleration limits, the same tool-speed cap, no jerk limit, the same joint
+path and gripper dwells: the ``toppra`` package's, and ours on the same grid, which creeps across a
+cusp where the package crawls) and the ratio to the shorter of the two, the planning time per
+second of motion (wall clock and this process's CPU time, which a loaded machine inflates less),
+the peak use of each limit (joint velocity, acceleration, jerk from the trajectory's own
 derivatives, tool speed from its forward kinematics at 500 Hz) and the tool's largest distance from
 the path. Then IK time per point, Ruckig's online update per cycle and the simulated UR5's
 real-time factor.
@@ -17,7 +19,7 @@ import time
 import numpy as np
 import ruckig
 
-from tplfd.bench.timing import best_time
+from tplfd.bench.timing import best_time, best_times
 from tplfd.motion.config import MotionConfig
 from tplfd.motion.kinematics import HOME_Q, UR5Kinematics
 from tplfd.motion.trajectory import Trajectory, plan_trajectory
@@ -89,23 +91,28 @@ def _trajectory_figures(kinematics: UR5Kinematics, config: MotionConfig, quick: 
     from tplfd.motion.reference import toppra_duration
 
     repeats = 1 if quick else 3
-    print("path                  points  duration s  TOPP-RA s  ratio  plan ms  ms per s"
-          "  peak use v / a / j / tool  max dev mm")
-    planned, ratios, per_second = [], [], []
+    print("path                  points  duration s  TOPP-RA s  ours s  ratio  plan ms  cpu ms"
+          "  ms per s  cpu per s  peak use v / a / j / tool  max dev mm")
+    planned, ratios, per_second, cpu_per_second = [], [], [], []
     for name, path in benchmark_paths(quick).items():
         trajectory = plan_trajectory(path, config, kinematics=kinematics)
-        seconds = best_time(lambda: plan_trajectory(path, config, kinematics=kinematics), repeats)
-        reference = toppra_duration(path, config, kinematics)
+        seconds, cpu = best_times(lambda: plan_trajectory(path, config, kinematics=kinematics),
+                                  repeats)
+        package = toppra_duration(path, config, kinematics)
+        own = toppra_duration(path, config, kinematics, own=True)
         use = limit_use(trajectory, config)
-        ratios.append(trajectory.duration / reference)
+        ratios.append(trajectory.duration / min(package, own))
         per_second.append(seconds * 1e3 / trajectory.duration)
-        print(f"{name:<21} {len(path):7d} {trajectory.duration:11.3f} {reference:10.3f}"
-              f" {ratios[-1]:6.3f} {seconds * 1e3:8.1f} {per_second[-1]:9.1f}"
+        cpu_per_second.append(cpu * 1e3 / trajectory.duration)
+        print(f"{name:<21} {len(path):7d} {trajectory.duration:11.3f} {package:10.3f} {own:7.3f}"
+              f" {ratios[-1]:6.3f} {seconds * 1e3:8.1f} {cpu * 1e3:7.1f} {per_second[-1]:9.1f}"
+              f" {cpu_per_second[-1]:10.1f}"
               f"  {use['v']:.2f} / {use['a']:.2f} / {use['j']:.2f} / {use['tool']:.2f}"
               f" {trajectory.max_deviation * 1e3:11.3f}")
         planned.append((name, path, trajectory))
-    print(f"worst ratio to TOPP-RA {max(ratios):.3f}, worst planning {max(per_second):.1f} ms per "
-          "s of motion (best of repeats, one process, shared machine)")
+    print(f"worst ratio to TOPP-RA {max(ratios):.3f} (to the shorter of the toppra package's and "
+          f"ours), worst planning {max(per_second):.1f} ms per s of motion, "
+          f"{max(cpu_per_second):.1f} ms of CPU (best of repeats, one process, shared machine)")
     return planned
 
 

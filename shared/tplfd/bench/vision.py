@@ -102,11 +102,13 @@ def bench_hands(repeats: int) -> float:
 
 def bench_reproduce(task: str, n_scenes: int, quick: bool) -> None:
     """Per new scene of ``task`` (seed 1): the in-process reproduction's time with the focused
-    features (tplfd.vision.focus) and with the whole image's, and how far their paths differ."""
+    features (tplfd.vision.focus) and with the whole image's, and how far their paths differ; then
+    the CPU time of its stages: the features (vision), the localisation of the relevant frames, and
+    TP-GMR with the smoothing, the transfer frame and the cut-in (``reproduce_from_poses``)."""
     from tplfd.demos import DemoSet
     from tplfd.learn import GMMConfig
     from tplfd.observation import image_observation
-    from tplfd.reproduce_flow import localise, reproduce, reproduce_from_poses
+    from tplfd.reproduce_flow import localise, reproduce, reproduce_from_poses, scene_observation
     from tplfd.teach_config import TeachConfig
     from tplfd.teach_flow import teach
 
@@ -115,7 +117,7 @@ def bench_reproduce(task: str, n_scenes: int, quick: bool) -> None:
     names = [f"demo_{m + 1:02d}" for m in range(len(images))]
     model, _ = teach(DemoSet(camera, images, paths, names, [], []), config, task=task, force=quick)
     vision = VisionConfig(**{**model.config.get("vision", {}), "detector": model.detector})
-    focused_s, whole_s, gaps = [], [], []
+    focused_s, whole_s, gaps, stages = [], [], [], []
     for k in range(n_scenes):
         image, truth, _ = simulate_scene(task, seed=1, index=k)
         start = tuple(truth[0, 1:4])
@@ -128,9 +130,19 @@ def bench_reproduce(task: str, n_scenes: int, quick: bool) -> None:
                                      start)
         whole_s.append(time.perf_counter() - clock)
         gaps.append(np.linalg.norm(path[:, 1:4] - whole[:, 1:4], axis=1).max() * 1e3)
+        cpu = [time.process_time()]
+        observation = scene_observation(model, image)
+        cpu.append(time.process_time())
+        located = localise(model, observation)
+        cpu.append(time.process_time())
+        reproduce_from_poses(model, located, start)
+        cpu.append(time.process_time())
+        stages.append(np.diff(cpu) * 1e3)
+    features, localisation, tpgmr = np.median(stages, axis=0)
     print(f"reproduce in process, {task:10s}: focused features {np.median(focused_s) * 1e3:6.0f} ms, "
           f"whole image {np.median(whole_s) * 1e3:6.0f} ms per image (median of {n_scenes}); "
-          f"paths differ by at most {max(gaps):.3f} mm")
+          f"paths differ by at most {max(gaps):.3f} mm; CPU of the focused one: features "
+          f"{features:.0f} ms, localisation {localisation:.0f} ms, TP-GMR + cut-in {tpgmr:.0f} ms")
 
 
 def main(quick: bool = False) -> None:
