@@ -14,7 +14,7 @@ from tplfd.motion import LimitsConfig, MotionConfig, plan_trajectory
 from tplfd.motion.lower_bound import distance_time
 from tplfd.motion.path_timing import SmoothedProfile
 from tplfd.motion.reference import toppra_duration
-from tplfd.motion.trajectory import _time_piece, joint_pieces
+from tplfd.motion.trajectory import _segment_bounds, _time_piece, joint_pieces
 
 SLACK = 1 + 1e-6
 
@@ -123,6 +123,20 @@ def test_q_start_must_hold_the_tool_at_the_path_start(path, kinematics):
     q0 = kinematics.ik(path[0, 1:4])
     planned = plan_trajectory(path, q_start=q0, kinematics=kinematics)
     np.testing.assert_array_equal(planned.q[0], q0)
+
+
+def test_the_knots_solved_alone_are_the_ik_of_every_row_there(path, kinematics, config):
+    # Only the knots are solved (each continued from the one before); on the path's rows they
+    # are the configurations the IK of every row gives, so the joint path is the same.
+    turning = np.column_stack([path, 1.5 * np.sin(np.linspace(0, np.pi, len(path)))])
+    for rows in (path, turning):
+        every_row = kinematics.ik_path(rows[:, 1:4], yaw=rows[:, 5] if rows.shape[1] == 6 else None)
+        pieces, _ = joint_pieces(rows, config, kinematics)
+        assert sum(len(piece.s) for piece in pieces) < len(rows)       # fewer knots than rows
+        for piece, (first, _) in zip(pieces, _segment_bounds(rows[:, 4] >= 0.5)):
+            on_row = np.flatnonzero(np.isin(piece.path_s, piece.s))
+            np.testing.assert_allclose(piece.configurations(piece.path_s[on_row]),
+                                       every_row[first + on_row], atol=1e-8)
 
 
 def test_a_stop_forced_at_a_corner_does_not_make_the_timing_jump(kinematics, config):
