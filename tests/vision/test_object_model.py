@@ -15,7 +15,7 @@ from conftest import SYMMETRIC, inside, random_placements, texture_coords, true_
 from synthetic import CAMERA, Placement, lead_in_object, render
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.vision import ObjectModel, VisionConfig, build_object_model, detect_features, locate, match_across
-from tplfd.vision.focus import focused_features
+from tplfd.vision.focus import coarse_features, coarse_model, focused_features
 from tplfd.vision.geometry import wrap_angle as wrap
 
 BOOK, CUP, SMALL, SYM = range(4)
@@ -328,3 +328,20 @@ def test_focused_features_fall_back_to_the_whole_image_when_a_part_is_missing(ta
     image = render([p for k, p in enumerate(random_placements(rng)) if k != CUP], seed=9)
     focused = focused_features(image, [models[BOOK], models[CUP]], CAMERA, CONFIG, "no_cup.png")
     np.testing.assert_array_equal(focused.uv, detect_features(image, CONFIG, "no_cup.png").uv)
+
+
+def test_the_coarse_pass_matches_only_the_model_features_a_coarse_keypoint_can_match(taught):
+    # tplfd.vision.focus: model features smaller than the smallest half-resolution keypoint over
+    # (1 + scale tolerance) agree with no rigid pose there; leaving them out finds the same pose
+    _, _, models = taught
+    image = render(random_placements(np.random.default_rng(5)), seed=77)
+    coarse = coarse_features(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY), CONFIG, "scene.png")
+    for part in (BOOK, CUP):
+        full = models[part]
+        kept = coarse_model(full, coarse, CONFIG)
+        floor = coarse.size.min() / (1 + CONFIG.scale_tolerance)
+        assert 0 < len(kept) < len(full) and np.all(kept.size >= floor)
+        assert np.sum(full.size >= floor) == len(kept)
+        pos, ang, n = locate(kept, coarse, CAMERA, CONFIG)
+        ref_pos, ref_ang, ref_n = locate(full, coarse, CAMERA, CONFIG)
+        assert np.linalg.norm(pos - ref_pos) < 1e-6 and abs(wrap(ang - ref_ang)) < 1e-6 and n == ref_n

@@ -4,7 +4,12 @@ Reproducing in a new scene needs the features of the relevant objects, not of th
 
 1. Coarse: the features of the image at half resolution (a quarter of the pixels; keypoint
    positions and sizes scaled back to full-resolution pixels), each object located in them
-   (:func:`tplfd.vision.object_model.locate`, its ambiguity check included).
+   (:func:`tplfd.vision.object_model.locate`, its ambiguity check included) by the model features
+   a coarse keypoint can match: those not smaller than the smallest coarse keypoint over
+   (1 + the scale tolerance). A smaller one agrees with no rigid pose there (the size check of
+   :func:`tplfd.vision.geometry.inlier_matrix`) and only costs matching (issue 13: under ~2.9 px,
+   half of pick_place's model features; the coarse fits 7.6 -> 5.2 ms of CPU per object, the
+   same poses and support on 8 scenes).
 2. Fine: the features at full resolution in a window around each coarse pose, the extent of the
    object's model features plus a margin; the windows' features, in full-image pixels, are what
    the objects are then located in, as precisely as in the whole image.
@@ -16,6 +21,7 @@ Figures (time, localisation against the whole-image one): docs/motion.md, ``tplf
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import cv2
@@ -39,6 +45,16 @@ def coarse_features(gray: np.ndarray, config: VisionConfig, source: str) -> Feat
     found = detect_features(small, config, source)
     return Features((found.uv + 0.5) / COARSE_SCALE - 0.5, found.angle, found.response,
                     found.size / COARSE_SCALE, found.descriptors, found.detector, source)
+
+
+def coarse_model(model: ObjectModel, coarse: Features, config: VisionConfig) -> ObjectModel:
+    """``model`` with only the features a keypoint of ``coarse`` can match within the scale
+    tolerance (all of them if none would be left)."""
+    keep = model.size * (1.0 + config.scale_tolerance) >= coarse.size.min(initial=np.inf)
+    if keep.all() or not keep.any():
+        return model
+    return dataclasses.replace(model, xy=model.xy[keep], ang=model.ang[keep], size=model.size[keep],
+                               descriptors=model.descriptors[keep])
 
 
 def object_window(model: ObjectModel, pos: np.ndarray, ang: float, camera: Camera,
@@ -105,7 +121,7 @@ def focused_features(image: np.ndarray, models: Sequence[ObjectModel], camera: C
     windows = []
     for model in models:
         try:
-            pos, ang, _ = locate(model, coarse, camera, config)
+            pos, ang, _ = locate(coarse_model(model, coarse, config), coarse, camera, config)
         except FrameNotFoundError:
             return detect_features(gray, config, source)
         windows.append(object_window(model, pos, ang, camera, gray.shape[:2]))
