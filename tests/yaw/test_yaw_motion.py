@@ -51,6 +51,17 @@ def test_a_turn_on_the_spot_takes_time(kinematics):
     assert trajectory.duration > 2.0 / limits["velocity"][5]
 
 
+def test_a_turn_on_the_spot_of_almost_a_whole_turn_is_turned_not_taken_the_short_way(kinematics):
+    """Its knots are the first and last rows (a straight line in the pose space), 6.1 rad apart:
+    the IK from the first finds the last's rotation 0.18 rad away the other way round."""
+    path = _path(-6.1, n=41, move=0.0)
+    path[:, 4] = 0.0                                                         # one piece, no gripper event
+    trajectory = plan_trajectory(path, kinematics=kinematics)
+    assert abs(trajectory.q[-1, 5] - trajectory.q[0, 5] - 6.1) < 1e-6       # the last joint turns by -yaw
+    yaw = np.unwrap(_yaws(kinematics, trajectory.q))
+    assert np.all(np.diff(yaw) < 1e-6) and abs(yaw[-1] - yaw[0] + 6.1) < 1e-6
+
+
 def test_a_yaw_past_the_wrist_limit_is_refused_naming_the_row(kinematics):
     with pytest.raises(UnreachableError, match=r"path row \d+: .*wrist_3_joint would be"):
         plan_trajectory(_path(8.0, n=61), kinematics=kinematics)

@@ -361,9 +361,17 @@ class UR5Kinematics:
                 depth: int = 0) -> np.ndarray:
         """The IK at ``p_to`` continued from ``q_from`` at ``p_from``: a joint step larger than
         ``max_joint_step`` is retried in two halves, so a long straight step stays on the branch;
-        a jump that persists over a step of 1/2^CONTINUATION_DEPTH is a singularity or a flip.
+        a jump that persists over a step of 1/2^CONTINUATION_DEPTH is a singularity or a flip. A
+        yaw step larger than ``max_joint_step`` is halved first.
 
         p_from, p_to : (4,) x, y, z, yaw."""
+        if abs(p_to[3] - p_from[3]) > self.max_joint_step and depth < CONTINUATION_DEPTH:
+            # The tool's rotation knows its yaw up to whole turns, and the IK finds the solution
+            # nearest q_from: a knot interval turning nearly a whole turn (a turn on the spot is one
+            # straight interval) came out as a small step the other way round, within
+            # max_joint_step, so it was not halved below (6.26 rad on the spot -> -0.02 rad).
+            middle = (p_from + p_to) / 2
+            return self._follow(self._follow(q_from, p_from, middle, depth + 1), middle, p_to, depth + 1)
         q = self._ik(p_to[:3], q_from, p_to[3])
         step = np.abs(q - q_from)
         if step.max() <= self.max_joint_step:
