@@ -102,7 +102,8 @@ def reproduce_from_poses(model: TaskModel, located: LocatedFrames, start: Sequen
     -------
     ndarray, shape (T', 5) or (T', 6)
         Columns t (s), x, y, z (m, base frame), g (binarised at 0.5), and the tool's yaw (rad)
-        last for a model that learnt it (tplfd.learn.yaw).
+        last for a model that learnt it (tplfd.learn.yaw; held, from ``start``'s yaw if given,
+        on the rows where no frame determines it: :func:`free_yaw_rows`).
 
     Raises
     ------
