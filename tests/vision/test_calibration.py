@@ -124,6 +124,16 @@ def test_a_board_seen_along_one_row_of_corners_is_a_singular_pose_named_and_noth
     assert not out.exists()
 
 
+@pytest.mark.parametrize("argv, message", [
+    (["--board-origin", "0.3,0.1", "--table-z", "0"], "needs x,y,theta"),
+    (["--board-origin", "0.3,0.1,0", "--table-z", "nan"], "--table-z: needs a finite number"),
+])
+def test_a_bad_board_origin_or_table_height_is_named_before_any_work(argv, message, tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["calibrate", str(tmp_path / "table.png"), "--out", str(tmp_path / "camera.json"), *argv])
+    assert message in capsys.readouterr().err and not (tmp_path / "camera.json").exists()
+
+
 def test_intrinsics_need_three_views(folder, tmp_path, capsys):
     code = main(["calibrate", str(folder / "table.png"), str(folder / "view_01.png"), "--board-origin", "0.3,0.1,0",
                  "--out", str(tmp_path / "camera.json")])

@@ -17,6 +17,7 @@ pose or inconsistent touched points is an error naming the image or point; nothi
 from __future__ import annotations
 
 import argparse
+import math
 
 
 def _triple(text: str) -> tuple[float, float, float]:
@@ -29,6 +30,16 @@ def _triple(text: str) -> tuple[float, float, float]:
     return values
 
 
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"needs a finite number (metres), got {text!r}")
+    return value
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("table_image", help="image of the board lying flat on the table")
     parser.add_argument("views", nargs="*", help="images of the board held at several slants (intrinsics)")
@@ -39,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     placement.add_argument("--touched", metavar="CSV", help="touched corners: corner,x,y,z (base frame, m)")
     placement.add_argument("--board-origin", type=_triple, metavar="X,Y,THETA",
                            help="the board's origin on the table (m) and the angle of its x axis (rad)")
-    parser.add_argument("--table-z", type=float, default=0.0,
+    parser.add_argument("--table-z", type=_finite, default=0.0,
                         help="height of the table in the base frame with --board-origin (default 0)")
     parser.add_argument("--intrinsics", metavar="CAMERA_JSON", help="keep K and dist of this pinhole camera.json")
     parser.add_argument("--fit-k3", action="store_true",
