@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from tplfd.demos import load_demo_folder
+from tplfd.errors import InputError
 from tplfd.sim import CellConfig, Task, make_task, render_scene, simulate
 from tplfd.sim.objects import part
 from tplfd.sim.scene import label_image
@@ -84,3 +85,32 @@ def test_sim_calibration_renders_the_charuco_board_scene_through_the_true_camera
     on_board = spec.corners()[ids] @ board_to_base[:3, :3].T + board_to_base[:3, 3]
     assert 0 < np.abs(touched - on_board).max() < 0.002                     # touched with a hand's error
     assert len(detect_board(read_image(tmp_path / "view_01.png"), spec, "view_01.png").ids) >= 6   # held slanted
+
+
+def test_a_lamp_from_the_side_lights_the_walls_that_face_it_brighter_than_the_top():
+    box = part("box")
+    task = Task("one_box", "a box alone", (make_task("pick_place").parts[1],), ())
+    camera = PINHOLE.camera
+    pose = np.array([0.64, 0.18, 0.3])
+    top, bottom = camera.table_to_pixel(box.corners(pose), box.height), camera.table_to_pixel(box.corners(pose))
+    mids = [(k, (top[k] + top[k - 1]) / 2, (bottom[k] + bottom[k - 1]) / 2) for k in range(4)]
+    centre = top.mean(axis=0)
+    k, top_mid, bottom_mid = max(mids, key=lambda m: np.dot(m[2] - m[1], m[1] - centre))   # the wall seen widest
+    outward = (box.corners(pose)[k] + box.corners(pose)[k - 1]) / 2 - pose[:2]
+    facing = np.degrees(np.arctan2(outward[1], outward[0]))
+    wall = np.round((top_mid + bottom_mid) / 2).astype(int)
+    inside = np.round(0.85 * top_mid + 0.15 * centre).astype(int)
+
+    def grey(config, at):
+        image = render_scene(task, {"box": pose}, np.random.default_rng(0), config)
+        return float(image[at[1], at[0]].astype(float).mean())
+
+    plain = CellConfig(**{**PINHOLE.__dict__, "look": "plain"})
+    dark = grey(plain, wall)
+    assert dark < 0.7 * grey(plain, inside)                            # no lamp: a darker shade of the top
+    lit = CellConfig(**{**plain.__dict__, "side_light": 1.0, "side_light_azimuth_deg": facing})
+    assert grey(lit, wall) > 1.2 * grey(lit, inside)                   # the lamp faces it: brighter than the top
+    away = CellConfig(**{**plain.__dict__, "side_light": 1.0, "side_light_azimuth_deg": facing + 180})
+    assert grey(away, wall) == pytest.approx(dark, abs=1)              # the lamp behind it: no change
+    with pytest.raises(InputError, match="side_light"):
+        CellConfig(side_light=3.0)

@@ -142,22 +142,39 @@ def test_outline_model_round_trips_and_rejects_malformed_data(plain_pick_place):
 PINHOLE = CellConfig(look="plain", projection="pinhole")
 
 
-def test_a_region_is_split_into_its_faces_and_a_side_wall_is_dropped():
+def _face_scene(wall_shade: float, wall_rows: int = 6):
+    """A green top face with a side wall below it (``wall_shade`` x its colour, ``wall_rows`` tall) and a
+    red part touching both, at the table's light: (40, 60, 3) image and its region's mask."""
     lit = np.full((40, 60, 3), (150.0, 180.0, 200.0), np.float32)           # the table at its light
     lit[5:25, 5:30] = (40, 120, 110)                                        # a green top face ...
-    lit[25:31, 5:30] = np.multiply((40, 120, 110), 0.55)                    # ... its side wall, a darker shade
+    lit[25:25 + wall_rows, 5:30] = np.multiply((40, 120, 110), wall_shade)  # ... its side wall below
     lit[10:30, 30:50] = (60, 60, 200)                                       # a red part touching it
-    mask = (lit != (150, 180, 200)).any(axis=2)
-    faces = split_faces(lit, mask, 20, down=lambda uv: np.array([0.0, 1.0]))   # the camera sees walls below
+    return lit, (lit != (150, 180, 200)).any(axis=2)
+
+
+def test_a_region_is_split_into_its_faces_and_a_side_wall_is_dropped():
+    lit, mask = _face_scene(0.55)
+    below = lambda uv: np.array([0.0, 4.0])       # noqa: E731  a point 5 cm up sinks 4 px down the image
+    faces = split_faces(lit, mask, 20, down=below)
     assert len(faces) == 2
     assert len(split_faces(lit, mask, 20)) == 3                          # a camera that sees no walls
-    assert len(split_faces(lit, mask, 20, down=lambda uv: np.array([0.0, -1.0]))) == 3   # above: a darker part
+    assert len(split_faces(lit, mask, 20, down=lambda uv: np.array([0.0, -4.0]))) == 3   # above: a darker part
     top, red = sorted(faces, key=lambda f: np.flatnonzero(f.any(axis=0))[0])
     assert top[5:25, 5:30].all() and not top[26:].any() and not top[:, 31:].any()
     assert red[10:30, 31:50].all() and not red[:, :29].any()
     textured = np.random.default_rng(0).uniform(0, 255, (30, 30, 3)).astype(np.float32)
     whole = np.ones((30, 30), bool)
     assert len(split_faces(textured, whole, 20)) == 1 and split_faces(textured, whole, 20)[0].all()
+
+
+def test_a_wall_is_told_by_where_it_lies_not_by_its_light():
+    below = lambda uv: np.array([0.0, 4.0])       # noqa: E731  walls up to 8 px (10 cm) below their top
+    lit, mask = _face_scene(1.6)                   # a lamp from the side: the wall brighter than its top
+    faces = split_faces(lit, mask, 20, down=below)
+    assert len(faces) == 2 and not any(f[27:31, 5:30].any() for f in faces)
+    assert any(f[5:25, 5:30].all() and not f[25:].any() for f in faces)     # the top face is kept, alone
+    lit, mask = _face_scene(0.55, wall_rows=14)    # a darker part 14 px tall: beyond any wall's reach
+    assert len(split_faces(lit, mask, 20, down=below)) == 3
 
 
 @pytest.fixture(scope="module")
@@ -205,3 +222,24 @@ def test_through_a_pinhole_parts_are_located_on_their_top_face_even_when_touchin
         locate_outline(lifted["cube"], see(image, lifted["cube"].table, camera), camera)
     with pytest.raises(InputError, match="already on the plane"):
         lifted["box"].lifted(camera, 0.01)
+
+
+def test_walls_lit_brighter_than_their_top_by_a_side_lamp_are_dropped(pinhole_pick_place):
+    camera, _, parts = pinhole_pick_place
+    task = make_task("pick_place")
+    _, _, scene = simulate_scene("pick_place", 0, 1, PINHOLE)
+    lit = dataclasses.replace(PINHOLE, side_light=1.0, side_light_azimuth_deg=200.0)   # the walls seen face it
+    image = render_scene(task, scene, np.random.default_rng(3), lit)
+    labels = label_image(task, scene, lit)
+    seen = see(image, parts["box"][0].table, camera)
+    on = {}
+    for shape in seen.shapes:
+        u, v = np.round(shape.region.pixels() * 4 + 1.5).astype(int).T
+        values, counts = np.unique(labels[v, u], return_counts=True)
+        on.setdefault(task.part_names[values[np.argmax(counts)]], []).append(shape)
+    for name, (_, spec) in parts.items():
+        assert len(on[name]) == 1, name                                   # its top face, no wall beside it
+        corners = spec.corners(scene[name])
+        top = np.column_stack([corners, np.full(len(corners), camera.table_z + spec.height)])
+        face = _polygon_area(camera.pixel_to_table(camera.point_to_pixel(top)))
+        assert on[name][0].area == pytest.approx(face, rel=0.03), name

@@ -5,6 +5,7 @@
     tplfd evaluate all --seeds 0,1,2,3,4,5,6 --jobs 2 --json numbers.json    # docs/accuracy.md
     tplfd evaluate glue bolt --relevant auto --detector orb --set gmm.auto_range=[4,20]
     tplfd evaluate sort_boards bolt --look plain --table stone       # parts of one matte colour each
+    tplfd evaluate battery_in_holder --look plain --side-light 1     # walls lit from the side
     tplfd evaluate glue --camera-file calib/camera.json         # a calibrated camera (the pinhole's)
     tplfd evaluate glue --projection top_view                     # the ideal camera
     tplfd evaluate all --camera calibrated --seeds 0,1 --scenes 3  # calibrated vs true camera (issue 9)
@@ -65,6 +66,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the simulated parts' look (default textured; plain: one matte colour each)")
     parser.add_argument("--table", choices=("wood", "stone", "brick"), default="wood",
                         help="the simulated table top (default wood)")
+    parser.add_argument("--side-light", type=float, default=0.0, metavar="S",
+                        help="a lamp from the side at an azimuth drawn per scene (CellConfig.side_light, "
+                             "0..2; default 0: none): the walls facing it lit up to brighter than the top")
     parser.add_argument("--projection", choices=("pinhole", "top_view"),
                         help="the simulated camera (default pinhole, tplfd.sim.CellConfig; top_view: the ideal camera)")
     parser.add_argument("--camera-file", metavar="CAMERA_JSON",
@@ -126,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise InputError(f"--jobs must be at least 1, got {args.jobs}")
     config = teach_config(args)
-    cell = CellConfig(look=args.look, table=args.table,
+    cell = CellConfig(look=args.look, table=args.table, side_light=args.side_light,
                       **({"projection": args.projection} if args.projection else {}))
     if args.camera == "calibrated" and args.camera_file:
         raise InputError("--camera calibrated calibrates the cell's camera itself: leave out --camera-file")

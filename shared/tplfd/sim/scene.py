@@ -3,8 +3,9 @@
 The camera is a pinhole over the table by default (:func:`tplfd.sim.optics.pinhole_over_table`:
 about 1 m above it, tilted, with mild barrel distortion) or the ideal top view (a homography of the table
 plane, ``CellConfig(projection="top_view")``). Each part is a prism: its top face, textured, at its
-height; its side walls, a darker shade of its edge, wherever the camera sees them; its shadow on
-the table. Parts are drawn from the one farthest from the camera's nadir to the nearest, so a tall
+height; its side walls, a darker shade of its edge, wherever the camera sees them (with a lamp from
+the side, ``CellConfig.side_light``, the walls that face it brighter, up to brighter than the top
+face); its shadow on the table. Parts are drawn from the one farthest from the camera's nadir to the nearest, so a tall
 part hides what lies behind it. Through the top view heights only show in the shadows.
 """
 
@@ -71,6 +72,14 @@ class CellConfig:
     scene_light : float
         Spread of the light between scenes, in [0, 0.5): brightness x (1 +- it), colour
         temperature +- half of it.
+    side_light : float
+        Strength of a low lamp from the side, in [0, 2], at an azimuth drawn per scene: a side
+        wall's brightness relative to the edge of its top face is SIDE_SHADE + side_light x cos(angle
+        between the wall's outward normal and the lamp), at least SIDE_SHADE; 0 (the default) no
+        lamp, 1 a wall facing the lamp 1.55 x as bright as its top face's edge.
+    side_light_azimuth_deg : float or None
+        Degrees, where the side lamp stands (from +x, towards +y); None (the default): drawn
+        uniformly per scene.
 
     Raises
     ------
@@ -95,11 +104,15 @@ class CellConfig:
     look: str = "textured"
     table: str = "wood"
     scene_light: float = 0.1
+    side_light: float = 0.0
+    side_light_azimuth_deg: float | None = None
 
     def __post_init__(self) -> None:
         looks.check_look(self.look, self.table)
         if not 0 <= self.scene_light < 0.5:
             raise InputError(f"scene_light must be in [0, 0.5), got {self.scene_light}")
+        if not 0 <= self.side_light <= 2:
+            raise InputError(f"side_light must be in [0, 2], got {self.side_light}")
         H, W = self.image_size
         if H < 32 or W < 32:
             raise InputError(f"image_size must be at least 32x32 pixels, got {self.image_size!r}")
@@ -183,8 +196,12 @@ class _Layer:
     shadow: np.ndarray
 
 
-def _part_layer(kind: str, pose: np.ndarray, config: CellConfig, maps: PlaneMaps) -> _Layer | None:
-    """Part ``kind`` at ``pose`` (x, y, theta) drawn through the camera, or None if out of view."""
+def _part_layer(kind: str, pose: np.ndarray, config: CellConfig, maps: PlaneMaps,
+                lamp: np.ndarray | None = None) -> _Layer | None:
+    """Part ``kind`` at ``pose`` (x, y, theta) drawn through the camera, or None if out of view.
+
+    lamp : (2,) unit vector on the table towards the side lamp (``config.side_light``), or None
+    """
     spec = part(kind)
     texture, alpha = part_texture(kind, config.metres_per_pixel, config.look)
     size = (spec.length, spec.width)
@@ -196,15 +213,39 @@ def _part_layer(kind: str, pose: np.ndarray, config: CellConfig, maps: PlaneMaps
                     cv2.BORDER_REPLICATE) * top[..., None]
     drift = np.abs(maps.dp[window]).max(initial=0.0) * spec.height / config.metres_per_pixel
     sides = np.zeros_like(top)
+    slope = _alpha_slope(alpha) if lamp is not None else None
+    inward = np.zeros((*top.shape, 2), np.float32)      # the alpha's slope summed over the wall's heights
     for h in np.linspace(0.0, spec.height, int(np.ceil(drift)) + 1)[:-1] if drift > 0.25 else []:
-        sides = np.maximum(sides, _remap(alpha, _texture_coords(maps.at(h, window), alpha.shape, size, pose),
-                                         cv2.BORDER_CONSTANT))
+        coords = _texture_coords(maps.at(h, window), alpha.shape, size, pose)
+        sides = np.maximum(sides, _remap(alpha, coords, cv2.BORDER_CONSTANT))
+        if slope is not None:
+            inward += _remap(slope, coords, cv2.BORDER_CONSTANT)
     sides *= 1.0 - top
-    colour += sides[..., None] * SIDE_SHADE * _edge_colour(texture, alpha)
+    shade = SIDE_SHADE if slope is None else _wall_shade(inward, pose[2], lamp, config.side_light)
+    colour += (sides * shade)[..., None] * _edge_colour(texture, alpha)
     # the shadow: the footprint moved away from the light, on the table
     shift = spec.height * np.array([-config.shadow_slope[1], -config.shadow_slope[0]])
     shadow = _remap(alpha, _texture_coords(maps.p0[window] - shift, alpha.shape, size, pose), cv2.BORDER_CONSTANT)
     return _Layer(window, colour, top + sides, shadow)
+
+
+def _alpha_slope(alpha: np.ndarray) -> np.ndarray:
+    """The slope of the (blurred) footprint along the part's local x and y, (h, w, 2) float32: it points
+    inwards, across the outline (texture columns run along +x, rows along -y)."""
+    outside = cv2.BORDER_CONSTANT           # nothing beyond the texture (a box's alpha fills it)
+    soft = cv2.GaussianBlur(alpha.astype(np.float32), (0, 0), 1.5, borderType=outside)
+    return np.dstack([cv2.Sobel(soft, cv2.CV_32F, 1, 0, borderType=outside),
+                      -cv2.Sobel(soft, cv2.CV_32F, 0, 1, borderType=outside)])
+
+
+def _wall_shade(inward: np.ndarray, theta: float, lamp: np.ndarray, strength: float) -> np.ndarray:
+    """Brightness (h, w) of side-wall pixels relative to the top face's edge under a lamp from the side:
+    SIDE_SHADE + strength x max(0, cos) of the angle between the wall's outward normal (minus
+    ``inward``, (h, w, 2) in the part's frame) and ``lamp`` (2,) on the table."""
+    c, s = np.cos(theta), np.sin(theta)
+    nx, ny = -(c * inward[..., 0] - s * inward[..., 1]), -(s * inward[..., 0] + c * inward[..., 1])
+    facing = (nx * lamp[0] + ny * lamp[1]) / np.maximum(np.hypot(nx, ny), 1e-6)
+    return SIDE_SHADE + strength * np.maximum(facing, 0.0)
 
 
 def _edge_colour(texture: np.ndarray, alpha: np.ndarray) -> np.ndarray:
@@ -235,8 +276,10 @@ def _window(spec, pose: np.ndarray, config: CellConfig, maps: PlaneMaps) -> tupl
     return slice(v0, v1), slice(u0, u1)
 
 
-def _layers(task, poses: dict[str, np.ndarray], config: CellConfig) -> list[tuple[int, _Layer]]:
-    """(index in task.part_names, layer) of every rigid part in view, the farthest from the nadir first."""
+def _layers(task, poses: dict[str, np.ndarray], config: CellConfig,
+            lamp: np.ndarray | None = None) -> list[tuple[int, _Layer]]:
+    """(index in task.part_names, layer) of every rigid part in view, the farthest from the nadir first
+    (``lamp``: as :func:`_part_layer`)."""
     maps = plane_maps(config)
     camera = config.camera
     found = []
@@ -244,7 +287,7 @@ def _layers(task, poses: dict[str, np.ndarray], config: CellConfig) -> list[tupl
         pose = np.asarray(poses[name], dtype=float)
         if part(kind).shape == "hand":
             continue
-        layer = _part_layer(kind, pose, config, maps)
+        layer = _part_layer(kind, pose, config, maps, lamp)
         if layer is None:
             continue
         # |dp| grows with the distance from the nadir: the farthest part is drawn first
@@ -284,7 +327,12 @@ def render_scene(task, poses: dict[str, np.ndarray], rng: np.random.Generator,
     camera = config.camera
     H, W = config.image_size
     image = _table(config).copy()
-    layers = _layers(task, poses, config)
+    lamp = None
+    if config.side_light > 0:              # its own generator: the scene's other draws are unchanged
+        azimuth = (np.radians(config.side_light_azimuth_deg) if config.side_light_azimuth_deg is not None
+                   else rng.spawn(1)[0].uniform(0.0, 2 * np.pi))
+        lamp = np.array([np.cos(azimuth), np.sin(azimuth)])
+    layers = _layers(task, poses, config, lamp)
     shadow = np.zeros((H, W), np.float32)
     for _, layer in layers:
         shadow[layer.window] = np.maximum(shadow[layer.window], layer.shadow)

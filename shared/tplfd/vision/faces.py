@@ -6,13 +6,17 @@ colour changes little from pixel to pixel) and its edges are steps, so the flat 
 (pixels whose colour differs from their 3 x 3 neighbours' by under ``FLAT`` in every channel, log
 scale) seed its faces, cores of one colour (within ``SAME_COLOUR``) one face each. Every pixel of
 the region joins the face of the nearest colour when within ``SAME_COLOUR`` of it and connected to
-its core; what no face takes (texture, the boundary between two faces) stays one region of its own,
-as it was before the split. A face that is a darker shade of a face it touches (the same
-chromaticity, darker by over ``WALL_DARKER`` in log brightness) and lies below it as the camera sees
-heights (on the side of the top face towards the foot of its rays, ``down``) is that part's side
-wall, lit from the side, and is dropped: a part is found by its top face, which the light from above
-makes its brightest. A camera that sees no walls (the ideal top view) gives no ``down``: no face is
-dropped.
+its core; what no face takes (texture, the boundary between two faces, a wall too thin to seed a
+face) stays a region of its own, as it was before the split.
+
+A side wall is told from a top face by the camera's geometry, not by its light (a lamp from the side
+lights a wall brighter than its top): a face or a leftover piece B is a wall of a face A that it
+touches when it is a shade of A (the same chromaticity, any brightness), lies on the side of A
+towards the foot of its rays (``down``: where a point above the table sinks to as it comes down to
+the table) and lies within the band that A's outline sweeps on its way down from the tallest part's
+height (``TALLEST_WALL``, in multiples of ``down``'s 5 cm): there is no top face beyond it that
+could be A's wall. B is dropped: the part is found by its top face. A camera that sees no walls (the
+ideal top view) gives no ``down``: nothing is dropped.
 
 Images here are the coarse image at the table's light (h, w, 3) float32 and masks (h, w) bool.
 """
@@ -26,8 +30,9 @@ import numpy as np
 
 FLAT = 0.08           # log-colour change within 3 x 3 pixels under which a pixel is flat
 SAME_COLOUR = 0.25    # log-colour distance within which pixels belong to one face
-WALL_DARKER = 0.2     # log-darkening (all channels alike) of a side wall relative to its top face
-WALL_CHROMA = 0.12    # spread of the channels' log-darkening under which two faces share a chromaticity
+WALL_CHROMA = 0.12    # spread of the channels' log-ratios under which a wall is a shade of its top face
+TALLEST_WALL = 2.0    # the tallest part's height (10 cm) in multiples of ``down``'s 5 cm
+WALL_INSIDE = 0.9     # share of a wall's pixels that lie in the band its top face sweeps down
 
 
 def split_faces(lit: np.ndarray, mask: np.ndarray, min_core_px: int,
@@ -37,8 +42,9 @@ def split_faces(lit: np.ndarray, mask: np.ndarray, min_core_px: int,
     lit : array, shape (h, w, 3)    the region's box of the image at the table's light
     mask : array, shape (h, w)      the region in that box
     min_core_px : a flat core under this many pixels seeds no face
-    down : (2,) pixel of the box -> (2,) image direction in which a point at that pixel sinks towards the
-        table (its wall lies that way), or None when the camera sees no walls
+    down : (2,) pixel of the box -> (2,) displacement in the box's pixels of a point seen there 5 cm
+        above the table to its foot on the table (its walls lie that way), or None when the camera
+        sees no walls
     returns : masks, each a connected part of ``mask`` (the whole region when it has no face)
     """
     log = np.log1p(np.maximum(lit, 0)).astype(np.float32)
@@ -63,10 +69,12 @@ def split_faces(lit: np.ndarray, mask: np.ndarray, min_core_px: int,
     rest = mask.copy()
     for face, _ in faces:
         rest &= ~face
-    kept = [face for face, colour in faces if down is None or not _is_wall(face, colour, faces, down)]
     leftover = _components(cv2.morphologyEx(rest.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool),
                            min_core_px)
-    return kept + leftover if kept or leftover else [mask]
+    pieces = faces + [(piece, np.median(log[piece], axis=0)) for piece in leftover]
+    if down is not None:
+        pieces = [(piece, colour) for piece, colour in pieces if not _is_wall(piece, colour, faces, down)]
+    return [piece for piece, _ in pieces] or [mask]
 
 
 def _face_colours(colours: list[np.ndarray]) -> tuple[list[np.ndarray], list[int]]:
@@ -96,20 +104,36 @@ def _components(mask: np.ndarray, min_px: int) -> list[np.ndarray]:
     return [labels == k for k in range(1, count) if stats[k, cv2.CC_STAT_AREA] >= min_px]
 
 
-def _is_wall(face: np.ndarray, colour: np.ndarray, faces: list[tuple[np.ndarray, np.ndarray]],
+def _is_wall(piece: np.ndarray, colour: np.ndarray, faces: list[tuple[np.ndarray, np.ndarray]],
              down: Callable[[np.ndarray], np.ndarray]) -> bool:
-    """Whether ``face`` is a darker shade of a face it touches, below it (a side wall of that part)."""
-    grown = cv2.dilate(face.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)   # over a boundary pixel
-    for other, other_colour in faces:
-        if other is face or not (grown & other).any():
+    """Whether ``piece`` is a side wall of a face it touches: a shade of it, on its side towards the
+    table and within the band its outline sweeps down from the tallest part's height."""
+    grown = cv2.dilate(piece.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)   # over a boundary pixel
+    for top, top_colour in faces:
+        if top is piece or not (grown & top).any():
             continue
-        darker = other_colour - colour
-        if darker.mean() <= WALL_DARKER or darker.max() - darker.min() >= WALL_CHROMA:
+        shade = top_colour - colour
+        if shade.max() - shade.min() >= WALL_CHROMA:
             continue
-        top = _centroid(other)
-        if float(np.dot(_centroid(face) - top, down(top))) > 0:
+        centre = _centroid(top)
+        sink = np.asarray(down(centre), float)
+        if float(np.dot(_centroid(piece) - centre, sink)) <= 0:
+            continue
+        if (piece & _swept_down(top, TALLEST_WALL * sink)).sum() >= WALL_INSIDE * piece.sum():
             return True
     return False
+
+
+def _swept_down(face: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """The pixels ``face`` (h, w) covers when moved along ``reach`` (2,) pixels (u, v), from 0 to all of it,
+    grown by a pixel (its edge)."""
+    steps = int(np.ceil(np.abs(reach).max())) + 1
+    swept = face.astype(np.uint8)
+    h, w = face.shape
+    for t in np.linspace(0.0, 1.0, steps)[1:]:
+        shift = np.float32([[1, 0, t * reach[0]], [0, 1, t * reach[1]]])
+        swept |= cv2.warpAffine(face.astype(np.uint8), shift, (w, h), flags=cv2.INTER_NEAREST)
+    return cv2.dilate(swept, np.ones((3, 3), np.uint8)).astype(bool)
 
 
 def _centroid(mask: np.ndarray) -> np.ndarray:

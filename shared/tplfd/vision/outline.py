@@ -154,12 +154,12 @@ def see(image: np.ndarray, table_coarse: np.ndarray, camera: Camera) -> Scene:
 
 
 def _down(camera: Camera):
-    """(2,) coarse pixel -> (2,) the image direction from a point 5 cm above the table seen there to its
-    foot on the table (a side wall lies that way from its top face)."""
+    """(2,) coarse pixel -> (2,) the displacement, coarse pixels, from a point 5 cm above the table seen
+    there to its foot on the table (a side wall lies that way from its top face)."""
     def down(uv: np.ndarray) -> np.ndarray:
         full = np.asarray(uv, float).reshape(1, 2) * COARSE + 0.5 * (COARSE - 1)
         foot = camera.table_to_pixel(camera.pixel_to_table(full, camera.table_z + 0.05))
-        return (foot - full)[0]
+        return (foot - full)[0] / COARSE
     return down
 
 

@@ -205,7 +205,7 @@ def regions(image: np.ndarray, table: np.ndarray, min_area_px: int = 200,
             gain: np.ndarray | None = None, down: Callable[[np.ndarray], np.ndarray] | None = None) -> list[Region]:
     """The regions standing on the table, largest first (those under ``min_area_px`` dropped), each
     split into the faces of the parts in it, side walls dropped (:func:`tplfd.vision.faces.split_faces`;
-    ``down``: (2,) pixel -> (2,) the image direction towards the foot of a point seen there, None
+    ``down``: (2,) pixel -> (2,) the displacement of a point seen there 5 cm above the table to its foot, None
     for a camera that sees no side walls)."""
     gain = light_gain(image, table) if gain is None else gain
     fg = foreground(image, table, gain)
