@@ -5,6 +5,7 @@ import pytest
 
 from tplfd.learn import TPGMM, frames_from_poses
 from tplfd.learn.synthetic import demonstrate, random_poses
+from tplfd.learn.transfer import transfer_frame, transfer_points, transfer_window
 from tplfd.learn.yaw import (circular_mean, decode, encode, equivalent_error, hold_free, symmetry_order,
                              with_yaw)
 from tplfd.reproduce_flow import free_yaw_rows
@@ -175,3 +176,37 @@ def test_hold_free_turns_between_constrained_stretches_and_holds_around_them():
     np.testing.assert_allclose(out[[6, 7, 8]], 3.0 - np.pi)                         # the nearer equivalent
     assert out[3] > out[4] > out[5] > out[6]                                        # turned in between
     np.testing.assert_allclose(hold_free(yaw, np.ones(9, bool), np.pi, start=0.5), 0.5)
+
+
+def test_a_hand_over_keeps_the_grasped_yaw_at_the_release():
+    """The part is handed to an orientation-less frame (a hand, a ring frame) at the yaw it was
+    gripped at, relative to the object; the transfer frame (tplfd.learn.transfer) acts between the
+    two. In a new scene with the hand beyond the demonstrated places, the object's frame is far off
+    on the position at the release, and still alone in knowing the yaw: the yaw is fused with its
+    own Student-t weights, not the position's (with those, the transfer frame's yaw relative to the
+    grasp-release chord pulled it off by degrees)."""
+    rng = np.random.default_rng(11)
+    obj, hand = random_poses(rng, 5)
+    new_obj, new_hand = np.array([0.45, -0.20, 0.9]), np.array([0.75, 0.45, 0.0])
+
+    def frames(o, h, path=None):
+        """The object's and the hand's frames, and the transfer frame of ``path``'s grasp and release."""
+        A, b = frames_from_poses(np.stack([o[:2], h[:2]]), np.array([o[2], 0.0]))
+        if path is not None:
+            A_t, b_t = transfer_frame(*transfer_points(path))
+            A, b = np.concatenate([A, A_t[None]]), np.concatenate([b, b_t[None]])
+        return with_yaw(A, b, 2)
+
+    data = np.stack([demonstrate(o, h, 120) for o, h in zip(obj, hand)])
+    yaw = obj[:, 2:3] + GRIP + 0 * data[..., 0]                            # held from the grasp on
+    A, b = (np.stack(x) for x in zip(*[frames(o, h, p) for o, h, p in zip(obj, hand, data)]))
+    x = np.concatenate([data[..., :5], encode(yaw, 2)], axis=-1)
+    model = TPGMM(n_components=8).fit(x, A, b, oriented=np.array([True, False, True]), n_yaw=2)
+    model.set_window(2, *transfer_window(data, 0.0, 0.05))                # it fades out at the release
+    t = data[0, :, 0]
+    first, _ = model.reproduce(*frames(new_obj, new_hand), t, frames=[0, 1])   # as reproduce_flow does
+    mu, _ = model.reproduce(*frames(new_obj, new_hand, np.column_stack([t, first[:, :4]])), t)
+    switches = np.flatnonzero(np.diff(mu[:, 3] > 0.5)) + 1
+    yaw_new = decode(mu[:, 4:6], 2, circular_mean(yaw))
+    assert len(switches) == 2
+    assert np.all(equivalent_error(yaw_new[switches], new_obj[2] + GRIP, np.pi) < np.radians(0.3))   # 8.4 deg at the release with the position's weights

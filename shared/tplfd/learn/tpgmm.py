@@ -18,8 +18,10 @@ TP-GMR their Gaussians have no say on them (precision ``_NO_SAY``). EM runs on t
 alone; the yaw columns are then regressed on the position within each of its Gaussians, under
 EM's final responsibilities (em.extend_by_regression), so the mixture's position blocks are those
 of the position-only model (EM on all columns moved them: docs/learning.md). In TP-GMR each frame's position and
-yaw are fused apart (their marginals), and the Student-t weights are found on the position: the
-position path is the position-only model's, and a disagreement on the yaw does not move it.
+yaw are fused apart (their marginals), each with Student-t weights of its own (found on the
+position, and on the yaw): the position path is the position-only model's, a disagreement on the
+yaw does not move it, and a frame far off on the position keeps its say on the yaw
+(docs/learning.md: the hand-over's release).
 
 Fusion of the frames (``GMMConfig.fusion``). The paper multiplies the frames' Gaussians (eqs.
 17-18). Each frame's covariance comes from a handful of demonstrations, so in some direction it is
@@ -314,10 +316,11 @@ class TPGMM:
         frames = self._check_frames(frames)
         A, b = checks.frames(A, b, (frames.size,), self.n_dims + 1)
         mus, precisions = self._frame_gaussians(A, b, t, frames)
-        weights = self._window_weights(t, frames)
+        weights = np.repeat(self._window_weights(t, frames)[..., None], self.n_dims, axis=-1)   # (Q, T, D)
         if self.config.fusion == "student_t" and frames.size > 1:
             weights = weights * self._frame_weights(A, b, t, frames)
-        return product(mus, precisions * weights[..., None, None])         # eqs. 17-18
+        # the precisions are block diagonal (position, yaw: _decoupled), so each block is scaled by its weight
+        return product(mus, precisions * weights[..., :, None])            # eqs. 17-18
 
     def yaw_moments(self, t, frames: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each used oriented frame's Gaussian of the yaw columns at t (GMR on t, eqs. 19-24), in the
@@ -415,7 +418,10 @@ class TPGMM:
         return out
 
     def _frame_weights(self, A, b, t, frames: np.ndarray) -> np.ndarray:
-        """Weights (Q, T) of the frames in the product (gaussian.student_t_weights).
+        """Weights (Q, T, D) of the frames in the product (gaussian.student_t_weights), one per
+        column: the position's found on the position, the yaw's on the yaw (each block of columns its
+        own robust fusion: a frame far off on the position, the package's at a hand-over's release, may
+        still know the yaw, and a frame far off on the yaw, the transfer frame there, loses its say on it).
 
         Found on a grid over the components' time span, then smoothed over time by a Gaussian kernel
         of ``fusion_smoothing`` x that span: where two frames disagree on the way between parts,
@@ -424,13 +430,18 @@ class TPGMM:
         grid = np.linspace(*self._time_span(), _WEIGHT_GRID)
         mus, precisions = self._frame_gaussians(A, b, grid, frames)
         precisions = precisions * self._window_weights(grid, frames)[..., None, None]
-        d = self.n_dims - self.n_yaw                                       # weighed on the position
-        log_w = np.log(student_t_weights(mus[..., :d], precisions[..., :d, :d], self.config.fusion_dof))  # (Q, G)
+        d = self.n_dims - self.n_yaw
+        blocks = [slice(0, d)] + ([slice(d, self.n_dims)] if self.n_yaw else [])
         width = self.config.fusion_smoothing * (_WEIGHT_GRID - 1)
-        if width > 0:
-            log_w = gaussian_filter1d(log_w, width, axis=1, mode="nearest")
         t = checks.finite_array("t", t, ndim=1)
-        return np.exp(np.stack([np.interp(t, grid, lw) for lw in log_w]))
+        out = np.empty((len(mus), t.size, self.n_dims))
+        for block in blocks:
+            log_w = np.log(student_t_weights(mus[..., block], precisions[..., block, block],
+                                             self.config.fusion_dof))                            # (Q, G)
+            if width > 0:
+                log_w = gaussian_filter1d(log_w, width, axis=1, mode="nearest")
+            out[..., block] = np.exp(np.stack([np.interp(t, grid, lw) for lw in log_w]))[..., None]
+        return out
 
     def _ring_as_normal(self, cond, pos, A_s, b_s, A_inv, mus, precisions):
         """Ring frames' Gaussians cut where the oriented frames put the path (ring.py)."""
