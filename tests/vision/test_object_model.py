@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import re
@@ -15,7 +16,7 @@ from conftest import SYMMETRIC, inside, random_placements, texture_coords, true_
 from synthetic import CAMERA, Placement, lead_in_object, render
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.vision import ObjectModel, VisionConfig, build_object_model, detect_features, locate, match_across
-from tplfd.vision.focus import coarse_features, coarse_model, focused_features
+from tplfd.vision.focus import coarse_features, coarse_model, demo_windows, focused_features
 from tplfd.vision.geometry import wrap_angle as wrap
 
 BOOK, CUP, SMALL, SYM = range(4)
@@ -345,3 +346,28 @@ def test_the_coarse_pass_matches_only_the_model_features_a_coarse_keypoint_can_m
         pos, ang, n = locate(kept, coarse, CAMERA, CONFIG)
         ref_pos, ref_ang, ref_n = locate(full, coarse, CAMERA, CONFIG)
         assert np.linalg.norm(pos - ref_pos) < 1e-6 and abs(wrap(ang - ref_ang)) < 1e-6 and n == ref_n
+
+
+def test_a_part_not_found_coarsely_is_looked_for_where_it_stood_in_the_demonstrations(taught):
+    # tplfd.vision.focus: a part of fine features only (too small for the half-resolution pass)
+    # that stood in one place in every demonstration is looked for in windows around its features
+    # there, not in the whole image; then it is found where the whole image's features place it
+    _, _, models = taught
+    image = render(random_placements(np.random.default_rng(8)), seed=88)
+    whole = detect_features(image, CONFIG, "scene.png")
+    book = models[BOOK]
+    pos, ang, _ = locate(book, whole, CAMERA, CONFIG)
+    fine = book.size <= np.quantile(book.size, 0.4)
+    part = dataclasses.replace(book, xy=book.xy[fine], ang=book.ang[fine], size=book.size[fine],
+                               descriptors=book.descriptors[fine], demo_poses=np.tile([*pos, ang], (5, 1)))
+    coarse = coarse_features(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY), CONFIG, "scene.png")
+    with pytest.raises(FrameNotFoundError):
+        locate(part, coarse, CAMERA, CONFIG)
+    focused = focused_features(image, [part], CAMERA, CONFIG, "scene.png")
+    assert len(focused) < len(whole) / 2
+    (p, a, n), (ref_p, ref_a, ref_n) = (locate(part, f, CAMERA, CONFIG) for f in (focused, whole))
+    assert np.linalg.norm(p - ref_p) < 5e-5 and abs(wrap(a - ref_a)) < np.radians(0.05) and n >= ref_n - 2
+    # a part that moved between the demonstrations: where it is now is not known from them
+    moved = dataclasses.replace(part, demo_poses=pos + np.array([[-0.3, -0.2], [0.0, 0.0], [0.3, 0.2]]))
+    moved = dataclasses.replace(moved, demo_poses=np.column_stack([moved.demo_poses, np.full(3, ang)]))
+    assert demo_windows(moved, CAMERA, image.shape[:2]) is None

@@ -15,7 +15,11 @@ Reproducing in a new scene needs the features of the relevant objects, not of th
    the objects are then located in, as precisely as in the whole image.
 
 If an object is not found in the coarse pass (too few of its features survive at half resolution,
-or its fit is ambiguous there), the whole image is detected at full resolution, as without focus.
+or its fit is ambiguous there), it is looked for at full resolution in small windows around each of
+its features where they were in the demonstrations, when that is one place (an object that stays
+where it is: glue's second frame, 21 features of 2-5 px spread over half the image, not found
+coarsely in 5 of 12 scenes); if it moved between them, or is not found there, the whole image is
+detected at full resolution, as without focus.
 Figures (time, localisation against the whole-image one): docs/motion.md, ``tplfd bench vision``.
 """
 
@@ -37,6 +41,8 @@ from tplfd.vision.object_model import ObjectModel, locate
 COARSE_SCALE = 0.5
 MARGIN_SIZES = 2.0     # the fine window reaches this many of the model's largest keypoints beyond it
 MARGIN_PX = 12         # and at least this many pixels
+DEMO_WINDOW_FRACTION = 0.25   # an object not found coarsely is looked for where it stood in the
+                              # demonstrations if those windows are at most this part of the image
 
 
 def coarse_features(gray: np.ndarray, config: VisionConfig, source: str) -> Features:
@@ -57,18 +63,42 @@ def coarse_model(model: ObjectModel, coarse: Features, config: VisionConfig) -> 
                                descriptors=model.descriptors[keep])
 
 
+def _feature_pixels(model: ObjectModel, pos: np.ndarray, ang: float, camera: Camera) -> np.ndarray:
+    """Pixels (K, 2) of the model's features with its lead frame at (pos, ang) on the table."""
+    c, s = np.cos(ang), np.sin(ang)
+    on_table = pos + model.xy @ np.array([[c, s], [-s, c]])
+    return camera.table_to_pixel(on_table, camera.table_z + model.height)   # its features' plane
+
+
+def _clipped(u0: float, v0: float, u1: float, v1: float, shape: tuple[int, int]) -> tuple[int, int, int, int]:
+    height, width = shape
+    return (int(max(0, np.floor(u0))), int(max(0, np.floor(v0))),
+            int(min(width, np.ceil(u1) + 1)), int(min(height, np.ceil(v1) + 1)))
+
+
 def object_window(model: ObjectModel, pos: np.ndarray, ang: float, camera: Camera,
                   shape: tuple[int, int]) -> tuple[int, int, int, int]:
     """Pixel window (u0, v0, u1, v1) that holds the model's features with its lead frame at
     (pos, ang) on the table, plus the margin, clipped to the image ``shape`` (H, W)."""
-    c, s = np.cos(ang), np.sin(ang)
-    on_table = pos + model.xy @ np.array([[c, s], [-s, c]])
-    uv = camera.table_to_pixel(on_table, camera.table_z + model.height)   # its features' plane
+    uv = _feature_pixels(model, pos, ang, camera)
     margin = max(MARGIN_PX, MARGIN_SIZES * float(model.size.max(initial=0.0)))
     (u0, v0), (u1, v1) = uv.min(axis=0) - margin, uv.max(axis=0) + margin
-    height, width = shape
-    return (int(max(0, np.floor(u0))), int(max(0, np.floor(v0))),
-            int(min(width, np.ceil(u1) + 1)), int(min(height, np.ceil(v1) + 1)))
+    return _clipped(u0, v0, u1, v1, shape)
+
+
+def demo_windows(model: ObjectModel, camera: Camera,
+                 shape: tuple[int, int]) -> list[tuple[int, int, int, int]] | None:
+    """Windows around each model feature where it was in every demonstration (``demo_poses``),
+    each reaching its margin (MARGIN_SIZES of its own keypoint size) beyond, overlapping ones
+    merged; None if they cover more than DEMO_WINDOW_FRACTION of the image ``shape`` (H, W): the
+    object moved between the demonstrations, so where it is now is not known."""
+    uv = np.array([_feature_pixels(model, pose[:2], pose[2], camera) for pose in model.demo_poses])
+    margin = np.maximum(MARGIN_PX, MARGIN_SIZES * model.size)[:, None]
+    low, high = uv.min(axis=0) - margin, uv.max(axis=0) + margin               # (K, 2) each
+    windows = _merged([_clipped(*lo, *hi, shape) for lo, hi in zip(low, high)])
+    if sum((u1 - u0) * (v1 - v0) for u0, v0, u1, v1 in windows) > DEMO_WINDOW_FRACTION * shape[0] * shape[1]:
+        return None
+    return windows
 
 
 def window_features(gray: np.ndarray, windows: Sequence[tuple[int, int, int, int]],
@@ -112,17 +142,30 @@ def _merged(windows: list[tuple[int, int, int, int]]) -> list[tuple[int, int, in
 def focused_features(image: np.ndarray, models: Sequence[ObjectModel], camera: Camera,
                      config: VisionConfig, source: str = "image") -> Features:
     """The features that locate ``models`` in ``image`` (H, W, 3) or (H, W): full-resolution
-    features in a window around each object's coarse pose, or of the whole image when an object
-    is not found coarsely (or there is none to find)."""
+    features in a window around each object's coarse pose, or, for an object not found coarsely,
+    around where it stood in the demonstrations if that is one place and it is found there; of the
+    whole image otherwise (or when there is no object to find)."""
     gray = as_gray(image, source)
     if not models:
         return detect_features(gray, config, source)
     coarse = coarse_features(gray, config, source)
-    windows = []
+    windows, unplaced = [], []
     for model in models:
         try:
             pos, ang, _ = locate(coarse_model(model, coarse, config), coarse, camera, config)
         except FrameNotFoundError:
-            return detect_features(gray, config, source)
+            unplaced.append(model)
+            continue
         windows.append(object_window(model, pos, ang, camera, gray.shape[:2]))
-    return window_features(gray, windows, config, source)
+    for model in unplaced:
+        found = demo_windows(model, camera, gray.shape[:2])
+        if found is None:
+            return detect_features(gray, config, source)
+        windows += found
+    features = window_features(gray, windows, config, source)
+    for model in unplaced:
+        try:
+            locate(model, features, camera, config)
+        except FrameNotFoundError:
+            return detect_features(gray, config, source)
+    return features
