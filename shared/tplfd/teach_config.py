@@ -62,8 +62,9 @@ class TeachConfig:
         Learn the tool's yaw when the demonstrations carry it (tplfd.learn.yaw); False: the
         position-only model of the paper, the tool at its fixed orientation.
     outline_frames : bool
-        Candidate frames from the outlines of the matte parts too (tplfd.vision.outline), in one
-        pool with the keypoint frames (Algorithms 1 and 2).
+        Candidate frames from the outlines of the matte parts, and of the textured ones no
+        keypoints carry, too (tplfd.vision.outline), in one pool with the keypoint frames
+        (Algorithms 1 and 2).
     max_held_out_mm : float
         mm; teach refuses a model whose leave-one-demonstration-out reproduction misses the parts
         by more than this on average, naming the working points no frame explains; 0: no check.

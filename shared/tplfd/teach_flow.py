@@ -32,7 +32,7 @@ from tplfd.model import FrameSpec, TaskModel
 from tplfd.observation import Observation, image_observation
 from tplfd.teach_config import TeachConfig
 from tplfd.vision import Camera, CandidateFrames, build_object_model, candidate_frames, match_across
-from tplfd.vision.outline import OutlineFrames, outline_frames
+from tplfd.vision.outline import CARRIED, OutlineFrames, outline_frames
 from tplfd.vision.hands import best_hand
 from tplfd.vision.heights import frame_height, poses_at_height
 
@@ -215,11 +215,14 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     data, _ = align_demonstrations(paths, config.n_points, camera.table_z, config.work_height)
     features = [o.features for o in observations]
 
-    outlines = _outline_frames(observations, camera, config)                      # tplfd.vision.outline
-    timings["outlines"] = time.perf_counter() - clock
-    clock = time.perf_counter()
-    tracks, frames = _keypoint_frames(features, camera, config, outlines)         # section 3.3
+    tracks, unmatched = _tracks(features, config)                                 # section 3.3
     timings["matching"] = time.perf_counter() - clock
+    clock = time.perf_counter()
+    outlines = _outline_frames(observations, camera, config, tracks)              # tplfd.vision.outline
+    timings["outlines"] = time.perf_counter() - clock
+    if unmatched is not None and (outlines is None or not len(outlines)):
+        raise unmatched
+    frames = _keypoint_frames(features, tracks, camera)
     _report(progress, "matching", 1, 1, f"{len(frames)} frames matched in all demonstrations"
             + (f", {len(outlines)} outline frames" if outlines is not None else ""))
 
@@ -236,6 +239,7 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
         raise InputError("no frame is seen in every demonstration: no feature is matched across them and no "
                          "matte part moves between them")
     labels, leads = group_redundant(pool_pos, pool_ang, pool_conf, config=config.grouping)  # Alg. 1
+    leads = np.array([_outline_lead(labels, lead, n_keys) for lead in leads], dtype=int)
     timings["grouping"] = time.perf_counter() - clock
     _report(progress, "grouping", 1, 1, f"{labels.max() + 1} groups, {len(leads)} lead frames")
 
@@ -248,7 +252,10 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
                else outlines.models[lead - n_keys] for lead in leads]
     pos = np.stack([o.demo_poses[:, :2] for o in objects], axis=1)                  # (M, P, 2)
     ang = np.stack([o.demo_poses[:, 2] for o in objects], axis=1)                   # (M, P)
-    sizes = np.array([len(o) if lead < n_keys else 0 for o, lead in zip(objects, leads)])
+    # merged on one part, the object with the most features leads; an outline before an object of
+    # fewer than CARRIED tracked keypoints (the outline carries that part: _outline_lead)
+    sizes = np.array([0.5 if lead >= n_keys else len(o) if len(_keypoint_members(labels, lead, n_keys)) >= CARRIED
+                      else 0 for o, lead in zip(objects, leads)])
     keep = one_lead_per_moving_part(pos, ang, sizes, config.grouping)
     leads, objects = leads[keep], [objects[i] for i in keep]
     is_outline = leads >= n_keys
@@ -356,28 +363,43 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     return model, report
 
 
-def _outline_frames(observations: Sequence[Observation], camera: Camera, config: TeachConfig) -> OutlineFrames | None:
-    """The outline frames of the demonstration images, or None when they are off or the images are not
-    at hand (observations from features alone)."""
+def _outline_frames(observations: Sequence[Observation], camera: Camera, config: TeachConfig,
+                    tracks: np.ndarray) -> OutlineFrames | None:
+    """The outline frames of the demonstration images (of the parts the keypoint ``tracks`` (P, M) do
+    not carry), or None when they are off or the images are not at hand (observations from features
+    alone)."""
     if not config.outline_frames or any(o.image is None for o in observations):
         return None
-    return outline_frames([o.image for o in observations], camera)
+    carried = [o.features.uv[tracks[:, m]] for m, o in enumerate(observations)]
+    return outline_frames([o.image for o in observations], camera, carried)
 
 
-def _keypoint_frames(features, camera: Camera, config: TeachConfig, outlines: OutlineFrames | None):
-    """Tracks (P, M) and candidate frames of the keypoints matched in every demonstration (section 3.3);
-    none, instead of the matching's error, when outline frames are there to carry on."""
+def _tracks(features, config: TeachConfig) -> tuple[np.ndarray, InputError | None]:
+    """The keypoints matched in every demonstration (section 3.3), tracks (P, M); none and the
+    matching's error when there are none (outline frames may carry on)."""
     try:
-        tracks = match_across(features, config.vision)
-    except InputError:
-        if outlines is None or not len(outlines):
-            raise
-        tracks = np.zeros((0, len(features)), dtype=int)
+        return match_across(features, config.vision), None
+    except InputError as error:
+        return np.zeros((0, len(features)), dtype=int), error
+
+
+def _keypoint_frames(features, tracks: np.ndarray, camera: Camera) -> CandidateFrames:
+    """Candidate frames of the keypoint ``tracks`` (P, M)."""
     if len(tracks) == 0:
         m = len(features)
-        return tracks, CandidateFrames(np.zeros((m, 0, 2)), np.zeros((m, 0)), np.zeros(0), np.zeros(0, bool),
-                                       np.zeros((0, 1)))
-    return tracks, candidate_frames(features, tracks, camera)
+        return CandidateFrames(np.zeros((m, 0, 2)), np.zeros((m, 0)), np.zeros(0), np.zeros(0, bool),
+                               np.zeros((0, 1)))
+    return candidate_frames(features, tracks, camera)
+
+
+def _outline_lead(labels: np.ndarray, lead: int, n_keys: int) -> int:
+    """The lead of ``lead``'s group: an outline frame of the group instead of a keypoint frame that fewer
+    than CARRIED keypoint frames share (the part's outline carries it, as in :func:`outline_frames`)."""
+    members = np.flatnonzero(labels == labels[lead])
+    outlines = members[members >= n_keys]
+    if lead < n_keys and len(outlines) and len(members) - len(outlines) < CARRIED:
+        return int(outlines[0])
+    return int(lead)
 
 
 def _keypoint_members(labels: np.ndarray, lead: int, n_keys: int) -> np.ndarray:

@@ -61,4 +61,4 @@ def test_a_trace_without_gripper_has_its_ends_as_working_points_and_seen_near_co
                                             ("end of the work at the parts", 31)]
     text = seen_near(np.array([0.0, 0.0]), np.array([[0.0, 0.0], [10.0, 0.0], [100.0, 0.0]]),
                      np.array([[0.01, 0.0]]), np.zeros((0, 2)), lambda uv: uv * 1e-3)
-    assert text == "2 keypoints, 1 of them matched in every demonstration, 0 matte outlines within 30 mm"
+    assert text == "2 keypoints, 1 of them matched in every demonstration, 0 outlines within 30 mm"

@@ -11,7 +11,7 @@ from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.sim import CellConfig, Task, make_task, render_scene, simulate_demos, simulate_scene
 from tplfd.sim.objects import part
 from tplfd.vision.faces import split_faces
-from tplfd.vision.outline import OutlineModel, locate_outline, outline_frames, see
+from tplfd.vision.outline import CARRIED, OutlineModel, locate_outline, outline_frames, see
 from tplfd.vision.table_look import foreground, learn_table
 from tplfd.sim.scene import label_image
 
@@ -243,3 +243,22 @@ def test_walls_lit_brighter_than_their_top_by_a_side_lamp_are_dropped(pinhole_pi
         top = np.column_stack([corners, np.full(len(corners), camera.table_z + spec.height)])
         face = _polygon_area(camera.pixel_to_table(camera.point_to_pixel(top)))
         assert on[name][0].area == pytest.approx(face, rel=0.03), name
+
+
+def test_a_textured_part_the_keypoints_miss_gets_an_outline_frame_with_its_heavier_end():
+    # The bolt through the default pinhole, the light changing between demonstrations: its thread
+    # repeats, so few of its keypoints are matched in every demonstration; its outline (a hex head on a
+    # thinner shaft: a faint skew in each image) carries it, the head's side known in every one.
+    camera, images, _, poses = simulate_demos("bolt", 5, 1, CellConfig())
+    bolt = part("bolt")
+    truth = np.array([p["bolt"] for p in poses])
+    frames = outline_frames(images, camera)
+    on_bolt = [m.lifted(camera, bolt.height) for m in frames.models
+               if np.linalg.norm(m.demo_poses[:, :2] - truth[:, :2], axis=1).max() < 0.02]
+    assert len(on_bolt) == 1 and on_bolt[0].period == pytest.approx(2 * np.pi)
+    _, spread, _, turn = _part_of(on_bolt[0], poses)
+    assert spread < 1.5e-3
+    assert np.abs(np.angle(np.exp(1j * (turn - turn[0])))).max() < np.radians(5)    # never a half turn off
+    carried = [camera.table_to_pixel(np.repeat(t[None, :2], CARRIED, axis=0), camera.table_z + bolt.height) for t in truth]
+    kept = outline_frames(images, camera, carried)               # keypoints on the bolt: no outline frame
+    assert not any(np.linalg.norm(m.demo_poses[:, :2] - truth[:, :2], axis=1).max() < 0.02 for m in kept.models)

@@ -103,4 +103,4 @@ def seen_near(point: np.ndarray, features_uv: np.ndarray, frame_pos: np.ndarray,
 
     keypoints = near(to_table(features_uv)) if len(features_uv) else 0
     return (f"{keypoints} keypoints, {near(frame_pos)} of them matched in every demonstration, "
-            f"{near(outline_pos)} matte outlines within {radius * 1e3:.0f} mm")
+            f"{near(outline_pos)} outlines within {radius * 1e3:.0f} mm")

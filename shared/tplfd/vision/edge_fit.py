@@ -8,7 +8,10 @@ point-to-tangent distances of the outline to those edge points (Gauss-Newton on 
 Tukey weights), searching +-4 px, then +-2, then +-1.5. A disc has no orientation: theta stays.
 
 The colour distance is measured on the image at the table's light, to the part's own median colour,
-so the table's texture, its mortar lines and a soft shadow beside the part do not pull the fit.
+so the table's texture, its mortar lines and a soft shadow beside the part do not pull the fit. For a
+textured part (a bolt: dark thread lines on bright metal) the distance is the chromaticity's (the
+log colour minus its mean over the channels, x CHROMA_SCALE): its print or thread, of the part's own
+hue, makes no edge inside it, and a shadow, which darkens every channel alike, none beside it.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from tplfd.vision.table_look import LitImage
 
 SEARCH_PX = (4.0, 2.0, 1.5, 1.5)
 MIN_STEP = 12.0            # least colour-distance rise (grey levels per pixel) that counts as the edge
+CHROMA_SCALE = 100.0       # chromaticity distance (log units) in grey levels: wood to steel grey ~40
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,7 +63,7 @@ def _place(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 
 def fit_outline(lit: LitImage, colour: np.ndarray, points: np.ndarray, pose: np.ndarray, camera: Camera,
-                oriented: bool = True, measure_px: float = 1.5) -> EdgeFit:
+                oriented: bool = True, measure_px: float = 1.5, chroma: bool = False) -> EdgeFit:
     """Align an outline to its part's edge.
 
     lit : the image at the table's light
@@ -68,11 +72,12 @@ def fit_outline(lit: LitImage, colour: np.ndarray, points: np.ndarray, pose: np.
     pose : array, shape (3,)                starting pose (x, y, theta), within a few pixels
     oriented : False for a disc (theta is not fitted)
     measure_px : how far from the fitted outline ``EdgeFit.offsets`` looks for each point's edge
+    chroma : measure the colour distance on the chromaticity (a textured part)
     """
     pose = np.asarray(pose, dtype=float).copy()
     normals = outline_normals(points)
     pad = max(max(SEARCH_PX), measure_px) + 3
-    distance, origin = _distance_window(lit, colour, _place(points, pose), camera, pad)
+    distance, origin = _distance_window(lit, colour, _place(points, pose), camera, pad, chroma)
     metres_px = camera.metres_per_pixel(camera.table_to_pixel(pose[None, :2]))
     for search in SEARCH_PX:
         world, n_world, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, search)
@@ -110,15 +115,26 @@ def _measure(distance, origin, points, normals, pose, camera: Camera, metres_px:
 
 
 def _distance_window(lit: LitImage, colour: np.ndarray, world: np.ndarray, camera: Camera,
-                     pad: float) -> tuple[np.ndarray, np.ndarray]:
-    """Colour distance to ``colour`` (h, w) float32 in the window around the projected outline."""
+                     pad: float, chroma: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Colour distance to ``colour`` (h, w) float32 in the window around the projected outline (of
+    the chromaticities if ``chroma``)."""
     uv = camera.table_to_pixel(world)
     H, W = lit.shape[:2]
     u0, v0 = (np.floor(uv.min(axis=0) - pad - 2).astype(int)).clip(0)
     u1, v1 = np.ceil(uv.max(axis=0) + pad + 2).astype(int)
     u1, v1 = min(W, u1), min(H, v1)
-    window = lit.window(u0, v0, max(u0 + 1, u1), max(v0 + 1, v1)) - np.asarray(colour, np.float32)
+    window = lit.window(u0, v0, max(u0 + 1, u1), max(v0 + 1, v1))
+    if chroma:
+        window = CHROMA_SCALE * (_chromaticity(window) - _chromaticity(np.asarray(colour, np.float32)))
+    else:
+        window = window - np.asarray(colour, np.float32)
     return np.sqrt((window * window).sum(axis=2)).astype(np.float32), np.array([u0, v0], float)
+
+
+def _chromaticity(colour: np.ndarray) -> np.ndarray:
+    """log(1 + colour) minus its mean over the channels, shape (..., 3): unchanged by a gain."""
+    log = np.log1p(np.maximum(colour, 0.0))
+    return log - log.mean(axis=-1, keepdims=True)
 
 
 def _edge_offsets(distance: np.ndarray, uv: np.ndarray, direction: np.ndarray,

@@ -1,13 +1,17 @@
 """Outline frames: candidate frames from the parts' outlines, for parts without texture.
 
 At teach time (:func:`outline_frames`) the table's look is learnt from the demonstrations
-(:mod:`tplfd.vision.table_look`), the matte regions that stand on it are described (area, length and
+(:mod:`tplfd.vision.table_look`), the regions that stand on it are described (area, length and
 width from second moments, fill of the minimum-area rectangle, skew along the long axis, colour at
 the table's light) and matched across the demonstrations by size and colour (an assignment per
-demonstration). A region's symmetry sets its frame's orientation: a disc has none (an
-orientation-less frame, a ring Gaussian in the TP-GMM), a square is the same under 90 deg (the
-minimum-area rectangle's angle modulo 90 deg), a rectangle under 180 deg (the long axis), an outline
-with a heavier end under none (the long axis towards the skew). Under a symmetry the angle taken is
+demonstration). The regions are the matte ones and the textured ones that keypoints matched in every
+demonstration do not carry (fewer than CARRIED of them inside: a small metal part whose repeating
+thread the keypoint matching cannot follow, such as the bolt). A region's symmetry sets its frame's
+orientation: a disc has none (an orientation-less frame, a ring Gaussian in the TP-GMM), a square is
+the same under 90 deg (the minimum-area rectangle's angle modulo 90 deg), a rectangle under 180 deg
+(the long axis), an outline with a heavier end under none (the long axis towards the skew; a part
+whose skew is small in each image but clear in the median over the demonstrations, a bolt's head,
+counts as heavier-ended). Under a symmetry the angle taken is
 the one nearest the demonstrations' mean. The pose is then aligned sub-pixel to the part's edge
 (:mod:`tplfd.vision.edge_fit`) with the outline of the first demonstration as the template, whose
 frame is the frame of the part.
@@ -31,18 +35,24 @@ from scipy.optimize import linear_sum_assignment
 
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.vision.camera import Camera
-from tplfd.vision.edge_fit import fit_outline, outline_normals
+from tplfd.vision.edge_fit import SEARCH_PX, EdgeFit, fit_outline, outline_normals
 from tplfd.vision.heights import poses_at_height
 from tplfd.vision.table_look import LitImage, fit_light, learn_table, regions
 
 COARSE = 4                 # the regions are found at 1/COARSE of the image's resolution
 MATTE_SPREAD = 12.0        # grey-level deviation under which a region is matte (a plain part)
 MATCH_COST = 3.0           # a region matches a part below this cost (:func:`match_cost`)
+CARRIED = 3                # a textured region with this many keypoints matched in every demonstration has keypoint frames
+HEAVY_END = 0.08           # median |skew| over the demonstrations beyond which an elongated outline has a heavier end
 AMBIGUOUS_MARGIN = 1.0     # a second region this close to the best cost makes a fit ambiguous
-MIN_SEEN = 0.6             # the edge fit must find the edge along this fraction of the outline
+MIN_SEEN = 0.6             # the edge fit must find the edge along this fraction of the outline,
+MIN_SEEN_TEXTURED = 0.5    # of a textured part's: its edge against its own side walls, of its hue, is not seen
 MIN_AREA_M2 = 2.5e-4       # smallest region considered, m^2 (a 16 mm square)
 OUTLINE_POINTS = 240
 TEMPLATE_ROUNDS = 2        # times the template outline is moved to the demonstrations' edges
+END_SHIFTS = 2             # a fit from a region also starts this many search widths along its axis each way,
+ELONGATED = 2.0            # if the outline is this many times longer than wide,
+SHIFT_GAIN = 0.05          # and a shifted start is taken if it sees this fraction more of the edge
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,7 +63,7 @@ class Shape:
     brought near a reference);  area : m^2;  length, width : sqrt(12 x second moments) along the
     long and short axes, metres;  fill : area / minimum-area rectangle;  skew : third moment along
     the long axis / sigma^3;  rect_angle : the minimum-area rectangle's angle;  colour : (3,) BGR at
-    the table's light;  region : the pixels
+    the table's light;  region : the pixels;  pixel : the size of one of its pixels on the table, metres
     """
 
     centre: np.ndarray
@@ -68,6 +78,7 @@ class Shape:
     matte: bool
     touches_border: bool
     region: object
+    pixel: float = 0.0
 
     @property
     def period(self) -> float:
@@ -119,13 +130,22 @@ def describe(region, camera: Camera, scale: float = 1.0) -> Shape:
                  length=math.sqrt(12 * max(values[1], 0)), width=math.sqrt(12 * max(values[0], 1e-12)),
                  fill=area / rect_area, skew=float(np.mean(along ** 3)) / sigma ** 3,
                  rect_angle=math.atan2(edge[1], edge[0]), colour=np.asarray(region.colour, float),
-                 matte=region.colour_spread <= MATTE_SPREAD, touches_border=region.touches_border, region=region)
+                 matte=region.colour_spread <= MATTE_SPREAD, touches_border=region.touches_border, region=region,
+                 pixel=metres_px)
 
 
 def match_cost(shape: Shape, area: float, length: float, width: float, colour: np.ndarray) -> float:
-    """How unlike a part (area, length, width, colour) a region is: ~1 per 15 % of size or 25 grey levels."""
-    return (abs(math.log(shape.area / area)) / 0.15 + abs(math.log(shape.length / length)) / 0.15
-            + abs(math.log(shape.width / width)) / 0.15 + float(np.linalg.norm(shape.colour - colour)) / 25.0)
+    """How unlike a part (area, length, width, colour) a region is: ~1 per 15 % of size or 25 grey levels.
+
+    A size is measured to about one pixel of the region's resolution (``shape.pixel``, metres), so a
+    difference of one such pixel counts as 15 % at most: a bolt 15 mm wide is 4-5 coarse pixels across.
+    """
+    def unlike(a: float, b: float, pixel: float) -> float:
+        return abs(math.log(a / b)) / (0.15 + pixel / max(a, b))
+
+    pixel = shape.pixel
+    return (unlike(shape.area, area, pixel * (shape.length + shape.width)) + unlike(shape.length, length, pixel)
+            + unlike(shape.width, width, pixel) + float(np.linalg.norm(shape.colour - colour)) / 25.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -177,7 +197,8 @@ class OutlineModel:
     the mean orientation of the demonstrations (angles are taken nearest it);  outline : (N, 2) in
     its frame, metres, on the table plane;  demo_poses : (M, 3) its pose in each demonstration on the
     plane of its top face;  table : (h, w, 3) uint8, the table's look at 1/COARSE resolution;
-    height : of its top face above the table, metres (:meth:`lifted`)
+    height : of its top face above the table, metres (:meth:`lifted`);  textured : a textured part
+    (not matte), whose edge is fitted on the chromaticity (:func:`tplfd.vision.edge_fit.fit_outline`)
 
     The outline is fitted where the camera's rays meet the table plane: through a pinhole the top
     face, ``height`` above the table, is seen there magnified about the camera's nadir by
@@ -197,6 +218,7 @@ class OutlineModel:
     demo_poses: np.ndarray
     table: np.ndarray
     height: float = 0.0
+    textured: bool = False
 
     @property
     def oriented(self) -> bool:
@@ -223,6 +245,7 @@ class OutlineModel:
         return {"name": self.name, "colour": self.colour.tolist(), "area": self.area, "length": self.length,
                 "width": self.width, "period": self.period, "reference": self.reference,
                 "outline": self.outline.tolist(), "demo_poses": self.demo_poses.tolist(), "height": self.height,
+                "textured": self.textured,
                 "table_png": base64.b64encode(png.tobytes()).decode("ascii")}
 
     @classmethod
@@ -239,7 +262,7 @@ class OutlineModel:
                         float(data["length"]), float(data["width"]), float(data["period"]),
                         float(data["reference"]), np.asarray(data["outline"], float).reshape(-1, 2),
                         np.asarray(data["demo_poses"], float).reshape(-1, 3), table,
-                        float(data.get("height", 0.0)))
+                        float(data.get("height", 0.0)), bool(data.get("textured", False)))
         except (TypeError, ValueError, cv2.error) as error:
             raise InputError(f"{source}: outline model is malformed: {error}") from None
         if table is None or len(model.outline) < 8 or min(model.area, model.length, model.width) <= 0:
@@ -260,12 +283,19 @@ class OutlineFrames:
         return len(self.models)
 
 
-def outline_frames(images, camera: Camera) -> OutlineFrames:
-    """Outline frames of the matte parts that move across the demonstration images (M, H, W, 3)."""
+def outline_frames(images, camera: Camera, carried=None) -> OutlineFrames:
+    """Outline frames of the parts that move across the demonstration images (M, H, W, 3): the matte
+    ones, and the textured ones that keypoints do not carry.
+
+    carried : per image, array (K, 2) of the pixels of the keypoints matched in every demonstration
+        (None: none; a textured region then gets an outline frame too)
+    """
     images = [np.asarray(im) for im in images]
     table = np.clip(_shrink(learn_table(images)), 0, 255).astype(np.uint8)
     scenes = [see(im, table, camera) for im in images]
-    shapes = [[s for s in sc.shapes if s.matte and not s.touches_border] for sc in scenes]
+    carried = [np.zeros((0, 2))] * len(images) if carried is None else carried
+    shapes = [[s for s in sc.shapes if not s.touches_border and (s.matte or _inside(s.region, uv) < CARRIED)]
+              for sc, uv in zip(scenes, carried)]
     tracks = _match_across(shapes)
     models, pos, ang = [], [], []
     for p, track in enumerate(tracks):
@@ -280,6 +310,14 @@ def outline_frames(images, camera: Camera) -> OutlineFrames:
     return OutlineFrames(pos=np.stack(pos, axis=1) if pos else np.zeros((m_count, 0, 2)),
                          ang=np.stack(ang, axis=1) if ang else np.zeros((m_count, 0)),
                          oriented=np.array([m.oriented for m in models], dtype=bool), models=models)
+
+
+def _inside(region, uv: np.ndarray) -> int:
+    """How many of the full-resolution pixels ``uv`` (K, 2) lie in a region found at 1/COARSE."""
+    cell = np.floor((np.asarray(uv, float).reshape(-1, 2) + 0.5) / COARSE).astype(int) - region.box
+    h, w = region.mask.shape
+    ok = (cell[:, 0] >= 0) & (cell[:, 1] >= 0) & (cell[:, 0] < w) & (cell[:, 1] < h)
+    return int(region.mask[cell[ok, 1], cell[ok, 0]].sum())
 
 
 def _match_across(shapes: list[list[Shape]]) -> list[list[int]]:
@@ -304,14 +342,19 @@ def _model(name: str, seen: list[Shape], scenes: list[Scene], table: np.ndarray,
     centres = np.array([s.centre for s in seen])
     if np.linalg.norm(centres - centres.mean(axis=0), axis=1).max() < 0.005:
         return None
+    textured = sum(not s.matte for s in seen) > len(seen) / 2      # its edge by chromaticity (edge_fit)
     periods = [s.period for s in seen]
     period = max(set(periods), key=periods.count)
+    if period == math.pi and np.median([abs(s.skew) for s in seen]) > HEAVY_END:
+        period = 2 * math.pi                       # a heavier end, faint in each image (a bolt's head)
     raw = np.array([s.angle(period) for s in seen])
     reference = _mean_angle(raw, period)
     poses = np.column_stack([centres, [nearest_angle(a, period, reference) for a in raw]])
     outline = _template(seen[0], poses[0], camera, period)
-    for _ in range(TEMPLATE_ROUNDS):     # the outline moved to the edges the demonstrations show
-        fitted = [fit_outline(sc.lit, s.colour, outline, pose, camera, period != 0, measure_px=1.5 * COARSE)
+    for round_ in range(TEMPLATE_ROUNDS):     # the outline moved to the edges the demonstrations show
+        fit = _fit_from_region if round_ == 0 else fit_outline
+        fitted = [fit(sc.lit, s.colour, outline, pose, camera, period != 0, measure_px=1.5 * COARSE,
+                      chroma=textured)
                   for sc, s, pose in zip(scenes, seen, poses)]
         offsets = np.array([f.offsets for f in fitted])                     # (M, N)
         found = np.isfinite(offsets).sum(axis=0) >= max(2, len(seen) // 2)
@@ -319,7 +362,7 @@ def _model(name: str, seen: list[Shape], scenes: list[Scene], table: np.ndarray,
         shift[found] = np.nanmedian(offsets[:, found], axis=0)
         outline = outline + shift[:, None] * outline_normals(outline)
         poses = np.array([f.pose for f in fitted])
-    fitted = [fit_outline(sc.lit, s.colour, outline, pose, camera, period != 0)
+    fitted = [fit_outline(sc.lit, s.colour, outline, pose, camera, period != 0, chroma=textured)
               for sc, s, pose in zip(scenes, seen, poses)]
     poses = np.array([f.pose for f in fitted])
     poses[:, 2] = [nearest_angle(a, period, reference) for a in poses[:, 2]]
@@ -327,7 +370,7 @@ def _model(name: str, seen: list[Shape], scenes: list[Scene], table: np.ndarray,
     return OutlineModel(name=name, colour=colour, area=float(np.median([s.area for s in seen])),
                         length=float(np.median([s.length for s in seen])),
                         width=float(np.median([s.width for s in seen])), period=period, reference=reference,
-                        outline=outline, demo_poses=poses, table=table)
+                        outline=outline, demo_poses=poses, table=table, textured=textured)
 
 
 def _mean_angle(angles: np.ndarray, period: float) -> float:
@@ -389,14 +432,34 @@ def locate_outline(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[n
         raise FrameNotFoundError(f"{model.name} is ambiguous: two regions match its size ({size}) and colour, at "
                                  f"{_at(best.centre, model, camera)} and {_at(other.centre, model, camera)} m")
     angle = nearest_angle(best.angle(model.period), model.period, model.reference)
-    fit = fit_outline(scene.lit, best.colour, model.outline, np.r_[best.centre, angle], camera, model.oriented)
-    if fit.seen < MIN_SEEN:
+    fit = _fit_from_region(scene.lit, best.colour, model.outline, np.r_[best.centre, angle], camera,
+                           model.oriented, chroma=model.textured)
+    if fit.seen < (MIN_SEEN_TEXTURED if model.textured else MIN_SEEN):
         raise FrameNotFoundError(f"{model.name} not found: its edge is seen along {fit.seen:.0%} of its outline "
                                  f"at {_at(fit.pose[:2], model, camera)} m (partly covered, or touching "
                                  f"another part?)")
     pose = poses_at_height(camera, fit.pose, model.height)[0]
     angle = nearest_angle(pose[2], model.period, model.reference)
     return pose[:2], float(angle), int(round(fit.seen * len(model)))
+
+
+def _fit_from_region(lit, colour, outline: np.ndarray, pose: np.ndarray, camera: Camera, oriented: bool,
+                     **options) -> EdgeFit:
+    """:func:`fit_outline` started at a region's pose and, for an elongated outline, also at poses
+    shifted along its long axis by up to END_SHIFTS x 2 SEARCH_PX[0] pixels, taken when it sees
+    clearly more of the edge (SHIFT_GAIN): a region that lost an end of its part (a bolt's bright tip
+    against a pale table) has its centre off along that axis by more than the fit's own search."""
+    fit = fit_outline(lit, colour, outline, pose, camera, oriented, **options)
+    d = outline - outline.mean(axis=0)
+    values, vectors = np.linalg.eigh(d.T @ d)
+    if values[1] < ELONGATED ** 2 * values[0]:
+        return fit
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    step = 2 * SEARCH_PX[0] * camera.metres_per_pixel() * np.array([[c, -s], [s, c]]) @ vectors[:, 1]
+    shifted = [fit_outline(lit, colour, outline, np.r_[pose[:2] + k * step, pose[2]], camera, oriented, **options)
+               for k in range(-END_SHIFTS, END_SHIFTS + 1) if k]
+    best = max(shifted, key=lambda f: (f.seen, -f.rms_px))
+    return best if best.seen > fit.seen + SHIFT_GAIN else fit
 
 
 def _at(centre: np.ndarray, model: OutlineModel, camera: Camera) -> str:
