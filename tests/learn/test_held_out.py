@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tplfd.errors import InputError
-from tplfd.learn import GMMConfig, frames_from_poses
+from tplfd.learn import TPGMM, GMMConfig, frames_from_poses
 from tplfd.learn.held_out import held_out_components, held_out_error
 from tplfd.learn.synthetic import make_task
 
@@ -51,6 +51,18 @@ def test_the_mask_selects_the_points_scored(task):
     start_only[:, :20] = True
     assert held_out_error(data, A, b, oriented, start_only, config) != pytest.approx(
         held_out_error(data, A, b, oriented, mask, config))
+
+
+def test_the_folds_fitted_in_threads_add_up_as_if_fitted_one_by_one(task):
+    """The folds run in threads: their errors are combined by index, bit for bit the sequential mean."""
+    data, A, b, oriented, mask = task
+    config = GMMConfig(n_components=4)
+    folds = []
+    for m in range(len(data)):
+        rest = np.arange(len(data)) != m
+        mu, _ = TPGMM(config=config).fit(data[rest], A[rest], b[rest], oriented).reproduce(A[m], b[m], data[m, :, 0])
+        folds.append(float(np.linalg.norm(mu[:, :3] - data[m, :, 1:4], axis=1)[mask[m]].mean()))
+    assert held_out_error(data, A, b, oriented, mask, config) == float(np.mean(folds))
 
 
 def test_bad_input_is_refused(task):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -41,6 +43,23 @@ def test_rl_is_reproducible_with_a_seed(trained):
     config = RelevanceConfig(seed=7, iter_tot=40)
     first = select_relevant(model, task.data, A, b, config=config)
     np.testing.assert_array_equal(first, select_relevant(model, task.data, A, b, config=config))
+
+
+def test_the_default_config_explores_the_same_way_every_run(trained):
+    """Same demonstrations, same frames (the standards): the default seed is fixed, not drawn from
+    the OS (it was None, and sort_boards seed 1 chose [0, 2] or [2, 8] from run to run)."""
+    task, leads, A, b, model, truth = trained
+
+    def trace(config):
+        steps = []
+        frames = select_relevant(model, task.data, A, b, config=config,
+                                 progress=lambda i, n, message: steps.append(message))
+        return frames.tolist(), steps
+
+    default = dataclasses.replace(RelevanceConfig(), iter_tot=40)
+    first = trace(default)
+    assert trace(default) == first
+    assert trace(dataclasses.replace(default, seed=default.seed + 1)) != first   # the trace shows the seed
 
 
 def test_selected_frames_generalise_and_beat_all_frames(trained):

@@ -132,7 +132,9 @@ class RelevanceConfig:
     iter_tot : int or None
         iterTot, total iterations; None means 10 * P * n_relevant.
     seed : int or None
-        Seed of the random disturbances and demonstration choices.
+        Seed of the random disturbances and demonstration choices (default 0: the same
+        demonstrations teach the same frames every run; None draws a fresh seed from the OS each
+        run, so the frames chosen can differ from run to run).
 
     Raises
     ------
@@ -143,7 +145,7 @@ class RelevanceConfig:
     n_relevant: int = 2
     iter_period: int | None = None
     iter_tot: int | None = None
-    seed: int | None = None
+    seed: int | None = 0
 
     def __post_init__(self) -> None:
         _require(isinstance(self.n_relevant, int) and self.n_relevant >= 1,

@@ -80,7 +80,7 @@ def reproduction_cost(model: TPGMM, data: np.ndarray, A: np.ndarray, b: np.ndarr
     return float(distance.mean())
 
 
-def select_relevant(model: TPGMM, data, A, b, n_relevant: int = 2, seed: int | None = None,
+def select_relevant(model: TPGMM, data, A, b, n_relevant: int = 2, seed: int | None = 0,
                     config: RelevanceConfig | None = None, progress: Progress | None = None,
                     mask: np.ndarray | None = None) -> np.ndarray:
     """Algorithm 2: the n_relevant frames whose reproductions fit the demonstrations best.
