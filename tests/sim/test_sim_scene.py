@@ -160,3 +160,23 @@ def test_battery_holder_is_locally_symmetric_and_the_bolt_has_few_features():
         counts[item] = int(np.sum(labels == task.part_names.index(item)))
     assert 3 <= counts["bolt"] < 50
     assert counts["book"] > 200 and counts["holder"] > 100
+
+
+@pytest.mark.parametrize("projection", ["top_view", "pinhole"])
+def test_the_hands_drawn_are_reported_with_their_boxes(projection):
+    """render_scene(hand_boxes=...) gets the box of each hand it draws (the hand detector's ground
+    truth): one for the hand-over, centred on the hand's pose seen at its height; the image is the
+    same with or without the list, and a scene without a hand adds none."""
+    cell = CellConfig(projection=projection, noise_sigma=0.0, light_variation=0.0, scene_light=0.0)
+    task = make_task("handover")
+    poses = task.sample_poses(np.random.default_rng(5), cell.table_bounds)
+    boxes = []
+    image = render_scene(task, poses, np.random.default_rng(0), cell, hand_boxes=boxes)
+    assert len(boxes) == 1
+    u0, v0, u1, v1 = boxes[0]
+    centre = cell.camera.pixel_to_table(np.array([[(u0 + u1) / 2, (v0 + v1) / 2]]), part("hand").height)[0]
+    assert np.linalg.norm(centre - poses["hand"][:2]) < 0.002      # draw_hand centres the box there
+    np.testing.assert_array_equal(image, render_scene(task, poses, np.random.default_rng(0), cell))
+    other = make_task("pick_place")
+    render_scene(other, _poses(other, 1), np.random.default_rng(0), cell, hand_boxes=boxes)
+    assert len(boxes) == 1

@@ -297,7 +297,7 @@ def _layers(task, poses: dict[str, np.ndarray], config: CellConfig,
 
 
 def render_scene(task, poses: dict[str, np.ndarray], rng: np.random.Generator,
-                 config: CellConfig = CellConfig()) -> np.ndarray:
+                 config: CellConfig = CellConfig(), hand_boxes: list | None = None) -> np.ndarray:
     """Render the scene of ``task`` with its parts at ``poses``.
 
     Parameters
@@ -310,6 +310,10 @@ def render_scene(task, poses: dict[str, np.ndarray], rng: np.random.Generator,
         Lighting, noise, the hand's finger pose.
     config : CellConfig
         The cell: camera, table, looks, light.
+    hand_boxes : list or None
+        If a list, the box (u0, v0, u1, v1), ndarray shape (4,), pixels, of every hand drawn is
+        appended to it: the hand detector's ground truth (:func:`tplfd.sim.hand.draw_hand`'s box of
+        the skin pixels).
 
     Returns
     -------
@@ -351,7 +355,9 @@ def render_scene(task, poses: dict[str, np.ndarray], rng: np.random.Generator,
         z = camera.table_z + spec.height
         centre = camera.table_to_pixel(pose[None, :2], z)[0]
         angle = float(camera.angle_to_image(pose[None, :2], np.array([pose[2]]), z)[0])
-        draw_hand(canvas, centre, spec.length / camera.metres_per_pixel(centre[None], z), angle, rng=rng)
+        box = draw_hand(canvas, centre, spec.length / camera.metres_per_pixel(centre[None], z), angle, rng=rng)
+        if hand_boxes is not None:
+            hand_boxes.append(box)
     return _light_and_noise(canvas, rng, config)
 
 
