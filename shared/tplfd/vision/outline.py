@@ -51,8 +51,7 @@ MIN_AREA_M2 = 2.5e-4       # smallest region considered, m^2 (a 16 mm square)
 OUTLINE_POINTS = 240
 TEMPLATE_ROUNDS = 2        # times the template outline is moved to the demonstrations' edges
 END_SHIFTS = 2             # a fit from a region also starts this many search widths along its axis each way,
-ELONGATED = 2.0            # if the outline is this many times longer than wide,
-SHIFT_GAIN = 0.05          # and a shifted start is taken if it sees this fraction more of the edge
+ELONGATED = 2.0            # if the outline is this many times longer than wide
 
 
 @dataclasses.dataclass(frozen=True)
@@ -446,9 +445,9 @@ def locate_outline(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[n
 def _fit_from_region(lit, colour, outline: np.ndarray, pose: np.ndarray, camera: Camera, oriented: bool,
                      **options) -> EdgeFit:
     """:func:`fit_outline` started at a region's pose and, for an elongated outline, also at poses
-    shifted along its long axis by up to END_SHIFTS x 2 SEARCH_PX[0] pixels, taken when it sees
-    clearly more of the edge (SHIFT_GAIN): a region that lost an end of its part (a bolt's bright tip
-    against a pale table) has its centre off along that axis by more than the fit's own search."""
+    shifted along its long axis by up to END_SHIFTS x 2 SEARCH_PX[0] pixels: the fit that sees most
+    of the edge. A region that lost an end of its part (a bolt's pale tip against a pale table) has
+    its centre off along that axis by more than the fit's own search."""
     fit = fit_outline(lit, colour, outline, pose, camera, oriented, **options)
     d = outline - outline.mean(axis=0)
     values, vectors = np.linalg.eigh(d.T @ d)
@@ -458,8 +457,7 @@ def _fit_from_region(lit, colour, outline: np.ndarray, pose: np.ndarray, camera:
     step = 2 * SEARCH_PX[0] * camera.metres_per_pixel() * np.array([[c, -s], [s, c]]) @ vectors[:, 1]
     shifted = [fit_outline(lit, colour, outline, np.r_[pose[:2] + k * step, pose[2]], camera, oriented, **options)
                for k in range(-END_SHIFTS, END_SHIFTS + 1) if k]
-    best = max(shifted, key=lambda f: (f.seen, -f.rms_px))
-    return best if best.seen > fit.seen + SHIFT_GAIN else fit
+    return max([fit, *shifted], key=lambda f: (f.seen, -f.rms_px))
 
 
 def _at(centre: np.ndarray, model: OutlineModel, camera: Camera) -> str:
