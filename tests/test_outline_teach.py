@@ -70,6 +70,14 @@ def test_a_missing_part_in_a_new_scene_is_named_and_no_path_comes_out(demos, tau
     cube = next(f.name for f, p in zip(model.frames, parts) if p == "cube")
     with pytest.raises(FrameNotFoundError, match=f"{cube} not found"):
         reproduce(model, image)
+    cube_part = task.parts[0]
+    twins = Task("twins", "", (cube_part, dataclasses.replace(cube_part, name="cube_2"), *task.parts[1:]), (),
+                 task.clutter)
+    side_by_side = {**scene, "cube": np.array([0.40, 0.0, 0.0]),             # a second cube of its colour
+                    "cube_2": np.array([0.40, part("cube").width + 3e-4, 0.0])}   # touching it
+    image = render_scene(twins, side_by_side, np.random.default_rng(2), PLAIN)
+    with pytest.raises(FrameNotFoundError, match=f"{cube} is ambiguous: it touches a part of its colour"):
+        reproduce(model, image)                                     # named, and no path comes out
 
 
 @pytest.mark.slow

@@ -116,8 +116,8 @@ def test_a_missing_or_ambiguous_part_is_named(plain_pick_place):
         locate_outline(cube, see(image, cube.table, camera), camera)
     touching = {"cube": np.array([0.40, 0.0, 0.0]), "cube_2": np.array([0.40, 0.044, 0.0])}
     image = render_scene(twins, touching, np.random.default_rng(1), PLAIN)
-    with pytest.raises(FrameNotFoundError, match="touching another part"):
-        locate_outline(cube, see(image, cube.table, camera), camera)
+    with pytest.raises(FrameNotFoundError, match=f"{cube.name} is ambiguous: it touches a part of its colour"):
+        locate_outline(cube, see(image, cube.table, camera), camera)          # two cubes side by side fit alike
 
 
 def test_outline_model_round_trips_and_rejects_malformed_data(plain_pick_place):
@@ -218,7 +218,8 @@ def test_through_a_pinhole_parts_are_located_on_their_top_face_even_when_touchin
     twins = Task("twins", "two cubes", (task.parts[0], dataclasses.replace(task.parts[0], name="cube_2")), ())
     side_by_side = {"cube": np.array([0.40, 0.0, 0.0]), "cube_2": np.array([0.40, 0.044, 0.0])}  # one colour
     image = render_scene(twins, side_by_side, np.random.default_rng(1), PINHOLE)
-    with pytest.raises(FrameNotFoundError, match=r"not found: .* at \(0\.(39\d|40\d), 0\.02\d\) m, has 1\.9\dx .*touching"):
+    with pytest.raises(FrameNotFoundError, match=r"ambiguous: it touches a part of its colour and its outline fits "
+                                                 r"that region at \(0\.40\d, 0\.0[04]\d\) and \(0\.40\d, 0\.0[04]\d\) m"):
         locate_outline(lifted["cube"], see(image, lifted["cube"].table, camera), camera)
     with pytest.raises(InputError, match="already on the plane"):
         lifted["box"].lifted(camera, 0.01)
@@ -262,3 +263,31 @@ def test_a_textured_part_the_keypoints_miss_gets_an_outline_frame_with_its_heavi
     carried = [camera.table_to_pixel(np.repeat(t[None, :2], CARRIED, axis=0), camera.table_z + bolt.height) for t in truth]
     kept = outline_frames(images, camera, carried)               # keypoints on the bolt: no outline frame
     assert not any(np.linalg.norm(m.demo_poses[:, :2] - truth[:, :2], axis=1).max() < 0.02 for m in kept.models)
+
+
+@pytest.fixture(scope="module")
+def pinhole_boards():
+    """sort_boards' two boards (one grey, two sizes) as outline models on their top faces."""
+    camera, images, _, poses = simulate_demos("sort_boards", 5, 0, PINHOLE)
+    kinds = make_task("sort_boards").kinds
+    models = {_part_of(m, poses)[0]: m for m in outline_frames(images, camera).models}
+    return camera, poses, {name: models[name].lifted(camera, part(kinds[name]).height)
+                           for name in ("board_small", "board_large")}
+
+
+def test_touching_parts_of_one_colour_are_separated_by_their_outlines(pinhole_boards):
+    camera, poses, boards = pinhole_boards
+    task = make_task("sort_boards")
+    _, _, scene = simulate_scene("sort_boards", 0, 0, PINHOLE)
+    large, small = part("board_large"), part("board_small")
+    against_side = {"board_large": np.array([0.40, 0.0, 0.0]),       # the small one's end on the large one's side
+                    "board_small": np.array([0.40, (large.width + small.length) / 2 + 3e-4, np.pi / 2])}
+    along = (large.length + small.length) / 2 + 3e-4                  # end to end, turned 0.3 rad
+    end_to_end = {"board_large": np.array([0.40, 0.0, 0.3]),
+                  "board_small": np.array([0.40 + along * np.cos(0.3), along * np.sin(0.3), 0.3])}
+    for k, touching in enumerate([against_side, end_to_end]):
+        placed = {**scene, **touching}
+        seen = see(render_scene(task, placed, np.random.default_rng(1), PINHOLE), boards["board_small"].table, camera)
+        assert min(boards["board_small"].cost(s) for s in seen.shapes) > 3.0, k     # one region: no board's size
+        for name, model in boards.items():
+            _assert_located(model, seen, camera, poses, placed[name], (k, name))

@@ -35,6 +35,9 @@ class EdgeFit:
 
     pose : array, shape (3,)   x, y, theta on the table
     seen : float               fraction of the outline points that found an edge within 1.5 px
+    across : float             how well those points hold the pose in its least held direction: the
+                               smaller eigenvalue of sum(n n^T) over their normals n / N (a rectangle
+                               seen all round 0.4-0.5; seen along two parallel sides only, about 0)
     rms_px : float             rms distance of those points to their edge, pixels
     offsets : array, shape (N,) each outline point's distance to its edge along its outward normal
                                at the fitted pose, metres (nan where no edge was found)
@@ -42,6 +45,7 @@ class EdgeFit:
 
     pose: np.ndarray
     seen: float
+    across: float
     rms_px: float
     offsets: np.ndarray
 
@@ -89,13 +93,14 @@ def fit_outline(lit: LitImage, colour: np.ndarray, points: np.ndarray, pose: np.
         Jw = J * tukey[:, None]
         delta = np.linalg.solve(Jw.T @ J + 1e-12 * np.eye(J.shape[1]), Jw.T @ residual)
         pose[:len(delta)] += delta
-    _, _, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, 1.5)
+    _, n_world, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, 1.5)
     seen = ok & (np.abs(residual) <= 1.5 * metres_px)
+    across = float(np.linalg.eigvalsh(n_world[seen].T @ n_world[seen])[0]) / len(points) if seen.any() else 0.0
     rms = float(np.sqrt(np.mean((residual[seen] / metres_px) ** 2))) if seen.any() else np.inf
     if measure_px != 1.5:
         _, _, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, measure_px)
     offsets = np.where(ok & (np.abs(residual) <= measure_px * metres_px), residual, np.nan)
-    return EdgeFit(pose, float(np.mean(seen)), rms, offsets)
+    return EdgeFit(pose, float(np.mean(seen)), across, rms, offsets)
 
 
 def _measure(distance, origin, points, normals, pose, camera: Camera, metres_px: float, search: float):

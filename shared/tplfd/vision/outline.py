@@ -18,9 +18,11 @@ frame is the frame of the part.
 
 In a new scene (:func:`locate_outline`) the regions of the image are described the same way; the
 one that matches the part's size and colour is taken, unless another matches about as well
-(ambiguous: an error naming both places) or none does (an error naming the nearest region and why it
-differs); the edge fit must see most of the outline (a part partly covered, or touching another so
-that their regions merge, is reported, never silently mislocated).
+(ambiguous: an error naming both places) or none does: then a larger region of its colour may hold it
+touching another part of that colour (:mod:`tplfd.vision.separate`), else an error names the
+nearest region and why it differs. The edge fit must see most of the outline, in every direction (a
+part partly covered, or touching another so that it cannot be told apart, is reported, never
+silently mislocated).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.vision.camera import Camera
 from tplfd.vision.edge_fit import SEARCH_PX, EdgeFit, fit_outline, outline_normals
 from tplfd.vision.heights import poses_at_height
+from tplfd.vision.separate import AMBIGUOUS, MIN_ON_BOUNDARY, places_in_region
 from tplfd.vision.table_look import LitImage, fit_light, learn_table, regions
 
 COARSE = 4                 # the regions are found at 1/COARSE of the image's resolution
@@ -47,6 +50,8 @@ HEAVY_END = 0.08           # median |skew| over the demonstrations beyond which 
 AMBIGUOUS_MARGIN = 1.0     # a second region this close to the best cost makes a fit ambiguous
 MIN_SEEN = 0.6             # the edge fit must find the edge along this fraction of the outline,
 MIN_SEEN_TEXTURED = 0.5    # of a textured part's: its edge against its own side walls, of its hue, is not seen
+MIN_ACROSS = 0.1           # ... and in every direction: EdgeFit.across (a fit slid along its part's sides
+                           # still sees them, but not the ends that would stop it)
 MIN_AREA_M2 = 2.5e-4       # smallest region considered, m^2 (a 16 mm square)
 OUTLINE_POINTS = 240
 TEMPLATE_ROUNDS = 2        # times the template outline is moved to the demonstrations' edges
@@ -419,22 +424,27 @@ def locate_outline(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[n
     order = np.argsort(costs)
     best = scene.shapes[order[0]]
     if costs[order[0]] >= MATCH_COST:
-        ratio = best.area / model.area
-        why = ("touching another part, or a second part on it?" if ratio > 1.2 else
-               "partly covered?" if ratio < 0.8 else "another colour")
-        raise FrameNotFoundError(f"{model.name} not found: no region of its size ({size}) and colour; the "
-                                 f"nearest, at {_at(best.centre, model, camera)} m, has {ratio:.2f}x its "
-                                 f"area and colour {np.round(best.colour).astype(int).tolist()} vs "
-                                 f"{np.round(model.colour).astype(int).tolist()} ({why})")
-    if len(order) > 1 and costs[order[1]] < costs[order[0]] + AMBIGUOUS_MARGIN:
-        other = scene.shapes[order[1]]
-        raise FrameNotFoundError(f"{model.name} is ambiguous: two regions match its size ({size}) and colour, at "
-                                 f"{_at(best.centre, model, camera)} and {_at(other.centre, model, camera)} m")
-    angle = nearest_angle(best.angle(model.period), model.period, model.reference)
-    fit = _fit_from_region(scene.lit, best.colour, model.outline, np.r_[best.centre, angle], camera,
-                           model.oriented, chroma=model.textured)
-    if fit.seen < (MIN_SEEN_TEXTURED if model.textured else MIN_SEEN):
+        inside = _inside_larger(model, scene, camera)
+        if inside is None:
+            ratio = best.area / model.area
+            why = ("touching another part, or a second part on it? its outline fits no larger region of its "
+                   "colour" if ratio > 1.2 else "partly covered?" if ratio < 0.8 else "another colour")
+            raise FrameNotFoundError(f"{model.name} not found: no region of its size ({size}) and colour; the "
+                                     f"nearest, at {_at(best.centre, model, camera)} m, has {ratio:.2f}x its "
+                                     f"area and colour {np.round(best.colour).astype(int).tolist()} vs "
+                                     f"{np.round(model.colour).astype(int).tolist()} ({why})")
+        best, start = inside
+    else:
+        if len(order) > 1 and costs[order[1]] < costs[order[0]] + AMBIGUOUS_MARGIN:
+            other = scene.shapes[order[1]]
+            raise FrameNotFoundError(f"{model.name} is ambiguous: two regions match its size ({size}) and colour, "
+                                     f"at {_at(best.centre, model, camera)} and {_at(other.centre, model, camera)} m")
+        start = np.r_[best.centre, nearest_angle(best.angle(model.period), model.period, model.reference)]
+    fit = _fit_from_region(scene.lit, best.colour, model.outline, start, camera, model.oriented,
+                           chroma=model.textured)
+    if fit.seen < (MIN_SEEN_TEXTURED if model.textured else MIN_SEEN) or fit.across < MIN_ACROSS:
         raise FrameNotFoundError(f"{model.name} not found: its edge is seen along {fit.seen:.0%} of its outline "
+                                 f"({fit.across:.0%} across its least seen direction) "
                                  f"at {_at(fit.pose[:2], model, camera)} m (partly covered, or touching "
                                  f"another part?)")
     pose = poses_at_height(camera, fit.pose, model.height)[0]
@@ -458,6 +468,30 @@ def _fit_from_region(lit, colour, outline: np.ndarray, pose: np.ndarray, camera:
     shifted = [fit_outline(lit, colour, outline, np.r_[pose[:2] + k * step, pose[2]], camera, oriented, **options)
                for k in range(-END_SHIFTS, END_SHIFTS + 1) if k]
     return max([fit, *shifted], key=lambda f: (f.seen, -f.rms_px))
+
+
+def _inside_larger(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[Shape, np.ndarray] | None:
+    """The part inside a larger region of its colour (it touches another part of that colour,
+    :mod:`tplfd.vision.separate`): that region and the starting pose (3,) on the table plane, or None
+    when its outline fits inside no such region. FrameNotFoundError when two places fit about equally."""
+    metres_px = camera.metres_per_pixel() * COARSE
+    for shape in scene.shapes:
+        if shape.area < 1.2 * model.area or np.linalg.norm(shape.colour - model.colour) >= 25.0:
+            continue
+        step = 0.01 * np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]) + shape.centre       # the camera near it
+        uv = camera.table_to_pixel(step) / COARSE
+        to_pixels = np.column_stack([uv[1] - uv[0], uv[2] - uv[0]]) / 0.01
+        places = places_in_region(shape.region.mask, model.outline, to_pixels, model.period,
+                                  0.5 * model.width / metres_px)
+        if not places or places[0].on_boundary < MIN_ON_BOUNDARY:
+            continue
+        at = [camera.pixel_to_table(((p.uv + shape.region.box) * COARSE + 0.5 * (COARSE - 1))[None])[0] for p in places]
+        if len(places) > 1 and places[1].on_boundary > places[0].on_boundary - AMBIGUOUS:
+            raise FrameNotFoundError(f"{model.name} is ambiguous: it touches a part of its colour and its outline "
+                                     f"fits that region at {_at(at[0], model, camera)} and "
+                                     f"{_at(at[1], model, camera)} m alike")
+        return shape, np.r_[at[0], nearest_angle(places[0].angle, model.period, model.reference)]
+    return None
 
 
 def _at(centre: np.ndarray, model: OutlineModel, camera: Camera) -> str:
