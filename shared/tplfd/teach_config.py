@@ -36,7 +36,8 @@ class TeachConfig:
         Relative: how far above the best cost the chosen number of frames may be.
     relevance_method : {"auto", "rl", "exact"}
         "rl" (Algorithm 2), "exact" (score every combination), or "auto": exact when
-        C(P, nbRelev) * M reproductions cost no more than Algorithm 2's iterTot, else "rl".
+        C(P, nbRelev) * M reproductions are within Algorithm 2's iterTot or
+        ``tplfd.learn.selection.EXACT_REPRODUCTIONS`` (1000), else "rl".
     relevance_cost : {"task", "path"}
         "task": eq. 14 over the whole path averaged with eq. 14 where the tool works (at the
         parts, around the gripper switches: tplfd.learn.align.where_the_path_matters); "path":

@@ -121,3 +121,19 @@ def test_the_cost_can_be_restricted_to_where_the_path_matters():
     distance = np.linalg.norm(mu[:, :2] - task.data[0, :, 1:3], axis=1)
     expected = 0.5 * (distance.mean() + distance[:50].mean())
     assert reproduction_cost(model, task.data, A, b, 0, frames, mask) == pytest.approx(expected)
+
+
+def test_auto_takes_the_exact_search_where_it_is_affordable(trained):
+    """C(8, 2) * M reproductions are beyond an iterTot of 2 but within EXACT_REPRODUCTIONS: "auto"
+    is the exact search, not Algorithm 2 cut to two iterations (sort_boards seed 1 with P = 10 was
+    refused every run when auto compared with iterTot alone)."""
+    from tplfd.learn.selection import EXACT_REPRODUCTIONS, select_frames
+    task, leads, A, b, _, truth = trained
+    A, b = A[:, ::-1], b[:, ::-1]                              # the relevant frames last, not first
+    truth = sorted(A.shape[1] - 1 - i for i in truth)
+    model = TPGMM(8).fit(task.data, A, b)
+    starved = RelevanceConfig(iter_tot=1, iter_period=1)       # one draw: the policy stays uniform
+    assert 28 * task.data.shape[0] <= EXACT_REPRODUCTIONS
+    assert select_frames(model, task.data, A, b, None, 2, starved, method="rl").tolist() != truth
+    found = select_frames(model, task.data, A, b, None, 2, starved, method="auto")
+    assert found.tolist() == select_relevant_exact(model, task.data, A, b).tolist() == truth

@@ -83,18 +83,23 @@ def relevant_frames(model: TPGMM, data, A, b, mask, n_relevant: int | str, relev
     return next(chosen for cost, chosen in best if cost <= floor * (1 + auto_tolerance) + 1e-4)
 
 
+#: The most reproductions (eq. 14 on one demonstration) that ``method="auto"`` spends on the
+#: exact search: a few seconds of CPU at most. Beyond it Algorithm 2 searches.
+EXACT_REPRODUCTIONS = 1000
+
+
 def select_frames(model: TPGMM, data, A, b, mask, n_relevant: int, relevance: RelevanceConfig,
                   method: str = "auto", progress: Callable[[int, int, str], None] | None = None) -> np.ndarray:
     """``n_relevant`` frames by Algorithm 2 (``method`` "rl") or by scoring every combination
-    ("exact"); "auto": exact when C(P, nbRelev) * M reproductions cost no more than Algorithm 2's
-    iterTot. Returns the sorted indices (n_relevant,)."""
+    ("exact"); "auto": exact when its C(P, nbRelev) * M reproductions are within Algorithm 2's
+    iterTot or ``EXACT_REPRODUCTIONS``, else Algorithm 2. Returns the sorted indices (n_relevant,)."""
     relevance = dataclasses.replace(relevance, n_relevant=n_relevant)
     n_frames = A.shape[1]
     combinations = math.comb(n_frames, n_relevant)
     _, iter_tot = relevance.resolved(n_frames)
     exact = method == "exact" or (
         method == "auto" and combinations <= MAX_EXACT_COMBINATIONS
-        and combinations * len(data) <= iter_tot)
+        and combinations * len(data) <= max(iter_tot, EXACT_REPRODUCTIONS))
     if exact:
         return np.sort(select_relevant_exact(model, data, A, b, n_relevant, mask))
     return np.sort(select_relevant(model, data, A, b, config=relevance, progress=progress, mask=mask))
