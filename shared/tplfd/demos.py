@@ -23,6 +23,7 @@ Every malformed input is an :class:`~tplfd.errors.InputError` naming the file an
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import pathlib
@@ -193,16 +194,18 @@ def write_path_csv(path: str | pathlib.Path, data: np.ndarray) -> None:
     Raises
     ------
     InputError
-        If ``data`` is not a valid path (the checks of :func:`load_path_csv`).
+        If ``data`` is not a valid path (the checks of :func:`load_path_csv`), or the file cannot be
+        written (naming it and the cause).
     """
     data = np.asarray(data, dtype=float)
     _check_path(data, str(path))
-    if data.shape[1] == 6:
-        np.savetxt(path, data[:, [0, 1, 2, 3, 5, 4]], delimiter=",", header=",".join(YAW_FILE_COLUMNS),
-                   fmt=["%.4f", "%.6f", "%.6f", "%.6f", "%.6f", "%.3f"], comments="")
-        return
-    np.savetxt(path, data, fmt=["%.4f", "%.6f", "%.6f", "%.6f", "%.3f"], delimiter=",",
-               header=",".join(PATH_COLUMNS), comments="")
+    with _writing(path, "the path"):
+        if data.shape[1] == 6:
+            np.savetxt(path, data[:, [0, 1, 2, 3, 5, 4]], delimiter=",", header=",".join(YAW_FILE_COLUMNS),
+                       fmt=["%.4f", "%.6f", "%.6f", "%.6f", "%.6f", "%.3f"], comments="")
+            return
+        np.savetxt(path, data, fmt=["%.4f", "%.6f", "%.6f", "%.6f", "%.3f"], delimiter=",",
+                   header=",".join(PATH_COLUMNS), comments="")
 
 
 def read_image(path: pathlib.Path) -> np.ndarray:
@@ -357,6 +360,32 @@ def load_scenes(path: str | pathlib.Path) -> SceneSet:
                     relevant=relevant, poses=poses)
 
 
+@contextlib.contextmanager
+def _writing(path: str | pathlib.Path, what: str):
+    """Turn an ``OSError`` raised while writing ``path`` into an :class:`InputError` naming it.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file or folder written.
+    what : str
+        What it holds, for the message ("the path", "the folder").
+
+    Yields
+    ------
+    None
+
+    Raises
+    ------
+    InputError
+        Naming ``path``, what it holds and the cause, when the body raises ``OSError``.
+    """
+    try:
+        yield
+    except OSError as error:
+        raise InputError(f"{path}: cannot write {what}: {error.strerror or error}") from None
+
+
 def _write_image(path: pathlib.Path, image: np.ndarray) -> None:
     if not cv2.imwrite(str(path), image):
         raise InputError(f"{path}: could not write the image")
@@ -385,12 +414,14 @@ def write_demo_folder(path: str | pathlib.Path, camera: Camera, images: list[np.
     Raises
     ------
     InputError
-        If images and paths differ in number, a path is not valid, or an image cannot be written.
+        If images and paths differ in number, a path is not valid, or the folder, camera.json, an
+        image or a path cannot be written (naming the file and the cause).
     """
     if len(images) != len(paths):
         raise InputError(f"{len(images)} images but {len(paths)} paths: one path per image")
     folder = pathlib.Path(path)
-    folder.mkdir(parents=True, exist_ok=True)
+    with _writing(folder, "the folder"):
+        folder.mkdir(parents=True, exist_ok=True)
     camera.save(folder / "camera.json")
     names = [f"demo_{k:02d}" for k in range(1, len(images) + 1)]
     for name, image, data in zip(names, images, paths):
@@ -427,14 +458,15 @@ def write_scenes(path: str | pathlib.Path, images: list[np.ndarray], truths: lis
     Raises
     ------
     InputError
-        If images, truths and scene poses differ in number, a truth is not a valid path, or an
-        image cannot be written.
+        If images, truths and scene poses differ in number, a truth is not a valid path, or the
+        folder or a file cannot be written (naming it and the cause).
     """
     if len(images) != len(truths) or len(images) != len(scene_poses):
         raise InputError(f"{len(images)} scene images, {len(truths)} truth paths and "
                          f"{len(scene_poses)} pose sets: they must be equal in number")
     folder = pathlib.Path(path)
-    folder.mkdir(parents=True, exist_ok=True)
+    with _writing(folder, "the folder"):
+        folder.mkdir(parents=True, exist_ok=True)
     names = [f"scene_{k:02d}" for k in range(1, len(images) + 1)]
     for k, (image, truth) in enumerate(zip(images, truths), start=1):
         _write_image(folder / f"scene_{k:02d}.png", image)
@@ -448,5 +480,6 @@ def write_scenes(path: str | pathlib.Path, images: list[np.ndarray], truths: lis
              "scenes": {name: as_lists(p) for name, p in zip(names, scene_poses)}}
     text = json.dumps(truth, indent=1)
     text = re.sub(r"\[\s+([^\[\]]*?)\s+\]", lambda m: "[" + " ".join(m.group(1).split()) + "]", text)
-    (folder / "truth.json").write_text(text + "\n")  # one pose per line
+    with _writing(folder / "truth.json", "the scenes' truth"):
+        (folder / "truth.json").write_text(text + "\n")  # one pose per line
     return names

@@ -1,6 +1,7 @@
 """The demonstration folder contract: reading, writing, and every bad input named."""
 
 import pathlib
+import re
 
 import cv2
 import numpy as np
@@ -135,3 +136,24 @@ def test_scenes_round_trip_and_missing_truth(tmp_path):
     (tmp_path / "truth.json").unlink()
     with pytest.raises(InputError, match="truth.json: missing"):
         load_scenes(tmp_path)
+
+
+def test_a_folder_or_file_that_cannot_be_written_is_named(tmp_path):
+    from tplfd.demos import write_scenes
+    from tplfd.sim import simulate
+
+    camera, images, paths = top_view_camera((0, 0), 1e-3), [_image(0), _image(1)], [_path(5, 0), _path(6, 1)]
+    (tmp_path / "a_file").write_text("")
+    under_a_file = tmp_path / "a_file" / "demos"
+    with pytest.raises(InputError, match=re.escape(f"{under_a_file}: cannot write the folder: Not a directory")):
+        write_demo_folder(under_a_file, camera, images, paths)
+    with pytest.raises(InputError, match=re.escape(f"{under_a_file}: cannot write the folder")):
+        simulate("pick_place", under_a_file, n_demos=1, n_scenes=0)
+    for blocked in ("camera.json", "demo_02.csv"):   # a folder where the file goes
+        (tmp_path / blocked).mkdir()
+        with pytest.raises(InputError, match=re.escape(f"{tmp_path / blocked}: cannot write the ") + ".*: Is a directory"):
+            write_demo_folder(tmp_path, camera, images, paths)
+        (tmp_path / blocked).rmdir()
+    (tmp_path / "truth.json").mkdir()
+    with pytest.raises(InputError, match=re.escape(f"{tmp_path / 'truth.json'}: cannot write the scenes' truth")):
+        write_scenes(tmp_path, [_image(1)], [_path(6, 1)], "pick_place", [{}], [{}])

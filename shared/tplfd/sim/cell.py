@@ -159,7 +159,8 @@ def simulate(task_name: str, out_dir: str | pathlib.Path, n_demos: int = 5, n_sc
     Raises
     ------
     InputError
-        For an unknown task, a bad count, or an image that cannot be written.
+        For an unknown task, a bad count, or a folder or file that cannot be written (naming it
+        and the cause: :func:`tplfd.demos.write_demo_folder`, :func:`tplfd.demos.write_scenes`).
     """
     task = make_task(task_name)
     if n_scenes < 0:

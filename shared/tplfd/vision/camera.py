@@ -284,8 +284,16 @@ class Camera(abc.ABC):
         ----------
         path : str or pathlib.Path
             The file (overwritten).
+
+        Raises
+        ------
+        InputError
+            If the file cannot be written, naming it and the cause.
         """
-        pathlib.Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+        try:
+            pathlib.Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+        except OSError as error:
+            raise InputError(f"{path}: cannot write the camera: {error.strerror or error}") from None
 
 
 @dataclasses.dataclass(frozen=True)
