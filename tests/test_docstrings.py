@@ -5,7 +5,8 @@ no more than a few lines of prose outside the sections (lab notes go to docs/).
 
 The public API is :data:`PUBLIC`: the ``__all__`` of each library package that declares one
 (learn, vision, motion, sim, hw), the flows' names (:mod:`tplfd.pipeline`), the model and the
-demonstration folder (:mod:`tplfd.model`, :mod:`tplfd.demos`), the client module
+demonstration folder (:mod:`tplfd.model`, :mod:`tplfd.demos`), the evaluation and the camera
+calibration (:mod:`tplfd.evaluate`, :mod:`tplfd.calibration`, :mod:`tplfd.calibrated`), the client module
 :mod:`tplfd.bus.client` and the session, the services' entry points (each service's ``main``,
 :func:`tplfd.bus.service.run_service`, :class:`tplfd.bus.service.Service`), and the recorder,
 reader and replay of :mod:`tplfd.record`. Not in it: the message classes (their fields are
@@ -37,6 +38,9 @@ PUBLIC: dict[str, tuple[str, ...] | None] = {
     "tplfd.sim": None,
     "tplfd.model": None,
     "tplfd.demos": None,
+    "tplfd.evaluate": None,
+    "tplfd.calibration": None,
+    "tplfd.calibrated": None,
     "tplfd.sim.robot": ("SimulatedUR5",),
     "tplfd.bus.session": ("Bus", "BusConfig"),
     "tplfd.bus.messages": ("encode", "decode", "encoding_of", "max_bytes", "json_schema", "json_schemas"),

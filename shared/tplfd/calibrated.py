@@ -36,9 +36,32 @@ def calibrated_camera(seed: int, folder: str | pathlib.Path, cell: CellConfig = 
     """Render the board scene of seed ``seed`` into ``folder``, calibrate from its files, write
     ``folder/calibrated.json`` and read it back.
 
-    placement : "touched" (the board's corners touched in teach mode, touched.csv) or "origin" (the
-        board's true origin given, placement.json, as ``--board-origin``)
-    returns : the calibration's figures and the camera read from the written file
+    Parameters
+    ----------
+    seed : int
+        The board scene's seed (as ``tplfd sim calibration --seed``).
+    folder : str or pathlib.Path
+        Where the board images, touched.csv, placement.json and calibrated.json are written.
+    cell : CellConfig
+        The simulated cell (a pinhole camera).
+    placement : str
+        "touched" (the board's corners touched in teach mode, touched.csv) or "origin" (the
+        board's true origin given, placement.json, as ``--board-origin``).
+    n_views : int
+        Slanted views rendered for the intrinsics.
+
+    Returns
+    -------
+    result : Calibration
+        The calibration's figures.
+    camera : Camera
+        The camera read from the written file.
+
+    Raises
+    ------
+    InputError
+        For an unknown ``placement``, a cell that is not pinhole, or a calibration that fails
+        (:func:`tplfd.calibration.calibrate_images`).
     """
     if placement not in PLACEMENTS:
         raise InputError(f"placement must be one of {PLACEMENTS}, got {placement!r}")
@@ -57,7 +80,23 @@ def calibrated_camera(seed: int, folder: str | pathlib.Path, cell: CellConfig = 
 
 
 def calibration_figures(result: Calibration, camera: Camera, truth: Camera) -> dict[str, float]:
-    """The figures ``tplfd calibrate`` prints, and the calibrated camera's centre off the true one (m)."""
+    """The figures ``tplfd calibrate`` prints, and the calibrated camera's centre off the true one.
+
+    Parameters
+    ----------
+    result : Calibration
+        The calibration.
+    camera : Camera
+        The calibrated camera (as read back from its file).
+    truth : Camera
+        The cell's true camera.
+
+    Returns
+    -------
+    dict of str to float
+        "rms_views_px", "rms_table_px" (px), "table_mean", "table_worst", "touch_worst" (m, nan
+        without touched points) and "centre_error" (m).
+    """
     return {"rms_views_px": result.rms_views, "rms_table_px": result.rms_table,
             "table_mean": result.table_error[0], "table_worst": result.table_error[1],
             "touch_worst": float(result.touch_residuals.max()) if len(result.touch_residuals) else float("nan"),
@@ -65,8 +104,25 @@ def calibration_figures(result: Calibration, camera: Camera, truth: Camera) -> d
 
 
 def scene_differences(true: SeedResult, calibrated: SeedResult) -> list[dict[str, float]]:
-    """Per scene: "parts" and "grasp_release" of both runs (m, nan when not reproduced) and
-    "parts_difference", "grasp_release_difference" (calibrated minus true, m)."""
+    """The two runs of one task-seed paired scene by scene.
+
+    Parameters
+    ----------
+    true, calibrated : SeedResult
+        The run with the true camera and with the calibrated one (the same task, seed and scenes).
+
+    Returns
+    -------
+    list of dict of str to float
+        Per scene "parts_true", "parts_calibrated", "grasp_release_true",
+        "grasp_release_calibrated" (m, nan when not reproduced) and "parts_difference",
+        "grasp_release_difference" (calibrated minus true, m).
+
+    Raises
+    ------
+    InputError
+        If the runs differ in task, seed or number of scenes.
+    """
     if (true.task, true.seed, len(true.scenes)) != (calibrated.task, calibrated.seed, len(calibrated.scenes)):
         raise InputError(f"the runs differ: {true.task} seed {true.seed} ({len(true.scenes)} scenes) vs "
                          f"{calibrated.task} seed {calibrated.seed} ({len(calibrated.scenes)} scenes)")
@@ -94,7 +150,27 @@ def _mean_worst(values: Sequence[float]) -> str:
 def comparison_lines(figures: dict[int, dict[str, float]], placement: str,
                      pairs: dict[str, list[tuple[SeedResult, SeedResult]]]) -> list[str]:
     """Markdown: the calibration of every seed, then per task the true and calibrated runs' errors
-    at the parts and their per-scene differences (mm)."""
+    at the parts and their per-scene differences (mm).
+
+    Parameters
+    ----------
+    figures : dict of int to dict of str to float
+        Seed -> :func:`calibration_figures`.
+    placement : str
+        How the board was placed ("touched" or "origin"), for the heading.
+    pairs : dict of str to list of (SeedResult, SeedResult)
+        Task -> its (true, calibrated) runs, one pair per seed.
+
+    Returns
+    -------
+    list of str
+        The two tables' lines.
+
+    Raises
+    ------
+    InputError
+        From :func:`scene_differences`, if a pair's runs differ.
+    """
     lines = [f"Calibration per seed (`tplfd sim calibration`, board placement: {placement}):", "",
              "| seed | reprojection over the views px | reprojection, table view px | table points mean / worst mm | "
              "touched points off the board, worst mm | camera centre off the truth mm |", "|---" * 6 + "|"]

@@ -44,10 +44,19 @@ LEVEL_TOLERANCE_DEG = 3.0     # the touched board must lie level within this
 class Calibration:
     """A calibrated camera and its figures.
 
-    camera : PinholeCamera;  rms_views : RMS reprojection (px) of the intrinsics fit over its views
-    (nan when intrinsics were given);  rms_table : RMS reprojection (px) of the table view;
-    table_error : (mean, worst) m, table view's corners on the table vs the board placement;
-    touch_residuals : (N,) m, distance of each touched point from the fitted board (empty without)
+    Parameters
+    ----------
+    camera : PinholeCamera
+        The calibrated camera.
+    rms_views : float
+        px, RMS reprojection of the intrinsics fit over its views (nan when intrinsics were given).
+    rms_table : float
+        px, RMS reprojection of the table view.
+    table_error : (float, float)
+        m, (mean, worst): the table view's corners seen on the table plane against where the
+        board placement puts them.
+    touch_residuals : ndarray, shape (N,)
+        m, distance of each touched point from the fitted board (empty without touched points).
     """
 
     camera: PinholeCamera
@@ -57,6 +66,14 @@ class Calibration:
     touch_residuals: np.ndarray
 
     def lines(self) -> list[str]:
+        """The figures as ``tplfd calibrate`` prints them.
+
+        Returns
+        -------
+        list of str
+            Intrinsics (with their reprojection when fitted), the pose over the table, the table
+            points' error (mm) and, with touched points, their residuals (mm).
+        """
         lines = []
         if np.isfinite(self.rms_views):
             lines.append(f"intrinsics: reprojection {self.rms_views:.3f} px RMS over the views")
@@ -76,7 +93,22 @@ class Calibration:
 def read_touched(path: str | pathlib.Path) -> tuple[np.ndarray, np.ndarray]:
     """Touched board corners from a CSV with header corner,x,y,z (corner id, tool point in the base, m).
 
-    returns : ids (N,) int, points (N, 3);  a malformed row is an InputError naming file and row
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file (touched.csv).
+
+    Returns
+    -------
+    ids : ndarray, shape (N,), int
+        The board's corner ids.
+    points : ndarray, shape (N, 3)
+        m, the tool point on each, in the robot base frame.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, lacks the header, or a row is malformed (naming file and row).
     """
     path = pathlib.Path(path)
     try:
@@ -101,7 +133,22 @@ def read_touched(path: str | pathlib.Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def board_on_table(origin_xy: tuple[float, float], theta: float, table_z: float) -> np.ndarray:
-    """board_to_base (4, 4) of a board lying face up, origin at ``origin_xy``, x axis at ``theta``."""
+    """board_to_base of a board lying face up, origin at ``origin_xy``, x axis at ``theta``.
+
+    Parameters
+    ----------
+    origin_xy : (float, float)
+        m, the board's origin on the table, base frame.
+    theta : float
+        rad, the board's x axis about the vertical.
+    table_z : float
+        m, the table's height.
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        board_to_base (the board's z axis points into the table).
+    """
     c, s = np.cos(theta), np.sin(theta)
     T = np.eye(4)
     T[:3, :3] = np.column_stack([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])   # board z into the table
@@ -110,10 +157,30 @@ def board_on_table(origin_xy: tuple[float, float], theta: float, table_z: float)
 
 
 def board_from_touches(spec: BoardSpec, ids: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """board_to_base (4, 4) fitted to touched corners (Kabsch), and each point's residual (N,) m.
+    """board_to_base fitted to touched corners (Kabsch in 3-D to check level, then yaw and place).
 
-    Fewer than 3 points, points on one line, an unknown corner, a point off the fitted board by more
-    than TOUCH_TOLERANCE, or a board that does not lie level is an InputError naming the point.
+    Parameters
+    ----------
+    spec : BoardSpec
+        The board.
+    ids : ndarray, shape (N,), int
+        The touched corners' ids.
+    points : ndarray, shape (N, 3)
+        m, the tool point on each, base frame.
+
+    Returns
+    -------
+    board_to_base : ndarray, shape (4, 4)
+        The board lying level at the points' mean height.
+    residuals : ndarray, shape (N,)
+        m, each point's distance from the fitted board.
+
+    Raises
+    ------
+    InputError
+        For fewer than 3 points, an unknown corner id, points on one line, a board more than
+        ``LEVEL_TOLERANCE_DEG`` off level, or a point off the fitted board by more than
+        ``TOUCH_TOLERANCE`` (naming it).
     """
     corners = spec.corners()
     if len(ids) < 3:
@@ -154,10 +221,31 @@ def _rms(views: list[BoardView], K, dist, rvecs, tvecs) -> float:
 
 def intrinsics(views: list[BoardView], image_size: tuple[int, int],
                fit_k3: bool = False) -> tuple[np.ndarray, np.ndarray, float]:
-    """K (3, 3), dist (5,) and the RMS reprojection (px) from views of the board at several slants.
+    """The intrinsics from views of the board at several slants (``cv2.calibrateCamera``).
 
-    image_size : (width, height);  fit_k3 : fit the sixth-order radial term too (off: k3 = 0, the
-        usual choice for a lens of mild distortion, whose k3 the views cannot tell from k2)
+    Parameters
+    ----------
+    views : list of BoardView
+        At least ``MIN_VIEWS``, at different slants.
+    image_size : (int, int)
+        px, (width, height).
+    fit_k3 : bool
+        Fit the sixth-order radial term too (off: k3 = 0, for a lens of mild distortion, whose k3
+        the views cannot tell from k2).
+
+    Returns
+    -------
+    K : ndarray, shape (3, 3)
+        The camera matrix, px.
+    dist : ndarray, shape (5,)
+        k1, k2, p1, p2, k3.
+    rms : float
+        px, the RMS reprojection over the views.
+
+    Raises
+    ------
+    InputError
+        For fewer than ``MIN_VIEWS`` views.
     """
     if len(views) < MIN_VIEWS:
         raise InputError(f"{len(views)} board view(s): intrinsics need at least {MIN_VIEWS} views of the board at "
@@ -170,7 +258,30 @@ def intrinsics(views: list[BoardView], image_size: tuple[int, int],
 
 
 def board_in_camera(view: BoardView, K: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, float]:
-    """board_to_camera (4, 4) from one view (solvePnP, LM refined) and its RMS reprojection (px)."""
+    """The board's pose in the camera from one view (solvePnP, refined by Levenberg-Marquardt).
+
+    Parameters
+    ----------
+    view : BoardView
+        The board's corners in one image.
+    K : ndarray, shape (3, 3)
+        The camera matrix, px.
+    dist : ndarray, shape (D,)
+        Distortion coefficients (OpenCV's order).
+
+    Returns
+    -------
+    board_to_camera : ndarray, shape (4, 4)
+        m.
+    rms : float
+        px, its RMS reprojection.
+
+    Raises
+    ------
+    InputError
+        Naming the view, if its corners lie on one line, solvePnP finds no pose, or the pose
+        reprojects worse than ``MAX_REPROJECTION``.
+    """
     spread = np.linalg.svd(view.xyz[:, :2] - view.xyz[:, :2].mean(axis=0), compute_uv=False)
     if spread[-1] < 1e-3:
         raise InputError(f"{view.source}: the board corners found lie on one line: the pose is singular")
@@ -190,12 +301,36 @@ def board_in_camera(view: BoardView, K: np.ndarray, dist: np.ndarray) -> tuple[n
 def calibrate(views: list[BoardView], table: BoardView, spec: BoardSpec, image_size: tuple[int, int],
               board_to_base: np.ndarray | None = None, touched: tuple[np.ndarray, np.ndarray] | None = None,
               fixed: tuple[np.ndarray, np.ndarray] | None = None, fit_k3: bool = False) -> Calibration:
-    """The camera from board views (see the module's docstring).
+    """The camera from board views (the steps: the module's docstring).
 
-    views : the slanted views for the intrinsics (the table view is added to them)
-    table : the board lying on the table;  image_size : (width, height)
-    board_to_base : (4, 4) the board's placement on the table, or ``touched`` = (ids (N,), points (N, 3))
-    fixed : (K (3, 3), dist (D,)) intrinsics to keep, instead of fitting them;  fit_k3 : see :func:`intrinsics`
+    Parameters
+    ----------
+    views : list of BoardView
+        The slanted views for the intrinsics (the table view is added to them).
+    table : BoardView
+        The board lying on the table.
+    spec : BoardSpec
+        The board.
+    image_size : (int, int)
+        px, (width, height).
+    board_to_base : ndarray, shape (4, 4), optional
+        The board's placement on the table; or give ``touched``.
+    touched : (ndarray, ndarray), optional
+        (ids (N,), points (N, 3) m) touched corners (:func:`board_from_touches`).
+    fixed : (ndarray, ndarray), optional
+        (K (3, 3), dist (D,)) intrinsics to keep, instead of fitting them.
+    fit_k3 : bool
+        See :func:`intrinsics`.
+
+    Returns
+    -------
+    Calibration
+
+    Raises
+    ------
+    InputError
+        If both or neither of ``board_to_base`` and ``touched`` are given, the calibrated camera is
+        not valid, or from :func:`board_from_touches`, :func:`intrinsics`, :func:`board_in_camera`.
     """
     if (board_to_base is None) == (touched is None):
         raise InputError("give the board's placement either by its origin on the table or by touched corners")
@@ -229,11 +364,37 @@ def calibrate_images(table_image: str | pathlib.Path, views: list[str | pathlib.
                      intrinsics_file: str | pathlib.Path | None = None, fit_k3: bool = False) -> Calibration:
     """:func:`calibrate` on image files (what ``tplfd calibrate`` runs): read, detect the board, calibrate.
 
-    table_image : the board lying on the table;  views : the slanted views (for the intrinsics)
-    touched : touched.csv (:func:`read_touched`), or ``board_origin`` (x, y, theta) with ``table_z``
-    intrinsics_file : a pinhole camera.json whose K and dist are kept;  fit_k3 : see :func:`intrinsics`
-    An unreadable image, images of different sizes, a board not found in one (each named) or a bad
-    placement is an InputError.
+    Parameters
+    ----------
+    table_image : str or pathlib.Path
+        The board lying on the table.
+    views : list of str or pathlib.Path
+        The slanted views (for the intrinsics).
+    spec : BoardSpec
+        The board.
+    touched : str or pathlib.Path, optional
+        touched.csv (:func:`read_touched`); or give ``board_origin``.
+    board_origin : (float, float, float), optional
+        The board's origin x, y (m) and yaw theta (rad) on the table.
+    table_z : float
+        m, the table's height (with ``board_origin``).
+    intrinsics_file : str or pathlib.Path, optional
+        A pinhole camera.json whose K and dist are kept.
+    fit_k3 : bool
+        See :func:`intrinsics`.
+
+    Returns
+    -------
+    Calibration
+        Of the table image and the views, their board corners detected by
+        :func:`tplfd.vision.board.detect_board`.
+
+    Raises
+    ------
+    InputError
+        For an intrinsics file without pinhole intrinsics, an unreadable image, images of
+        different sizes, a board not found in one (each named), both or neither placement, a
+        table height not finite, or a failure of :func:`calibrate`.
     """
     from tplfd.demos import read_image
 

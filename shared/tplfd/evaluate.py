@@ -46,10 +46,30 @@ UNKNOWN = "?"          # a frame fixed in no part and not still either
 
 def compare_to_truth(reproduced: np.ndarray, truth: np.ndarray, table_z: float = 0.0,
                      work_height: float = 0.07, yaw_period: float = np.pi) -> dict[str, float]:
-    """Errors of one reproduction.  reproduced : (T, 5), truth : (T', 5), columns t, x, y, z, g,
-    either or both (T, 6) with the tool's yaw last (a path without it holds the fixed orientation,
-    yaw 0). With a true yaw, "yaw_grasp_release" is the largest yaw error at the gripper switches,
-    rad, up to ``yaw_period`` (the held part's symmetry, tplfd.sim.grip; 0: any yaw will do)."""
+    """Errors of one reproduction against the true path, both put on the canonical time first.
+
+    Parameters
+    ----------
+    reproduced : array_like, shape (T, 5) or (T, 6)
+        t (s), x, y, z (m), g, and the tool's yaw (rad) last if present; a path without it holds the
+        fixed orientation, yaw 0.
+    truth : array_like, shape (T', 5) or (T', 6)
+        The true path, the same columns.
+    table_z : float
+        m, the table's height in the base frame.
+    work_height : float
+        m: the instants the true tool is within this of the table are "at the parts".
+    yaw_period : float
+        rad, the held part's symmetry (tplfd.sim.grip; 0: any yaw will do).
+
+    Returns
+    -------
+    dict of str to float
+        "d_all", "d_start", "d_end" (Table 2, m), "parts" (mean error at the parts, m, nan if the
+        tool never gets there), "grasp_release" (largest error at the gripper switches, m, nan: none)
+        and, when ``truth`` has a yaw, "yaw_grasp_release" (largest yaw error at the switches up to
+        ``yaw_period``, rad).
+    """
     reproduced, truth = np.asarray(reproduced, dtype=float), np.asarray(truth, dtype=float)
     with_yaw = truth.shape[1] == 6
     if with_yaw and reproduced.shape[1] == 5:
@@ -74,7 +94,24 @@ def compare_to_truth(reproduced: np.ndarray, truth: np.ndarray, table_z: float =
 
 
 def summarise(rows: list[dict[str, float]]) -> dict[str, float]:
-    """Mean of every metric over scenes (nan-aware), and the worst 'parts' and 'grasp_release'."""
+    """Mean of every metric over scenes (nan-aware), and the worst 'parts' and 'grasp_release'.
+
+    Parameters
+    ----------
+    rows : list of dict of str to float
+        :func:`compare_to_truth` errors, one per scene (the keys of the first taken).
+
+    Returns
+    -------
+    dict of str to float
+        Each key's mean over the rows (nan when no row has a finite value), and "parts_max",
+        "grasp_release_max" (m).
+
+    Raises
+    ------
+    InputError
+        If ``rows`` is empty.
+    """
     if not rows:
         raise InputError("summarise needs at least one row of errors")
     keys = rows[0].keys()
@@ -101,13 +138,28 @@ def frame_parts(frame_pos: np.ndarray, demo_poses: Sequence[dict], footprints: d
                 tolerance: float = 0.004) -> list[str]:
     """The part each frame rides on, from the object poses of the demonstrations.
 
-    frame_pos : array, shape (M, Q, 2), table positions of Q frames in M demonstrations
-    demo_poses : M dicts part name -> (3,) x, y, theta (every part, also clutter)
-    footprints : part name -> (length, width), metres
-    tolerance : largest movement (m) of a frame in the coordinates of its part across demonstrations
-    returns : Q names: the part whose footprint holds the frame and in which it is fixed, else
-        ``TABLE`` if the frame does not move, else the part in which it is fixed (a shadow beside
-        it), else ``UNKNOWN``
+    Parameters
+    ----------
+    frame_pos : array_like, shape (M, Q, 2)
+        m, table positions of Q frames in M demonstrations.
+    demo_poses : sequence of dict of str to array_like, shape (3,)
+        M dicts part name -> x, y (m), theta (rad), every part (also clutter).
+    footprints : dict of str to (float, float)
+        Part name -> (length, width), m.
+    tolerance : float
+        m, the largest movement of a frame in the coordinates of its part across demonstrations.
+
+    Returns
+    -------
+    list of str
+        Q names: the part whose footprint holds the frame and in which it is fixed, else ``TABLE``
+        if the frame does not move, else the part in which it is fixed (a shadow beside it), else
+        ``UNKNOWN``.
+
+    Raises
+    ------
+    InputError
+        If ``frame_pos`` is not of shape (M, Q, 2) with M the number of ``demo_poses``.
     """
     frame_pos = np.asarray(frame_pos, dtype=float)
     if frame_pos.ndim != 3 or frame_pos.shape[2] != 2 or len(frame_pos) != len(demo_poses):
@@ -133,8 +185,21 @@ def expected_positions(frame_pos: np.ndarray, demo_poses: Sequence[dict], parts:
                        scene_poses: dict) -> np.ndarray:
     """Where the frames should be found in a new scene: their mean place on their part, moved with it.
 
-    frame_pos : (M, Q, 2) in the demonstrations;  parts : Q names from :func:`frame_parts`
-    returns : array, shape (Q, 2), nan for a frame of ``UNKNOWN`` part
+    Parameters
+    ----------
+    frame_pos : ndarray, shape (M, Q, 2)
+        m, the frames' table positions in the M demonstrations.
+    demo_poses : sequence of dict of str to array_like, shape (3,)
+        As in :func:`frame_parts`.
+    parts : sequence of str
+        Q names from :func:`frame_parts`.
+    scene_poses : dict of str to array_like, shape (3,)
+        Part name -> x, y (m), theta (rad) in the new scene.
+
+    Returns
+    -------
+    ndarray, shape (Q, 2)
+        m, nan for a frame of ``UNKNOWN`` part.
     """
     out = np.full((len(parts), 2), np.nan)
     for q, name in enumerate(parts):
@@ -155,8 +220,21 @@ def in_sample(model: TaskModel, report: TeachReport, paths: Sequence[np.ndarray]
     """Table 2 on the demonstrations: each reproduced from its own frame poses, with ALL the lead
     frames (the TP-GMM on all of them) and with the RELEVANT ones (the model), errors averaged.
 
-    paths : the M demonstrated paths (T_m, 5) the model was taught from
-    returns : {"all": {metric: mean over demos}, "relevant": {...}}, metres
+    Parameters
+    ----------
+    model : TaskModel
+        The taught model.
+    report : TeachReport
+        Its teach report (the diagnostics hold the all-frames TP-GMM and both sets of frame poses).
+    paths : sequence of ndarray, shape (T_m, 5) or (T_m, 6)
+        The M demonstrated paths the model was taught from.
+    table_z, work_height : float
+        m, as in :func:`compare_to_truth`.
+
+    Returns
+    -------
+    dict
+        {"all": {metric: mean over demos}, "relevant": {...}}, the metrics of :data:`METRICS`, m.
     """
     diag = report.diagnostics
     out = {}
@@ -175,15 +253,34 @@ def in_sample(model: TaskModel, report: TeachReport, paths: Sequence[np.ndarray]
 class SeedResult:
     """One seed of one task: teach on its demonstrations, reproduce its new scenes.
 
-    relevant : names of the chosen frames;  relevant_parts / lead_parts : the part each rides on
-    covers_task : every part the task's path is defined in carries a chosen frame
-    heights : the height (m above the table) inferred for each chosen frame, by the part it rides on
-    in_sample : :func:`in_sample`;  scenes : per scene the :func:`compare_to_truth` errors plus
-        "localisation" (largest distance of a located frame to where it should be, m), or
-        {"error": message} when the scene could not be reproduced
-    timings : seconds: "teach", "reproduce" (mean per scene)
-    refused : why teach would have refused the model (it misses its held-out demonstrations), or None;
-        the scenes are reproduced anyway (``teach(force=True)``) to measure it
+    Parameters
+    ----------
+    task : str
+        The task's name.
+    seed : int
+        The simulator's seed.
+    relevant : list of str
+        Names of the chosen frames.
+    relevant_parts, lead_parts : list of str
+        The part each chosen / each lead frame rides on (:func:`frame_parts`).
+    covers_task : bool
+        Every part the task's path is defined in carries a chosen frame.
+    n_components : int
+        The TP-GMM's number of components.
+    heights : dict of str to float
+        m above the table, the height inferred for each chosen frame, by the part it rides on.
+    in_sample : dict
+        :func:`in_sample`.
+    scenes : list of dict
+        Per scene the :func:`compare_to_truth` errors plus "localisation" (largest distance of a
+        located frame to where it should be, m) and, for a task that carries a part,
+        "path_success" and the :func:`executed_outcome`; or {"error": message} when the scene
+        could not be reproduced.
+    timings : dict of str to float
+        s: "teach", "reproduce" (mean per reproduced scene).
+    refused : str or None
+        Why teach would have refused the model (it misses its held-out demonstrations); the scenes
+        are reproduced anyway (``teach(force=True)``) to measure it.
     """
 
     task: str
@@ -201,9 +298,17 @@ class SeedResult:
 
     @property
     def reproduced(self) -> list[dict]:
+        """The scenes that were reproduced (without an "error")."""
         return [s for s in self.scenes if "error" not in s]
 
     def to_dict(self) -> dict:
+        """The result as plain data (the fields by name).
+
+        Returns
+        -------
+        dict
+            ``dataclasses.asdict`` of the result.
+        """
         return dataclasses.asdict(self)
 
 
@@ -216,8 +321,33 @@ def evaluate_seed(task_name: str, seed: int, n_demos: int = 5, n_scenes: int = 5
     """Simulate seed ``seed`` of a task in memory (in the cell ``cell``: its camera, look, table,
     light), teach with ``config``, reproduce and compare.
 
-    camera : the camera model vision uses (e.g. one ``tplfd calibrate`` wrote from the cell's board
-        images); default the cell's true camera
+    Parameters
+    ----------
+    task_name : str
+        A simulated task (tplfd.sim.tasks).
+    seed : int
+        The simulator's seed (demonstrations and scenes, tplfd.sim.cell).
+    n_demos, n_scenes : int
+        Demonstrations taught from, new scenes reproduced (>= 1).
+    config : TeachConfig
+        The teach settings.
+    progress : callable of str, optional
+        Told a line per seed and per scene.
+    cell : CellConfig
+        The simulated cell.
+    camera : Camera, optional
+        The camera model vision uses (e.g. one ``tplfd calibrate`` wrote from the cell's board
+        images); default the cell's true camera.
+
+    Returns
+    -------
+    SeedResult
+        A scene that cannot be reproduced is recorded with its error, not raised.
+
+    Raises
+    ------
+    InputError
+        If ``n_scenes`` < 1 or the task is unknown.
     """
     if n_scenes < 1:
         raise InputError(f"n_scenes must be at least 1, got {n_scenes}")
@@ -278,8 +408,26 @@ def executed_outcome(task, poses: dict, model: TaskModel, located, kinematics: U
     tplfd.motion.plan_trajectory), the part carried on the tool poses of every sample (forward
     kinematics). A task that carries a part only.
 
-    returns : "placed_position" (m), "placed_angle" (rad), "success" (1.0 or 0.0), "trajectory_s";
-        or, when the planner would refuse the path, "success" 0.0 and "not_executed" (why)
+    Parameters
+    ----------
+    task : Task
+        The simulated task (tplfd.sim.tasks).
+    poses : dict of str to array_like, shape (3,)
+        The scene's part poses, x, y (m), theta (rad).
+    model : TaskModel
+        The taught model.
+    located : LocatedFrames
+        The frames found in the scene (:func:`tplfd.reproduce_flow.reproduce`).
+    kinematics : UR5Kinematics
+        The robot's model.
+    motion : MotionConfig
+        The planner's settings.
+
+    Returns
+    -------
+    dict
+        "placed_position" (m), "placed_angle" (rad), "success" (1.0 or 0.0), "trajectory_s" (s);
+        or, when the planner would refuse the path, "success" 0.0 and "not_executed" (why).
     """
     point, rotation = kinematics.fk(HOME_Q)
     start = [*point, kinematics.yaw_of(rotation)] if model.yaw else point
@@ -306,7 +454,25 @@ def _outcome_text(row: dict) -> str:
 
 
 def summarise_task(results: Sequence[SeedResult]) -> dict:
-    """One row of the accuracy table: a task over its seeds (errors in metres, mean and worst)."""
+    """One row of the accuracy table: a task over its seeds (errors in metres, mean and worst).
+
+    Parameters
+    ----------
+    results : sequence of SeedResult
+        The seeds of one task.
+
+    Returns
+    -------
+    dict
+        Counts (seeds, scenes, reproduced, frames found, refused, outcomes, successes), every
+        scene metric's mean and "_max" over the reproduced scenes (m, rad, s), the in-sample
+        figures and the mean teach and reproduce times (s).
+
+    Raises
+    ------
+    InputError
+        If ``results`` is empty.
+    """
     if not results:
         raise InputError("summarise_task needs the results of at least one seed")
     rows = [s for r in results for s in r.reproduced]
@@ -332,7 +498,19 @@ def summarise_task(results: Sequence[SeedResult]) -> dict:
 
 
 def table_lines(rows: Sequence[dict]) -> list[str]:
-    """Markdown tables of :func:`summarise_task` rows: new scenes, then the demonstrations (mm)."""
+    """Markdown tables of :func:`summarise_task` rows: new scenes, then the demonstrations (mm).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        :func:`summarise_task` rows, one per task.
+
+    Returns
+    -------
+    list of str
+        The tables' lines: new scenes, the executed outcome (tasks that carry a part), the
+        demonstrations reproduced from their own frames.
+    """
     def mm(value: float) -> str:
         return "-" if not np.isfinite(value) else f"{value * 1e3:.2f}"
 
