@@ -2,6 +2,8 @@
 demonstrated 0.3x to 3x as fast is reproduced as accurately at the parts (glue, where an absolute
 budget lost it: 0.8 mm at 4.6 s demonstrations, 16 mm at 1 s)."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -26,8 +28,14 @@ def test_the_budget_scales_with_the_square_of_the_pace():
     assert slow == pytest.approx(0.5 * 0.01 / (0.5 / 60))        # L/D^2 = 0.01 m/s^2
 
 
+@functools.cache
+def demonstrations():
+    """The task's five demonstrations, rendered once for every pace."""
+    return simulate_demos(TASK, 5, SEED)
+
+
 def parts_error(speedup: float, scenes=(0, 1)) -> float:
-    camera, images, paths, _ = simulate_demos(TASK, 5, SEED)
+    camera, images, paths, _ = demonstrations()
     scaled = [np.column_stack([p[:, 0] / speedup, p[:, 1:]]) for p in paths]
     model, _ = teach(DemoSet(camera, images, scaled, [f"demo_{m + 1:02d}" for m in range(5)], [], []),
                      CONFIG, task=TASK)
