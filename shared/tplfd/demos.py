@@ -199,7 +199,7 @@ def write_path_csv(path: str | pathlib.Path, data: np.ndarray) -> None:
     """
     data = np.asarray(data, dtype=float)
     _check_path(data, str(path))
-    with _writing(path, "the path"):
+    with writing(path, "the path"):
         if data.shape[1] == 6:
             np.savetxt(path, data[:, [0, 1, 2, 3, 5, 4]], delimiter=",", header=",".join(YAW_FILE_COLUMNS),
                        fmt=["%.4f", "%.6f", "%.6f", "%.6f", "%.6f", "%.3f"], comments="")
@@ -361,7 +361,7 @@ def load_scenes(path: str | pathlib.Path) -> SceneSet:
 
 
 @contextlib.contextmanager
-def _writing(path: str | pathlib.Path, what: str):
+def writing(path: str | pathlib.Path, what: str):
     """Turn an ``OSError`` raised while writing ``path`` into an :class:`InputError` naming it.
 
     Parameters
@@ -386,8 +386,26 @@ def _writing(path: str | pathlib.Path, what: str):
         raise InputError(f"{path}: cannot write {what}: {error.strerror or error}") from None
 
 
-def _write_image(path: pathlib.Path, image: np.ndarray) -> None:
-    if not cv2.imwrite(str(path), image):
+def write_image(path: str | pathlib.Path, image: np.ndarray) -> None:
+    """Write an image file (its format from the name's suffix).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file (overwritten).
+    image : ndarray, shape (H, W) or (H, W, 3), uint8
+        Grey or BGR.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be written (a missing folder, a folder in its place), naming it.
+    """
+    try:
+        written = cv2.imwrite(str(path), image)
+    except cv2.error as error:
+        raise InputError(f"{path}: could not write the image: {error.err}") from None
+    if not written:
         raise InputError(f"{path}: could not write the image")
 
 
@@ -420,12 +438,12 @@ def write_demo_folder(path: str | pathlib.Path, camera: Camera, images: list[np.
     if len(images) != len(paths):
         raise InputError(f"{len(images)} images but {len(paths)} paths: one path per image")
     folder = pathlib.Path(path)
-    with _writing(folder, "the folder"):
+    with writing(folder, "the folder"):
         folder.mkdir(parents=True, exist_ok=True)
     camera.save(folder / "camera.json")
     names = [f"demo_{k:02d}" for k in range(1, len(images) + 1)]
     for name, image, data in zip(names, images, paths):
-        _write_image(folder / f"{name}.png", image)
+        write_image(folder / f"{name}.png", image)
         write_path_csv(folder / f"{name}.csv", data)
     return names
 
@@ -465,11 +483,11 @@ def write_scenes(path: str | pathlib.Path, images: list[np.ndarray], truths: lis
         raise InputError(f"{len(images)} scene images, {len(truths)} truth paths and "
                          f"{len(scene_poses)} pose sets: they must be equal in number")
     folder = pathlib.Path(path)
-    with _writing(folder, "the folder"):
+    with writing(folder, "the folder"):
         folder.mkdir(parents=True, exist_ok=True)
     names = [f"scene_{k:02d}" for k in range(1, len(images) + 1)]
     for k, (image, truth) in enumerate(zip(images, truths), start=1):
-        _write_image(folder / f"scene_{k:02d}.png", image)
+        write_image(folder / f"scene_{k:02d}.png", image)
         write_path_csv(folder / f"truth_{k:02d}.csv", truth)
 
     def as_lists(poses: dict) -> dict:
@@ -480,6 +498,6 @@ def write_scenes(path: str | pathlib.Path, images: list[np.ndarray], truths: lis
              "scenes": {name: as_lists(p) for name, p in zip(names, scene_poses)}}
     text = json.dumps(truth, indent=1)
     text = re.sub(r"\[\s+([^\[\]]*?)\s+\]", lambda m: "[" + " ".join(m.group(1).split()) + "]", text)
-    with _writing(folder / "truth.json", "the scenes' truth"):
+    with writing(folder / "truth.json", "the scenes' truth"):
         (folder / "truth.json").write_text(text + "\n")  # one pose per line
     return names

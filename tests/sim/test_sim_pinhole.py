@@ -2,6 +2,7 @@
 ChArUco board scene (`tplfd sim calibration`)."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -85,6 +86,30 @@ def test_sim_calibration_renders_the_charuco_board_scene_through_the_true_camera
     on_board = spec.corners()[ids] @ board_to_base[:3, :3].T + board_to_base[:3, 3]
     assert 0 < np.abs(touched - on_board).max() < 0.002                     # touched with a hand's error
     assert len(detect_board(read_image(tmp_path / "view_01.png"), spec, "view_01.png").ids) >= 6   # held slanted
+
+
+def test_a_calibration_folder_or_file_that_cannot_be_written_is_named(tmp_path, capsys):
+    from tplfd.cli import main
+    from tplfd.demos import write_image
+    from tplfd.sim.board import simulate_calibration
+
+    (tmp_path / "a_file").write_text("")
+    under_a_file = tmp_path / "a_file" / "calib"
+    with pytest.raises(InputError, match=re.escape(f"{under_a_file}: cannot write the folder: Not a directory")):
+        simulate_calibration(under_a_file, n_views=0)
+    assert main(["sim", "calibration", "--out", str(under_a_file), "--views", "0"]) == 2
+    assert f"{under_a_file}: cannot write the folder" in capsys.readouterr().err
+    for blocked, what in [("view_01.png", "could not write the image"), ("table.png", "could not write the image"),
+                          ("touched.csv", "cannot write the touched corners: Is a directory"),
+                          ("board.json", "cannot write the board: Is a directory"),
+                          ("placement.json", "cannot write the board's placement: Is a directory"),
+                          ("camera.json", "cannot write the camera: Is a directory")]:   # a folder where the file goes
+        out = tmp_path / blocked.replace(".", "_")
+        (out / blocked).mkdir(parents=True)
+        with pytest.raises(InputError, match=re.escape(f"{out / blocked}: {what}")):
+            simulate_calibration(out, n_views=1)
+    with pytest.raises(InputError, match="board.bmpx: could not write the image: could not find a writer"):
+        write_image(tmp_path / "board.bmpx", np.zeros((4, 4), np.uint8))          # no such image format
 
 
 def test_a_lamp_from_the_side_lights_the_walls_that_face_it_brighter_than_the_top():

@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 
 from tplfd.calibration import board_on_table
+from tplfd.demos import write_image, writing
 from tplfd.errors import InputError
 from tplfd.sim.optics import plane_maps, view_centre
 from tplfd.sim.scene import CellConfig, _light_and_noise, _remap, _table
@@ -136,16 +137,43 @@ class CalibrationScene:
 
 def simulate_calibration(out_dir: str | pathlib.Path, n_views: int = 12, seed: int = 0,
                          config: CellConfig = CellConfig(), spec: BoardSpec = BoardSpec()) -> CalibrationScene:
-    """Write the calibration folder (see the module's docstring); deterministic for a seed."""
+    """Write the calibration folder (see the module's docstring); deterministic for a seed.
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        The folder (made if missing): view_XX.png, table.png, touched.csv, board.json,
+        placement.json, camera.json.
+    n_views : int
+        Slanted views of the board, for the intrinsics.
+    seed : int
+        The board's poses, the touches' noise and the images' noise.
+    config : CellConfig
+        The simulated cell: its camera renders the board and is written as camera.json.
+    spec : BoardSpec
+        The ChArUco board.
+
+    Returns
+    -------
+    CalibrationScene
+        The folder, the image names and the board's true placement (x, y in m, theta in rad).
+
+    Raises
+    ------
+    InputError
+        If ``n_views`` is negative, no slanted pose fits in the view, or the folder or a file
+        cannot be written (naming it and the cause).
+    """
     if n_views < 0:
         raise InputError(f"n_views must be >= 0, got {n_views}")
     out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    with writing(out, "the folder"):
+        out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng([seed, 7])
     views = []
     for k in range(n_views):
         name = f"view_{k + 1:02d}.png"
-        cv2.imwrite(str(out / name), render_board(_held_pose(rng, spec, config), rng, spec, config))
+        write_image(out / name, render_board(_held_pose(rng, spec, config), rng, spec, config))
         views.append(name)
     cx, cy = view_centre(config)
     theta = float(rng.uniform(-0.3, 0.3))
@@ -153,19 +181,21 @@ def simulate_calibration(out_dir: str | pathlib.Path, n_views: int = 12, seed: i
     middle = T[:3, :3] @ np.array([*spec.size, 0.0]) / 2
     T[:3, 3] = [cx + rng.uniform(-0.03, 0.03) - middle[0], cy + rng.uniform(-0.03, 0.03) - middle[1],
                 config.camera.table_z]
-    cv2.imwrite(str(out / "table.png"), render_board(T, rng, spec, config))
+    write_image(out / "table.png", render_board(T, rng, spec, config))
     corners = spec.corners()
     columns = spec.squares[0] - 1                 # the four outer corners of the grid of inner corners
     ids = np.array([0, columns - 1, len(corners) - columns, len(corners) - 1])
     touched = (np.column_stack([corners[ids], np.ones(len(ids))]) @ T.T)[:, :3]
     touched += rng.normal(0.0, TOUCH_NOISE, touched.shape)
-    with open(out / "touched.csv", "w", newline="") as file:
+    with writing(out / "touched.csv", "the touched corners"), open(out / "touched.csv", "w", newline="") as file:
         writer = csv.writer(file)
         writer.writerow(["corner", "x", "y", "z"])
         writer.writerows([[int(i), *(f"{v:.6f}" for v in p)] for i, p in zip(ids, touched)])
-    (out / "board.json").write_text(json.dumps(spec.to_dict(), indent=2) + "\n")
+    with writing(out / "board.json", "the board"):
+        (out / "board.json").write_text(json.dumps(spec.to_dict(), indent=2) + "\n")
     placement = (float(T[0, 3]), float(T[1, 3]), theta)
-    (out / "placement.json").write_text(json.dumps({"origin_xy": placement[:2], "theta": theta,
-                                                    "table_z": config.camera.table_z}, indent=2) + "\n")
+    with writing(out / "placement.json", "the board's placement"):
+        (out / "placement.json").write_text(json.dumps({"origin_xy": placement[:2], "theta": theta,
+                                                        "table_z": config.camera.table_z}, indent=2) + "\n")
     config.camera.save(out / "camera.json")
     return CalibrationScene(out, views, "table.png", placement)
