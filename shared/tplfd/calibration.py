@@ -115,7 +115,7 @@ def read_touched(path: str | pathlib.Path) -> tuple[np.ndarray, np.ndarray]:
         with open(path, newline="") as file:
             rows = list(csv.reader(file))
     except OSError as error:
-        raise InputError(f"{path}: cannot read the touched points: {error}") from None
+        raise InputError(f"{path}: cannot read the touched points: {error.strerror or error}") from None
     if not rows or [c.strip() for c in rows[0]] != ["corner", "x", "y", "z"]:
         raise InputError(f"{path}: needs the header corner,x,y,z (board corner id, tool point in metres)")
     ids, points = [], []

@@ -2,6 +2,7 @@
 the errors that name the image or the touched point, with nothing written."""
 
 import json
+import re
 
 import cv2
 import numpy as np
@@ -154,6 +155,9 @@ def test_inconsistent_touched_points_are_named(folder, tmp_path, capsys):
         board_from_touches(spec, np.array([0, 1, 2]), points[:3])
     with pytest.raises(InputError, match="do not exist"):
         board_from_touches(spec, np.array([0, 7, 999]), points[:3])
+    with pytest.raises(InputError, match=re.escape(f"{tmp_path / 'none.csv'}: cannot read the touched points: "
+                                                   "No such file or directory") + "$"):    # the path named once
+        read_touched(tmp_path / "none.csv")
     (tmp_path / "moved.csv").write_text("corner,x,y,z\n" + "".join(f"{i},{p[0]},{p[1]},{p[2]}\n" for i, p in zip(ids, moved)))
     code = main(["calibrate", str(folder / "table.png"), "--intrinsics", str(folder / "camera.json"),
                  "--touched", str(tmp_path / "moved.csv"), "--out", str(tmp_path / "camera.json")])
