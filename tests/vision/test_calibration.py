@@ -169,3 +169,29 @@ def test_inconsistent_touched_points_are_named(folder, tmp_path, capsys):
                  "--touched", str(tmp_path / "bad.csv"), "--out", str(tmp_path / "camera.json")])
     assert code == 2 and "bad.csv: row 3" in capsys.readouterr().err
     assert not (tmp_path / "camera.json").exists()
+
+
+def test_a_file_calibrate_cannot_read_or_write_is_named_and_nothing_written(folder, tmp_path, capsys):
+    (tmp_path / "a_file").write_text("")
+    (tmp_path / "junk.png").write_text("junk")
+    (tmp_path / "bad_board.json").write_text("{")
+    views = sorted(map(str, folder.glob("view_*.png")))
+    good = {"table": str(folder / "table.png"), "board": str(folder / "board.json"),
+            "touched": str(folder / "touched.csv"), "out": str(tmp_path / "camera.json")}
+    cases = [("table", str(tmp_path / "none.png"), "none.png: cannot read the image: No such file or directory"),
+             ("table", str(tmp_path / "junk.png"), "junk.png: not a PNG, JPEG, BMP or WebP image"),
+             ("board", str(tmp_path / "none.json"), "none.json: board file not found"),
+             ("board", str(tmp_path / "bad_board.json"), "bad_board.json: not a board description"),
+             ("touched", str(tmp_path / "none.csv"), "none.csv: cannot read the touched points"),
+             ("out", str(tmp_path / "a_file" / "camera.json"), "camera.json: cannot write the camera: Not a directory"),
+             ("out", str(tmp_path), f"{tmp_path}: cannot write the camera: Is a directory")]
+    for field, value, message in cases:
+        args = {**good, field: value}
+        code = main(["calibrate", args["table"], *views, "--board", args["board"], "--touched", args["touched"],
+                     "--out", args["out"]])
+        err = capsys.readouterr().err
+        assert code == 2 and message in err and "Traceback" not in err, (field, value, err)
+        assert not (tmp_path / "camera.json").exists()
+    code = main(["calibrate", good["table"], "--intrinsics", str(tmp_path / "none.json"), "--board-origin",
+                 "0.3,0.1,0", "--out", good["out"]])
+    assert code == 2 and capsys.readouterr().err.endswith("none.json: camera file not found\n")
