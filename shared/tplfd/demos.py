@@ -279,6 +279,9 @@ def _read_pairs(path: str | pathlib.Path, prefix: str, path_prefix: str, what: s
     returns : folder, camera, stems, image files, path files, images (H, W, 3), paths (T, 5)
     """
     folder = _folder(path)
+    if not (folder / "camera.json").is_file():
+        raise InputError(f"{folder}: no camera.json (a demonstration folder holds its camera's model: "
+                         "`tplfd calibrate` writes one, docs/camera.md)")
     camera = Camera.load(folder / "camera.json")
     pairs = _paired(folder, prefix, path_prefix)
     if not pairs:

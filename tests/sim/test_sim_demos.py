@@ -54,7 +54,7 @@ def test_demonstrations_are_ordered_by_number_and_any_image_format(tmp_path):
 
 def test_missing_camera_json_is_named(folder):
     (folder / "camera.json").unlink()
-    with pytest.raises(InputError, match="camera.json"):
+    with pytest.raises(InputError, match=re.escape(f"{folder}: no camera.json (a demonstration folder holds")):
         load_demo_folder(folder)
 
 

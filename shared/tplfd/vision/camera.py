@@ -270,7 +270,7 @@ class Camera(abc.ABC):
         """
         path = pathlib.Path(path)
         if not path.is_file():
-            raise InputError(f"{path}: camera file not found (a demonstration folder needs camera.json)")
+            raise InputError(f"{path}: camera file not found")
         try:
             data = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError, UnicodeDecodeError) as error:
