@@ -13,7 +13,7 @@ aligned demonstrations, the tool point in the frame, ``l_mt(h) = R_m^T (w_mt - b
 u_mt - h v_m``, is least spread across the demonstrations m at the closed-form
 ``h_t = sum_m (u_mt - u_t)(v_m - v) / sum_m |v_m - v|^2``. The instants where the tool is rigid with
 the part are those of least spread at their h_t; the part's height is the mean h_t over them.
-Accuracy and what fails: docs/heights.md.
+Accuracy and what fails: docs/camera.md ("Part heights").
 """
 
 from __future__ import annotations
