@@ -34,7 +34,7 @@ from tplfd.teach_config import TeachConfig
 from tplfd.vision import Camera, CandidateFrames, build_object_model, candidate_frames, match_across
 from tplfd.vision.outline import CARRIED, OutlineFrames, outline_frames
 from tplfd.vision.hands import best_hand
-from tplfd.vision.heights import frame_height, poses_at_height
+from tplfd.vision.heights import frame_height, heights_text, poses_at_height
 
 log = logging.getLogger(__name__)
 
@@ -123,9 +123,7 @@ class TeachReport:
             + (" + the hand" if self.hand_frame else ""),
             f"relevant frames: {self.relevant}",
             "heights of the relevant frames above the table (mm, inferred: tplfd.vision.heights): "
-            + (", ".join(f"{name} {h['height'] * 1e3:.1f} ({h['reason']}"
-                         + (f", spread {h['spread'] * 1e3:.2f} mm)" if h["instants"] else ")")
-                         for name, h in self.heights.items()) or "-"),
+            + heights_text(self.heights),
             f"TP-GMM: {self.n_components} Gaussians, EM converged={self.em_converged} in {self.em_steps} steps",
             "reproduction of the demonstrations (mean over demos, mm): "
             + ", ".join(f"{k} {v * 1000:.1f}" for k, v in self.in_sample.items()),

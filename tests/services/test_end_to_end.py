@@ -51,6 +51,17 @@ def test_demonstrations_in_a_trajectory_executed_by_the_simulated_robot_out(taug
     assert segment_distances(result.executed, path).max() < 0.005
 
 
+def test_the_demo_prints_the_heights_the_learner_inferred_for_the_parts(taught_session, capsys):
+    from tplfd.commands.demo import print_result
+
+    heights = taught_session.result.train_summary["heights"]       # the learner's reply, over the bus
+    inferred = {name: h["height"] for name, h in heights.items() if h["reason"] == "rigid with the tool"}
+    assert inferred and all(0.02 < h < 0.1 for h in inferred.values()), heights   # box 80 mm, cube 45 mm
+    print_result(taught_session.result)
+    [line] = [line for line in capsys.readouterr().out.splitlines() if line.startswith("heights")]
+    assert all(f"{name} {h * 1e3:.1f} (rigid with the tool, spread" in line for name, h in inferred.items()), line
+
+
 def test_the_path_cuts_in_from_the_robots_tool_point_and_the_robot_ran_what_was_planned(taught_session):
     seen = taught_session.seen
     command_index = next(i for i, s in enumerate(seen) if s.key == f"{KEY}/robot/command")

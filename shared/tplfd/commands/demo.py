@@ -126,9 +126,13 @@ def simulated_camera_cell(cell_file, overrides: list[str]):
 
 
 def print_result(result: DemoResult) -> None:
+    from tplfd.vision.heights import heights_text
+
     e = result.errors
     print(f"task {result.task}: relevant frames {result.train_summary.get('relevant')}, "
           f"{result.train_summary.get('n_components')} Gaussians")
+    print("heights of the relevant frames above the table (mm, inferred from the demonstrations): "
+          + heights_text(result.train_summary.get("heights", {})))
     print("reproduced path vs the scene's true path: " + ", ".join(metric_text(k, v) for k, v in e.items()))
     print(f"executed by the simulated UR5: trajectory {result.duration:.2f} s, final tool point "
           f"{result.end_error * 1e3:.2f} mm from the path's end")

@@ -120,3 +120,22 @@ def poses_at_height(camera: Camera, poses: np.ndarray, height: float) -> np.ndar
     uv = camera.table_to_pixel(poses[:, :2])
     image_angle = camera.angle_to_image(poses[:, :2], poses[:, 2])
     return np.column_stack([camera.pixel_to_table(uv, z), camera.angle_to_table(uv, image_angle, z)])
+
+
+def heights_text(heights: dict[str, dict]) -> str:
+    """The inferred heights as ``tplfd teach`` and ``tplfd demo`` print them.
+
+    Parameters
+    ----------
+    heights : dict of str to dict
+        Frame name -> its :meth:`HeightEstimate.to_dict` (a model's or a teach reply's summary).
+
+    Returns
+    -------
+    str
+        ``"book 29.6 (rigid with the tool, spread 0.31 mm), table 0.0 (<why the table's was kept>)"``
+        (mm), or ``"-"`` without frames.
+    """
+    return ", ".join(f"{name} {h['height'] * 1e3:.1f} ({h['reason']}"
+                     + (f", spread {h['spread'] * 1e3:.2f} mm)" if h["instants"] else ")")
+                     for name, h in heights.items()) or "-"
