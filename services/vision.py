@@ -21,8 +21,9 @@ features are ready, and a localisation of an image whose whole-image features ar
 detects features only where the model's objects are
 (:func:`tplfd.reproduce_flow.scene_observation`: a coarse pass, then windows at full resolution).
 A localisation goes first: the features lane starts decoding an image, and then detecting in
-it, only when no localisation is under way (or after ``YIELD_S``); a localisation of an image the
-features lane has decoded takes its pixels.
+it, only when no localisation is under way (or after ``YIELD_S``); an arriving image is decoded
+once for both lanes (:meth:`VisionState.pixels`: whichever lane comes first decodes it, the other
+takes its pixels, waiting for them if the decoding is under way).
 """
 
 from __future__ import annotations
@@ -107,29 +108,55 @@ class VisionState:
     def arrived(self, image_id: str, data: bytes, camera: Camera | None) -> None:
         """An image just received (its encoded bytes), until its features are remembered."""
         with self.lock:
-            if self.kept.get(image_id) is None and self.images.get(image_id) is None:
-                _put(self.arriving, image_id, (data, camera), self.capacity)
+            if self.kept.get(image_id) is not None or self.images.get(image_id) is not None:
+                return
+            known = self.arriving.get(image_id)   # the features lane may have begun decoding it
+            pixels = data if known is None or isinstance(known[0], bytes) else known[0]
+            _put(self.arriving, image_id, (pixels, camera), self.capacity)
 
-    def decoded(self, image_id: str, image: np.ndarray) -> None:
-        """The pixels (H, W, 3) of an arriving image, decoded by the features lane: a localisation
-        asked meanwhile takes them instead of decoding the image again."""
+    def pixels(self, image_id: str, data: bytes) -> np.ndarray:
+        """The pixels (H, W, 3) of image ``image_id`` (encoded ``data``), decoded once for both
+        lanes while it is arriving: the lane that comes first decodes it, the other waits for
+        those pixels (:class:`_Decoding`); an image no longer arriving is decoded here."""
         with self.lock:
             known = self.arriving.get(image_id)
-            if known is not None:
+            entry = known[0] if known is not None else None
+            if isinstance(entry, np.ndarray):
+                return entry
+            if isinstance(entry, _Decoding):
+                decoding, mine = entry, False
+            else:
+                decoding, mine = _Decoding(), True
+                _put(self.arriving, image_id, (decoding, None if known is None else known[1]), self.capacity)
+        if not mine:
+            return decoding.result()
+        try:
+            image = decode_image(data, f"image {image_id}")
+        except InputError as error:
+            decoding.fail(error)
+            raise
+        with self.lock:
+            known = self.arriving.get(image_id)
+            if known is not None and known[0] is decoding:
                 self.arriving[image_id] = (image, known[1])
+        decoding.done(image)
+        return image
 
     def recall(self, image_id: str) -> tuple[Camera | None, Observation] | None:
         with self.lock:
             return self.kept.get(image_id) or self.images.get(image_id)
 
     def arriving_image(self, image_id: str) -> tuple[Camera | None, np.ndarray] | None:
-        """The camera and decoded pixels (H, W, 3) of an image whose features are not ready, or None."""
+        """The camera and decoded pixels (H, W, 3) of an image whose features are not ready (decoded
+        once: :meth:`pixels`), or None."""
         with self.lock:
             known = self.arriving.get(image_id)
         if known is None:
             return None
-        pixels, camera = known
-        return camera, pixels if isinstance(pixels, np.ndarray) else decode_image(pixels, f"image {image_id}")
+        entry, camera = known
+        if isinstance(entry, np.ndarray):
+            return camera, entry
+        return camera, entry.result() if isinstance(entry, _Decoding) else self.pixels(image_id, entry)
 
     def restore(self) -> str:
         """The kept images of the store, back in memory; what was restored, in words."""
@@ -145,6 +172,32 @@ class VisionState:
             self.remember(meta.image_id, camera, observation_of(features), keep=True)
             restored += 1
         return f"restored {restored} kept images from {self.store.folder}"
+
+
+class _Decoding:
+    """An arriving image being decoded by one lane: the other lane waits for its pixels rather
+    than decode it again (two decodings of one PNG at once took a localisation's decoding from 56
+    to 111 ms wall at load 9-11, issue 13)."""
+
+    def __init__(self) -> None:
+        self._ready = threading.Event()
+        self._image: np.ndarray | None = None
+        self._error: InputError | None = None
+
+    def done(self, image: np.ndarray) -> None:
+        self._image = image
+        self._ready.set()
+
+    def fail(self, error: InputError) -> None:
+        self._error = error
+        self._ready.set()
+
+    def result(self) -> np.ndarray:
+        """The pixels (H, W, 3) once decoded; the decoding's InputError if it failed."""
+        self._ready.wait()
+        if self._error is not None:
+            raise self._error
+        return self._image
 
 
 def camera_of(meta, what: str = "image") -> Camera | None:
@@ -167,8 +220,7 @@ def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:
     # whole image's detection beside it took a localisation from ~370 to ~600 ms wall (vision's
     # share of the loaded machine split between the two; issue 13)
     state.after_localisations()
-    image = decode_image(data, f"image {meta.image_id}")
-    state.decoded(meta.image_id, image)
+    image = state.pixels(meta.image_id, data)
     camera = camera_of(meta)
     state.after_localisations()
     observation = image_observation(image, state.config, f"image {meta.image_id}", with_hands=state.hands)

@@ -27,10 +27,11 @@ def test_an_image_without_its_features_yet_is_localised_where_the_models_objects
     state = VisionState(VisionConfig(detector=model.detector), hands=False)
     for k in (4, 5):                                           # scenes the model was not taught on
         scene, _, _ = simulate_scene(TASK, SEED, index=k)
-        state.arrived(f"arrived-{k}", cv2.imencode(".png", scene)[1].tobytes(), model.camera)
+        data = cv2.imencode(".png", scene)[1].tobytes()
+        state.arrived(f"arrived-{k}", data, model.camera)
         if k == 5:                  # the features lane has decoded it: the localisation takes its pixels
-            state.decoded(f"arrived-{k}", scene)
-            assert state.arriving_image(f"arrived-{k}")[1] is scene
+            pixels = state.pixels(f"arrived-{k}", data)
+            assert np.array_equal(pixels, scene) and state.arriving_image(f"arrived-{k}")[1] is pixels
         state.remember(f"whole-{k}", model.camera, image_observation(scene, state.config, "whole", with_hands=False))
         replies = [on_localise(m.LocaliseRequest(image_id=f"{name}-{k}", models=model.to_dict()), state).reply
                    for name in ("arrived", "whole")]
@@ -72,3 +73,31 @@ def test_the_features_lane_lets_a_localisation_under_way_go_first(taught_session
         assert isinstance(state.arriving["new"][0], bytes)
     lane.join(60.0)
     assert len(published) == 1 and state.recall("new") is not None
+
+
+@pytest.mark.parametrize("localisation_first", [False, True])
+def test_an_arriving_image_is_decoded_once_for_both_lanes(localisation_first):
+    """The features lane and a localisation asking at once for an arriving image's pixels get the
+    very same array, decoded once (whichever asks first decodes, the other waits for it)."""
+    scene, _, _ = simulate_scene(TASK, SEED, index=4)
+    data = cv2.imencode(".png", scene)[1].tobytes()
+    state = VisionState(VisionConfig(), hands=False)
+    state.arrived("new", data, None)
+    got = {}
+    lanes = [threading.Thread(target=lambda: got.update(features=state.pixels("new", data))),
+             threading.Thread(target=lambda: got.update(localisation=state.arriving_image("new")[1]))]
+    for lane in lanes[::-1] if localisation_first else lanes:
+        lane.start()
+    for lane in lanes:
+        lane.join(60.0)
+    assert got["features"] is got["localisation"] and np.array_equal(got["features"], scene)
+    assert state.arriving["new"][0] is got["features"]         # kept for a later localisation
+
+
+def test_an_arriving_image_that_cannot_be_decoded_fails_both_lanes_by_name():
+    state = VisionState(VisionConfig(), hands=False)
+    state.arrived("broken", b"not a png", None)
+    with pytest.raises(InputError, match="image broken"):
+        state.pixels("broken", b"not a png")
+    with pytest.raises(InputError, match="image broken"):
+        state.arriving_image("broken")
