@@ -151,10 +151,11 @@ def smoothing_window(profile: SmoothedProfile, path, limits: JointLimits, dt: fl
 def limit_use(derivatives: np.ndarray, limits: JointLimits) -> np.ndarray:
     """How much of the limits a motion uses, as a speed factor (M,): the largest of |qd| / v,
     sqrt(|qdd| / a) and cbrt(|qddd| / j) over the joints. derivatives : (3, M, 6)."""
-    use = [np.abs(derivatives[0]) / limits.velocity,
-           np.sqrt(np.abs(derivatives[1]) / limits.acceleration),
-           np.cbrt(np.abs(derivatives[2]) / limits.jerk)]
-    return np.max(use, axis=(0, 2))
+    # the roots after the largest over the joints (they keep the order): the same figures, a
+    # sixth of the roots (the check runs at every millisecond of every piece, every round)
+    return np.maximum.reduce([(np.abs(derivatives[0]) / limits.velocity).max(axis=1),
+                              np.sqrt((np.abs(derivatives[1]) / limits.acceleration).max(axis=1)),
+                              np.cbrt((np.abs(derivatives[2]) / limits.jerk).max(axis=1))])
 
 
 def joint_derivatives(path, profile: SmoothedProfile, t: np.ndarray) -> np.ndarray:
