@@ -63,6 +63,8 @@ DEFAULT_STATE_RATE = 100.0   # Hz
 STATUS_OF_MODE = {"idle": "idle", "executing": "moving", "stopping": "moving", "moving": "moving",
                   "freedrive": "teaching"}
 TEACH_MOVES = ("move_to", "jog", "set_gripper")
+TEACH_POLL_S = 0.002         # s between checks that a teach move is done (a cheap check under the lock;
+                             # at Later's 10 ms a way point of the demo took 74 ms, at 2 ms 64: docs/hardware.md)
 
 
 @dataclass
@@ -180,7 +182,7 @@ def handle_teach(command: messages.TeachCommand, state: RobotServiceState) -> An
         else:
             teacher.start_gripper(gripper_closed(command.gripper, "TeachCommand.gripper"))
         return Later(done=lambda s: s.robot.is_idle(), answer=lambda s: teach_answer(command, s, session),
-                     timeout_s=MOVE_TIMEOUT)
+                     timeout_s=MOVE_TIMEOUT, poll_s=TEACH_POLL_S)
     published = []
     if command.command == "save":
         teacher.save()

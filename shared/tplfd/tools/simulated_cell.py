@@ -101,20 +101,31 @@ class CellFeed(SimulatorFeed):
 
     def demonstrate(self, bus: Bus, task: str, n_demos: int, seed: int, encoding: str,
                     timeout_s: float) -> tuple[object, list[str]]:
-        """Capture and teach every demonstration; returns (the camera's model, image ids)."""
+        """Capture and teach every demonstration; returns (the camera's model, image ids).
+
+        The first capture is asked before the demonstrator's paths are drawn: the simulator draws
+        a set's scenes and paths together, so the camera renders the set (at its first capture)
+        while this process renders it too for the paths, the two at once instead of one after
+        the other (5 s of CPU each for pick_place's 5 pinhole images)."""
+        from concurrent.futures import ThreadPoolExecutor
+
         from tplfd.sim import simulate_demos
         from tplfd.vision.camera import Camera
 
-        _, _, paths, _ = simulate_demos(task, n_demos, seed, self.sim_cell)   # the demonstrator's hand
-        images = []
-        for n, path in enumerate(paths):
+        def request(n: int) -> messages.CaptureRequest:
             scene = {"task": task, "seed": seed, "scene": "demo", "index": n, "n_demos": n_demos}
-            image = capture(bus, messages.CaptureRequest(
-                reason=f"demonstration {n} of {task}", image_id=f"{task}-demo-{seed}-{n}",
-                encoding=encoding, device=scene), timeout_s)
-            teach_demonstration(bus, task, n, image, teach_waypoints(path, self.period), timeout_s,
+            return messages.CaptureRequest(reason=f"demonstration {n} of {task}",
+                                           image_id=f"{task}-demo-{seed}-{n}", encoding=encoding, device=scene)
+
+        with ThreadPoolExecutor(1, thread_name_prefix="first-capture") as pool:
+            first = pool.submit(capture, bus, request(0), timeout_s)
+            _, _, paths, _ = simulate_demos(task, n_demos, seed, self.sim_cell)   # the demonstrator's hand
+            images = [first.result()]
+        for n, path in enumerate(paths):
+            if n:
+                images.append(capture(bus, request(n), timeout_s))
+            teach_demonstration(bus, task, n, images[n], teach_waypoints(path, self.period), timeout_s,
                                 self.period)
-            images.append(image)
         go_home(bus, timeout_s)
         return Camera.from_dict(images[0].camera), [image.image_id for image in images]
 
