@@ -2,8 +2,9 @@
 
 The outline is a closed polygon in the part's frame (metres) with outward normals. At a pose
 (x, y, theta) each outline point is projected into the image and the image is sampled along its
-normal; the edge is where the colour distance to the part's colour rises fastest (a parabola through
-the steepest step gives it to a fraction of a pixel). The pose then moves to minimise the
+normal; the edge is the first step outwards where the colour distance to the part's colour rises
+strongly (a parabola through that step's steepest sample gives it to a fraction of a pixel; a later,
+steeper step is a side wall's foot, :func:`_first_step`). The pose then moves to minimise the
 point-to-tangent distances of the outline to those edge points (Gauss-Newton on x, y, theta, with
 Tukey weights), searching +-4 px, then +-2, then +-1.5. A disc has no orientation: theta stays.
 
@@ -144,14 +145,14 @@ def _chromaticity(colour: np.ndarray) -> np.ndarray:
 
 def _edge_offsets(distance: np.ndarray, uv: np.ndarray, direction: np.ndarray,
                   search: float) -> tuple[np.ndarray, np.ndarray]:
-    """Sub-pixel offset (N,) along each direction of the steepest rise of ``distance``, and which
-    points found one (N,) bool."""
+    """Sub-pixel offset (N,) along each direction of the first strong rise of ``distance`` outwards,
+    and which points found one (N,) bool."""
     steps = np.arange(-search - 0.5, search + 0.51, 0.5)
     samples = uv[:, None, :] + steps[None, :, None] * direction[:, None, :]      # (N, S, 2)
     values = cv2.remap(distance, samples[..., 0].astype(np.float32), samples[..., 1].astype(np.float32),
                        cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)        # (N, S)
     rise = (values[:, 2:] - values[:, :-2]) / 1.0                                # per pixel, at steps[1:-1]
-    k = np.argmax(rise, axis=1)
+    k = _first_step(rise)
     n = np.arange(len(k))
     best = rise[n, k]
     inner = (k > 0) & (k < rise.shape[1] - 1)
@@ -160,3 +161,22 @@ def _edge_offsets(distance: np.ndarray, uv: np.ndarray, direction: np.ndarray,
     shift = np.where(inner & (curvature < 0), 0.5 * (left - right) / np.where(curvature < 0, curvature, -1), 0.0)
     offsets = steps[1:-1][k] + 0.5 * np.clip(shift, -0.5, 0.5)
     return offsets, inner & (best >= MIN_STEP)
+
+
+def _first_step(rise: np.ndarray) -> np.ndarray:
+    """Per row of ``rise`` (N, S), sampled from inside the part outwards, the index (N,) of the steepest
+    sample of its first step: the first run of samples rising by at least MIN_STEP / 2 per pixel that
+    reaches MIN_STEP (the row's steepest sample when none does).
+
+    The part's edge is where its colour ends, not the steepest step in reach: through a pinhole a dark
+    part's side wall, a shade of its top face, lies between that face and the table, and the wall's
+    foot on the table is the steeper step (holder top 48 -> wall 26 -> wood ~150 grey levels).
+    """
+    S = rise.shape[1]
+    index = np.arange(S)[None, :]
+    strong = rise >= MIN_STEP
+    start = np.where(strong.any(axis=1), np.argmax(strong, axis=1), 0)[:, None]
+    broken = (rise < 0.5 * MIN_STEP) & (index > start)
+    end = np.where(broken.any(axis=1), np.argmax(broken, axis=1), S)[:, None]
+    run = np.where((index >= start) & (index < end), rise, -np.inf)
+    return np.where(strong.any(axis=1), np.argmax(run, axis=1), np.argmax(rise, axis=1))

@@ -363,7 +363,10 @@ def _model(name: str, seen: list[Shape], scenes: list[Scene], table: np.ndarray,
         offsets = np.array([f.offsets for f in fitted])                     # (M, N)
         found = np.isfinite(offsets).sum(axis=0) >= max(2, len(seen) // 2)
         shift = np.zeros(len(outline))
-        shift[found] = np.nanmedian(offsets[:, found], axis=0)
+        if period == 0:     # a disc stays a circle about its frame's origin, its axis: only its radius moves
+            shift[:] = np.nanmedian(offsets) if np.isfinite(offsets).any() else 0.0
+        else:
+            shift[found] = np.nanmedian(offsets[:, found], axis=0)
         outline = outline + shift[:, None] * outline_normals(outline)
         poses = np.array([f.pose for f in fitted])
     fitted = [fit_outline(sc.lit, s.colour, outline, pose, camera, period != 0, chroma=textured)
