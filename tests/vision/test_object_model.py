@@ -16,7 +16,8 @@ from conftest import SYMMETRIC, inside, random_placements, texture_coords, true_
 from synthetic import CAMERA, Placement, lead_in_object, render
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.vision import ObjectModel, VisionConfig, build_object_model, detect_features, locate, match_across
-from tplfd.vision.focus import coarse_features, coarse_model, demo_windows, focused_features
+from tplfd.vision.focus import (MARGIN_PX, MARGIN_SIZES, coarse_features, coarse_model, demo_windows,
+                                feature_pixels, focused_features, object_windows)
 from tplfd.vision.geometry import wrap_angle as wrap
 
 BOOK, CUP, SMALL, SYM = range(4)
@@ -346,6 +347,33 @@ def test_the_coarse_pass_matches_only_the_model_features_a_coarse_keypoint_can_m
         pos, ang, n = locate(kept, coarse, CAMERA, CONFIG)
         ref_pos, ref_ang, ref_n = locate(full, coarse, CAMERA, CONFIG)
         assert np.linalg.norm(pos - ref_pos) < 1e-6 and abs(wrap(ang - ref_ang)) < 1e-6 and n == ref_n
+
+
+def test_the_fine_windows_reach_each_features_own_margin_and_no_further(taught):
+    # tplfd.vision.focus: a window around each model feature at its pose, reaching MARGIN_SIZES of
+    # its own keypoint size (at least MARGIN_PX) beyond it, overlapping ones merged into their
+    # bounding box: a large keypoint widens its own window, not the whole object's
+    _, _, models = taught
+    image = render(random_placements(np.random.default_rng(5)), seed=77)
+    height, width = image.shape[:2]
+    whole = detect_features(image, CONFIG, "scene.png")
+    for part in (BOOK, CUP):
+        model = models[part]
+        pos, ang, _ = locate(model, whole, CAMERA, CONFIG)
+        windows = np.array(object_windows(model, pos, ang, CAMERA, (height, width)))
+        uv = feature_pixels(model, pos, ang, CAMERA)
+        margin = np.maximum(MARGIN_PX, MARGIN_SIZES * model.size)[:, None]
+        low = np.clip(np.floor(uv - margin), 0, [width, height])
+        high = np.clip(np.ceil(uv + margin) + 1, 0, [width, height])
+        u0, v0, u1, v1 = windows.T
+        overlap = (u0[:, None] < u1) & (u0 < u1[:, None]) & (v0[:, None] < v1) & (v0 < v1[:, None])
+        assert not overlap[~np.eye(len(windows), dtype=bool)].any()
+        holds = ((low[:, None] >= windows[None, :, :2]) & (high[:, None] <= windows[None, :, 2:])).all(axis=2)
+        assert np.all(holds.sum(axis=1) == 1)                        # each feature's box in one window
+        for w, held in zip(windows, holds.T):                          # each window no larger than them
+            np.testing.assert_array_equal(w, [*low[held].min(axis=0), *high[held].max(axis=0)])
+        single = np.prod(uv.max(axis=0) - uv.min(axis=0) + 2 * margin.max())
+        assert np.prod(windows[:, 2:] - windows[:, :2], axis=1).sum() < single
 
 
 def test_a_part_not_found_coarsely_is_looked_for_where_it_stood_in_the_demonstrations(taught):

@@ -10,9 +10,13 @@ Reproducing in a new scene needs the features of the relevant objects, not of th
    :func:`tplfd.vision.geometry.inlier_matrix`) and only costs matching (issue 13: under ~2.9 px,
    half of pick_place's model features; the coarse fits 7.6 -> 5.2 ms of CPU per object, the
    same poses and support on 8 scenes).
-2. Fine: the features at full resolution in a window around each coarse pose, the extent of the
-   object's model features plus a margin; the windows' features, in full-image pixels, are what
-   the objects are then located in, as precisely as in the whole image.
+2. Fine: the features at full resolution in windows around each model feature at its coarse
+   pose, each reaching its SIFT descriptor's half-width (3 of its own keypoint sizes) beyond it,
+   overlapping ones merged into their bounding box: a few large keypoints no longer widen the
+   whole object's window (issue 13: pick_place's windows 155 -> 115 thousand pixels, glue's
+   387 -> 143, seed 1, 5 scenes; with 2 sizes 70 and 103, but a synthetic part's pose then
+   0.050 mm from the whole image's, 0.020 with 3). The windows' features, in full-image pixels,
+   are what the objects are then located in, as precisely as in the whole image.
 
 If an object is not found in the coarse pass (too few of its features survive at half resolution,
 or its fit is ambiguous there), it is looked for at full resolution in small windows around each of
@@ -39,7 +43,8 @@ from tplfd.vision.image import as_gray
 from tplfd.vision.object_model import ObjectModel, locate
 
 COARSE_SCALE = 0.5
-MARGIN_SIZES = 2.0     # the fine window reaches this many of the model's largest keypoints beyond it
+MARGIN_SIZES = 3.0     # a feature's fine window reaches this many of its keypoint sizes beyond it:
+                       # its SIFT descriptor's half-width (4 x 4 cells of 1.5 sizes)
 MARGIN_PX = 12         # and at least this many pixels
 DEMO_WINDOW_FRACTION = 0.25   # an object not found coarsely is looked for where it stood in the
                               # demonstrations if those windows are at most this part of the image
@@ -63,42 +68,45 @@ def coarse_model(model: ObjectModel, coarse: Features, config: VisionConfig) -> 
                                descriptors=model.descriptors[keep])
 
 
-def _feature_pixels(model: ObjectModel, pos: np.ndarray, ang: float, camera: Camera) -> np.ndarray:
+def feature_pixels(model: ObjectModel, pos: np.ndarray, ang: float, camera: Camera) -> np.ndarray:
     """Pixels (K, 2) of the model's features with its lead frame at (pos, ang) on the table."""
     c, s = np.cos(ang), np.sin(ang)
     on_table = pos + model.xy @ np.array([[c, s], [-s, c]])
     return camera.table_to_pixel(on_table, camera.table_z + model.height)   # its features' plane
 
 
-def _clipped(u0: float, v0: float, u1: float, v1: float, shape: tuple[int, int]) -> tuple[int, int, int, int]:
-    height, width = shape
-    return (int(max(0, np.floor(u0))), int(max(0, np.floor(v0))),
-            int(min(width, np.ceil(u1) + 1)), int(min(height, np.ceil(v1) + 1)))
-
-
-def object_window(model: ObjectModel, pos: np.ndarray, ang: float, camera: Camera,
-                  shape: tuple[int, int]) -> tuple[int, int, int, int]:
-    """Pixel window (u0, v0, u1, v1) that holds the model's features with its lead frame at
-    (pos, ang) on the table, plus the margin, clipped to the image ``shape`` (H, W)."""
-    uv = _feature_pixels(model, pos, ang, camera)
-    margin = max(MARGIN_PX, MARGIN_SIZES * float(model.size.max(initial=0.0)))
-    (u0, v0), (u1, v1) = uv.min(axis=0) - margin, uv.max(axis=0) + margin
-    return _clipped(u0, v0, u1, v1, shape)
+def object_windows(model: ObjectModel, pos: np.ndarray, ang: float, camera: Camera,
+                   shape: tuple[int, int]) -> list[tuple[int, int, int, int]]:
+    """Pixel windows (u0, v0, u1, v1) that hold the model's features with its lead frame at
+    (pos, ang) on the table: one around each feature, reaching its margin (MARGIN_SIZES of its own
+    keypoint size, at least MARGIN_PX) beyond it, overlapping ones merged, clipped to the image
+    ``shape`` (H, W). A large keypoint widens only its own window, not the whole object's."""
+    uv = feature_pixels(model, pos, ang, camera)
+    return _feature_windows(model, uv, uv, shape)
 
 
 def demo_windows(model: ObjectModel, camera: Camera,
                  shape: tuple[int, int]) -> list[tuple[int, int, int, int]] | None:
     """Windows around each model feature where it was in every demonstration (``demo_poses``),
-    each reaching its margin (MARGIN_SIZES of its own keypoint size) beyond, overlapping ones
-    merged; None if they cover more than DEMO_WINDOW_FRACTION of the image ``shape`` (H, W): the
-    object moved between the demonstrations, so where it is now is not known."""
-    uv = np.array([_feature_pixels(model, pose[:2], pose[2], camera) for pose in model.demo_poses])
-    margin = np.maximum(MARGIN_PX, MARGIN_SIZES * model.size)[:, None]
-    low, high = uv.min(axis=0) - margin, uv.max(axis=0) + margin               # (K, 2) each
-    windows = _merged([_clipped(*lo, *hi, shape) for lo, hi in zip(low, high)])
+    each reaching its margin beyond, overlapping ones merged (:func:`object_windows`); None if they
+    cover more than DEMO_WINDOW_FRACTION of the image ``shape`` (H, W): the object moved between
+    the demonstrations, so where it is now is not known."""
+    uv = np.array([feature_pixels(model, pose[:2], pose[2], camera) for pose in model.demo_poses])
+    windows = _feature_windows(model, uv.min(axis=0), uv.max(axis=0), shape)
     if sum((u1 - u0) * (v1 - v0) for u0, v0, u1, v1 in windows) > DEMO_WINDOW_FRACTION * shape[0] * shape[1]:
         return None
     return windows
+
+
+def _feature_windows(model: ObjectModel, low: np.ndarray, high: np.ndarray,
+                     shape: tuple[int, int]) -> list[tuple[int, int, int, int]]:
+    """The windows from ``low`` to ``high`` (K, 2) pixels of each model feature, plus its margin,
+    clipped to ``shape`` (H, W) and merged where they overlap; those wholly outside it dropped."""
+    margin = np.maximum(MARGIN_PX, MARGIN_SIZES * model.size)[:, None]
+    size = np.array(shape[::-1])                                           # (W, H)
+    boxes = np.hstack([np.clip(np.floor(low - margin), 0, size), np.clip(np.ceil(high + margin) + 1, 0, size)])
+    boxes = boxes[(boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])]
+    return _merged(boxes.astype(int))
 
 
 def window_features(gray: np.ndarray, windows: Sequence[tuple[int, int, int, int]],
@@ -106,7 +114,7 @@ def window_features(gray: np.ndarray, windows: Sequence[tuple[int, int, int, int
     """Full-resolution features of ``gray`` inside the windows (overlaps merged into their
     bounding box), in full-image pixels, strongest first (the whole image's if no window has any)."""
     parts = []
-    for u0, v0, u1, v1 in _merged(list(windows)):
+    for u0, v0, u1, v1 in _merged(windows):
         try:
             found = detect_features(gray[v0:v1, u0:u1], config, source)
         except InputError:           # a window without any feature holds no object either
@@ -121,22 +129,27 @@ def window_features(gray: np.ndarray, windows: Sequence[tuple[int, int, int, int
                     parts[0].detector, source)
 
 
-def _merged(windows: list[tuple[int, int, int, int]]) -> list[tuple[int, int, int, int]]:
-    """Windows with every overlapping pair replaced by its bounding box, until none overlap."""
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(windows)):
-            for j in range(i + 1, len(windows)):
-                a, b = windows[i], windows[j]
-                if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
-                    windows[i] = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
-                    del windows[j]
-                    merged = True
-                    break
-            if merged:
+def _merged(windows: Sequence[tuple[int, int, int, int]] | np.ndarray) -> list[tuple[int, int, int, int]]:
+    """Windows (u0, v0, u1, v1), each group of overlapping ones replaced by its bounding box, until
+    none overlap."""
+    boxes = np.array(windows, dtype=int).reshape(-1, 4)
+    while len(boxes) > 1:
+        u0, v0, u1, v1 = boxes.T
+        overlap = (u0[:, None] < u1) & (u0 < u1[:, None]) & (v0[:, None] < v1) & (v0 < v1[:, None])
+        overlap |= np.eye(len(boxes), dtype=bool)
+        group = np.arange(len(boxes))
+        while True:                    # each box takes the least group of those it overlaps
+            joined = np.where(overlap, group, len(boxes)).min(axis=1)
+            if np.array_equal(joined, group):
                 break
-    return windows
+            group = joined
+        if np.array_equal(group, np.arange(len(boxes))):         # no two overlap
+            break
+        order = np.argsort(group, kind="stable")
+        starts = np.flatnonzero(np.r_[True, np.diff(group[order]) != 0])
+        boxes = np.hstack([np.minimum.reduceat(boxes[order, :2], starts),
+                           np.maximum.reduceat(boxes[order, 2:], starts)])
+    return [tuple(int(x) for x in box) for box in boxes]
 
 
 def focused_features(image: np.ndarray, models: Sequence[ObjectModel], camera: Camera,
@@ -156,7 +169,7 @@ def focused_features(image: np.ndarray, models: Sequence[ObjectModel], camera: C
         except FrameNotFoundError:
             unplaced.append(model)
             continue
-        windows.append(object_window(model, pos, ang, camera, gray.shape[:2]))
+        windows += object_windows(model, pos, ang, camera, gray.shape[:2])
     for model in unplaced:
         found = demo_windows(model, camera, gray.shape[:2])
         if found is None:
