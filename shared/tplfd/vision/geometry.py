@@ -69,7 +69,7 @@ class Tolerance:
     """How well a match must agree with a motion to count as its inlier.
 
     distance : residual allowed for a refined motion, units of the points
-    angle : orientation disagreement allowed, radians
+    angle : orientation disagreement allowed, radians, below pi
     scale : relative size disagreement allowed (ignored for rigid motions)
     """
 
@@ -90,19 +90,32 @@ def inlier_matrix(a: np.ndarray, b: np.ndarray, src: np.ndarray, dst: np.ndarray
         known to ``tol.angle`` / ``tol.scale``, so the allowed residual grows with the distance
         from the anchor.  None for refined motions (fixed tolerance).
     returns : array, shape (H, N), bool  (computed in blocks of hypotheses to bound the memory)
+
+    The three tests in forms without an angle, a logarithm or a square root per element (the
+    costly part of a localisation): |wrap(rotation - angle a)| <= tol.angle as
+    cos(rotation - angle a) >= cos(tol.angle) (tol.angle < pi), |log(scale / |a|)| <= log(1 +
+    tol.scale) on the logarithms of each side, and |residual| <= allowed on the squares; the
+    residual only for the pairs whose orientation and size agree (most pairs' do not).
     """
     out = np.empty((len(a), len(src)), dtype=bool)
+    turn_cos, turn_sin = np.cos(rotation), np.sin(rotation)
+    log_scale = np.log(scale)
+    cos_tol, log_tol = np.cos(tol.angle), np.log1p(tol.scale)
     for start in range(0, len(a), BLOCK):
         rows = slice(start, start + BLOCK)
-        ab, bb = a[rows, None], b[rows, None]
+        ab, bb = a[rows], b[rows]
+        size = np.abs(ab)
+        unit = ab / size                                             # exp(i angle a)
+        agree = ((turn_cos * unit.real[:, None] + turn_sin * unit.imag[:, None] >= cos_tol)
+                 & (np.abs(log_scale - np.log(size)[:, None]) <= log_tol))
+        h, n = np.nonzero(agree)
         allowed = tol.distance
         if anchor is not None:
-            spread = np.abs(ab) * np.abs(src[None, :] - anchor[rows, None])
+            spread = size[h] * np.abs(src[n] - anchor[rows][h])
             allowed = allowed + spread * (np.sin(tol.angle) + tol.scale)
-        close = np.abs(ab * src[None, :] + bb - dst[None, :]) <= allowed
-        turn = np.abs(wrap_angle(rotation[None, :] - np.angle(ab))) <= tol.angle
-        stretch = np.abs(np.log(scale[None, :] / np.abs(ab))) <= np.log1p(tol.scale)
-        out[rows] = close & turn & stretch
+        residual = ab[h] * src[n] + bb[h] - dst[n]
+        agree[h, n] = residual.real ** 2 + residual.imag ** 2 <= allowed ** 2
+        out[rows] = agree
     return out
 
 
