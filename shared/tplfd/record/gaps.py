@@ -5,7 +5,8 @@ Three signs, each a :class:`Gap` (start and end in nanoseconds since the Unix ep
 * the recorder's own clock jumped: its periodic tick ran late by more than the threshold (the
   process was stopped with SIGSTOP, paused, or starved of CPU; its Zenoh session may have expired
   meanwhile, and what was published then is lost);
-* its session to the router was lost, and is back;
+* its session to the router was lost, and is back (the gap runs from the last tick that still saw the
+  session: what was published after it may not have arrived);
 * a periodic stream (``robot/state``) was silent longer than the threshold: consecutive samples'
   publish times jump (the robot stopped publishing, or the samples did not reach the recorder).
 
@@ -64,6 +65,7 @@ class GapDetector:
         self._pending: list[Gap] = []
         self._reported: deque[Gap] = deque(maxlen=8)
         self._last_tick: int | None = None
+        self._connected_at: int | None = None     # wall time of the last tick that saw the session
         self._lost_at: int | None = None
 
     def on_sample(self, key: str, publish_time_ns: int | None) -> None:
@@ -94,8 +96,10 @@ class GapDetector:
                 f"the recorder did not run for {late * 1e-9:.2f} s (stopped, paused or starved of "
                 f"CPU): samples published meanwhile may be lost")))
         self._last_tick = monotonic_ns
+        if connected:
+            self._connected_at = now_ns
         if not connected and self._lost_at is None:
-            self._lost_at = now_ns
+            self._lost_at = self._connected_at if self._connected_at is not None else now_ns
         elif connected and self._lost_at is not None:
             gaps.append(Gap(self._lost_at, now_ns, cause=(
                 "the recorder's session to the router was lost: samples published meanwhile are not "
