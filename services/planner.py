@@ -39,10 +39,13 @@ from tplfd_services.convert import located_of, path_message, trajectory_message
 
 @dataclasses.dataclass
 class PlannerState:
-    """Models by task, the robot's last state, the motion settings, the cell's workspace."""
+    """Models by task (and each as the JSON dict vision's LocaliseRequest carries, made once when
+    the model arrives, not per plan), the robot's last state, the motion settings, the cell's
+    workspace."""
 
     motion: MotionConfig
     models: dict[str, TaskModel] = dataclasses.field(default_factory=dict)
+    wire_models: dict[str, dict] = dataclasses.field(default_factory=dict)
     robot: messages.RobotState | None = None
     execute: bool = True
     kinematics: UR5Kinematics | None = None
@@ -51,6 +54,7 @@ class PlannerState:
 
 def on_model(message: messages.Model, state: PlannerState) -> None:
     state.models[message.task] = TaskModel.from_dict(message.model, f"model of {message.task!r}")
+    state.wire_models[message.task] = message.model
 
 
 def on_robot_state(message: messages.RobotState, state: PlannerState) -> None:
@@ -70,7 +74,8 @@ def on_plan(request: messages.PlanRequest, state: PlannerState, bus: Bus, timeou
     stages = Stages()
     with stages("localise"):
         reply = bus.query(bus.keys.localise(),
-                          messages.LocaliseRequest(image_id=request.image_id, models=model.to_dict()),
+                          messages.LocaliseRequest(image_id=request.image_id,
+                                                   models=state.wire_models[request.task]),
                           messages.LocaliseReply, timeout_s=timeout_s)
     stages.add(reply.stages, "vision.")
     located = located_of(model, reply.frames)
@@ -141,8 +146,9 @@ def main(bus_config: BusConfig, models_dir: pathlib.Path, motion: MotionConfig, 
     """
     stop = threading.Event()
     stop_on_signals(stop)
-    state = PlannerState(motion, {model.task: model for _, model in saved_models(models_dir)}, execute=execute,
-                         workspace=workspace or Workspace())
+    saved = {model.task: model for _, model in saved_models(models_dir)}
+    state = PlannerState(motion, saved, {task: model.to_dict() for task, model in saved.items()},
+                         execute=execute, workspace=workspace or Workspace())
     warm_up(state)
     with Service("planner", bus_config, state) as service:
         keys = service.keys
