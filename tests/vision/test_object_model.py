@@ -16,8 +16,8 @@ from conftest import SYMMETRIC, inside, random_placements, texture_coords, true_
 from synthetic import CAMERA, Placement, lead_in_object, render
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.vision import ObjectModel, VisionConfig, build_object_model, detect_features, locate, match_across
-from tplfd.vision.focus import (MARGIN_PX, MARGIN_SIZES, coarse_features, coarse_model, demo_windows,
-                                feature_pixels, focused_features, object_windows)
+from tplfd.vision.focus import (MARGIN_MAX_PX, MARGIN_PX, MARGIN_SIZES, coarse_features, coarse_model,
+                                demo_windows, feature_pixels, focused_features, object_windows)
 from tplfd.vision.geometry import wrap_angle as wrap
 
 BOOK, CUP, SMALL, SYM = range(4)
@@ -351,8 +351,8 @@ def test_the_coarse_pass_matches_only_the_model_features_a_coarse_keypoint_can_m
 
 def test_the_fine_windows_reach_each_features_own_margin_and_no_further(taught):
     # tplfd.vision.focus: a window around each model feature at its pose, reaching MARGIN_SIZES of
-    # its own keypoint size (at least MARGIN_PX) beyond it, overlapping ones merged into their
-    # bounding box: a large keypoint widens its own window, not the whole object's
+    # its own keypoint size (at least MARGIN_PX, at most MARGIN_MAX_PX) beyond it, overlapping ones
+    # merged into their bounding box: a large keypoint widens its own window, not the whole object's
     _, _, models = taught
     image = render(random_placements(np.random.default_rng(5)), seed=77)
     height, width = image.shape[:2]
@@ -362,7 +362,7 @@ def test_the_fine_windows_reach_each_features_own_margin_and_no_further(taught):
         pos, ang, _ = locate(model, whole, CAMERA, CONFIG)
         windows = np.array(object_windows(model, pos, ang, CAMERA, (height, width)))
         uv = feature_pixels(model, pos, ang, CAMERA)
-        margin = np.maximum(MARGIN_PX, MARGIN_SIZES * model.size)[:, None]
+        margin = np.clip(MARGIN_SIZES * model.size, MARGIN_PX, MARGIN_MAX_PX)[:, None]
         low = np.clip(np.floor(uv - margin), 0, [width, height])
         high = np.clip(np.ceil(uv + margin) + 1, 0, [width, height])
         u0, v0, u1, v1 = windows.T

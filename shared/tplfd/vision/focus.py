@@ -11,12 +11,13 @@ Reproducing in a new scene needs the features of the relevant objects, not of th
    half of pick_place's model features; the coarse fits 7.6 -> 5.2 ms of CPU per object, the
    same poses and support on 8 scenes).
 2. Fine: the features at full resolution in windows around each model feature at its coarse
-   pose, each reaching its SIFT descriptor's half-width (3 of its own keypoint sizes) beyond it,
-   overlapping ones merged into their bounding box: a few large keypoints no longer widen the
-   whole object's window (issue 13: pick_place's windows 155 -> 115 thousand pixels, glue's
-   387 -> 143, seed 1, 5 scenes; with 2 sizes 70 and 103, but a synthetic part's pose then
-   0.050 mm from the whole image's, 0.020 with 3). The windows' features, in full-image pixels,
-   are what the objects are then located in, as precisely as in the whole image.
+   pose, each reaching its SIFT descriptor's half-width (3 of its own keypoint sizes, at least
+   12 px, at most 72 px) beyond it, overlapping ones merged into their bounding box: a few large
+   keypoints no longer widen the whole object's window (issue 13: pick_place's windows 155 -> 66
+   thousand pixels, glue's 387 -> 103, seed 1, 5 scenes; without the 72 px cap 115 and 143; with
+   2 sizes a synthetic part's pose came 0.050 mm from the whole image's, 0.020 with 3). The
+   windows' features, in full-image pixels, are what the objects are then located in, as
+   precisely as in the whole image (within 0.03 mm and 0.1 deg on 6 scenes of each).
 
 If an object is not found in the coarse pass (too few of its features survive at half resolution,
 or its fit is ambiguous there), it is looked for at full resolution in small windows around each of
@@ -46,6 +47,9 @@ COARSE_SCALE = 0.5
 MARGIN_SIZES = 3.0     # a feature's fine window reaches this many of its keypoint sizes beyond it:
                        # its SIFT descriptor's half-width (4 x 4 cells of 1.5 sizes)
 MARGIN_PX = 12         # and at least this many pixels
+MARGIN_MAX_PX = 72     # and at most this many: the few larger keypoints' (> 24 px) would otherwise
+                       # set most of the windows' area; their descriptors, computed from the part
+                       # of their support inside (OpenCV leaves the outside out), still match
 DEMO_WINDOW_FRACTION = 0.25   # an object not found coarsely is looked for where it stood in the
                               # demonstrations if those windows are at most this part of the image
 
@@ -79,8 +83,9 @@ def object_windows(model: ObjectModel, pos: np.ndarray, ang: float, camera: Came
                    shape: tuple[int, int]) -> list[tuple[int, int, int, int]]:
     """Pixel windows (u0, v0, u1, v1) that hold the model's features with its lead frame at
     (pos, ang) on the table: one around each feature, reaching its margin (MARGIN_SIZES of its own
-    keypoint size, at least MARGIN_PX) beyond it, overlapping ones merged, clipped to the image
-    ``shape`` (H, W). A large keypoint widens only its own window, not the whole object's."""
+    keypoint size, at least MARGIN_PX, at most MARGIN_MAX_PX) beyond it, overlapping ones merged,
+    clipped to the image ``shape`` (H, W). A large keypoint widens only its own window, not the
+    whole object's."""
     uv = feature_pixels(model, pos, ang, camera)
     return _feature_windows(model, uv, uv, shape)
 
@@ -102,7 +107,7 @@ def _feature_windows(model: ObjectModel, low: np.ndarray, high: np.ndarray,
                      shape: tuple[int, int]) -> list[tuple[int, int, int, int]]:
     """The windows from ``low`` to ``high`` (K, 2) pixels of each model feature, plus its margin,
     clipped to ``shape`` (H, W) and merged where they overlap; those wholly outside it dropped."""
-    margin = np.maximum(MARGIN_PX, MARGIN_SIZES * model.size)[:, None]
+    margin = np.clip(MARGIN_SIZES * model.size, MARGIN_PX, MARGIN_MAX_PX)[:, None]
     size = np.array(shape[::-1])                                           # (W, H)
     boxes = np.hstack([np.clip(np.floor(low - margin), 0, size), np.clip(np.ceil(high + margin) + 1, 0, size)])
     boxes = boxes[(boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])]
