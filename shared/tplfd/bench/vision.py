@@ -27,6 +27,8 @@ from tplfd.vision.object_model import build_object_models, locate
 
 TASKS = ("glue", "pick_place", "sort_boards", "battery_in_holder", "bolt")
 DETECTORS = ("sift", "orb", "akaze")
+STAGE_REPEATS = 3     # the stages' CPU per scene: the least of this many reproductions (the load
+                      # of a shared machine only adds to it)
 
 
 def _in_part(pose: np.ndarray, pos: np.ndarray, ang: float) -> np.ndarray:
@@ -104,7 +106,8 @@ def bench_reproduce(task: str, n_scenes: int, quick: bool) -> None:
     """Per new scene of ``task`` (seed 1): the in-process reproduction's time with the focused
     features (tplfd.vision.focus) and with the whole image's, and how far their paths differ; then
     the CPU time of its stages: the features (vision), the localisation of the relevant frames, and
-    TP-GMR with the smoothing, the transfer frame and the cut-in (``reproduce_from_poses``)."""
+    TP-GMR with the smoothing, the transfer frame and the cut-in (``reproduce_from_poses``), of
+    the reproduction of least CPU out of STAGE_REPEATS, median over the scenes."""
     from tplfd.demos import DemoSet
     from tplfd.learn import GMMConfig
     from tplfd.observation import image_observation
@@ -130,19 +133,23 @@ def bench_reproduce(task: str, n_scenes: int, quick: bool) -> None:
                                      start)
         whole_s.append(time.perf_counter() - clock)
         gaps.append(np.linalg.norm(path[:, 1:4] - whole[:, 1:4], axis=1).max() * 1e3)
-        cpu = [time.process_time()]
-        observation = scene_observation(model, image)
-        cpu.append(time.process_time())
-        located = localise(model, observation)
-        cpu.append(time.process_time())
-        reproduce_from_poses(model, located, start)
-        cpu.append(time.process_time())
-        stages.append(np.diff(cpu) * 1e3)
+        repeats = []
+        for _ in range(STAGE_REPEATS):
+            cpu = [time.process_time()]
+            observation = scene_observation(model, image)
+            cpu.append(time.process_time())
+            located = localise(model, observation)
+            cpu.append(time.process_time())
+            reproduce_from_poses(model, located, start)
+            cpu.append(time.process_time())
+            repeats.append(np.diff(cpu) * 1e3)
+        stages.append(min(repeats, key=np.sum))
     features, localisation, tpgmr = np.median(stages, axis=0)
     print(f"reproduce in process, {task:10s}: focused features {np.median(focused_s) * 1e3:6.0f} ms, "
           f"whole image {np.median(whole_s) * 1e3:6.0f} ms per image (median of {n_scenes}); "
           f"paths differ by at most {max(gaps):.3f} mm; CPU of the focused one: features "
-          f"{features:.0f} ms, localisation {localisation:.0f} ms, TP-GMR + cut-in {tpgmr:.0f} ms")
+          f"{features:.0f} ms, localisation {localisation:.0f} ms, TP-GMR + cut-in {tpgmr:.0f} ms, "
+          f"in all {np.median(np.sum(stages, axis=1)):.0f} ms (least of {STAGE_REPEATS} per scene)")
 
 
 def main(quick: bool = False) -> None:
