@@ -114,3 +114,23 @@ def test_teach_command_refuses_then_writes_with_force(tmp_path, capsys):
     assert (tmp_path / "m.json").exists()
     with pytest.raises(InputError, match="max_held_out_mm"):
         TeachConfig(max_held_out_mm=-1)
+
+
+def test_a_dark_holder_and_a_battery_with_one_keypoint_are_taught_by_their_outlines():
+    """Plain battery_in_holder, seed 4, through the pinhole: the dark holder's side walls lie between
+    its top face and the table, and their foot is the steeper step; the edge fit takes the top face's
+    edge, so the holder's height comes out near its 30 mm (24.5 with the steepest step). One keypoint
+    on the battery's rim is matched in every demonstration; fewer features than a new scene's fit
+    needs, it is no candidate frame (it was chosen over the battery's outline, and located 3 mm off)."""
+    task, seed = "battery_in_holder", 4
+    camera, images, paths, poses = simulate_demos(task, 5, seed, PLAIN)
+    model, report = teach(DemoSet(camera, images, paths, [f"demo_{m + 1:02d}" for m in range(5)], [], []),
+                          CONFIG, task=task)
+    footprints = {name: (part(kind).length, part(kind).width) for name, kind in make_task(task).kinds.items()}
+    parts = frame_parts(report.diagnostics["relevant_pos"], poses, footprints)
+    assert sorted(parts) == ["battery", "holder"] and {f.kind for f in model.frames} == {"outline"}
+    holder = report.relevant[parts.index("holder")]
+    assert abs(report.heights[holder]["height"] - 0.030) < 2e-3, report.heights
+    image, truth, _ = simulate_scene(task, seed, 0, PLAIN)
+    errors = compare_to_truth(reproduce(model, image)[0], truth)
+    assert errors["parts"] < 3e-3 and errors["grasp_release"] < 3e-3, errors

@@ -248,6 +248,7 @@ def teach_from_observations(observations: Sequence[Observation], paths: Sequence
     objects = [build_object_model(features, tracks, _keypoint_members(labels, lead, n_keys), int(lead), camera,
                                   config.vision, name=f"frame {lead}") if lead < n_keys
                else outlines.models[lead - n_keys] for lead in leads]
+    leads, objects = _locatable(leads, objects, n_keys, config.vision.min_inliers)
     pos = np.stack([o.demo_poses[:, :2] for o in objects], axis=1)                  # (M, P, 2)
     ang = np.stack([o.demo_poses[:, 2] for o in objects], axis=1)                   # (M, P)
     # merged on one part, the object with the most features leads; an outline before an object of
@@ -398,6 +399,23 @@ def _outline_lead(labels: np.ndarray, lead: int, n_keys: int) -> int:
     if lead < n_keys and len(outlines) and len(members) - len(outlines) < CARRIED:
         return int(outlines[0])
     return int(lead)
+
+
+def _locatable(leads: np.ndarray, objects: list, n_keys: int, min_inliers: int) -> tuple[np.ndarray, list]:
+    """The lead frames (P,) and their objects without the keypoint objects of fewer than ``min_inliers``
+    features (``VisionConfig.min_inliers``, what a new scene's fit needs): such an object is found
+    there by as few matches, which nothing checks (a lone keypoint on a plain battery's rim, chosen
+    over its outline, was located 3 mm off). An outline frame (index >= ``n_keys``) always stays."""
+    keep = [lead >= n_keys or len(o) >= min_inliers for lead, o in zip(leads, objects)]
+    if not any(keep):
+        raise InputError(f"no frame can be found again in a new scene: every keypoint object matched in all "
+                         f"demonstrations holds fewer than {min_inliers} features (vision.min_inliers), and no "
+                         f"matte part moves between them")
+    for lead, o, ok in zip(leads, objects, keep):
+        if not ok:
+            log.info("%s left out of the candidate frames: %d features, a new scene's fit needs %d",
+                     o.name, len(o), min_inliers)
+    return leads[keep], [o for o, ok in zip(objects, keep) if ok]
 
 
 def _keypoint_members(labels: np.ndarray, lead: int, n_keys: int) -> np.ndarray:
