@@ -85,16 +85,17 @@ class JointPath:
     def spline(self) -> CubicSpline:
         return CubicSpline(self.s, self.q, axis=0)
 
-    def derivatives(self, s) -> np.ndarray:
-        """q, q', q'', q''' at ``s`` : array, shape (N,) -> shape (4, N, 6).
+    def derivatives(self, s, orders=range(4)) -> np.ndarray:
+        """The derivatives of q of ``orders`` (0: q, .., 3: q''') at ``s`` : array, shape (N,)
+        -> shape (len(orders), N, 6); q, q', q'', q''' by default.
 
         A path of one knot stands still there.
         """
         if len(self.s) == 1:
-            return np.stack([np.broadcast_to(self.q[0], (len(s), 6))]
-                            + [np.zeros((len(s), 6))] * 3)
+            return np.stack([np.broadcast_to(self.q[0], (len(s), 6)) if nu == 0
+                             else np.zeros((len(s), 6)) for nu in orders])
         spline = self.spline
-        return np.stack([spline(s, nu) for nu in range(4)])
+        return np.stack([spline(s, nu) for nu in orders])
 
     def configurations(self, s) -> np.ndarray:
         """q at ``s`` : array, shape (N,) -> shape (N, 6)."""
@@ -132,9 +133,12 @@ def _split(kinematics: UR5Kinematics, path: JointPath, rows: np.ndarray,
     middle = (path.s[intervals] + path.s[intervals + 1]) / 2
     new_points, new_yaw = path.polyline(middle), path.yaw_at(middle)
     new_q = np.empty((len(intervals), 6))
+    # The IK starts from q(s) at the midpoint, which puts the tool within millimetres of the
+    # point (the split is for a few mm at most), closer than the knot before: fewer iterations.
+    seeds = path.configurations(middle)
     for i, (point, yaw, k) in enumerate(zip(new_points, new_yaw, intervals)):
         try:
-            new_q[i] = kinematics.ik(point, path.q[k], yaw)
+            new_q[i] = kinematics.ik(point, seeds[i], yaw)
         except UnreachableError as error:
             raise UnreachableError(f"between path rows {rows[k]} and {rows[k + 1]}: "
                                    f"{error}") from None

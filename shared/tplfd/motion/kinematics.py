@@ -187,6 +187,7 @@ class UR5Kinematics:
     def _solve(self, oMdes: pin.SE3, q: np.ndarray, n_rows: int = 6) -> tuple[np.ndarray, bool]:
         """Damped least squares from ``q`` on the first ``n_rows`` components of the SE(3) error
         (6: the pose, 3: the position only); returns (q, converged)."""
+        damping = IK_DAMPING * np.eye(n_rows)
         for _ in range(IK_MAX_ITERATIONS):
             fMd = self._placement(q).actInv(oMdes)
             error = pin.log6(fMd).vector[:n_rows]
@@ -195,7 +196,7 @@ class UR5Kinematics:
                 return q, True
             J = (pin.Jlog6(fMd.inverse())
                  @ pin.computeFrameJacobian(self.model, self.data, q, self.tool_id))[:n_rows]
-            step = J.T @ np.linalg.solve(J @ J.T + IK_DAMPING * np.eye(len(error)), error)
+            step = J.T @ np.linalg.solve(J @ J.T + damping, error)
             largest = np.max(np.abs(step))
             if largest > IK_MAX_STEP:
                 step *= IK_MAX_STEP / largest

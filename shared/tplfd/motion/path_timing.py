@@ -22,10 +22,10 @@ and the tool stays exactly on the path whatever s(t) is. The timing of one rest-
    sample: each piece starts on a whole millisecond). Where the averaging passes a bend faster
    than TOPP-RA (an average of speeds before and after it), TOPP-RA's speed cap is lowered over
    the span of s that the excess averaged over, by the excess ratio (its square root for
-   accelerations, cube root for jerks), and 1-3 repeated. After a few rounds what excess is left
-   is removed by slowing the whole piece uniformly (s(t / r): velocities / r, accelerations
-   / r^2, jerks / r^3), so every checked sample is within the
-   limits. Where this gives up optimality: docs/motion.md.
+   accelerations, cube root for jerks), and 1-3 repeated. An excess of at most SLOWER_INSTEAD
+   (or what is left after a few rounds) is removed by slowing the whole piece uniformly
+   (s(t / r): velocities / r, accelerations / r^2, jerks / r^3), so every checked sample is
+   within the limits. Where this gives up optimality: docs/motion.md.
 """
 
 from __future__ import annotations
@@ -41,7 +41,9 @@ JERK_SHARE_PATH = 0.5
 JERK_SHARE_ACCELERATION = 0.8
 REPAIR_ROUNDS = 4
 REPAIR_MARGIN = 0.97         # a lowered speed cap aims this far below the limit
-ROUNDING = 1e-6              # an excess up to this share is rounding, removed by the slowdown
+# An excess up to this speed factor is removed by the slowdown at once, not repaired: a repair
+# lowers the speed where it averaged by the excess / REPAIR_MARGIN, more than this slows all of it
+SLOWER_INSTEAD = 1 / REPAIR_MARGIN
 CHECK_STEP = 1e-3            # s; the limits are checked every millisecond of each piece
 WINDOW_BISECTIONS = 6
 
@@ -161,7 +163,7 @@ def limit_use(derivatives: np.ndarray, limits: JointLimits) -> np.ndarray:
 def joint_derivatives(path, profile: SmoothedProfile, t: np.ndarray) -> np.ndarray:
     """qd, qdd, qddd (3, M, 6) along ``path`` (a JointPath) at the times ``t`` (M,)."""
     s, sd, sdd, sddd = profile.sample(t)[:, :, None]
-    _, q1, q2, q3 = path.derivatives(s[:, 0])
+    q1, q2, q3 = path.derivatives(s[:, 0], orders=(1, 2, 3))
     return np.stack([q1 * sd, q2 * sd**2 + q1 * sdd, q3 * sd**3 + 3 * q2 * sd * sdd + q1 * sddd])
 
 
@@ -172,8 +174,8 @@ def time_path(path, grid: np.ndarray, limits: JointLimits) -> SmoothedProfile:
 
     grid : array, shape (N + 1,), TOPP-RA's grid on [0, path.length].
     """
-    _, dq, ddq, dddq = path.derivatives(grid)
-    third = np.maximum(np.abs(dddq), np.abs(path.derivatives(grid - 1e-9)[3]))  # q''' jumps at knots
+    dq, ddq, dddq = path.derivatives(grid, orders=(1, 2, 3))
+    third = np.maximum(np.abs(dddq), np.abs(path.derivatives(grid - 1e-9, orders=(3,))[0]))  # q''' jumps at knots
     with np.errstate(divide="ignore"):
         x_cap = np.minimum.reduce([
             np.full(len(grid), limits.speed**2),
@@ -181,9 +183,9 @@ def time_path(path, grid: np.ndarray, limits: JointLimits) -> SmoothedProfile:
             ((JERK_SHARE_PATH * limits.jerk / third) ** (2 / 3)).min(axis=1)])
     for _ in range(REPAIR_ROUNDS):
         smoothed, use, checks = _smooth_and_check(path, grid, dq, ddq, x_cap, limits)
-        over = use > 1 + ROUNDING
-        if not np.any(over):
-            return _slowed(smoothed, use)
+        if use.max() <= SLOWER_INSTEAD:
+            return _slowed(path, smoothed, use, limits)
+        over = use > 1
         # Lower TOPP-RA's cap over the s-span each excess averaged over, by its ratio.
         start, end = smoothed.averaged_span(checks[over])
         covered = (grid >= start[:, None]) & (grid <= end[:, None])         # (excesses, N + 1)
@@ -195,12 +197,26 @@ def time_path(path, grid: np.ndarray, limits: JointLimits) -> SmoothedProfile:
         x_cap = np.where(speed**2 >= STOPPED,
                          np.minimum(x_cap, (REPAIR_MARGIN * speed / factor) ** 2), x_cap)
     smoothed, use, _ = _smooth_and_check(path, grid, dq, ddq, x_cap, limits)
-    return _slowed(smoothed, use)
+    return _slowed(path, smoothed, use, limits)
 
 
-def _slowed(smoothed: SmoothedProfile, use: np.ndarray) -> SmoothedProfile:
-    """``smoothed`` played slower by its largest limit use ``use`` (M,) if that exceeds 1."""
-    return dataclasses.replace(smoothed, slowdown=max(1.0, float(use.max()) * (1 + 1e-9)))
+def _slowed(path, smoothed: SmoothedProfile, use: np.ndarray, limits: JointLimits
+            ) -> SmoothedProfile:
+    """``smoothed`` played slower by its largest limit use ``use`` (M,) while that exceeds 1.
+
+    Slowed, its check times fall between the ones ``use`` was taken at, where a peak of the
+    acceleration (a kink of the averaged sdd) can stand a little higher (up to 4e-4 as a speed
+    factor on the benchmark paths): it is checked again at its own times and slowed by the square
+    of what is left (slowed by what is left alone, the check times move onto the peak by ~0.4 of
+    it per round: 15 rounds on the reproduced pick_place path; squared, one or two).
+    """
+    power = 1
+    while use.max() > 1:
+        smoothed = dataclasses.replace(
+            smoothed, slowdown=smoothed.slowdown * float(use.max()) ** power * (1 + 1e-9))
+        use, _ = _checked(path, smoothed, limits)
+        power = 2
+    return smoothed
 
 
 def _smooth_and_check(path, grid, dq, ddq, x_cap, limits: JointLimits):
@@ -209,5 +225,10 @@ def _smooth_and_check(path, grid, dq, ddq, x_cap, limits: JointLimits):
     reference = SmoothedProfile(optimal.times(), optimal.s, optimal.sd, optimal.u, 0.0)
     smoothed = dataclasses.replace(reference,
                                    window=smoothing_window(reference, path, limits, 2 * CHECK_STEP))
+    return (smoothed, *_checked(path, smoothed, limits))
+
+
+def _checked(path, smoothed: SmoothedProfile, limits: JointLimits) -> tuple[np.ndarray, np.ndarray]:
+    """The limit use (M,) of ``smoothed`` at its check times (M,), every CHECK_STEP, and those."""
     checks = np.arange(0.0, smoothed.duration + CHECK_STEP, CHECK_STEP)
-    return smoothed, limit_use(joint_derivatives(path, smoothed, checks), limits), checks
+    return limit_use(joint_derivatives(path, smoothed, checks), limits), checks

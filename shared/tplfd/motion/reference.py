@@ -37,7 +37,7 @@ def own_piece_duration(piece: JointPath, config: MotionConfig) -> float:
         return 0.0
     limits = config.limits.arrays()
     grid = reference_grid(piece)
-    _, dq, ddq, _ = piece.derivatives(grid)
+    dq, ddq = piece.derivatives(grid, orders=(1, 2))
     with np.errstate(divide="ignore"):
         x_cap = np.minimum(config.limits.tool_speed**2,
                            ((limits["velocity"] / np.abs(dq)) ** 2).min(axis=1))

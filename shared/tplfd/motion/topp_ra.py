@@ -109,15 +109,20 @@ def parametrize(s: np.ndarray, dq: np.ndarray, ddq: np.ndarray, amax: np.ndarray
         fall = -(k[:-1] + 1 / step[:, None])
         stall = np.where(fall > 0, h[:-1] / fall, np.inf).min(axis=1)
     static = np.minimum(x_max[:-1], stall)
-    K = np.zeros(len(s))
-    for i in range(len(s) - 2, -1, -1):
-        K[i] = min(static[i], (K[i + 1] * inverse[i] + offset[i]).min())
+    # Both passes step through the grid one point at a time, on Python floats: a numpy
+    # expression per point of 6 numbers costs ~3x the same arithmetic (the same IEEE operations,
+    # so the same result).
+    K = [0.0] * len(s)
+    for i, (cap, rates, offsets) in reversed(list(enumerate(zip(static.tolist(), inverse.tolist(),
+                                                                offset.tolist())))):
+        K[i] = min(cap, min([K[i + 1] * r + o for r, o in zip(rates, offsets)]))
     # Forward pass (TOPP-RA Algorithm 2): the greatest admissible u that stays controllable.
-    x = np.zeros(len(s))
-    u = np.zeros(len(s) - 1)
-    for i in range(len(s) - 1):
-        u[i] = min((k[i] * x[i] + h[i]).min(), (K[i + 1] - x[i]) / step[i])
-        x[i + 1] = max(x[i] + step[i] * u[i], 0.0)
+    x = [0.0] * len(s)
+    u = [0.0] * (len(s) - 1)
+    for i, (slopes, widths, ds2) in enumerate(zip(k.tolist(), h.tolist(), step.tolist())):
+        u[i] = min(min([a * x[i] + b for a, b in zip(slopes, widths)]), (K[i + 1] - x[i]) / ds2)
+        x[i + 1] = max(x[i] + ds2 * u[i], 0.0)
+    x, u = np.array(x), np.array(u)
     x[-1] = 0.0
     u[-1] = -x[-2] / step[-1]
     return _creep_across_stops(s, x, u, dq, ddq, amax, x_max)
