@@ -155,9 +155,16 @@ def limit_use(derivatives: np.ndarray, limits: JointLimits) -> np.ndarray:
     sqrt(|qdd| / a) and cbrt(|qddd| / j) over the joints. derivatives : (3, M, 6)."""
     # the roots after the largest over the joints (they keep the order): the same figures, a
     # sixth of the roots (the check runs at every millisecond of every piece, every round)
-    return np.maximum.reduce([(np.abs(derivatives[0]) / limits.velocity).max(axis=1),
-                              np.sqrt((np.abs(derivatives[1]) / limits.acceleration).max(axis=1)),
-                              np.cbrt((np.abs(derivatives[2]) / limits.jerk).max(axis=1))])
+    return np.maximum.reduce([_largest_share(derivatives[0], limits.velocity),
+                              np.sqrt(_largest_share(derivatives[1], limits.acceleration)),
+                              np.cbrt(_largest_share(derivatives[2], limits.jerk))])
+
+
+def _largest_share(values: np.ndarray, limit: np.ndarray) -> np.ndarray:
+    """max over the joints of |values| / limit, values : (M, 6) -> (M,). One elementwise maximum
+    per joint column: numpy's reduction along a row of 6 costs about twice as much."""
+    share = np.abs(values) / limit
+    return np.maximum.reduce([share[:, j] for j in range(share.shape[1])])
 
 
 def joint_derivatives(path, profile: SmoothedProfile, t: np.ndarray) -> np.ndarray:
