@@ -23,8 +23,11 @@ If an object is not found in the coarse pass (too few of its features survive at
 or its fit is ambiguous there), it is looked for at full resolution in small windows around each of
 its features where they were in the demonstrations, when that is one place (an object that stays
 where it is: glue's second frame, 21 features of 2-5 px spread over half the image, not found
-coarsely in 5 of 12 scenes); if it moved between them, or is not found there, the whole image is
-detected at full resolution, as without focus.
+coarsely in 5 of 12 scenes); if it moved between them, the whole image is detected at full
+resolution, as without focus. So is it when any object is not found in the fine windows: a coarse
+pose can be a false fit (battery_contact seed 2, top view, new scene 2: its table frame, 19
+features of 2-6 px over the whole image, fitted 4 coarse keypoints of the wood grain 0.3 m from
+where it is; the windows there held none of it and the scene was not reproduced).
 Figures (time, localisation against the whole-image one): docs/motion.md, ``tplfd bench vision``.
 """
 
@@ -161,8 +164,9 @@ def focused_features(image: np.ndarray, models: Sequence[ObjectModel], camera: C
                      config: VisionConfig, source: str = "image") -> Features:
     """The features that locate ``models`` in ``image`` (H, W, 3) or (H, W): full-resolution
     features in a window around each object's coarse pose, or, for an object not found coarsely,
-    around where it stood in the demonstrations if that is one place and it is found there; of the
-    whole image otherwise (or when there is no object to find)."""
+    around where it stood in the demonstrations if that is one place; of the whole image if an
+    object is not found in those windows (its coarse pose was wrong, or it is not where it stood)
+    or when there is no object to find."""
     gray = as_gray(image, source)
     if not models:
         return detect_features(gray, config, source)
@@ -181,7 +185,7 @@ def focused_features(image: np.ndarray, models: Sequence[ObjectModel], camera: C
             return detect_features(gray, config, source)
         windows += found
     features = window_features(gray, windows, config, source)
-    for model in unplaced:
+    for model in models:          # a coarse pose can be wrong (a false fit at half resolution)
         try:
             locate(model, features, camera, config)
         except FrameNotFoundError:
