@@ -10,6 +10,7 @@ from scipy.ndimage import binary_dilation
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.sim import CellConfig, Task, make_task, render_scene, simulate_demos, simulate_scene
 from tplfd.sim.objects import part
+from tplfd.vision.edge_fit import fit_outline
 from tplfd.vision.faces import split_faces
 from tplfd.vision.outline import CARRIED, OutlineModel, locate_outline, outline_frames, see
 from tplfd.vision.table_look import foreground, learn_table
@@ -126,6 +127,8 @@ def test_outline_model_round_trips_and_rejects_malformed_data(plain_pick_place):
     back = OutlineModel.from_dict(json.loads(json.dumps(model.to_dict())), "m.json")
     np.testing.assert_array_equal(back.table, model.table)
     np.testing.assert_allclose(back.outline, model.outline)
+    walled = dataclasses.replace(model, textured=True, walls=0.012)
+    assert OutlineModel.from_dict(json.loads(json.dumps(walled.to_dict()))).walls == 0.012
     image, _, _ = simulate_scene("pick_place", 0, 0, PLAIN)
     seen = see(image, back.table, camera)
     np.testing.assert_allclose(locate_outline(back, seen, camera)[0], locate_outline(model, seen, camera)[0])
@@ -249,7 +252,8 @@ def test_walls_lit_brighter_than_their_top_by_a_side_lamp_are_dropped(pinhole_pi
 def test_a_textured_part_the_keypoints_miss_gets_an_outline_frame_with_its_heavier_end():
     # The bolt through the default pinhole, the light changing between demonstrations: its thread
     # repeats, so few of its keypoints are matched in every demonstration; its outline (a hex head on a
-    # thinner shaft: a faint skew in each image) carries it, the head's side known in every one.
+    # thinner shaft: a faint skew in each image) carries it, the head's side known in every one, and
+    # its edge is fitted where its walls (of its hue) meet the table where they face the camera.
     camera, images, _, poses = simulate_demos("bolt", 5, 1, CellConfig())
     bolt = part("bolt")
     truth = np.array([p["bolt"] for p in poses])
@@ -257,9 +261,24 @@ def test_a_textured_part_the_keypoints_miss_gets_an_outline_frame_with_its_heavi
     on_bolt = [m.lifted(camera, bolt.height) for m in frames.models
                if np.linalg.norm(m.demo_poses[:, :2] - truth[:, :2], axis=1).max() < 0.02]
     assert len(on_bolt) == 1 and on_bolt[0].period == pytest.approx(2 * np.pi)
-    _, spread, _, turn = _part_of(on_bolt[0], poses)
-    assert spread < 1.5e-3
+    model = on_bolt[0]
+    assert 0.5 * bolt.height < model.walls < 1.2 * bolt.height  # its walls' foot seen beyond its outline
+    _, spread, offset, turn = _part_of(model, poses)
+    assert spread < 0.6e-3                                      # without the walls modelled: 1.4 mm
     assert np.abs(np.angle(np.exp(1j * (turn - turn[0])))).max() < np.radians(5)    # never a half turn off
+    for k in range(3):                                          # without the walls: 0.3, 0.7, 1.0 mm off
+        image, _, scene = simulate_scene("bolt", 1, k, CellConfig())
+        seen = see(image, model.table, camera)
+        pos, _, _ = locate_outline(model, seen, camera)
+        x, y, theta = scene["bolt"]
+        expected = np.array([x, y]) + np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]]) @ offset
+        assert np.linalg.norm(pos - expected) < 0.3e-3, k
+    shape = min(seen.shapes, key=model.cost)                    # a fit slid 8 mm along the bolt holds it worse
+    on = fit_outline(seen.lit, shape.colour, model.outline, np.r_[shape.centre, shape.angle(model.period)], camera,
+                     chroma=True, walls=model.walls)
+    slid = fit_outline(seen.lit, shape.colour, model.outline, on.pose + [0.008 * np.cos(on.pose[2]),
+                       0.008 * np.sin(on.pose[2]), 0.0], camera, chroma=True, walls=model.walls)
+    assert on.held > 0.1 and slid.held < 0.25 * on.held
     carried = [camera.table_to_pixel(np.repeat(t[None, :2], CARRIED, axis=0), camera.table_z + bolt.height) for t in truth]
     kept = outline_frames(images, camera, carried)               # keypoints on the bolt: no outline frame
     assert not any(np.linalg.norm(m.demo_poses[:, :2] - truth[:, :2], axis=1).max() < 0.02 for m in kept.models)

@@ -13,6 +13,8 @@ so the table's texture, its mortar lines and a soft shadow beside the part do no
 textured part (a bolt: dark thread lines on bright metal) the distance is the chromaticity's (the
 log colour minus its mean over the channels, x CHROMA_SCALE): its print or thread, of the part's own
 hue, makes no edge inside it, and a shadow, which darkens every channel alike, none beside it.
+Nor do its side walls, of its hue: through a pinhole its edge is sought where the walls that face
+the camera meet the table, beyond the outline (``walls``, :func:`wall_offsets`).
 """
 
 from __future__ import annotations
@@ -50,6 +52,13 @@ class EdgeFit:
     rms_px: float
     offsets: np.ndarray
 
+    @property
+    def held(self) -> float:
+        """How well the seen edge fixes the position: the determinant of the seen points' normals'
+        scatter / N^2, (seen - across) x across (its eigenvalues / N sum to ``seen``); the larger,
+        the smaller the area the position is uncertain over."""
+        return (self.seen - self.across) * self.across
+
 
 def outline_normals(points: np.ndarray) -> np.ndarray:
     """Unit outward normals (N, 2) of a closed polygon (N, 2) (either winding)."""
@@ -68,7 +77,7 @@ def _place(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 
 def fit_outline(lit: LitImage, colour: np.ndarray, points: np.ndarray, pose: np.ndarray, camera: Camera,
-                oriented: bool = True, measure_px: float = 1.5, chroma: bool = False) -> EdgeFit:
+                oriented: bool = True, measure_px: float = 1.5, chroma: bool = False, walls: float = 0.0) -> EdgeFit:
     """Align an outline to its part's edge.
 
     lit : the image at the table's light
@@ -78,14 +87,19 @@ def fit_outline(lit: LitImage, colour: np.ndarray, points: np.ndarray, pose: np.
     oriented : False for a disc (theta is not fitted)
     measure_px : how far from the fitted outline ``EdgeFit.offsets`` looks for each point's edge
     chroma : measure the colour distance on the chromaticity (a textured part)
+    walls : height (m) of the side walls under the outline whose edge is seen where they meet the
+        table (:func:`wall_offsets`), 0: the outline's own edge is seen all round
     """
     pose = np.asarray(pose, dtype=float).copy()
     normals = outline_normals(points)
     pad = max(max(SEARCH_PX), measure_px) + 3
-    distance, origin = _distance_window(lit, colour, _place(points, pose), camera, pad, chroma)
+    world = _place(points, pose)
+    outwards = outline_normals(world)
+    feet = world + _walls(world, outwards, camera, walls)[:, None] * outwards
+    distance, origin = _distance_window(lit, colour, np.vstack([world, feet]), camera, pad, chroma)
     metres_px = camera.metres_per_pixel(camera.table_to_pixel(pose[None, :2]))
     for search in SEARCH_PX:
-        world, n_world, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, search)
+        world, n_world, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, search, walls)
         tukey = np.where(ok, np.clip(1 - (residual / (search * metres_px)) ** 2, 0, None) ** 2, 0.0)
         lever = np.column_stack([-(world[:, 1] - pose[1]), world[:, 0] - pose[0]])
         J = np.column_stack([n_world, np.sum(n_world * lever, axis=1)])[:, :3 if oriented else 2]
@@ -94,30 +108,57 @@ def fit_outline(lit: LitImage, colour: np.ndarray, points: np.ndarray, pose: np.
         Jw = J * tukey[:, None]
         delta = np.linalg.solve(Jw.T @ J + 1e-12 * np.eye(J.shape[1]), Jw.T @ residual)
         pose[:len(delta)] += delta
-    _, n_world, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, 1.5)
+    _, n_world, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, 1.5, walls)
     seen = ok & (np.abs(residual) <= 1.5 * metres_px)
     across = float(np.linalg.eigvalsh(n_world[seen].T @ n_world[seen])[0]) / len(points) if seen.any() else 0.0
     rms = float(np.sqrt(np.mean((residual[seen] / metres_px) ** 2))) if seen.any() else np.inf
     if measure_px != 1.5:
-        _, _, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, measure_px)
+        _, _, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, measure_px, walls)
     offsets = np.where(ok & (np.abs(residual) <= measure_px * metres_px), residual, np.nan)
     return EdgeFit(pose, float(np.mean(seen)), across, rms, offsets)
 
 
-def _measure(distance, origin, points, normals, pose, camera: Camera, metres_px: float, search: float):
-    """The outline at ``pose`` and its points' distances to their edges within ``search`` px.
+def wall_offsets(points: np.ndarray, pose: np.ndarray, camera: Camera, walls: float) -> np.ndarray:
+    """How far beyond each point of an outline (N, 2) at ``pose`` (3,) the part's edge is seen when side
+    walls ``walls`` m tall stand under it, (N,) metres along its outward normals (:func:`_walls`)."""
+    world = _place(points, pose)
+    return _walls(world, outline_normals(world), camera, walls)
+
+
+def _walls(world: np.ndarray, normals: np.ndarray, camera: Camera, walls: float) -> np.ndarray:
+    """:func:`wall_offsets` of the outline ``world`` (N, 2) on the table with outward ``normals`` (N, 2).
+
+    The outline lies on the table plane where the camera's rays through the top face meet it.
+    Through a pinhole the wall under an outline point is seen from that point towards the point's
+    foot (the top point's x, y on the table); where that runs
+    outwards, the wall stands in front of the table beyond the outline, and a colour distance that
+    does not tell the wall from its top face (the chromaticity: a wall is a shade of its face) sees
+    the edge at the foot. Where it runs inwards the wall is hidden under the top face: 0.
+    """
+    if walls == 0.0 or not camera.perspective:
+        return np.zeros(len(world))
+    foot = camera.pixel_to_table(camera.table_to_pixel(world), camera.table_z + walls)
+    return np.maximum(np.sum((foot - world) * normals, axis=1), 0.0)
+
+
+def _measure(distance, origin, points, normals, pose, camera: Camera, metres_px: float, search: float,
+             walls: float = 0.0):
+    """The outline at ``pose`` and its points' distances to their edges within ``search`` px (the
+    edge expected :func:`wall_offsets` beyond the outline).
 
     returns : world (N, 2), outward normals (N, 2), residual (N,) metres along them, found (N,) bool
     """
     world = _place(points, pose)
     c, s = np.cos(pose[2]), np.sin(pose[2])
     n_world = normals @ np.array([[c, s], [-s, c]])
-    uv = camera.table_to_pixel(world)
-    d = camera.table_to_pixel(world + metres_px * n_world) - uv
+    beyond = _walls(world, n_world, camera, walls)
+    expected = world + beyond[:, None] * n_world
+    uv = camera.table_to_pixel(expected)
+    d = camera.table_to_pixel(expected + metres_px * n_world) - uv
     d /= np.linalg.norm(d, axis=1, keepdims=True) + 1e-12
     offsets, ok = _edge_offsets(distance, uv - origin, d, search)
     edge_xy = camera.pixel_to_table(uv + offsets[:, None] * d)
-    return world, n_world, np.sum((edge_xy - world) * n_world, axis=1), ok
+    return world, n_world, np.sum((edge_xy - world) * n_world, axis=1) - beyond, ok
 
 
 def _distance_window(lit: LitImage, colour: np.ndarray, world: np.ndarray, camera: Camera,

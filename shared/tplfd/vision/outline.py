@@ -37,7 +37,7 @@ from scipy.optimize import linear_sum_assignment
 
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.vision.camera import Camera
-from tplfd.vision.edge_fit import SEARCH_PX, EdgeFit, fit_outline, outline_normals
+from tplfd.vision.edge_fit import SEARCH_PX, EdgeFit, fit_outline, outline_normals, wall_offsets
 from tplfd.vision.heights import poses_at_height
 from tplfd.vision.separate import AMBIGUOUS, MIN_ON_BOUNDARY, places_in_region
 from tplfd.vision.table_look import LitImage, fit_light, learn_table, regions
@@ -49,12 +49,15 @@ CARRIED = 3                # a textured region with this many keypoints matched 
 HEAVY_END = 0.08           # median |skew| over the demonstrations beyond which an elongated outline has a heavier end
 AMBIGUOUS_MARGIN = 1.0     # a second region this close to the best cost makes a fit ambiguous
 MIN_SEEN = 0.6             # the edge fit must find the edge along this fraction of the outline,
-MIN_SEEN_TEXTURED = 0.5    # of a textured part's: its edge against its own side walls, of its hue, is not seen
+MIN_SEEN_TEXTURED = 0.5    # of a textured part's (its edge on the chromaticity, fainter where walls stand)
 MIN_ACROSS = 0.1           # ... and in every direction: EdgeFit.across (a fit slid along its part's sides
                            # still sees them, but not the ends that would stop it)
 MIN_AREA_M2 = 2.5e-4       # smallest region considered, m^2 (a 16 mm square)
 OUTLINE_POINTS = 240
 TEMPLATE_ROUNDS = 2        # times the template outline is moved to the demonstrations' edges
+WALL_STEP = 0.005          # m: a textured part's walls are tried at heights this far apart (:func:`_wall_height`) ...
+WALL_RISE = 1.25           # ... until the demonstrations' disagreement with one outline rises this many times its least
+MAX_WALLS = 0.1            # m, or reaches this height (the tallest wall tplfd.vision.faces drops)
 END_SHIFTS = 2             # a fit from a region also starts this many search widths along its axis each way,
 ELONGATED = 2.0            # if the outline is this many times longer than wide
 
@@ -202,7 +205,9 @@ class OutlineModel:
     its frame, metres, on the table plane;  demo_poses : (M, 3) its pose in each demonstration on the
     plane of its top face;  table : (h, w, 3) uint8, the table's look at 1/COARSE resolution;
     height : of its top face above the table, metres (:meth:`lifted`);  textured : a textured part
-    (not matte), whose edge is fitted on the chromaticity (:func:`tplfd.vision.edge_fit.fit_outline`)
+    (not matte), whose edge is fitted on the chromaticity (:func:`tplfd.vision.edge_fit.fit_outline`);
+    walls : for a textured part, the height (m) of the side walls its edges show through a pinhole
+    (beyond the outline where they face the camera: :func:`tplfd.vision.edge_fit.wall_offsets`)
 
     The outline is fitted where the camera's rays meet the table plane: through a pinhole the top
     face, ``height`` above the table, is seen there magnified about the camera's nadir by
@@ -223,6 +228,7 @@ class OutlineModel:
     table: np.ndarray
     height: float = 0.0
     textured: bool = False
+    walls: float = 0.0
 
     @property
     def oriented(self) -> bool:
@@ -249,7 +255,7 @@ class OutlineModel:
         return {"name": self.name, "colour": self.colour.tolist(), "area": self.area, "length": self.length,
                 "width": self.width, "period": self.period, "reference": self.reference,
                 "outline": self.outline.tolist(), "demo_poses": self.demo_poses.tolist(), "height": self.height,
-                "textured": self.textured,
+                "textured": self.textured, "walls": self.walls,
                 "table_png": base64.b64encode(png.tobytes()).decode("ascii")}
 
     @classmethod
@@ -266,7 +272,8 @@ class OutlineModel:
                         float(data["length"]), float(data["width"]), float(data["period"]),
                         float(data["reference"]), np.asarray(data["outline"], float).reshape(-1, 2),
                         np.asarray(data["demo_poses"], float).reshape(-1, 3), table,
-                        float(data.get("height", 0.0)), bool(data.get("textured", False)))
+                        float(data.get("height", 0.0)), bool(data.get("textured", False)),
+                        float(data.get("walls", 0.0)))
         except (TypeError, ValueError, cv2.error) as error:
             raise InputError(f"{source}: outline model is malformed: {error}") from None
         if table is None or len(model.outline) < 8 or min(model.area, model.length, model.width) <= 0:
@@ -355,21 +362,18 @@ def _model(name: str, seen: list[Shape], scenes: list[Scene], table: np.ndarray,
     reference = _mean_angle(raw, period)
     poses = np.column_stack([centres, [nearest_angle(a, period, reference) for a in raw]])
     outline = _template(seen[0], poses[0], camera, period)
+    walls = 0.0
+    if textured and camera.perspective:        # its walls, of its hue, seen beyond its outline (edge_fit)
+        walls = _wall_height(scenes, seen, outline, poses, camera, period != 0)
+        outline = _without_walls(outline, poses[0], camera, walls)
     for round_ in range(TEMPLATE_ROUNDS):     # the outline moved to the edges the demonstrations show
         fit = _fit_from_region if round_ == 0 else fit_outline
         fitted = [fit(sc.lit, s.colour, outline, pose, camera, period != 0, measure_px=1.5 * COARSE,
-                      chroma=textured)
+                      chroma=textured, walls=walls)
                   for sc, s, pose in zip(scenes, seen, poses)]
-        offsets = np.array([f.offsets for f in fitted])                     # (M, N)
-        found = np.isfinite(offsets).sum(axis=0) >= max(2, len(seen) // 2)
-        shift = np.zeros(len(outline))
-        if period == 0:     # a disc stays a circle about its frame's origin, its axis: only its radius moves
-            shift[:] = np.nanmedian(offsets) if np.isfinite(offsets).any() else 0.0
-        else:
-            shift[found] = np.nanmedian(offsets[:, found], axis=0)
-        outline = outline + shift[:, None] * outline_normals(outline)
+        outline = _moved(outline, fitted, period == 0)
         poses = np.array([f.pose for f in fitted])
-    fitted = [fit_outline(sc.lit, s.colour, outline, pose, camera, period != 0, chroma=textured)
+    fitted = [fit_outline(sc.lit, s.colour, outline, pose, camera, period != 0, chroma=textured, walls=walls)
               for sc, s, pose in zip(scenes, seen, poses)]
     poses = np.array([f.pose for f in fitted])
     poses[:, 2] = [nearest_angle(a, period, reference) for a in poses[:, 2]]
@@ -377,7 +381,68 @@ def _model(name: str, seen: list[Shape], scenes: list[Scene], table: np.ndarray,
     return OutlineModel(name=name, colour=colour, area=float(np.median([s.area for s in seen])),
                         length=float(np.median([s.length for s in seen])),
                         width=float(np.median([s.width for s in seen])), period=period, reference=reference,
-                        outline=outline, demo_poses=poses, table=table, textured=textured)
+                        outline=outline, demo_poses=poses, table=table, textured=textured, walls=walls)
+
+
+def _moved(outline: np.ndarray, fitted: list[EdgeFit], disc: bool = False) -> np.ndarray:
+    """The outline (N, 2) moved along its normals to the median edge its fits (M) found, where at least
+    half of them (and 2) found one; a disc stays a circle about its frame's origin, its axis: only its
+    radius moves (by the median of all)."""
+    offsets, found = _found_offsets(fitted)
+    shift = np.zeros(len(outline))
+    if disc:
+        shift[:] = np.nanmedian(offsets) if np.isfinite(offsets).any() else 0.0
+    else:
+        shift[found] = np.nanmedian(offsets[:, found], axis=0)
+    return outline + shift[:, None] * outline_normals(outline)
+
+
+def _found_offsets(fitted: list[EdgeFit]) -> tuple[np.ndarray, np.ndarray]:
+    """The fits' (M) offsets (M, N) and which outline points (N,) at least half of them (and 2) found."""
+    offsets = np.array([f.offsets for f in fitted])
+    return offsets, np.isfinite(offsets).sum(axis=0) >= max(2, len(fitted) // 2)
+
+
+def _without_walls(outline: np.ndarray, pose: np.ndarray, camera: Camera, walls: float) -> np.ndarray:
+    """A region's outline (N, 2) at ``pose`` with the walls ``walls`` m tall that it took in removed."""
+    return outline - wall_offsets(outline, pose, camera, walls)[:, None] * outline_normals(outline)
+
+
+def _wall_height(scenes: list[Scene], seen: list[Shape], outline: np.ndarray, poses: np.ndarray, camera: Camera,
+                 oriented: bool) -> float:
+    """The height (m) of a textured part's side walls, of its hue, as its edges in the demonstrations
+    show them: at every WALL_STEP from 0, the template (N, 2) without those walls is moved once to
+    the edges the demonstrations (M, from their regions' poses (M, 3)) show and refitted; a wrong
+    height leaves each demonstration's edge off the one rigid outline by what its place in the image
+    shows of the walls, so the height is where the demonstrations disagree least
+    (:func:`_disagreement`): the low of a parabola through the least and its neighbours. The scan
+    stops once the disagreement is WALL_RISE x its least (or at MAX_WALLS)."""
+    heights, scores = [], []
+    while not scores or (scores[-1] < WALL_RISE * min(scores) and heights[-1] < MAX_WALLS):
+        height = len(heights) * WALL_STEP
+        top = _without_walls(outline, poses[0], camera, height)
+        fitted = [fit_outline(sc.lit, s.colour, top, pose, camera, oriented, measure_px=1.5 * COARSE, chroma=True,
+                              walls=height) for sc, s, pose in zip(scenes, seen, poses)]
+        top = _moved(top, fitted, not oriented)
+        scores.append(_disagreement([fit_outline(sc.lit, s.colour, top, f.pose, camera, oriented, chroma=True,
+                                                 walls=height) for sc, s, f in zip(scenes, seen, fitted)]))
+        heights.append(height)
+    k = int(np.argmin(scores))
+    if 0 < k < len(scores) - 1:
+        curve = scores[k - 1] - 2 * scores[k] + scores[k + 1]
+        if curve > 0:
+            return heights[k] + WALL_STEP * float(np.clip(0.5 * (scores[k - 1] - scores[k + 1]) / curve, -0.5, 0.5))
+    return heights[k]
+
+
+def _disagreement(fitted: list[EdgeFit]) -> float:
+    """How far the edges its fits (M) found lie from one rigid outline: the median over the outline
+    points that at least half of them (and 2) found of each fit's offset from their median, metres."""
+    offsets, found = _found_offsets(fitted)
+    if not found.any():
+        return np.inf
+    kept = offsets[:, found]
+    return float(np.nanmedian(np.abs(kept - np.nanmedian(kept, axis=0))))
 
 
 def _mean_angle(angles: np.ndarray, period: float) -> float:
@@ -444,7 +509,7 @@ def locate_outline(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[n
                                      f"at {_at(best.centre, model, camera)} and {_at(other.centre, model, camera)} m")
         start = np.r_[best.centre, nearest_angle(best.angle(model.period), model.period, model.reference)]
     fit = _fit_from_region(scene.lit, best.colour, model.outline, start, camera, model.oriented,
-                           chroma=model.textured)
+                           chroma=model.textured, walls=model.walls)
     if fit.seen < (MIN_SEEN_TEXTURED if model.textured else MIN_SEEN) or fit.across < MIN_ACROSS:
         raise FrameNotFoundError(f"{model.name} not found: its edge is seen along {fit.seen:.0%} of its outline "
                                  f"({fit.across:.0%} across its least seen direction) "
@@ -458,9 +523,11 @@ def locate_outline(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[n
 def _fit_from_region(lit, colour, outline: np.ndarray, pose: np.ndarray, camera: Camera, oriented: bool,
                      **options) -> EdgeFit:
     """:func:`fit_outline` started at a region's pose and, for an elongated outline, also at poses
-    shifted along its long axis by up to END_SHIFTS x 2 SEARCH_PX[0] pixels: the fit that sees most
-    of the edge. A region that lost an end of its part (a bolt's pale tip against a pale table) has
-    its centre off along that axis by more than the fit's own search."""
+    shifted along its long axis by up to END_SHIFTS x 2 SEARCH_PX[0] pixels: a region that lost an
+    end of its part (a bolt's pale tip against a pale table) has its centre off along that axis by
+    more than the fit's own search. A shifted fit is taken only if it both sees more of the edge and
+    holds its position better (:attr:`EdgeFit.held`; of those, the best held): a fit slid along the
+    axis sees the long sides as well, and the first template at teach sees the ends poorly anywhere."""
     fit = fit_outline(lit, colour, outline, pose, camera, oriented, **options)
     d = outline - outline.mean(axis=0)
     values, vectors = np.linalg.eigh(d.T @ d)
@@ -470,7 +537,8 @@ def _fit_from_region(lit, colour, outline: np.ndarray, pose: np.ndarray, camera:
     step = 2 * SEARCH_PX[0] * camera.metres_per_pixel() * np.array([[c, -s], [s, c]]) @ vectors[:, 1]
     shifted = [fit_outline(lit, colour, outline, np.r_[pose[:2] + k * step, pose[2]], camera, oriented, **options)
                for k in range(-END_SHIFTS, END_SHIFTS + 1) if k]
-    return max([fit, *shifted], key=lambda f: (f.seen, -f.rms_px))
+    better = [f for f in shifted if f.seen > fit.seen and f.held > fit.held]
+    return max(better, key=lambda f: f.held) if better else fit
 
 
 def _inside_larger(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[Shape, np.ndarray] | None:
