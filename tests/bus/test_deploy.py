@@ -294,8 +294,14 @@ def test_over_mutual_tls_a_forged_answer_to_the_planner_s_localise_query_is_refu
             queryable = clients[name].session.declare_queryable(
                 key, lambda query, name=name: query.reply(query.key_expr, name.encode()))
             stack.callback(queryable.undeclare)
-        replies = list(clients["tplfd-planner"].session.get(key, timeout=2.0))
-    assert [reply.ok.payload.to_bytes() for reply in replies if reply.ok is not None] == [b"tplfd-vision"]
+        # the queryables' declarations reach the router asynchronously: ask until vision's answer
+        # comes (a loaded machine took over 2 s), keeping every answer of every try
+        answers: list[bytes] = []
+        deadline = time.monotonic() + 20.0
+        while b"tplfd-vision" not in answers and time.monotonic() < deadline:
+            answers += [reply.ok.payload.to_bytes()
+                        for reply in clients["tplfd-planner"].session.get(key, timeout=2.0) if reply.ok is not None]
+    assert set(answers) == {b"tplfd-vision"}, answers
 
 
 def test_over_mutual_tls_only_a_service_itself_holds_its_liveliness_token(certificates, loopback_endpoint, tmp_path):
