@@ -12,10 +12,12 @@ from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.evaluate import compare_to_truth, frame_parts
 from tplfd.learn import GMMConfig
 from tplfd.model import TaskModel
+from tplfd.reproduce_flow import scene_observation
 from tplfd.pipeline import (Observation, TeachConfig, image_observation, localise, reproduce,
                             reproduce_from_poses, teach, teach_from_observations)
 from tplfd.sim import make_task, simulate, simulate_demos, simulate_scene
 from tplfd.sim.objects import part
+from tplfd.vision import locate
 
 TASK, SEED = "pick_place", 1
 # A fixed K near the one the BIC picks for this task: one EM fit instead of the search (fast)
@@ -64,6 +66,29 @@ def test_a_new_scene_is_reproduced_within_a_few_mm_at_the_parts(taught):
     errors = compare_to_truth(path, truth, model.camera.table_z)
     assert errors["parts"] < 0.004
     assert errors["grasp_release"] < 0.004
+
+
+def test_the_poses_the_focused_pass_found_are_those_a_localisation_finds_in_its_features(taught):
+    # tplfd.vision.focus.located_features: its check that every object is in the windows' features
+    # locates each one; localise takes those poses instead of fitting the objects again
+    model, _ = taught
+    image, _, _ = simulate_scene(TASK, SEED, 1)
+    observation = scene_observation(model, image)
+    objects = [f.object_model for f in model.frames if f.kind == "object"]
+    assert [known.model for known in observation.poses] == objects
+    vision = observation.poses[0].config
+    for known in observation.poses:
+        pos, ang, n = locate(known.model, observation.features, model.camera, vision)
+        np.testing.assert_array_equal(known.pose[0], pos)
+        assert known.pose[1:] == (ang, n) and n >= vision.min_inliers
+        # another camera or another config is not what the pose was found with
+        assert observation.known_pose(known.model, dataclasses.replace(model.camera), vision) is None
+        assert observation.known_pose(known.model, model.camera, dataclasses.replace(vision, min_inliers=4)) is None
+    fitted = localise(model, dataclasses.replace(observation, poses=[]))
+    taken = localise(model, observation)
+    np.testing.assert_array_equal(taken.pos, fitted.pos)
+    np.testing.assert_array_equal(taken.ang, fitted.ang)
+    np.testing.assert_array_equal(taken.support, fitted.support)
 
 
 def test_the_cut_in_starts_at_the_robot_and_keeps_the_grasp(taught):

@@ -7,7 +7,8 @@ import functools
 
 import numpy as np
 
-from tplfd.vision import Features, VisionConfig, detect_features
+from tplfd.vision import Camera, Features, VisionConfig, detect_features
+from tplfd.vision.object_model import ObjectModel
 from tplfd.vision.hands import HandDetection, make_hand_detector
 
 
@@ -24,11 +25,51 @@ class Observation:
     image : ndarray, shape (H, W, 3), uint8, or None
         The image itself when it is at hand (the outline frames need it; a learner that only
         receives features has none).
+    poses : list of KnownPose
+        Objects already located in ``features`` (by the focused pass that detected them:
+        :func:`tplfd.vision.focus.located_features`), so that a localisation need not fit them
+        again (:meth:`known_pose`).
     """
 
     features: Features
     hands: list[HandDetection]
     image: np.ndarray | None = None
+    poses: list["KnownPose"] = dataclasses.field(default_factory=list)
+
+    def known_pose(self, model: ObjectModel, camera: Camera,
+                   config: VisionConfig) -> tuple[np.ndarray, float, int] | None:
+        """The pose :func:`tplfd.vision.locate` gives ``model`` in these features, if it was found
+        already.
+
+        Parameters
+        ----------
+        model : ObjectModel
+            The object (the same object as the pose was found for).
+        camera : Camera
+            The image's camera model (the same object).
+        config : VisionConfig
+            The localisation settings (equal ones).
+
+        Returns
+        -------
+        tuple (pos, ang, n_inliers) or None
+            As :func:`tplfd.vision.locate` returns them; None if not found with these.
+        """
+        for known in self.poses:
+            if known.model is model and known.camera is camera and known.config == config:
+                return known.pose
+        return None
+
+
+@dataclasses.dataclass(frozen=True)
+class KnownPose:
+    """An object's pose found in an observation's features: ``pose`` = (pos (2,), ang, n_inliers),
+    as :func:`tplfd.vision.locate` gives ``model`` there with ``camera`` and ``config``."""
+
+    model: ObjectModel
+    camera: Camera
+    config: VisionConfig
+    pose: tuple[np.ndarray, float, int]
 
 
 def image_observation(image: np.ndarray, vision: VisionConfig, source: str,

@@ -21,9 +21,9 @@ from tplfd.learn.smoothing import relative_accel_scale, smoothest_path
 from tplfd.learn.transfer import transfer_frame, transfer_points
 from tplfd.learn.yaw import free_rows, hold_free, yaw_spread
 from tplfd.model import LocatedFrames, TaskModel
-from tplfd.observation import Observation, observation_of
+from tplfd.observation import KnownPose, Observation, observation_of
 from tplfd.vision import Camera, VisionConfig, locate
-from tplfd.vision.focus import focused_features
+from tplfd.vision.focus import located_features
 from tplfd.vision.hands import best_hand
 from tplfd.vision.outline import Scene, locate_outline, see
 
@@ -73,8 +73,9 @@ def localise(model: TaskModel, observation: Observation, camera: Camera | None =
             centre = np.array([[(hand.box[0] + hand.box[2]) / 2, (hand.box[1] + hand.box[3]) / 2]])
             p, a = camera.pixel_to_table(centre, camera.table_z + spec.height)[0], 0.0
             n = int(round(100 * hand.confidence))
-        else:
-            p, a, n = locate(spec.object_model, observation.features, camera, vision)
+        else:                            # found already by the focused pass, or located here
+            p, a, n = (observation.known_pose(spec.object_model, camera, vision)
+                       or locate(spec.object_model, observation.features, camera, vision))
         names.append(spec.name)
         pos.append(p)
         ang.append(a)
@@ -256,10 +257,14 @@ def reproduce(model: TaskModel, image: np.ndarray, start: Sequence[float] | None
 def scene_observation(model: TaskModel, image: np.ndarray, camera: Camera | None = None,
                       source: str = "new image") -> Observation:
     """What ``model`` needs to see in a new image (H, W, 3): the features where its (keypoint) objects are
-    (a coarse pass, then a fine one: :mod:`tplfd.vision.focus`) and the hands if it has a hand
+    (a coarse pass, then a fine one: :mod:`tplfd.vision.focus`), with the poses that pass found
+    them at (``Observation.poses``: :func:`localise` takes them), and the hands if it has a hand
     frame."""
     vision = VisionConfig(**{**model.config.get("vision", {}), "detector": model.detector})
+    camera = camera or model.camera
     objects = [f.object_model for f in model.frames if f.kind == "object"]
-    features = focused_features(image, objects, camera or model.camera, vision, source)
+    features, poses = located_features(image, objects, camera, vision, source)
     with_hands = any(f.kind == "hand" for f in model.frames)
-    return observation_of(image, features, vision, with_hands)
+    observation = observation_of(image, features, vision, with_hands)
+    observation.poses = [KnownPose(m, camera, vision, pose) for m, pose in zip(objects, poses or [])]
+    return observation

@@ -27,7 +27,9 @@ coarsely in 5 of 12 scenes); if it moved between them, the whole image is detect
 resolution, as without focus. So is it when any object is not found in the fine windows: a coarse
 pose can be a false fit (battery_contact seed 2, top view, new scene 2: its table frame, 19
 features of 2-6 px over the whole image, fitted 4 coarse keypoints of the wood grain 0.3 m from
-where it is; the windows there held none of it and the scene was not reproduced).
+where it is; the windows there held none of it and the scene was not reproduced). The poses that
+check finds are returned with the features (:func:`located_features`): a localisation in them takes
+them instead of fitting every object again.
 Figures (time, localisation against the whole-image one): docs/motion.md, ``tplfd bench vision``.
 """
 
@@ -167,9 +169,19 @@ def focused_features(image: np.ndarray, models: Sequence[ObjectModel], camera: C
     around where it stood in the demonstrations if that is one place; of the whole image if an
     object is not found in those windows (its coarse pose was wrong, or it is not where it stood)
     or when there is no object to find."""
+    return located_features(image, models, camera, config, source)[0]
+
+
+def located_features(image: np.ndarray, models: Sequence[ObjectModel], camera: Camera,
+                     config: VisionConfig, source: str = "image"
+                     ) -> tuple[Features, list[tuple[np.ndarray, float, int]] | None]:
+    """:func:`focused_features` and each model's pose in them, as :func:`locate` finds it with
+    ``camera`` and ``config`` ((pos (2,), ang, n_inliers) per model, in order; found by the check
+    that every object is in the windows' features, so a localisation need not fit it again: issue
+    13, 2 of a pick_place reproduction's 6 fits), or None with the whole image's features."""
     gray = as_gray(image, source)
     if not models:
-        return detect_features(gray, config, source)
+        return detect_features(gray, config, source), None
     coarse = coarse_features(gray, config, source)
     windows, unplaced = [], []
     for model in models:
@@ -182,12 +194,13 @@ def focused_features(image: np.ndarray, models: Sequence[ObjectModel], camera: C
     for model in unplaced:
         found = demo_windows(model, camera, gray.shape[:2])
         if found is None:
-            return detect_features(gray, config, source)
+            return detect_features(gray, config, source), None
         windows += found
     features = window_features(gray, windows, config, source)
+    poses = []
     for model in models:          # a coarse pose can be wrong (a false fit at half resolution)
         try:
-            locate(model, features, camera, config)
+            poses.append(locate(model, features, camera, config))
         except FrameNotFoundError:
-            return detect_features(gray, config, source)
-    return features
+            return detect_features(gray, config, source), None
+    return features, poses
