@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tplfd.vision.geometry import Tolerance, inlier_matrix, wrap_angle
+from tplfd.vision.geometry import MatchShapes, Tolerance, inlier_matrix, motion_inliers, wrap_angle
 
 
 def defined_inliers(a, b, src, dst, rotation, scale, anchor, tol):
@@ -38,3 +38,8 @@ def test_inliers_are_the_matches_within_the_tolerances(rigid, anchored):
     expected = defined_inliers(a, b, src, dst, rotation, scale, anchor, tol)
     assert got.shape == (h, n) and got[0].sum() > 20       # the test has inliers to find
     np.testing.assert_array_equal(got, expected)
+    if not anchored:       # one refined motion at a time, the matches' shapes computed once
+        shapes = MatchShapes.of(rotation, scale)
+        for k in range(0, h, 7):
+            np.testing.assert_array_equal(motion_inliers(complex(a[k]), complex(b[k]), src, dst, shapes, tol),
+                                          expected[k])

@@ -78,6 +78,33 @@ class Tolerance:
     scale: float
 
 
+@dataclasses.dataclass(frozen=True)
+class MatchShapes:
+    """Each match's own orientation change and size ratio in the forms the inlier tests use.
+
+    turn_cos, turn_sin : arrays, shape (N,)   cos and sin of the orientation change
+    log_scale : array, shape (N,)             log of the size ratio
+    """
+
+    turn_cos: np.ndarray
+    turn_sin: np.ndarray
+    log_scale: np.ndarray
+
+    @classmethod
+    def of(cls, rotation: np.ndarray, scale: np.ndarray) -> "MatchShapes":
+        """rotation, scale : arrays, shape (N,), radians and size ratios."""
+        return cls(np.cos(rotation), np.sin(rotation), np.log(scale))
+
+
+def _shape_agrees(unit: np.ndarray, size: np.ndarray, shapes: MatchShapes, tol: Tolerance) -> np.ndarray:
+    """Which matches' orientation and size agree with motions of rotation ``unit`` (H,) complex,
+    |unit| = 1, and scale ``size`` (H,): |wrap(rotation - angle)| <= tol.angle as
+    cos(rotation - angle) >= cos(tol.angle) (tol.angle < pi), |log(scale / size)| <= log(1 +
+    tol.scale) on the logarithms of each side.  returns (H, N) bool"""
+    return ((shapes.turn_cos * unit.real[:, None] + shapes.turn_sin * unit.imag[:, None] >= np.cos(tol.angle))
+            & (np.abs(shapes.log_scale - np.log(size)[:, None]) <= np.log1p(tol.scale)))
+
+
 def inlier_matrix(a: np.ndarray, b: np.ndarray, src: np.ndarray, dst: np.ndarray, rotation: np.ndarray,
                   scale: np.ndarray, anchor: np.ndarray | None, tol: Tolerance) -> np.ndarray:
     """Which matches agree with which motion.
@@ -92,22 +119,17 @@ def inlier_matrix(a: np.ndarray, b: np.ndarray, src: np.ndarray, dst: np.ndarray
     returns : array, shape (H, N), bool  (computed in blocks of hypotheses to bound the memory)
 
     The three tests in forms without an angle, a logarithm or a square root per element (the
-    costly part of a localisation): |wrap(rotation - angle a)| <= tol.angle as
-    cos(rotation - angle a) >= cos(tol.angle) (tol.angle < pi), |log(scale / |a|)| <= log(1 +
-    tol.scale) on the logarithms of each side, and |residual| <= allowed on the squares; the
-    residual only for the pairs whose orientation and size agree (most pairs' do not).
+    costly part of a localisation): the orientation and size as :func:`_shape_agrees` tests them,
+    |residual| <= allowed on the squares; the residual only for the pairs whose orientation and
+    size agree (most pairs' do not).
     """
     out = np.empty((len(a), len(src)), dtype=bool)
-    turn_cos, turn_sin = np.cos(rotation), np.sin(rotation)
-    log_scale = np.log(scale)
-    cos_tol, log_tol = np.cos(tol.angle), np.log1p(tol.scale)
+    shapes = MatchShapes.of(rotation, scale)
     for start in range(0, len(a), BLOCK):
         rows = slice(start, start + BLOCK)
         ab, bb = a[rows], b[rows]
         size = np.abs(ab)
-        unit = ab / size                                             # exp(i angle a)
-        agree = ((turn_cos * unit.real[:, None] + turn_sin * unit.imag[:, None] >= cos_tol)
-                 & (np.abs(log_scale - np.log(size)[:, None]) <= log_tol))
+        agree = _shape_agrees(ab / size, size, shapes, tol)
         h, n = np.nonzero(agree)
         allowed = tol.distance
         if anchor is not None:
@@ -117,6 +139,20 @@ def inlier_matrix(a: np.ndarray, b: np.ndarray, src: np.ndarray, dst: np.ndarray
         agree[h, n] = residual.real ** 2 + residual.imag ** 2 <= allowed ** 2
         out[rows] = agree
     return out
+
+
+def motion_inliers(a: complex, b: complex, src: np.ndarray, dst: np.ndarray, shapes: MatchShapes,
+                   tol: Tolerance) -> np.ndarray:
+    """Which matches agree with the one refined motion (a, b): :func:`inlier_matrix`'s row for it
+    (anchor None), with the matches' shapes computed once for the many motions of a refinement.
+
+    src, dst : arrays, shape (N,), complex;  shapes : the N matches';  returns : array, shape (N,), bool
+    """
+    ab = np.array([a])
+    size = np.abs(ab)
+    residual = ab[0] * src + b - dst
+    return _shape_agrees(ab / size, size, shapes, tol)[0] & \
+        (residual.real ** 2 + residual.imag ** 2 <= tol.distance ** 2)
 
 
 def count_inliers(inliers: np.ndarray, groups: np.ndarray | None = None) -> np.ndarray:
@@ -170,14 +206,16 @@ def polish(a: complex, b: complex, inliers: np.ndarray, src: np.ndarray, dst: np
     inliers : array, shape (N,), bool   the starting inliers of the motion (a, b)
     returns : (a, b, inliers (N,) bool)
     """
+    shapes = MatchShapes.of(rotation, scale)
     for fraction in CAUCHY_SCHEDULE:
         if inliers.sum() >= 2:
             # Cauchy weights, annealed: first every inlier pulls (away from a rough start), at the
             # end a match near the tolerance barely does.
-            residual = np.abs(a * src[inliers] + b - dst[inliers])
+            src_in, dst_in = src[inliers], dst[inliers]
+            residual = np.abs(a * src_in + b - dst_in)
             weights = 1.0 / (1.0 + (residual / (fraction * tol.distance)) ** 2)
-            a, b = fit_motion(src[inliers], dst[inliers], rigid, weights)
-        inliers = inlier_matrix(np.array([a]), np.array([b]), src, dst, rotation, scale, None, tol)[0]
+            a, b = fit_motion(src_in, dst_in, rigid, weights)
+        inliers = motion_inliers(a, b, src, dst, shapes, tol)
     return a, b, inliers
 
 

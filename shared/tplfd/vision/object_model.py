@@ -31,8 +31,9 @@ from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.vision.camera import Camera
 from tplfd.vision.config import VisionConfig
 from tplfd.vision.features import Features
-from tplfd.vision.geometry import (Tolerance, count_inliers, fit_motion, inlier_matrix, motion_clusters,
-                                   point_hypotheses, polish, refine, to_complex, wrap_angle)
+from tplfd.vision.geometry import (MatchShapes, Tolerance, count_inliers, fit_motion, inlier_matrix,
+                                   motion_clusters, motion_inliers, point_hypotheses, polish, refine,
+                                   to_complex, wrap_angle)
 from tplfd.vision.matching import candidate_matches, descriptor_distances, match_pair
 
 log = logging.getLogger(__name__)
@@ -527,6 +528,7 @@ def _pose_modes(matches: _Matches, hyp: np.ndarray, tol: Tolerance) -> list[tupl
         return []
     a, b = point_hypotheses(m.src[hyp], m.dst[hyp], m.rotation[hyp], np.ones(len(hyp)))
     loose = inlier_matrix(a, b, m.src, m.dst, m.rotation, m.scale, m.src[hyp], tol)
+    shapes = MatchShapes.of(m.rotation, m.scale)
     scores = count_inliers(loose, m.k)
     poses: list[tuple[complex, complex, int]] = []
     explained = np.zeros(len(m.src), dtype=bool)
@@ -542,7 +544,7 @@ def _pose_modes(matches: _Matches, hyp: np.ndarray, tol: Tolerance) -> list[tupl
         anchor = int(np.searchsorted(free, hyp[h]))
         a_h, b_h, _ = refine(anchor, loose[h, free], m.src[free], m.dst[free], m.rotation[free], m.scale[free],
                              True, tol)
-        inliers = inlier_matrix(np.array([a_h]), np.array([b_h]), m.src, m.dst, m.rotation, m.scale, None, tol)[0]
+        inliers = motion_inliers(a_h, b_h, m.src, m.dst, shapes, tol)
         poses.append((a_h, b_h, int(count_inliers(inliers[None], m.k)[0])))   # ... scored on all
         explained |= inliers
         scores = count_inliers(loose & ~explained, m.k)
