@@ -96,11 +96,12 @@ def student_t_weights(mu: np.ndarray, precision: np.ndarray, dof: float, iterati
     for _ in range(iterations):
         # the mean of product(mu, w P), by a solve: the covariance is not needed here
         x = np.linalg.solve(np.einsum("qt,qtij->tij", w, precision),
-                            (w[..., None] * pulled).sum(0)[..., None])[..., 0]
-        diff = mu - x[None]
-        maha = (diff * (precision @ diff[..., None])[..., 0]).sum(-1)        # (Q, T)
+                            np.einsum("qt,qti->ti", w, pulled)[..., None])[..., 0]
+        diff = mu - x
+        # two-operand einsums (a batched matmul of 4 x 4 by 4 x 1 costs more; 12 % of an iteration)
+        maha = np.einsum("qti,qti->qt", diff, np.einsum("qtij,qtj->qti", precision, diff))   # (Q, T)
         new = (dof + dim) / (dof + maha)
-        done = np.max(np.abs(new - w) / new) < tol
+        done = (np.abs(new - w) / new).max() < tol
         w = new
         if done:
             break
