@@ -19,9 +19,10 @@ import dataclasses
 import functools
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import PPoly
 
 from tplfd.errors import TrajectoryError, UnreachableError
+from tplfd.motion.cubic import not_a_knot_spline
 from tplfd.motion.kinematics import UR5Kinematics
 
 KNOT_DEVIATION_SHARE = 0.5    # every path point within this share of the tolerance of a chord
@@ -82,8 +83,9 @@ class JointPath:
         return float(self.s[-1])
 
     @functools.cached_property
-    def spline(self) -> CubicSpline:
-        return CubicSpline(self.s, self.q, axis=0)
+    def spline(self) -> PPoly:
+        """The not-a-knot cubic spline through the knots (SciPy's CubicSpline's, tplfd.motion.cubic)."""
+        return not_a_knot_spline(self.s, self.q)
 
     def derivatives(self, s, orders=range(4)) -> np.ndarray:
         """The derivatives of q of ``orders`` (0: q, .., 3: q''') at ``s`` : array, shape (N,)
@@ -124,7 +126,7 @@ def deviation(kinematics: UR5Kinematics, path: JointPath, s: np.ndarray) -> np.n
 
     It bounds from above the distance from the polyline itself.
     """
-    return np.linalg.norm(kinematics.fk_path(path.spline(s)) - path.polyline(s), axis=1)
+    return np.linalg.norm(kinematics.fk_path(path.configurations(s)) - path.polyline(s), axis=1)
 
 
 def _split(kinematics: UR5Kinematics, path: JointPath, rows: np.ndarray,

@@ -1,7 +1,11 @@
 """Forward and inverse kinematics of the UR5 tool point (Pinocchio, the real UR5 model).
 
 The IK is a damped least-squares (Levenberg-Marquardt) iteration on the SE(3) error
-``log6(oMf^-1 oMdes)``, as in Pinocchio's CLIK example. Along a path each point is seeded with the
+``log6(oMf^-1 oMdes)``, as in Pinocchio's CLIK example, started from the closed-form solution of
+the UR arm's branch nearest the seed (``tplfd.motion.analytic_ik``, where the model is such an
+arm): it then stops at its first check, the pose met to rounding by Pinocchio's forward
+kinematics, and costs a fifth of the iterations from the seed itself (the start out of reach in
+closed form, or another model: from the seed). Along a path each point is seeded with the
 solution of the previous one, so the solution stays on one branch (no elbow or wrist flips); a
 joint jump larger than ``max_joint_step`` between two points is retried over halves of the step,
 and one that does not shrink with the step is reported as an error, not followed. ``ik_path`` can
@@ -21,9 +25,10 @@ import numpy as np
 import pinocchio as pin
 
 from tplfd.errors import InputError, UnreachableError
+from tplfd.motion.analytic_ik import ur_geometry
 from tplfd.motion.chain import batch_chain
 from tplfd.motion.config import LimitsConfig, MotionConfig
-from tplfd.motion.ur5_model import build_ur5_model
+from tplfd.motion.ur5_model import FLANGE_FRAME, build_ur5_model
 
 # Elbow up, wrist down, above the middle of the work table: the tool point with the default
 # 0.15 m offset is at about (0.49, 0.11, 0.28) m pointing down.
@@ -85,6 +90,11 @@ class UR5Kinematics:
         self.model, self.tool_id = build_ur5_model(tool_offset)
         self.data = self.model.createData()
         self.chain = batch_chain(self.model, self.tool_id)     # fk_path of many at once (or None)
+        flange_id = self.model.getFrameId(FLANGE_FRAME)
+        self.geometry = ur_geometry(self.model, flange_id)      # the closed-form IK (or None)
+        # oMflange = oMtool * toolMflange: both frames hang off the last joint
+        self.flange_in_tool = (self.model.frames[self.tool_id].placement.inverse()
+                               * self.model.frames[flange_id].placement)
         rpy = np.asarray(tool_rpy, dtype=float)
         if rpy.shape != (3,) or not np.all(np.isfinite(rpy)):
             raise InputError(f"tool_rpy needs 3 finite angles in rad, got {tool_rpy!r}")
@@ -270,7 +280,8 @@ class UR5Kinematics:
         if problem:
             raise UnreachableError(problem)
         oMdes = pin.SE3(self.tool_rotation_at(yaw), point)
-        q, converged = self._solve(oMdes, q_seed.copy())
+        start = self._closed_form(oMdes, q_seed)
+        q, converged = self._solve(oMdes, q_seed.copy() if start is None else start)
         if not converged:
             residual = np.linalg.norm(self._placement(q).actInv(oMdes).translation)
             stretched = abs(np.sin(q[2])) < STRETCHED_ELBOW
@@ -288,6 +299,14 @@ class UR5Kinematics:
         if problem:
             raise UnreachableError(problem)
         return q
+
+    def _closed_form(self, oMdes: pin.SE3, q_seed: np.ndarray) -> np.ndarray | None:
+        """The closed-form solution (6,) for the tool at ``oMdes`` on the branch nearest
+        ``q_seed`` (6,), or None (out of reach in closed form, or a model it does not know)."""
+        if self.geometry is None:
+            return None
+        flange = oMdes * self.flange_in_tool
+        return self.geometry.nearest(flange.rotation, flange.translation, q_seed)
 
     def _reach_problem(self, point: np.ndarray) -> str | None:
         """Why ``point`` (3,) is beyond the arm's reach from the shoulder, or None."""

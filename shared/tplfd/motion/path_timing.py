@@ -130,11 +130,11 @@ def smoothing_window(profile: SmoothedProfile, path, limits: JointLimits, dt: fl
     """
     spread = float(profile.u.max() - profile.u.min())
     budget = JERK_SHARE_ACCELERATION * limits.jerk
-    longest = max(spread * float((np.abs(path.spline(profile.s, 1)).max(axis=0) / budget).max()),
+    longest = max(spread * float((np.abs(path.derivatives(profile.s, (1,))[0]).max(axis=0) / budget).max()),
                   dt)
     t = np.arange(0.0, profile.t[-1] + longest + dt, dt)
     position, _, acceleration, _ = profile._reference(t)
-    slope = np.abs(path.spline(position, 1))                                   # (M, 6)
+    slope = np.abs(path.derivatives(position, (1,))[0])                                   # (M, 6)
     rest = np.zeros(len(t))
 
     def fits(window: float) -> bool:
