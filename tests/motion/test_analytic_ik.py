@@ -72,7 +72,7 @@ def test_the_branch_nearest_the_seed_is_chosen(arm):
 
 def test_a_pose_out_of_reach_has_no_solution(arm):
     geometry = arm[3]
-    assert geometry.solutions(np.eye(3), np.array([1.2, 0.0, 0.3])) == []
+    assert len(geometry.solutions(np.eye(3), np.array([1.2, 0.0, 0.3]))) == 0
     assert geometry.nearest(np.eye(3), np.array([0.0, 0.0, 2.0]), HOME_Q) is None
 
 

@@ -60,62 +60,95 @@ class URGeometry:
             T = T @ _dh(float(q[j]), j, self)
         return T
 
-    def solutions(self, rotation: np.ndarray, position: np.ndarray, q6: float = 0.0) -> list[list[float]]:
-        """Every joint solution (at most 8, each 6 angles in rad) putting the flange at
-        ``rotation`` (3, 3) and ``position`` (3,) of the URDF base; ``q6`` where the wrist is
-        singular (theta6 free). Empty if the pose is out of reach. (Python floats: a numpy
-        expression per 4-vector costs several times the arithmetic.)"""
-        rows = np.column_stack([rotation, position]).tolist() + [[0.0, 0.0, 0.0, 1.0]]
-        rows[0] = [-v for v in rows[0]]                       # into the DH base: Rz(pi)
-        rows[1] = [-v for v in rows[1]]
-        (r00, r01, r02, px), (r10, r11, r12, py) = rows[0], rows[1]
-        wx, wy = px - self.d6 * r02, py - self.d6 * r12      # the wrist centre p05
-        radius = math.hypot(wx, wy)
-        if radius < abs(self.d4) or radius == 0.0:
-            return []
-        psi, phi = math.atan2(wy, wx), math.acos(self.d4 / radius)
-        found = []
-        for theta1 in (psi + phi + math.pi / 2, psi - phi + math.pi / 2):
-            s1, c1 = math.sin(theta1), math.cos(theta1)
-            c5 = (px * s1 - py * c1 - self.d4) / self.d6
-            if abs(c5) > 1 + REACH_SLACK:
-                continue
-            wrist = math.acos(max(-1.0, min(1.0, c5)))
-            # rows 0 and 1 of A1^-1 T06: c1 T[0] + s1 T[1] and T[2] - d1 e_3 (alpha1 = pi/2)
-            row0 = [c1 * u + s1 * v for u, v in zip(rows[0], rows[1])]
-            row1 = [*rows[2][:3], rows[2][3] - self.d1]
-            for theta5 in (wrist, -wrist):
-                s5, c5 = math.sin(theta5), math.cos(theta5)
-                theta6 = (q6 if abs(s5) < 1e-12 else
-                          math.atan2((-r01 * s1 + r11 * c1) / s5, (r00 * s1 - r10 * c1) / s5))
-                s6, c6 = math.sin(theta6), math.cos(theta6)
-                # frame 4 in frame 1, T14 = A1^-1 T06 A6^-1 A5^-1 (alpha5 = -pi/2, alpha6 = 0):
-                # its x axis is A1^-1 T06 (c5 c6, -c5 s6, -s5, 0), its origin
-                # A1^-1 T06 (d5 s6, d5 c6, -d6, 1)
-                axis, point = (c5 * c6, -c5 * s6, -s5, 0.0), (self.d5 * s6, self.d5 * c6, -self.d6, 1.0)
-                x_axis = (_dot(row0, axis), _dot(row1, axis))
-                origin = (_dot(row0, point), _dot(row1, point))
-                x, y = origin[0], origin[1]
-                c3 = (x * x + y * y - self.a2**2 - self.a3**2) / (2 * self.a2 * self.a3)
-                if abs(c3) > 1 + REACH_SLACK:
-                    continue
-                elbow = math.acos(max(-1.0, min(1.0, c3)))
-                for theta3 in (elbow, -elbow):
-                    theta2 = math.atan2(y, x) - math.atan2(self.a3 * math.sin(theta3),
-                                                           self.a2 + self.a3 * math.cos(theta3))
-                    theta4 = math.atan2(x_axis[1], x_axis[0]) - theta2 - theta3
-                    found.append([theta1, theta2, theta3, theta4, theta5, theta6])
-        return found
+    def branches(self, rotations: np.ndarray, positions: np.ndarray, q6: np.ndarray) -> np.ndarray:
+        """All eight branches (N, 8, 6) of the joint solutions putting the flange at
+        ``rotations`` (N, 3, 3) and ``positions`` (N, 3) of the URDF base, rad, NaN where a
+        branch does not reach; ``q6`` (N,) where the wrist is singular (theta6 free). Branch
+        order: theta1 (+, -), then theta5 (+, -), then theta3 (+, -)."""
+        R, p = np.asarray(rotations, dtype=float), np.asarray(positions, dtype=float)
+        T = np.concatenate([R, p[:, :, None]], axis=2)          # (N, 3, 4)
+        T[:, :2] *= -1                                           # into the DH base: Rz(pi)
+        (r00, r01, r02, px), (r10, r11, r12, py) = T[:, 0].T, T[:, 1].T
+        wx, wy = px - self.d6 * r02, py - self.d6 * r12          # the wrist centre p05
+        radius = np.hypot(wx, wy)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            phi = np.arccos(np.clip(self.d4 / radius, -1.0, 1.0))
+            reach = radius >= abs(self.d4)                        # (N,)
+            theta1 = np.arctan2(wy, wx)[:, None] + np.stack([phi, -phi], axis=1) + np.pi / 2
+            s1, c1 = np.sin(theta1), np.cos(theta1)               # (N, 2)
+            cos5 = (px[:, None] * s1 - py[:, None] * c1 - self.d4) / self.d6
+            wrist = np.arccos(np.clip(cos5, -1.0, 1.0))
+            theta5 = np.stack([wrist, -wrist], axis=2)            # (N, 2, 2)
+            s5, c5 = np.sin(theta5), np.cos(theta5)
+            sx, cx = s1[:, :, None], c1[:, :, None]
+            free = np.abs(s5) < 1e-12
+            theta6 = np.where(free, np.asarray(q6, dtype=float)[:, None, None], np.arctan2(
+                (-r01[:, None, None] * sx + r11[:, None, None] * cx) / np.where(free, 1.0, s5),
+                (r00[:, None, None] * sx - r10[:, None, None] * cx) / np.where(free, 1.0, s5)))
+            s6, c6 = np.sin(theta6), np.cos(theta6)
+            # frame 4 in frame 1, T14 = A1^-1 T06 A6^-1 A5^-1 (alpha1 = pi/2, alpha5 = -pi/2,
+            # alpha6 = 0): rows 0 and 1 of A1^-1 T06 are c1 T[0] + s1 T[1] and T[2] - d1 e_3;
+            # frame 4's x axis is A1^-1 T06 (c5 c6, -c5 s6, -s5, 0), its origin
+            # A1^-1 T06 (d5 s6, d5 c6, -d6, 1)
+            row0 = c1[:, :, None] * T[:, None, 0] + s1[:, :, None] * T[:, None, 1]     # (N, 2, 4)
+            row1 = T[:, 2] - [0.0, 0.0, 0.0, self.d1]                                  # (N, 4)
+            axis = np.stack([c5 * c6, -c5 * s6, -s5, np.zeros_like(s5)], axis=-1)    # (N, 2, 2, 4)
+            point = np.stack([self.d5 * s6, self.d5 * c6, np.full_like(s6, -self.d6),
+                              np.ones_like(s6)], axis=-1)
+            axis_x, axis_y = (np.einsum("nak,nabk->nab", row0, axis),
+                              np.einsum("nk,nabk->nab", row1, axis))
+            x, y = np.einsum("nak,nabk->nab", row0, point), np.einsum("nk,nabk->nab", row1, point)
+            cos3 = (x * x + y * y - self.a2**2 - self.a3**2) / (2 * self.a2 * self.a3)
+            elbow = np.arccos(np.clip(cos3, -1.0, 1.0))
+            theta3 = np.stack([elbow, -elbow], axis=3)                                  # (N, 2, 2, 2)
+            theta2 = (np.arctan2(y, x)[..., None]
+                      - np.arctan2(self.a3 * np.sin(theta3), self.a2 + self.a3 * np.cos(theta3)))
+            theta4 = np.arctan2(axis_y, axis_x)[..., None] - theta2 - theta3
+        shape = theta3.shape
+        Q = np.stack([np.broadcast_to(theta1[:, :, None, None], shape), theta2, theta3, theta4,
+                      np.broadcast_to(theta5[..., None], shape),
+                      np.broadcast_to(theta6[..., None], shape)], axis=-1)
+        valid = (reach[:, None, None, None] & (np.abs(cos5) <= 1 + REACH_SLACK)[:, :, None, None]
+                 & (np.abs(cos3) <= 1 + REACH_SLACK)[..., None])
+        return np.where(valid[..., None], Q, np.nan).reshape(len(p), 8, 6)
+
+    def solutions(self, rotation: np.ndarray, position: np.ndarray, q6: float = 0.0) -> np.ndarray:
+        """The joint solutions (k, 6), k at most 8, rad, putting the flange at ``rotation``
+        (3, 3) and ``position`` (3,) of the URDF base; ``q6`` where the wrist is singular. None
+        (k = 0) if the pose is out of reach."""
+        Q = self.branches(np.asarray(rotation)[None], np.asarray(position)[None], np.array([q6]))[0]
+        return Q[~np.isnan(Q[:, 0])]
 
     def nearest(self, rotation: np.ndarray, position: np.ndarray, seed: np.ndarray) -> np.ndarray | None:
-        """The solution (6,) nearest ``seed`` (6,), each joint taken by whole turns to within pi
-        of the seed's (the elbow, within +-pi, never needs one), or None out of reach."""
-        candidates = self.solutions(rotation, position, float(seed[5]))
-        if not candidates:
-            return None
-        Q = np.asarray(candidates)
-        Q += TWO_PI * np.round((seed - Q) / TWO_PI)
-        return Q[int(np.argmin(np.sum((Q - seed) ** 2, axis=1)))]
+        """The solution (6,) nearest ``seed`` (6,), or None out of reach: :func:`nearest_branches`."""
+        seed = np.asarray(seed, dtype=float)[None]
+        q = nearest_branches(self.branches(np.asarray(rotation)[None], np.asarray(position)[None],
+                                           seed[:, 5]), seed)[0]
+        return None if np.isnan(q[0]) else q
+
+
+def turned_to(branches: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+    """``branches`` (N, 8, 6) with each joint taken by whole turns to within pi of ``seeds``
+    (N, 6) (the elbow, within +-pi, never needs one)."""
+    return branches + TWO_PI * np.round((seeds[:, None] - branches) / TWO_PI)
+
+
+def distances(branches: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+    """The joint-space distances (N, 8) of ``branches`` (N, 8, 6) from ``seeds`` (N, 6), whole
+    turns taken off (:func:`turned_to`); inf for the branches that do not reach (NaN)."""
+    distance = np.sum((turned_to(branches, seeds) - seeds[:, None]) ** 2, axis=2)
+    return np.where(np.isnan(distance), np.inf, distance)
+
+
+def nearest_branches(branches: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+    """For each point, the branch of ``branches`` (N, 8, 6) nearest its seed of ``seeds`` (N, 6)
+    (Euclidean in joint space, :func:`turned_to`) -> (N, 6); NaN where no branch reaches."""
+    distance = distances(branches, seeds)
+    best = np.argmin(distance, axis=1)
+    rows = np.arange(len(seeds))
+    chosen = turned_to(branches, seeds)[rows, best]
+    chosen[np.isinf(distance[rows, best])] = np.nan
+    return chosen
 
 
 def _dh(theta: float, j: int, geometry: URGeometry) -> np.ndarray:
@@ -125,11 +158,6 @@ def _dh(theta: float, j: int, geometry: URGeometry) -> np.ndarray:
     a, d = geometry.a[j], geometry.d[j]
     return np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
                      [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]])
-
-
-def _dot(a, b) -> float:
-    """The dot product of two 4-vectors of Python floats."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
 
 
 def ur_geometry(model: pin.Model, flange_id: int) -> URGeometry | None:

@@ -44,12 +44,19 @@ class Chain:
         """The frame origin's Jacobian at every configuration of ``Q`` (N, J) -> (N, 6, J): rows
         linear then angular velocity in base axes (Pinocchio's LOCAL_WORLD_ALIGNED); column j is
         (z_j x (p - o_j), z_j) for joint j's axis z_j and origin o_j and the frame's origin p."""
-        tool, origins, axes = self._walk(Q)
-        linear = np.cross(axes, tool[:, None, :] - origins)                   # (N, J, 3)
-        return np.concatenate([linear, axes], axis=2).transpose(0, 2, 1)
+        return self.poses_and_jacobians(Q)[2]
 
-    def _walk(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The frame's origin (N, 3) and every joint's origin and axis (N, J, 3) at ``Q`` (N, J)."""
+    def poses_and_jacobians(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The frame's origin (N, 3), rotation (N, 3, 3) and Jacobian (N, 6, J) (as
+        :meth:`jacobians`) at every configuration of ``Q`` (N, J), from one walk of the chain."""
+        tool, origins, axes, R = self._walk(Q)
+        linear = np.cross(axes, tool[:, None, :] - origins)                   # (N, J, 3)
+        return (tool, R @ self.tool_rotation,
+                np.concatenate([linear, axes], axis=2).transpose(0, 2, 1))
+
+    def _walk(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The frame's origin (N, 3), every joint's origin and axis (N, J, 3) and the last joint's
+        rotation (N, 3, 3) at ``Q`` (N, J)."""
         n = len(Q)
         R = np.broadcast_to(np.eye(3), (n, 3, 3))
         p = np.zeros((n, 3))
@@ -61,7 +68,7 @@ class Chain:
             axes.append(R[:, :, axis])              # a turn about the axis leaves it in place
             R = _turned(R, Q[:, j], axis)
         return (p + _apply(R, self.tool_offset), np.stack(origins, axis=1),
-                np.stack(axes, axis=1))
+                np.stack(axes, axis=1), R)
 
 
 def _apply(R: np.ndarray, vector: np.ndarray) -> np.ndarray:

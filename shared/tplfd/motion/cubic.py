@@ -50,3 +50,27 @@ def not_a_knot_spline(x, y) -> PPoly:
     slope = np.diff(y, axis=0) / dx
     t = (slopes[:-1] + slopes[1:] - 2 * slope) / dx
     return PPoly.construct_fast(np.stack([t / dx, (slope - slopes[:-1]) / dx - t, slopes[:-1], y[:-1]]), x)
+
+
+def derivatives(spline: PPoly, s, orders) -> np.ndarray:
+    """The derivatives of ``orders`` (each 0 to 3) of the cubic ``spline`` (a PPoly of coefficients
+    (4, n - 1, d)) at ``s`` (N,) -> (len(orders), N, d), from one search of the intervals (SciPy's
+    evaluation searches and walks the coefficients once per order: three times the cost for the
+    three orders of a limit check); beyond the ends the end pieces continue, as in SciPy's."""
+    x, c = spline.x, spline.c
+    s = np.asarray(s, dtype=float)
+    k = np.clip(np.searchsorted(x, s, side="right") - 1, 0, len(x) - 2)
+    t = (s - x[k])[:, None]
+    c0, c1, c2, c3 = (np.take(c[i], k, axis=0) for i in range(4))       # each (N, d)
+    out = np.empty((len(orders), len(s), c.shape[2]))
+    slope = (3 * t) * c0 if {1, 2} & set(orders) else None            # 3 c0 t
+    for i, order in enumerate(orders):
+        if order == 0:
+            np.add(((c0 * t + c1) * t + c2) * t, c3, out=out[i])
+        elif order == 1:
+            np.add((slope + 2 * c1) * t, c2, out=out[i])
+        elif order == 2:
+            np.multiply(slope + c1, 2.0, out=out[i])
+        else:
+            np.multiply(c0, 6.0, out=out[i])
+    return out

@@ -22,7 +22,7 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from tplfd.errors import TrajectoryError, UnreachableError
-from tplfd.motion.cubic import not_a_knot_spline
+from tplfd.motion.cubic import derivatives, not_a_knot_spline
 from tplfd.motion.kinematics import UR5Kinematics
 
 KNOT_DEVIATION_SHARE = 0.5    # every path point within this share of the tolerance of a chord
@@ -96,8 +96,7 @@ class JointPath:
         if len(self.s) == 1:
             return np.stack([np.broadcast_to(self.q[0], (len(s), 6)) if nu == 0
                              else np.zeros((len(s), 6)) for nu in orders])
-        spline = self.spline
-        return np.stack([spline(s, nu) for nu in orders])
+        return derivatives(self.spline, s, tuple(orders))
 
     def configurations(self, s) -> np.ndarray:
         """q at ``s`` : array, shape (N,) -> shape (N, 6)."""
@@ -134,11 +133,13 @@ def _split(kinematics: UR5Kinematics, path: JointPath, rows: np.ndarray,
     """``path`` with a knot inserted at the Cartesian midpoint of each of ``intervals``."""
     middle = (path.s[intervals] + path.s[intervals + 1]) / 2
     new_points, new_yaw = path.polyline(middle), path.yaw_at(middle)
-    new_q = np.empty((len(intervals), 6))
-    # The IK starts from q(s) at the midpoint, which puts the tool within millimetres of the
-    # point (the split is for a few mm at most), closer than the knot before: fewer iterations.
+    # The branch nearest q(s) at the midpoint, which puts the tool within millimetres of the
+    # point (the split is for a few mm at most), all in closed form at once where it passes the
+    # IK's checks; by the IK (which says why not) where it does not.
     seeds = path.configurations(middle)
-    for i, (point, yaw, k) in enumerate(zip(new_points, new_yaw, intervals)):
+    new_q = kinematics.closed_form(new_points, new_yaw, seeds)
+    for i in np.flatnonzero(np.isnan(new_q[:, 0])):
+        point, yaw, k = new_points[i], new_yaw[i], intervals[i]
         try:
             new_q[i] = kinematics.ik(point, seeds[i], yaw)
         except UnreachableError as error:

@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from tplfd.errors import InputError, UnreachableError
-from tplfd.motion.analytic_ik import ur_geometry
+from tplfd.motion.analytic_ik import distances, nearest_branches, ur_geometry
 from tplfd.motion.chain import batch_chain
 from tplfd.motion.config import LimitsConfig, MotionConfig
 from tplfd.motion.ur5_model import FLANGE_FRAME, build_ur5_model
@@ -214,7 +214,9 @@ class UR5Kinematics:
         return q, False
 
     def _smallest_singular_value(self, q: np.ndarray) -> float:
-        return float(np.linalg.svd(self.jacobian(q), compute_uv=False)[-1])
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.tool_id,
+                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return float(np.linalg.svd(J, compute_uv=False)[-1])
 
     def tool_rotation_at(self, yaw: float = 0.0) -> np.ndarray:
         """The tool's rotation at a yaw about the base's vertical from ``tool_rpy``.
@@ -307,6 +309,94 @@ class UR5Kinematics:
             return None
         flange = oMdes * self.flange_in_tool
         return self.geometry.nearest(flange.rotation, flange.translation, q_seed)
+
+    def _flange_targets(self, points: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The tool rotations (N, 3, 3) for ``points`` (N, 3) turned by ``yaw`` (N,), and the
+        flange poses (rotations (N, 3, 3), positions (N, 3)) that put the tool there."""
+        c, s = np.cos(yaw), np.sin(yaw)
+        turn = np.zeros((len(yaw), 3, 3))
+        turn[:, 0, 0], turn[:, 0, 1], turn[:, 1, 0], turn[:, 1, 1], turn[:, 2, 2] = c, -s, s, c, 1.0
+        tool = turn @ self.tool_rotation                        # Rz(yaw) @ Rpy(tool_rpy), as ik's
+        return (tool, tool @ self.flange_in_tool.rotation,
+                points + tool @ self.flange_in_tool.translation)
+
+    def _passes(self, Q: np.ndarray, points: np.ndarray, rotations: np.ndarray) -> np.ndarray:
+        """Which closed-form solutions ``Q`` (N, 6) pass :meth:`ik`'s checks (N,) for the tool at
+        ``points`` (N, 3) with ``rotations`` (N, 3, 3): the pose met within the IK's tolerances
+        (by the batched forward kinematics, equal to Pinocchio's to 1e-12), the joint limits and
+        the smallest singular value of the Jacobian."""
+        if len(Q) == 0:
+            return np.zeros(0, dtype=bool)
+        finite = np.all(np.isfinite(Q), axis=1)
+        Q = np.where(finite[:, None], Q, 0.0)
+        position, rotation, jacobians = self.chain.poses_and_jacobians(Q)
+        error = np.swapaxes(rotations, 1, 2) @ rotation                          # (N, 3, 3)
+        turn = np.stack([error[:, 2, 1] - error[:, 1, 2], error[:, 0, 2] - error[:, 2, 0],
+                         error[:, 1, 0] - error[:, 0, 1]], axis=1) / 2          # sin(angle) axis
+        sigma = np.linalg.svd(jacobians, compute_uv=False)[:, -1]
+        return (finite & (np.linalg.norm(position - points, axis=1) < IK_POSITION_TOLERANCE)
+                & (np.linalg.norm(turn, axis=1) < IK_ROTATION_TOLERANCE)
+                & np.all((Q >= self.lower) & (Q <= self.upper), axis=1)
+                & (sigma >= self.min_singular_value))
+
+    def closed_form(self, points, yaw, seeds) -> np.ndarray:
+        """:meth:`ik` of many points at once, each on the branch nearest its seed, where the
+        closed-form solution passes ik's checks; NaN rows where it does not (out of reach, a joint
+        limit, singular, or a model without the closed form): solve those by :meth:`ik`, which
+        says why.
+
+        Parameters
+        ----------
+        points : array_like, shape (N, 3)
+            Tool points in the base frame, m.
+        yaw : array_like, shape (N,)
+            rad about the vertical from ``tool_rpy``.
+        seeds : array_like, shape (N, 6)
+            The configurations to be nearest to, rad.
+
+        Returns
+        -------
+        ndarray, shape (N, 6)
+            rad; NaN rows where :meth:`ik` is needed.
+        """
+        points, yaw = np.asarray(points, dtype=float).reshape(-1, 3), np.asarray(yaw, dtype=float)
+        seeds = np.asarray(seeds, dtype=float).reshape(-1, 6)
+        Q = np.full((len(points), 6), np.nan)
+        if self.geometry is None or self.chain is None:
+            return Q
+        tool, flange_rotation, flange_position = self._flange_targets(points, yaw)
+        Q = nearest_branches(self.geometry.branches(flange_rotation, flange_position, seeds[:, 5]),
+                             seeds)
+        Q[~self._passes(Q, points, tool)] = np.nan
+        return Q
+
+    def _continued_in_closed_form(self, Q: np.ndarray, poses: np.ndarray) -> int:
+        """Fill ``Q`` (K, 6) from row 1 on with the closed-form solutions at ``poses`` (K, 4: x,
+        y, z, yaw), each on the branch nearest the row before, as :meth:`_follow` gives them
+        where no step needs halving; returns the first row that needs :meth:`_follow` (K if
+        none): a joint or the yaw stepping more than ``max_joint_step``, another branch nearer,
+        or a check failed.
+
+        All rows at once: row 1's nearest branch is followed through every row (whole turns
+        unwrapped along the rows), then each row is checked to be the nearest to the row before.
+        """
+        if self.geometry is None or self.chain is None or len(Q) < 2:
+            return 1
+        tool, flange_rotation, flange_position = self._flange_targets(poses[1:, :3], poses[1:, 3])
+        branches = self.geometry.branches(flange_rotation, flange_position, np.zeros(len(Q) - 1))
+        first = distances(branches[:1], Q[:1])[0]
+        if np.isinf(first.min()):
+            return 1
+        branch = int(np.argmin(first))
+        along = np.unwrap(np.vstack([Q[:1], branches[:, branch]]), axis=0)   # (K, 6)
+        nearest = np.argmin(distances(branches, along[:-1]), axis=1) == branch
+        fine = (nearest & ~np.isnan(along[1:, 0])
+                & (np.abs(np.diff(along, axis=0)).max(axis=1) <= self.max_joint_step)
+                & (np.abs(np.diff(poses[:, 3])) <= self.max_joint_step))
+        end = 1 + (len(fine) if fine.all() else int(np.argmin(fine)))
+        Q[1:end] = along[1:end]
+        failed = np.flatnonzero(~self._passes(Q[1:end], poses[1:end, :3], tool[:end - 1]))
+        return 1 + int(failed[0]) if len(failed) else end
 
     def _reach_problem(self, point: np.ndarray) -> str | None:
         """Why ``point`` (3,) is beyond the arm's reach from the shoulder, or None."""
@@ -453,7 +543,8 @@ class UR5Kinematics:
             Q[0] = self._ik(poses[rows[0], :3], seed, poses[rows[0], 3])
         except UnreachableError as error:
             raise UnreachableError(f"path row {rows[0]}: {error}") from None
-        for i in range(1, len(rows)):
+        # Closed form for as long as it goes (the same solutions, at once), then row by row.
+        for i in range(self._continued_in_closed_form(Q, poses[rows]), len(rows)):
             try:
                 Q[i] = self._follow(Q[i - 1], poses[rows[i - 1]], poses[rows[i]])
             except UnreachableError:

@@ -45,6 +45,7 @@ REPAIR_MARGIN = 0.97         # a lowered speed cap aims this far below the limit
 # lowers the speed where it averaged by the excess / REPAIR_MARGIN, more than this slows all of it
 SLOWER_INSTEAD = 1 / REPAIR_MARGIN
 CHECK_STEP = 1e-3            # s; the limits are checked every millisecond of each piece
+FIRST_CHECK_STEPS = 4        # the first round (repaired on most pieces) finds its excess every 4 ms
 WINDOW_BISECTIONS = 6
 
 
@@ -163,7 +164,8 @@ def limit_use(derivatives: np.ndarray, limits: JointLimits) -> np.ndarray:
 def _largest_share(values: np.ndarray, limit: np.ndarray) -> np.ndarray:
     """max over the joints of |values| / limit, values : (M, 6) -> (M,). One elementwise maximum
     per joint column: numpy's reduction along a row of 6 costs about twice as much."""
-    share = np.abs(values) / limit
+    share = np.abs(values)
+    share /= limit
     return np.maximum.reduce([share[:, j] for j in range(share.shape[1])])
 
 
@@ -171,7 +173,15 @@ def joint_derivatives(path, profile: SmoothedProfile, t: np.ndarray) -> np.ndarr
     """qd, qdd, qddd (3, M, 6) along ``path`` (a JointPath) at the times ``t`` (M,)."""
     s, sd, sdd, sddd = profile.sample(t)[:, :, None]
     q1, q2, q3 = path.derivatives(s[:, 0], orders=(1, 2, 3))
-    return np.stack([q1 * sd, q2 * sd**2 + q1 * sdd, q3 * sd**3 + 3 * q2 * sd * sdd + q1 * sddd])
+    # in place into one array: the (M, 6) products are most of a limit check's cost
+    out = np.empty((3, *q1.shape))
+    np.multiply(q1, sd, out=out[0])                                   # qd = q' sd
+    np.multiply(q2, sd * sd, out=out[1])
+    out[1] += q1 * sdd                                                # qdd = q'' sd^2 + q' sdd
+    np.multiply(q3, sd * sd * sd, out=out[2])
+    out[2] += q2 * (3 * sd * sdd)
+    out[2] += q1 * sddd                                               # qddd
+    return out
 
 
 def time_path(path, grid: np.ndarray, limits: JointLimits) -> SmoothedProfile:
@@ -188,8 +198,14 @@ def time_path(path, grid: np.ndarray, limits: JointLimits) -> SmoothedProfile:
             np.full(len(grid), limits.speed**2),
             ((limits.velocity / np.abs(dq)) ** 2).min(axis=1),
             ((JERK_SHARE_PATH * limits.jerk / third) ** (2 / 3)).min(axis=1)])
-    for _ in range(REPAIR_ROUNDS):
-        smoothed, use, checks = _smooth_and_check(path, grid, dq, ddq, x_cap, limits)
+    for round in range(REPAIR_ROUNDS):
+        # The first round is checked every FIRST_CHECK_STEPS milliseconds: it is repaired on most
+        # pieces (the averaging passes their bends too fast), which needs only where the excess
+        # is; if it passes there, every millisecond decides
+        smoothed, use, checks = _smooth_and_check(path, grid, dq, ddq, x_cap, limits,
+                                                  FIRST_CHECK_STEPS if round == 0 else 1)
+        if round == 0 and use.max() <= SLOWER_INSTEAD:
+            use, checks = _checked(path, smoothed, limits)
         if use.max() <= SLOWER_INSTEAD:
             return _slowed(path, smoothed, use, limits)
         over = use > 1
@@ -226,16 +242,19 @@ def _slowed(path, smoothed: SmoothedProfile, use: np.ndarray, limits: JointLimit
     return smoothed
 
 
-def _smooth_and_check(path, grid, dq, ddq, x_cap, limits: JointLimits):
-    """TOPP-RA under ``x_cap``, averaged; its limit use at the check times."""
+def _smooth_and_check(path, grid, dq, ddq, x_cap, limits: JointLimits, steps: int = 1):
+    """TOPP-RA under ``x_cap``, averaged; its limit use at the check times (every ``steps``
+    CHECK_STEPs)."""
     optimal = parametrize(grid, dq, ddq, limits.acceleration, x_cap)
     reference = SmoothedProfile(optimal.times(), optimal.s, optimal.sd, optimal.u, 0.0)
     smoothed = dataclasses.replace(reference,
                                    window=smoothing_window(reference, path, limits, 2 * CHECK_STEP))
-    return (smoothed, *_checked(path, smoothed, limits))
+    return (smoothed, *_checked(path, smoothed, limits, steps))
 
 
-def _checked(path, smoothed: SmoothedProfile, limits: JointLimits) -> tuple[np.ndarray, np.ndarray]:
-    """The limit use (M,) of ``smoothed`` at its check times (M,), every CHECK_STEP, and those."""
-    checks = np.arange(0.0, smoothed.duration + CHECK_STEP, CHECK_STEP)
+def _checked(path, smoothed: SmoothedProfile, limits: JointLimits, steps: int = 1
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """The limit use (M,) of ``smoothed`` at its check times (M,), every ``steps`` CHECK_STEPs,
+    and those."""
+    checks = np.arange(0.0, smoothed.duration + CHECK_STEP, steps * CHECK_STEP)
     return limit_use(joint_derivatives(path, smoothed, checks), limits), checks
