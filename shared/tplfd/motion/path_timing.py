@@ -135,14 +135,16 @@ def smoothing_window(profile: SmoothedProfile, path, limits: JointLimits, dt: fl
                   dt)
     t = np.arange(0.0, profile.t[-1] + longest + dt, dt)
     position, _, acceleration, _ = profile._reference(t)
-    slope = np.abs(path.derivatives(position, (1,))[0])                                   # (M, 6)
+    # |q'_j| / budget_j, its largest over the joints (M,): the term fits every joint's share if
+    # that times |sdd*(t) - sdd*(t - w)| / w is at most 1 (one comparison per time, not six)
+    reach = np.max(np.abs(path.derivatives(position, (1,))[0]) / budget, axis=1)
     rest = np.zeros(len(t))
 
     def fits(window: float) -> bool:
         steps = max(int(round(window / dt)), 1)
         before = np.concatenate([rest[:steps], acceleration[:-steps]])
-        middle = np.concatenate([np.repeat(slope[:1], steps // 2, axis=0), slope[:len(t) - steps // 2]])
-        return bool(np.all(middle * (np.abs(acceleration - before) / window)[:, None] <= budget))
+        middle = np.concatenate([np.repeat(reach[:1], steps // 2), reach[:len(t) - steps // 2]])
+        return bool(np.all(middle * (np.abs(acceleration - before) / window) <= 1.0))
 
     low, high = np.log(max(longest / 100, dt)), np.log(longest)
     for _ in range(WINDOW_BISECTIONS):
