@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.ndimage import binary_dilation
 
+from tplfd.bench.outline import RIGID, frames_on_parts
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.sim import CellConfig, Task, make_task, render_scene, simulate_demos, simulate_scene
 from tplfd.sim.objects import part
@@ -228,6 +229,18 @@ def test_through_a_pinhole_parts_are_located_on_their_top_face_even_when_touchin
         lifted["box"].lifted(camera, 0.01)
 
 
+def test_the_bench_finds_the_frames_on_the_parts_through_a_pinhole(pinhole_pick_place):
+    # tplfd bench vision's plain table: on the table plane a part with height is seen magnified about
+    # the nadir, so its frame moves on it by millimetres between demonstrations (before: 0/2 parts).
+    camera, poses, parts = pinhole_pick_place
+    models = [model for model, _ in parts.values()]
+    on_part = frames_on_parts("pick_place", models, poses, camera)
+    assert set(on_part) == {"box", "cube"}
+    assert all(model.height == part(make_task("pick_place").kinds[name]).height
+               for name, (model, _, _) in on_part.items())
+    assert all(_part_of(model, poses)[1] > RIGID for model in models)      # on the table plane
+
+
 def test_walls_lit_brighter_than_their_top_by_a_side_lamp_are_dropped(pinhole_pick_place):
     camera, _, parts = pinhole_pick_place
     task = make_task("pick_place")
@@ -282,6 +295,32 @@ def test_a_textured_part_the_keypoints_miss_gets_an_outline_frame_with_its_heavi
     carried = [camera.table_to_pixel(np.repeat(t[None, :2], CARRIED, axis=0), camera.table_z + bolt.height) for t in truth]
     kept = outline_frames(images, camera, carried)               # keypoints on the bolt: no outline frame
     assert not any(np.linalg.norm(m.demo_poses[:, :2] - truth[:, :2], axis=1).max() < 0.02 for m in kept.models)
+
+
+def test_a_plain_bolt_is_held_along_its_axis_by_its_ends_through_a_pinhole():
+    # The plain bolt, seed 5, default pinhole: its region's centre lies up to 4.4 px off the frame
+    # along the bolt's axis (its walls, in the region or not as its place shows them), beyond what a
+    # fit from one start reaches; before, scenes 0 and 2 were refused (the ends unseen: 3 % across).
+    camera, images, _, poses = simulate_demos("bolt", 5, 5, PINHOLE)
+    bolt = part("bolt")
+    on_bolt = [m for m in outline_frames(images, camera).models if _part_of(m, poses)[0] == "bolt"]
+    assert len(on_bolt) == 1 and not on_bolt[0].textured
+    model = on_bolt[0].lifted(camera, bolt.height)
+    assert _part_of(model, poses)[1] < 0.5e-3                    # rigid with the bolt on its top face
+    for k in (0, 2):
+        image, _, scene = simulate_scene("bolt", 5, k, PINHOLE)
+        _assert_located(model, see(image, model.table, camera), camera, poses, scene["bolt"], k)
+
+
+def test_a_plain_bolt_s_frame_is_never_a_half_turn_off_in_a_demonstration():
+    # Seed 1, default pinhole: the region's skew, which tells the head's end, was 0.007 in the fourth
+    # demonstration (the bolt's walls in its region), and its frame was a half turn off there (2.5 mm
+    # off the bolt at its true height); the moved template tells the ends apart.
+    camera, images, _, poses = simulate_demos("bolt", 5, 1, PINHOLE)
+    model = next(m for m in outline_frames(images, camera).models if _part_of(m, poses)[0] == "bolt")
+    _, spread, _, turn = _part_of(model.lifted(camera, part("bolt").height), poses)
+    assert np.abs(np.angle(np.exp(1j * (turn - turn[0])))).max() < np.radians(5)
+    assert spread < 0.5e-3
 
 
 @pytest.fixture(scope="module")

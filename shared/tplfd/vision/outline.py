@@ -58,7 +58,7 @@ TEMPLATE_ROUNDS = 2        # times the template outline is moved to the demonstr
 WALL_STEP = 0.005          # m: a textured part's walls are tried at heights this far apart (:func:`_wall_height`) ...
 WALL_RISE = 1.25           # ... until the demonstrations' disagreement with one outline rises this many times its least
 MAX_WALLS = 0.1            # m, or reaches this height (the tallest wall tplfd.vision.faces drops)
-END_SHIFTS = 2             # a fit from a region also starts this many search widths along its axis each way,
+END_SHIFTS = 4             # a fit from a region also starts 1 to this many search widths along its axis each way,
 ELONGATED = 2.0            # if the outline is this many times longer than wide
 
 
@@ -375,6 +375,9 @@ def _model(name: str, seen: list[Shape], scenes: list[Scene], table: np.ndarray,
         poses = np.array([f.pose for f in fitted])
     fitted = [fit_outline(sc.lit, s.colour, outline, pose, camera, period != 0, chroma=textured, walls=walls)
               for sc, s, pose in zip(scenes, seen, poses)]
+    if period > math.pi:       # a demonstration a half turn off: the moved template tells its ends apart
+        fitted = [_either_way(f, sc.lit, s.colour, outline, camera, chroma=textured, walls=walls)
+                  for f, sc, s in zip(fitted, scenes, seen)]
     poses = np.array([f.pose for f in fitted])
     poses[:, 2] = [nearest_angle(a, period, reference) for a in poses[:, 2]]
     colour = np.median([s.colour for s in seen], axis=0)
@@ -510,7 +513,9 @@ def locate_outline(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[n
         start = np.r_[best.centre, nearest_angle(best.angle(model.period), model.period, model.reference)]
     fit = _fit_from_region(scene.lit, best.colour, model.outline, start, camera, model.oriented,
                            chroma=model.textured, walls=model.walls)
-    if fit.seen < (MIN_SEEN_TEXTURED if model.textured else MIN_SEEN) or fit.across < MIN_ACROSS:
+    if model.period > math.pi:
+        fit = _either_way(fit, scene.lit, best.colour, model.outline, camera, chroma=model.textured, walls=model.walls)
+    if not _holds(fit, model.textured):
         raise FrameNotFoundError(f"{model.name} not found: its edge is seen along {fit.seen:.0%} of its outline "
                                  f"({fit.across:.0%} across its least seen direction) "
                                  f"at {_at(fit.pose[:2], model, camera)} m (partly covered, or touching "
@@ -523,22 +528,50 @@ def locate_outline(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[n
 def _fit_from_region(lit, colour, outline: np.ndarray, pose: np.ndarray, camera: Camera, oriented: bool,
                      **options) -> EdgeFit:
     """:func:`fit_outline` started at a region's pose and, for an elongated outline, also at poses
-    shifted along its long axis by up to END_SHIFTS x 2 SEARCH_PX[0] pixels: a region that lost an
-    end of its part (a bolt's pale tip against a pale table) has its centre off along that axis by
-    more than the fit's own search. A shifted fit is taken only if it both sees more of the edge and
-    holds its position better (:attr:`EdgeFit.held`; of those, the best held): a fit slid along the
-    axis sees the long sides as well, and the first template at teach sees the ends poorly anywhere."""
+    shifted along its long axis by 1 to END_SHIFTS times SEARCH_PX[0] pixels each way: a region that
+    lost an end of its part (a bolt's pale tip against a pale table), or holds a wall at one end and
+    none at the other as its place shows them through a pinhole, has its centre off along that axis by
+    more than a fit reaches (its ends must be found within the search, and a step per width reaches
+    about 3 px: a plain bolt's regions 3.6-4.4 px off were refused, ends unseen, when the starts were
+    twice the search apart). A shifted fit is taken only if it both sees more of the edge and holds
+    its position better (:attr:`EdgeFit.held`; of those, the best held): a fit slid along the axis
+    sees the long sides as well, and the first template at teach sees the ends poorly anywhere. A fit
+    that a new scene would take (:func:`_holds`) is not searched further."""
     fit = fit_outline(lit, colour, outline, pose, camera, oriented, **options)
     d = outline - outline.mean(axis=0)
     values, vectors = np.linalg.eigh(d.T @ d)
-    if values[1] < ELONGATED ** 2 * values[0]:
+    if values[1] < ELONGATED ** 2 * values[0] or _holds(fit, options.get("chroma", False)):
         return fit
     c, s = math.cos(pose[2]), math.sin(pose[2])
-    step = 2 * SEARCH_PX[0] * camera.metres_per_pixel() * np.array([[c, -s], [s, c]]) @ vectors[:, 1]
+    step = SEARCH_PX[0] * camera.metres_per_pixel() * np.array([[c, -s], [s, c]]) @ vectors[:, 1]
     shifted = [fit_outline(lit, colour, outline, np.r_[pose[:2] + k * step, pose[2]], camera, oriented, **options)
                for k in range(-END_SHIFTS, END_SHIFTS + 1) if k]
     better = [f for f in shifted if f.seen > fit.seen and f.held > fit.held]
     return max(better, key=lambda f: f.held) if better else fit
+
+
+def _holds(fit: EdgeFit, textured: bool) -> bool:
+    """Whether a fit found its part's edge along enough of its outline (MIN_SEEN, MIN_SEEN_TEXTURED
+    for a part whose edge is fitted on the chromaticity) and in every direction (MIN_ACROSS)."""
+    return fit.seen >= (MIN_SEEN_TEXTURED if textured else MIN_SEEN) and fit.across >= MIN_ACROSS
+
+
+def _either_way(fit: EdgeFit, lit, colour, outline: np.ndarray, camera: Camera, **options) -> EdgeFit:
+    """A fit of an outline with a heavier end (N, 2), or the fit from its half turn about the outline's
+    centroid if that sees more of the edge and holds its position better: the end told from a region's
+    skew is faint (a plain bolt's walls change its region's skew through a pinhole: 0.007 in one of
+    seed 1's demonstrations, whose frame was then a half turn off)."""
+    c, s = math.cos(fit.pose[2]), math.sin(fit.pose[2])
+    centre = fit.pose[:2] + 2 * np.array([[c, -s], [s, c]]) @ _area_centroid(outline)
+    turned = fit_outline(lit, colour, outline, np.r_[centre, fit.pose[2] + math.pi], camera, True, **options)
+    return turned if turned.seen > fit.seen and turned.held > fit.held else fit
+
+
+def _area_centroid(points: np.ndarray) -> np.ndarray:
+    """The centroid (2,) of the area a closed polygon (N, 2) encloses."""
+    x, y = points.T
+    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
+    return np.array([np.sum((x + np.roll(x, -1)) * cross), np.sum((y + np.roll(y, -1)) * cross)]) / (3 * np.sum(cross))
 
 
 def _inside_larger(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[Shape, np.ndarray] | None:
