@@ -14,10 +14,13 @@ from tplfd.vision.image import as_gray
 from tplfd.vision.object_model import locate
 
 # battery_contact seed 2 through the top view, new scene 2: its table frame (a frame that stood
-# still in every demonstration, 19 small features over the whole image) fits 4 coarse keypoints
-# of the wood grain 0.3 m from where it is; the evaluation found it once in 280 top-view scenes
+# still in every demonstration, 19 small features over the whole image) fits 4 half-resolution
+# keypoints of the wood grain 0.3 m from where it is; the evaluation found it once in 280 top-view
+# scenes (the 0.4 pass that runs first since places it 13 mm off, within its fine windows: the
+# trap is set with the half-resolution pass alone)
 TASK, SEED, SCENE = "battery_contact", 2, 1
 CELL = CellConfig(projection="top_view")
+HALF = 0.5
 
 
 @pytest.mark.slow
@@ -29,10 +32,10 @@ def test_an_object_the_coarse_pass_places_wrongly_is_found_in_the_whole_image():
     objects = [f.object_model for f in model.frames if f.kind == "object"]
     [table] = [o for o in objects if np.ptp(o.demo_poses, axis=0).max() < 1e-3]     # it never moved
     image, truth, _ = simulate_scene(TASK, SEED, SCENE, CELL)
-    coarse = coarse_features(as_gray(image, "scene"), config, "scene")
+    coarse = coarse_features(as_gray(image, "scene"), config, "scene", HALF)
     wrong, _, _ = locate(coarse_model(table, coarse, config), coarse, camera, config)
     assert np.linalg.norm(wrong - table.demo_poses[0, :2]) > 0.05, "the scene no longer sets the trap"
-    features = focused_features(image, objects, camera, config, "scene")
+    features = focused_features(image, objects, camera, config, "scene", (HALF,))
     for o in objects:
         locate(o, features, camera, config)                  # every object is found in them
     found, _, _ = locate(table, features, camera, config)

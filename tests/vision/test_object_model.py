@@ -16,8 +16,9 @@ from conftest import SYMMETRIC, inside, random_placements, texture_coords, true_
 from synthetic import CAMERA, Placement, lead_in_object, render
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.vision import ObjectModel, VisionConfig, build_object_model, detect_features, locate, match_across
-from tplfd.vision.focus import (MARGIN_MAX_PX, MARGIN_PX, MARGIN_SIZES, coarse_features, coarse_model,
-                                demo_windows, feature_pixels, focused_features, object_windows)
+from tplfd.vision.focus import (COARSE_SCALES, MARGIN_MAX_PX, MARGIN_PX, MARGIN_SIZES, coarse_features,
+                                coarse_model, demo_windows, feature_pixels, focused_features, located_features,
+                                object_windows)
 from tplfd.vision.geometry import wrap_angle as wrap
 
 BOOK, CUP, SMALL, SYM = range(4)
@@ -374,6 +375,35 @@ def test_the_fine_windows_reach_each_features_own_margin_and_no_further(taught):
             np.testing.assert_array_equal(w, [*low[held].min(axis=0), *high[held].max(axis=0)])
         single = np.prod(uv.max(axis=0) - uv.min(axis=0) + 2 * margin.max())
         assert np.prod(windows[:, 2:] - windows[:, :2], axis=1).sum() < single
+
+
+def test_a_moving_part_the_first_coarse_pass_misses_is_placed_by_the_next_not_by_the_whole_image(taught):
+    # tplfd.vision.focus: the coarse passes run in turn (COARSE_SCALES) for the objects the one
+    # before did not place; the small part (16 features of 2-4 px) is too small for the 0.4 pass,
+    # it moved between the demonstrations (no windows where it stood), and the 0.5 pass places it
+    _, _, models = taught
+    small = models[SMALL]
+    image = render(random_placements(np.random.default_rng(100)), seed=500)
+    gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    moving = dataclasses.replace(small, demo_poses=small.demo_poses + np.array([[-0.15, -0.1, 0.0], [0.0, 0.0, 0.0],
+                                                                               [0.15, 0.1, 0.0], [0.1, -0.1, 0.0],
+                                                                               [-0.1, 0.1, 0.0]]))
+    assert COARSE_SCALES == (0.4, 0.5) and demo_windows(moving, CAMERA, gray.shape) is None
+    first = coarse_features(gray, CONFIG, "scene.png", COARSE_SCALES[0])
+    with pytest.raises(FrameNotFoundError):
+        locate(coarse_model(moving, first, CONFIG), first, CAMERA, CONFIG)
+    whole = detect_features(image, CONFIG, "scene.png")
+    # the first pass alone leaves the whole image; with the next, windows around the parts
+    features, poses = located_features(image, [models[BOOK], moving], CAMERA, CONFIG, "scene.png", (0.4,))
+    assert poses is None and len(features) == len(whole)
+    features, poses = located_features(image, [models[BOOK], moving], CAMERA, CONFIG, "scene.png")
+    assert poses is not None and len(features) < len(whole) / 2
+    for model, (pos, ang, n) in zip([models[BOOK], moving], poses):
+        again = locate(model, features, CAMERA, CONFIG)                  # the pose located in them
+        np.testing.assert_array_equal(pos, again[0])
+        assert (ang, n) == again[1:]
+        ref_pos, ref_ang, _ = locate(model, whole, CAMERA, CONFIG)
+        assert np.linalg.norm(pos - ref_pos) < 5e-5 and abs(wrap(ang - ref_ang)) < np.radians(0.05)
 
 
 def test_a_part_not_found_coarsely_is_looked_for_where_it_stood_in_the_demonstrations(taught):

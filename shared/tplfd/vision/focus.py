@@ -2,14 +2,19 @@
 
 Reproducing in a new scene needs the features of the relevant objects, not of the whole image.
 
-1. Coarse: the features of the image at half resolution (a quarter of the pixels; keypoint
+1. Coarse: the features of the image at 0.4 of its resolution (16 % of the pixels; keypoint
    positions and sizes scaled back to full-resolution pixels), each object located in them
    (:func:`tplfd.vision.object_model.locate`, its ambiguity check included) by the model features
    a coarse keypoint can match: those not smaller than the smallest coarse keypoint over
    (1 + the scale tolerance). A smaller one agrees with no rigid pose there (the size check of
-   :func:`tplfd.vision.geometry.inlier_matrix`) and only costs matching (issue 13: under ~2.9 px,
-   half of pick_place's model features; the coarse fits 7.6 -> 5.2 ms of CPU per object, the
-   same poses and support on 8 scenes).
+   :func:`tplfd.vision.geometry.inlier_matrix`) and only costs matching (issue 13: at half
+   resolution under ~2.9 px, half of pick_place's model features; the coarse fits 7.6 -> 5.2 ms
+   of CPU per object, the same poses and support on 8 scenes). The objects this pass does not
+   place and that moved between the demonstrations get a second pass at half resolution
+   (COARSE_SCALES; issue 13: the 0.4 pass's SIFT ~19 ms of CPU instead of ~31, pick_place's
+   features ~67 -> ~55 ms per image; a small part, handover's package of 2-4 px features, is not
+   placed at 0.4 in 2 of 15 scenes of seeds 0-2 and costs both passes there, 4 of 120 scenes of
+   all the tasks, instead of the whole image).
 2. Fine: the features at full resolution in windows around each model feature at its coarse
    pose, each reaching its SIFT descriptor's half-width (3 of its own keypoint sizes, at least
    12 px, at most 72 px) beyond it, overlapping ones merged into their bounding box: a few large
@@ -19,12 +24,12 @@ Reproducing in a new scene needs the features of the relevant objects, not of th
    windows' features, in full-image pixels, are what the objects are then located in, as
    precisely as in the whole image (within 0.03 mm and 0.1 deg on 6 scenes of each).
 
-If an object is not found in the coarse pass (too few of its features survive at half resolution,
+If an object is not found in a coarse pass (too few of its features survive at its resolution,
 or its fit is ambiguous there), it is looked for at full resolution in small windows around each of
 its features where they were in the demonstrations, when that is one place (an object that stays
 where it is: glue's second frame, 21 features of 2-5 px spread over half the image, not found
-coarsely in 5 of 12 scenes); if it moved between them, the whole image is detected at full
-resolution, as without focus. So is it when any object is not found in the fine windows: a coarse
+at half resolution in 5 of 12 scenes); if it moved between them, the next coarse pass looks for
+it, and after the last the whole image is detected at full resolution, as without focus. So is it when any object is not found in the fine windows: a coarse
 pose can be a false fit (battery_contact seed 2, top view, new scene 2: its table frame, 19
 features of 2-6 px over the whole image, fitted 4 coarse keypoints of the wood grain 0.3 m from
 where it is; the windows there held none of it and the scene was not reproduced). The poses that
@@ -48,7 +53,7 @@ from tplfd.vision.features import Features, detect_features
 from tplfd.vision.image import as_gray
 from tplfd.vision.object_model import ObjectModel, locate
 
-COARSE_SCALE = 0.5
+COARSE_SCALES = (0.4, 0.5)   # the coarse passes, in turn for the objects the one before did not place
 MARGIN_SIZES = 3.0     # a feature's fine window reaches this many of its keypoint sizes beyond it:
                        # its SIFT descriptor's half-width (4 x 4 cells of 1.5 sizes)
 MARGIN_PX = 12         # and at least this many pixels
@@ -59,12 +64,14 @@ DEMO_WINDOW_FRACTION = 0.25   # an object not found coarsely is looked for where
                               # demonstrations if those windows are at most this part of the image
 
 
-def coarse_features(gray: np.ndarray, config: VisionConfig, source: str) -> Features:
-    """Features of ``gray`` (H, W) detected at COARSE_SCALE, in full-resolution pixels."""
-    small = cv2.resize(gray, None, fx=COARSE_SCALE, fy=COARSE_SCALE, interpolation=cv2.INTER_AREA)
+def coarse_features(gray: np.ndarray, config: VisionConfig, source: str,
+                    scale: float = COARSE_SCALES[0]) -> Features:
+    """Features of ``gray`` (H, W) detected at ``scale`` of its resolution, in full-resolution
+    pixels."""
+    small = cv2.resize(gray, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
     found = detect_features(small, config, source)
-    return Features((found.uv + 0.5) / COARSE_SCALE - 0.5, found.angle, found.response,
-                    found.size / COARSE_SCALE, found.descriptors, found.detector, source)
+    return Features((found.uv + 0.5) / scale - 0.5, found.angle, found.response,
+                    found.size / scale, found.descriptors, found.detector, source)
 
 
 def coarse_model(model: ObjectModel, coarse: Features, config: VisionConfig) -> ObjectModel:
@@ -163,17 +170,19 @@ def _merged(windows: Sequence[tuple[int, int, int, int]] | np.ndarray) -> list[t
 
 
 def focused_features(image: np.ndarray, models: Sequence[ObjectModel], camera: Camera,
-                     config: VisionConfig, source: str = "image") -> Features:
+                     config: VisionConfig, source: str = "image",
+                     scales: Sequence[float] = COARSE_SCALES) -> Features:
     """The features that locate ``models`` in ``image`` (H, W, 3) or (H, W): full-resolution
     features in a window around each object's coarse pose, or, for an object not found coarsely,
     around where it stood in the demonstrations if that is one place; of the whole image if an
     object is not found in those windows (its coarse pose was wrong, or it is not where it stood)
-    or when there is no object to find."""
-    return located_features(image, models, camera, config, source)[0]
+    or when there is no object to find. ``scales``: the coarse passes' scales, in turn for the
+    objects the one before did not place."""
+    return located_features(image, models, camera, config, source, scales)[0]
 
 
 def located_features(image: np.ndarray, models: Sequence[ObjectModel], camera: Camera,
-                     config: VisionConfig, source: str = "image"
+                     config: VisionConfig, source: str = "image", scales: Sequence[float] = COARSE_SCALES
                      ) -> tuple[Features, list[tuple[np.ndarray, float, int]] | None]:
     """:func:`focused_features` and each model's pose in them, as :func:`locate` finds it with
     ``camera`` and ``config`` ((pos (2,), ang, n_inliers) per model, in order; found by the check
@@ -182,20 +191,26 @@ def located_features(image: np.ndarray, models: Sequence[ObjectModel], camera: C
     gray = as_gray(image, source)
     if not models:
         return detect_features(gray, config, source), None
-    coarse = coarse_features(gray, config, source)
-    windows, unplaced = [], []
-    for model in models:
-        try:
-            pos, ang, _ = locate(coarse_model(model, coarse, config), coarse, camera, config)
-        except FrameNotFoundError:
-            unplaced.append(model)
-            continue
-        windows += object_windows(model, pos, ang, camera, gray.shape[:2])
-    for model in unplaced:
-        found = demo_windows(model, camera, gray.shape[:2])
-        if found is None:
-            return detect_features(gray, config, source), None
-        windows += found
+    windows, unplaced = [], list(models)
+    for scale in scales:
+        coarse = coarse_features(gray, config, source, scale)
+        moved = []
+        for model in unplaced:
+            try:
+                pos, ang, _ = locate(coarse_model(model, coarse, config), coarse, camera, config)
+            except FrameNotFoundError:
+                found = demo_windows(model, camera, gray.shape[:2])
+                if found is None:        # it moved between the demonstrations: the next pass
+                    moved.append(model)
+                else:
+                    windows += found
+                continue
+            windows += object_windows(model, pos, ang, camera, gray.shape[:2])
+        unplaced = moved
+        if not unplaced:
+            break
+    else:
+        return detect_features(gray, config, source), None
     features = window_features(gray, windows, config, source)
     poses = []
     for model in models:          # a coarse pose can be wrong (a false fit at half resolution)
