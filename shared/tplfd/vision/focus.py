@@ -22,7 +22,23 @@ Reproducing in a new scene needs the features of the relevant objects, not of th
    thousand pixels, glue's 387 -> 103, seed 1, 5 scenes; without the 72 px cap 115 and 143; with
    2 sizes a synthetic part's pose came 0.050 mm from the whole image's, 0.020 with 3). The
    windows' features, in full-image pixels, are what the objects are then located in, as
-   precisely as in the whole image (within 0.03 mm and 0.1 deg on 6 scenes of each).
+   precisely as in the whole image (within 0.012 mm and 0.015 deg on 11 scenes; a keypoint under
+   12 px lying 24 px or more inside its window is the whole image's, 95 % of them bit-identical;
+   12-24 px inside, the same position but its descriptor changed by the crop's reflected border;
+   nearer the edge moved by up to 0.6 px, or missing: docs/motion.md).
+3. The windows must be where the features are: if the pose an object is found at in them moves
+   one of its features by more than the fit's tolerance (``geometric_threshold_px``) from where
+   its windows were placed (its coarse place, or the range it stood in in the demonstrations,
+   below), the coarse pose was imprecise and features can have fallen outside or
+   at the edge of their windows; the windows are placed again at the pose found and detected
+   anew, until they hold (PLACEMENT_ROUNDS). Issue 9: glue seed 3, new scene 5 (pinhole), its
+   table frame (11 features of 2-5 px over 800 px of the image) was placed by 3 half-resolution
+   keypoints, 15 px off (a single half-resolution pass; the 0.4 pass does not place it and its
+   demonstration windows hold it); its windows held 5 of the 11 (3 outside them, 3 at their edge) and the
+   fit there, 3.34 mm off, was returned; now the second pass finds all 11, 0.04 mm off as in the
+   whole image (a third confirms it). A padded crop (keypoints kept only inside the window) brought
+   back those at the edge but not those outside. Where the coarse pose is good (0.3-0.4 px off at
+   half resolution: 10 of those 11 scenes) one pass suffices.
 
 If an object is not found in a coarse pass (too few of its features survive at its resolution,
 or its fit is ambiguous there), it is looked for at full resolution in small windows around each of
@@ -62,6 +78,7 @@ MARGIN_MAX_PX = 72     # and at most this many: the few larger keypoints' (> 24 
                        # of their support inside (OpenCV leaves the outside out), still match
 DEMO_WINDOW_FRACTION = 0.25   # an object not found coarsely is looked for where it stood in the
                               # demonstrations if those windows are at most this part of the image
+PLACEMENT_ROUNDS = 3   # fine passes, each placing the windows where the one before found the objects
 
 
 def coarse_features(gray: np.ndarray, config: VisionConfig, source: str,
@@ -108,11 +125,20 @@ def demo_windows(model: ObjectModel, camera: Camera,
     each reaching its margin beyond, overlapping ones merged (:func:`object_windows`); None if they
     cover more than DEMO_WINDOW_FRACTION of the image ``shape`` (H, W): the object moved between
     the demonstrations, so where it is now is not known."""
+    place = _demo_place(model, camera, shape)
+    return None if place is None else _feature_windows(model, *place, shape)
+
+
+def _demo_place(model: ObjectModel, camera: Camera,
+                shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The pixels (K, 2) from which to which each model feature ranged over the demonstrations, or
+    None if the windows they need cover more than DEMO_WINDOW_FRACTION of the image (H, W)."""
     uv = np.array([feature_pixels(model, pose[:2], pose[2], camera) for pose in model.demo_poses])
-    windows = _feature_windows(model, uv.min(axis=0), uv.max(axis=0), shape)
+    low, high = uv.min(axis=0), uv.max(axis=0)
+    windows = _feature_windows(model, low, high, shape)
     if sum((u1 - u0) * (v1 - v0) for u0, v0, u1, v1 in windows) > DEMO_WINDOW_FRACTION * shape[0] * shape[1]:
         return None
-    return windows
+    return low, high
 
 
 def _feature_windows(model: ObjectModel, low: np.ndarray, high: np.ndarray,
@@ -174,10 +200,12 @@ def focused_features(image: np.ndarray, models: Sequence[ObjectModel], camera: C
                      scales: Sequence[float] = COARSE_SCALES) -> Features:
     """The features that locate ``models`` in ``image`` (H, W, 3) or (H, W): full-resolution
     features in a window around each object's coarse pose, or, for an object not found coarsely,
-    around where it stood in the demonstrations if that is one place; of the whole image if an
-    object is not found in those windows (its coarse pose was wrong, or it is not where it stood)
-    or when there is no object to find. ``scales``: the coarse passes' scales, in turn for the
-    objects the one before did not place."""
+    around where it stood in the demonstrations if that is one place, placed again where the
+    objects are found in them if they moved a feature by more than the fit's tolerance; of the
+    whole image if an object is not found in those windows (its coarse pose was wrong, or it is not
+    where it stood), if the windows do not settle in PLACEMENT_ROUNDS, or when there is no object
+    to find. ``scales``: the coarse passes' scales, in turn for the objects the one before did not
+    place."""
     return located_features(image, models, camera, config, source, scales)[0]
 
 
@@ -186,36 +214,46 @@ def located_features(image: np.ndarray, models: Sequence[ObjectModel], camera: C
                      ) -> tuple[Features, list[tuple[np.ndarray, float, int]] | None]:
     """:func:`focused_features` and each model's pose in them, as :func:`locate` finds it with
     ``camera`` and ``config`` ((pos (2,), ang, n_inliers) per model, in order; found by the check
-    that every object is in the windows' features, so a localisation need not fit it again: issue
-    13, 2 of a pick_place reproduction's 6 fits), or None with the whole image's features."""
+    that every object is in the windows' features and that the windows are where it is found, so a
+    localisation need not fit it again: issue 13, 2 of a pick_place reproduction's 6 fits), or None
+    with the whole image's features."""
     gray = as_gray(image, source)
     if not models:
         return detect_features(gray, config, source), None
-    windows, unplaced = [], list(models)
+    shape = gray.shape[:2]
+    places: list = [None] * len(models)  # per model, the pixels (K, 2) from which to which its features may be
+    unplaced = list(range(len(models)))
     for scale in scales:
         coarse = coarse_features(gray, config, source, scale)
         moved = []
-        for model in unplaced:
+        for m in unplaced:
             try:
-                pos, ang, _ = locate(coarse_model(model, coarse, config), coarse, camera, config)
+                pos, ang, _ = locate(coarse_model(models[m], coarse, config), coarse, camera, config)
             except FrameNotFoundError:
-                found = demo_windows(model, camera, gray.shape[:2])
-                if found is None:        # it moved between the demonstrations: the next pass
-                    moved.append(model)
-                else:
-                    windows += found
+                places[m] = _demo_place(models[m], camera, shape)
+                if places[m] is None:        # it moved between the demonstrations: the next pass
+                    moved.append(m)
                 continue
-            windows += object_windows(model, pos, ang, camera, gray.shape[:2])
+            uv = feature_pixels(models[m], pos, ang, camera)
+            places[m] = (uv, uv)
         unplaced = moved
         if not unplaced:
             break
     else:
         return detect_features(gray, config, source), None
-    features = window_features(gray, windows, config, source)
-    poses = []
-    for model in models:          # a coarse pose can be wrong (a false fit at half resolution)
-        try:
-            poses.append(locate(model, features, camera, config))
-        except FrameNotFoundError:
-            return detect_features(gray, config, source), None
-    return features, poses
+    for _ in range(PLACEMENT_ROUNDS):
+        windows = [w for model, place in zip(models, places) for w in _feature_windows(model, *place, shape)]
+        features = window_features(gray, windows, config, source)
+        poses, settled = [], True
+        for m, model in enumerate(models):     # a coarse pose can be wrong (a false fit at half
+            try:                               # resolution) or imprecise (a fit of a few keypoints)
+                poses.append(locate(model, features, camera, config))
+            except FrameNotFoundError:
+                return detect_features(gray, config, source), None
+            uv = feature_pixels(model, *poses[-1][:2], camera)
+            low, high = places[m]
+            if np.any(uv < low - config.geometric_threshold_px) or np.any(uv > high + config.geometric_threshold_px):
+                places[m], settled = (uv, uv), False
+        if settled:
+            return features, poses
+    return detect_features(gray, config, source), None

@@ -521,7 +521,13 @@ def _pose_modes(matches: _Matches, hyp: np.ndarray, tol: Tolerance) -> list[tupl
 
     One hypothesis per candidate in ``hyp`` (the most distinctive ones); the best is optimised
     locally, then the next best on the matches the poses before it leave unexplained (sequential
-    RANSAC), so a symmetric part's twin pose is found as the runner-up.
+    RANSAC), so a symmetric part's twin pose is found as the runner-up. Each pose is scored on all
+    the matches, so one fitted on the leftovers is then polished on all the matches it explains:
+    scored unpolished, a refit of an earlier pose on one leftover match took that pose's inliers
+    within the distance tolerance plus one at the edge of the angle tolerance, and outranked the
+    precise fit (issue 9: pick_place seed 1 top-view scene 4, 0.6 deg and 1.2 mm off with 91
+    inliers at 1.1 mm rms against 90 at 0.2 mm). Dropping such a refit instead would also drop a
+    good pose found after a poor one (glue seed 0's book in a demonstration: 296 inliers after 3).
     """
     m = matches
     if len(hyp) == 0:
@@ -545,6 +551,8 @@ def _pose_modes(matches: _Matches, hyp: np.ndarray, tol: Tolerance) -> list[tupl
         a_h, b_h, _ = refine(anchor, loose[h, free], m.src[free], m.dst[free], m.rotation[free], m.scale[free],
                              True, tol)
         inliers = motion_inliers(a_h, b_h, m.src, m.dst, shapes, tol)
+        if explained.any():                               # ... and fitted on all it is scored on
+            a_h, b_h, inliers = polish(a_h, b_h, inliers, m.src, m.dst, m.rotation, m.scale, True, tol)
         poses.append((a_h, b_h, int(count_inliers(inliers[None], m.k)[0])))   # ... scored on all
         explained |= inliers
         scores = count_inliers(loose & ~explained, m.k)
