@@ -59,12 +59,13 @@ def path_message(task: str, path: np.ndarray) -> messages.Path:
     return messages.Path.of_path(task, path)
 
 
-def trajectory_message(trajectory: Trajectory) -> messages.Trajectory:
-    """tplfd.motion Trajectory -> Trajectory message (limits, duration bound and deviation kept)."""
+def trajectory_message(trajectory: Trajectory, plan_id: str = "") -> messages.Trajectory:
+    """tplfd.motion Trajectory -> Trajectory message (limits, duration bound and deviation kept) of
+    the plan ``plan_id``."""
     return messages.Trajectory(
         t=trajectory.t, q=trajectory.q, qd=trajectory.qd, g=trajectory.g, duration=float(trajectory.duration),
         limits={**trajectory.limits.to_json(), "lower_bound": float(trajectory.lower_bound),
-                "max_deviation": float(trajectory.max_deviation)})
+                "max_deviation": float(trajectory.max_deviation)}, plan_id=plan_id)
 
 
 def trajectory_from_message(message: messages.Trajectory, robot) -> Trajectory:

@@ -5,11 +5,12 @@
 Holds the models published on ``learner/model/<task>`` (and those in ``--models`` at start) and the
 robot's last state (``robot/state``). Answers ``planner/plan`` (PlanRequest: task, image id, optional
 start point): asks the vision service to localise the model's frames in the image
-(``vision/localise``), reproduces the path by TP-GMR (eqs. 17-24), cuts it in from the robot's tool
+(``vision/localise``: the model in full the first time, then named by its digest), reproduces the path by TP-GMR (eqs. 17-24), cuts it in from the robot's tool
 point (section 3.8), plans the jerk-limited joint trajectory from the robot's joints, publishes
-``planner/path`` (Path) and ``planner/trajectory`` (Trajectory), and sends ``robot/command`` execute
-unless the robot is not at rest (moving, teaching, fault) or ``--no-execute``: the PlanReply says
-whether it was sent (``executed``) and why not.
+``planner/path`` (Path) and ``planner/trajectory`` (Trajectory, with the plan's id), and sends
+``robot/command`` execute unless the robot is not at rest (moving, teaching, fault) or
+``--no-execute``: the PlanReply says whether it was sent (``executed``) and why not, and names the
+trajectory by its ``plan_id`` (it is not inside the reply: ~1 MB of JSON, encoded once).
 A path the UR5 cannot follow or that leaves the cell's workspace is answered on the error key
 (naming the row and the reason) and nothing is sent to the robot.
 """
@@ -20,6 +21,7 @@ import argparse
 import dataclasses
 import threading
 import pathlib
+import uuid
 
 import numpy as np
 
@@ -27,7 +29,7 @@ from tplfd.bus import messages
 from tplfd.bus.service import Answer, Publication, Service, run_service, stop_on_signals
 from tplfd.bus.session import Bus, BusConfig
 from tplfd.bus.stages import Stages
-from tplfd.errors import InputError
+from tplfd.errors import BusError, InputError, UnknownModelError
 from tplfd.hw.cell import load_workspace
 from tplfd.hw.safety import check_path_in_workspace
 from tplfd.hw.workspace import Workspace
@@ -39,13 +41,16 @@ from tplfd_services.convert import located_of, path_message, trajectory_message
 
 @dataclasses.dataclass
 class PlannerState:
-    """Models by task (and each as the JSON dict vision's LocaliseRequest carries, made once when
-    the model arrives, not per plan), the robot's last state, the motion settings, the cell's
+    """Models by task (and each as the JSON dict vision's LocaliseRequest carries and its digest,
+    made once when the model arrives, not per plan), the digests of the models vision was sent
+    (then named by digest alone), the robot's last state, the motion settings, the cell's
     workspace."""
 
     motion: MotionConfig
     models: dict[str, TaskModel] = dataclasses.field(default_factory=dict)
     wire_models: dict[str, dict] = dataclasses.field(default_factory=dict)
+    digests: dict[str, str] = dataclasses.field(default_factory=dict)
+    vision_holds: set[str] = dataclasses.field(default_factory=set)
     robot: messages.RobotState | None = None
     execute: bool = True
     kinematics: UR5Kinematics | None = None
@@ -53,8 +58,33 @@ class PlannerState:
 
 
 def on_model(message: messages.Model, state: PlannerState) -> None:
-    state.models[message.task] = TaskModel.from_dict(message.model, f"model of {message.task!r}")
-    state.wire_models[message.task] = message.model
+    add_model(state, message.task, TaskModel.from_dict(message.model, f"model of {message.task!r}"), message.model)
+
+
+def add_model(state: PlannerState, task: str, model: TaskModel, wire: dict) -> None:
+    """Hold ``model`` for ``task``, with its dict ``wire`` (``model.to_dict()``) and its digest."""
+    state.models[task], state.wire_models[task] = model, wire
+    state.digests[task] = messages.model_digest(wire)
+
+
+def ask_vision(task: str, image_id: str, state: PlannerState, bus: Bus, timeout_s: float) -> messages.LocaliseReply:
+    """Vision's localisation of ``task``'s model in image ``image_id``: the model named by its
+    digest once vision was sent it, in full the first time and whenever vision says it does not
+    hold it (restarted, or the model dropped: UnknownModelError)."""
+    digest = state.digests[task]
+    if digest in state.vision_holds:
+        try:
+            return bus.query(bus.keys.localise(), messages.LocaliseRequest(image_id=image_id, model_digest=digest),
+                             messages.LocaliseReply, timeout_s=timeout_s)
+        except BusError as error:
+            if UnknownModelError.__name__ not in str(error):
+                raise
+            state.vision_holds.discard(digest)
+    reply = bus.query(bus.keys.localise(),
+                      messages.LocaliseRequest(image_id=image_id, models=state.wire_models[task], model_digest=digest),
+                      messages.LocaliseReply, timeout_s=timeout_s)
+    state.vision_holds.add(digest)
+    return reply
 
 
 def on_robot_state(message: messages.RobotState, state: PlannerState) -> None:
@@ -73,10 +103,7 @@ def on_plan(request: messages.PlanRequest, state: PlannerState, bus: Bus, timeou
         raise InputError("no robot state received on robot/state: is the robot service running?")
     stages = Stages()
     with stages("localise"):
-        reply = bus.query(bus.keys.localise(),
-                          messages.LocaliseRequest(image_id=request.image_id,
-                                                   models=state.wire_models[request.task]),
-                          messages.LocaliseReply, timeout_s=timeout_s)
+        reply = ask_vision(request.task, request.image_id, state, bus, timeout_s)
     stages.add(reply.stages, "vision.")
     located = located_of(model, reply.frames)
     if state.kinematics is None:
@@ -90,16 +117,19 @@ def on_plan(request: messages.PlanRequest, state: PlannerState, bus: Bus, timeou
     with stages("plan"):
         trajectory = plan_trajectory(path, state.motion, q_start=np.asarray(state.robot.q, float),
                                      kinematics=state.kinematics)
-    with stages("messages"):
-        path_msg, trajectory_msg = path_message(request.task, path), trajectory_message(trajectory)
+    plan_id = uuid.uuid4().hex
+    with stages("messages"):    # the trajectory encoded once, for planner/trajectory and the robot
+        path_msg = path_message(request.task, path)
+        trajectory_json = messages.encode(trajectory_message(trajectory, plan_id))
     keys = bus.keys
-    publish = [Publication(keys.planner_path(), path_msg), Publication(keys.planner_trajectory(), trajectory_msg)]
+    publish = [Publication(keys.planner_path(), path_msg),
+               Publication(keys.planner_trajectory(), trajectory_json, messages.encoding_of(messages.Trajectory))]
     not_executed = why_not_execute(state)
     if not not_executed:
-        publish.append(Publication(keys.robot_command(),
-                                   messages.RobotCommand(command="execute", trajectory=trajectory_msg)))
+        publish.append(Publication(keys.robot_command(), messages.execute_command(trajectory_json),
+                                   messages.encoding_of(messages.RobotCommand)))
     return Answer(messages.PlanReply(task=request.task, image_id=request.image_id, path=path_msg,
-                                     trajectory=trajectory_msg, frames=reply.frames,
+                                     plan_id=plan_id, duration=float(trajectory.duration), frames=reply.frames,
                                      executed=not not_executed, not_executed_reason=not_executed,
                                      stages=stages.as_dict()),
                   publish=publish)
@@ -146,9 +176,9 @@ def main(bus_config: BusConfig, models_dir: pathlib.Path, motion: MotionConfig, 
     """
     stop = threading.Event()
     stop_on_signals(stop)
-    saved = {model.task: model for _, model in saved_models(models_dir)}
-    state = PlannerState(motion, saved, {task: model.to_dict() for task, model in saved.items()},
-                         execute=execute, workspace=workspace or Workspace())
+    state = PlannerState(motion, execute=execute, workspace=workspace or Workspace())
+    for _, model in saved_models(models_dir):
+        add_model(state, model.task, model, model.to_dict())
     warm_up(state)
     with Service("planner", bus_config, state) as service:
         keys = service.keys

@@ -7,8 +7,9 @@ and hands of the image (section 3.3) and publishes them on ``vision/features`` (
 keeps the last images in a cache. Latest image wins: when images come faster than they are
 detected (30 Hz), the older waiting ones are shed and the shedding reported on ``vision/error``,
 but never an image whose CameraImage says ``keep`` (a demonstration's scene, a capture). Answers
-``vision/localise`` (LocaliseRequest: an image id or an inline image, and the model's frames) with
-the frames' poses in that image (section 3.7).
+``vision/localise`` (LocaliseRequest: an image id or an inline image, and the model, or the digest
+of a model it was sent before: the last ``MODEL_CAPACITY`` are kept) with the frames' poses in that
+image (section 3.7).
 
 What it keeps of an image is its camera model and features (not the pixels): of the stream's
 images the last 64, of the kept ones the last 256, also stored in ``--store DIR``
@@ -45,7 +46,7 @@ from tplfd.bus import messages
 from tplfd.bus.service import Answer, Publication, QueuePolicy, Service, run_service, stop_on_signals
 from tplfd.bus.session import BusConfig, RawSample, image_sample, image_to_keep
 from tplfd.bus.stages import Stages
-from tplfd.errors import InputError
+from tplfd.errors import InputError, UnknownModelError
 from tplfd.model import TaskModel
 from tplfd.observation import Observation, image_observation
 from tplfd.reproduce_flow import localise, scene_observation
@@ -58,6 +59,7 @@ from tplfd_services.vision_store import VisionStore
 
 log = logging.getLogger(__name__)
 YIELD_S = 2.0      # how long the features lane waits at most for localisations under way
+MODEL_CAPACITY = 8   # the models vision keeps, by digest (pick_place's ~150 kB of JSON each)
 
 
 @dataclasses.dataclass
@@ -66,7 +68,8 @@ class VisionState:
     stream and of the last ``kept_capacity`` kept ones (stored in ``store`` too), and the encoded
     bytes (the pixels once the features lane has decoded them) and camera of the last ``capacity``
     images whose features are not ready yet (``arriving``). Both lanes use it, so the caches are
-    read and written under ``lock``."""
+    read and written under ``lock``. The last ``model_capacity`` models localise requests sent
+    are kept by digest (``models``), so that a request may name its model by its digest alone."""
 
     config: VisionConfig
     hands: bool = True
@@ -78,6 +81,8 @@ class VisionState:
     started: str = dataclasses.field(default_factory=lambda: time.strftime("%H:%M:%S"))
     arriving: collections.OrderedDict = dataclasses.field(default_factory=collections.OrderedDict)
     lock: threading.Lock = dataclasses.field(default_factory=threading.Lock)
+    models: collections.OrderedDict = dataclasses.field(default_factory=collections.OrderedDict)
+    model_capacity: int = MODEL_CAPACITY
     localising: int = 0              # localisations under way, which the features lane lets go first
     turn: threading.Condition = dataclasses.field(default_factory=threading.Condition)
 
@@ -98,6 +103,31 @@ class VisionState:
         pause do not starve the images' features)."""
         with self.turn:
             self.turn.wait_for(lambda: self.localising == 0, timeout_s)
+
+    def model(self, request: messages.LocaliseRequest) -> TaskModel:
+        """The model a request sends (kept under its digest) or names by its digest.
+
+        Raises InputError if the model does not decode or its digest is not the one given,
+        UnknownModelError if a digest alone names a model vision does not hold."""
+        if request.models is None:
+            with self.lock:
+                model = self.models.get(request.model_digest)
+                if model is not None:
+                    self.models.move_to_end(request.model_digest)
+            if model is None:
+                raise UnknownModelError(
+                    f"no model with digest {request.model_digest} here (vision holds the last "
+                    f"{self.model_capacity} models it was sent since it started at {self.started}, "
+                    f"{len(self.models)} now): send the model in full (LocaliseRequest.models)")
+            return model
+        digest = messages.model_digest(request.models)
+        if request.model_digest is not None and request.model_digest != digest:
+            raise InputError(f"LocaliseRequest.model_digest {request.model_digest} is not the digest of "
+                             f"its models ({digest}, tplfd.bus.messages.model_digest)")
+        model = TaskModel.from_dict(request.models, "LocaliseRequest.models")
+        with self.lock:
+            _put(self.models, digest, model, self.model_capacity)
+        return model
 
     def remember(self, image_id: str, camera: Camera | None, observation: Observation, keep: bool = False) -> None:
         cache, capacity = (self.kept, self.kept_capacity) if keep else (self.images, self.capacity)
@@ -248,7 +278,8 @@ def on_image_arrival(sample: RawSample, state: VisionState) -> None:
 
 
 def on_localise(request: messages.LocaliseRequest, state: VisionState) -> Answer:
-    """Find the frames of ``request.models`` (a TaskModel dict) in the requested image: in the
+    """Find the frames of the request's model (a TaskModel dict, or the one vision holds under
+    ``request.model_digest``: :meth:`VisionState.model`) in the requested image: in the
     whole image's features if they are ready, otherwise in features detected where the model's
     objects are (issue 13: the same poses, without waiting for the whole image's). The reply says
     where the time went (``stages``: model, decode, features, locate). The features lane starts
@@ -260,7 +291,7 @@ def on_localise(request: messages.LocaliseRequest, state: VisionState) -> Answer
 def _localise(request: messages.LocaliseRequest, state: VisionState) -> Answer:
     stages = Stages()
     with stages("model"):
-        model = TaskModel.from_dict(request.models, "LocaliseRequest.models")
+        model = state.model(request)
     if request.image is not None:
         with stages("decode"):
             image = decode_image(request.image, f"image {request.image_id}")

@@ -13,6 +13,11 @@ class InputError(TplfdError, ValueError):
     """Bad input data: wrong shape, NaN, unequal lengths, unreadable file, malformed message."""
 
 
+class UnknownModelError(InputError):
+    """A request that names a model by its digest to a service that does not hold it (it restarted,
+    or dropped it): the model is to be sent again in full."""
+
+
 class FrameNotFoundError(TplfdError):
     """A relevant frame of a model could not be localised in a new scene."""
 

@@ -1,12 +1,14 @@
 """Every message type round-trips, matches its JSON Schema, and bad bytes are named InputErrors."""
 
 import json
+import re
 
 import jsonschema
 import numpy as np
 import pytest
 
 from tplfd.bus import messages as m
+from tplfd.bus import examples
 from tplfd.bus.examples import example_messages, robot_state
 from tplfd.bus.schema_docs import documentation
 from tplfd.errors import InputError
@@ -124,3 +126,26 @@ def test_docs_messages_md_is_generated_from_the_code():
     import pathlib
     doc = pathlib.Path(__file__).resolve().parents[2] / "docs" / "messages.md"
     assert doc.read_text() == documentation() + "\n", "regenerate: tplfd list --schemas --markdown > docs/messages.md"
+
+
+def test_an_execute_command_embedding_an_encoded_trajectory_is_the_command_encoded_whole():
+    trajectory = examples.trajectory()
+    data = m.execute_command(m.encode(trajectory))
+    assert data == m.encode(m.RobotCommand(command="execute", trajectory=trajectory))
+    assert m.decode(data, m.RobotCommand).trajectory == trajectory
+
+
+def test_a_model_digest_names_the_model_whatever_its_key_order():
+    model = {"frames": [0, 2], "gmm": {"K": 5, "means": [[0.1, 0.2]]}}
+    digest = m.model_digest(model)
+    assert digest == m.model_digest({"gmm": {"means": [[0.1, 0.2]], "K": 5}, "frames": [0, 2]})
+    assert digest != m.model_digest({**model, "frames": [0, 1]}) and len(digest) == 64
+
+
+@pytest.mark.parametrize("fields, reason", [
+    ({}, "give the model (models), its model_digest, or both"),
+    ({"model_digest": "ABC"}, "model_digest must be 64 lower-case hex digits"),
+])
+def test_a_localise_request_without_a_model_or_with_a_malformed_digest_is_refused(fields, reason):
+    with pytest.raises(InputError, match=re.escape(reason)):
+        m.decode(json.dumps({"schema": "tplfd.LocaliseRequest/1", "image_id": "i", **fields}).encode(), m.LocaliseRequest)

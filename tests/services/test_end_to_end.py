@@ -73,6 +73,10 @@ def test_the_path_cuts_in_from_the_robots_tool_point_and_the_robot_ran_what_was_
     trajectory = m.decode(next(s.payload for s in seen if s.key == f"{KEY}/planner/trajectory"), m.Trajectory)
     command = m.decode(seen[command_index].payload, m.RobotCommand)
     assert command.command == "execute" and command.trajectory == trajectory
+    # the reply names the trajectory, published once on planner/trajectory, and does not hold it
+    reply = m.decode(next(s.payload for s in seen if s.key == f"{KEY}/planner/plan/reply"), m.PlanReply)
+    assert reply.trajectory is None and reply.plan_id == trajectory.plan_id != "" and reply.duration == trajectory.duration
+    assert sum(s.key == f"{KEY}/planner/trajectory" for s in seen) == 1
     np.testing.assert_allclose(trajectory.q[0], before[-1].q, atol=1e-6)   # planned from the robot's joints
 
 

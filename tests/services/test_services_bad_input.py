@@ -24,7 +24,7 @@ import pytest
 from tplfd import limits
 from tplfd.bus import messages as m
 from tplfd.bus.session import Bus
-from tplfd.bus.client import publish_image
+from tplfd.bus.client import plan as plan_over_bus, publish_image
 from tplfd.tools.simulated_cell import teach_over_bus
 from tplfd.errors import BusError
 from tplfd.model import TaskModel
@@ -51,14 +51,14 @@ class LiveCell:
         assert self.tap.wait_for(lambda _: any(m.decode(s.payload, m.ImageFeatures).image_id == image_id
                                                for s in self.tap.on(f"{KEY}/vision/features")))
 
-    def plan(self, image_id: str) -> m.PlanReply:
-        """Plan the scene of ``image_id``; a just-restarted planner may have no robot state yet:
-        ask again then (that answer comes at once, before the first state at 100 Hz)."""
+    def plan(self, image_id: str) -> tuple[m.PlanReply, m.Trajectory]:
+        """Plan the scene of ``image_id`` (the reply and its trajectory); a just-restarted planner
+        may have no robot state yet: ask again then (that answer comes at once, before the first
+        state at 100 Hz)."""
         deadline = time.monotonic() + 10.0
         while True:
             try:
-                return self.bus.query(self.bus.keys.plan(), m.PlanRequest(task=TASK, image_id=image_id),
-                                      m.PlanReply, timeout_s=60.0)
+                return plan_over_bus(self.bus, m.PlanRequest(task=TASK, image_id=image_id), timeout_s=60.0)
             except BusError as error:
                 if "no robot state" not in str(error) or time.monotonic() > deadline:
                     raise
@@ -215,8 +215,8 @@ def test_bad_input_is_answered_on_the_error_key_and_the_service_goes_on(live, re
 def test_after_the_bad_inputs_every_service_answers_valid_requests_and_the_recorder_has_it_all(live, rejected):
     answers, pids = rejected
     live.show_scene("scene-after-bad-input", index=1)                    # vision
-    reply = live.plan("scene-after-bad-input")                            # planner (+ vision localise)
-    assert reply.task == TASK and len(reply.path.points) > 10 and reply.trajectory.duration > 0
+    reply, trajectory = live.plan("scene-after-bad-input")                # planner (+ vision localise)
+    assert reply.task == TASK and len(reply.path.points) > 10 and reply.duration == trajectory.duration > 0
     assert not reply.executed and reply.not_executed_reason == "the planner plans only (--no-execute)"
     live.bus.publish(live.bus.keys.robot_command(), m.RobotCommand(command="set_gripper", gripper=1.0))
     assert live.tap.wait_for(lambda _: m.decode(live.tap.on(f"{KEY}/robot/state")[-1].payload,
@@ -251,7 +251,7 @@ def wait_for_restart(cell: RunningCell, name: str, old_pid: int, restarts: int) 
 def test_a_killed_service_is_restarted_and_the_pipeline_goes_on(live, service):
     image_id = f"scene-before-killing-{service}"
     live.show_scene(image_id, index=2)
-    before = live.plan(image_id)
+    before, before_trajectory = live.plan(image_id)
     old_pid = live.cell.launcher.pid(service)
     os.kill(old_pid, signal.SIGKILL)
     wait_for_restart(live.cell, service, old_pid, restarts=1)
@@ -260,9 +260,9 @@ def test_a_killed_service_is_restarted_and_the_pipeline_goes_on(live, service):
 
     # the restarted planner loaded the model from the models folder; the restarted vision restored
     # the scene (a kept image) from its store (tests/services/test_vision_restart.py)
-    after = live.plan(image_id)
+    after, after_trajectory = live.plan(image_id)
     np.testing.assert_allclose(after.path.points, before.path.points, atol=1e-9)
-    np.testing.assert_allclose(after.trajectory.q, before.trajectory.q, atol=1e-9)
+    np.testing.assert_allclose(after_trajectory.q, before_trajectory.q, atol=1e-9)
 
 
 def test_a_plan_leaving_the_workspace_is_refused_with_the_row_and_the_reason(live):

@@ -1,5 +1,5 @@
 """A client of the cell's services over the bus: capture an image, teach a demonstration in the
-robot's teach mode, send the robot home, publish an image, and watch what the services publish
+robot's teach mode, send the robot home, publish an image, plan (the reply and its trajectory), and watch what the services publish
 (errors, features, robot state).
 
     with Bus(BusConfig()) as bus:
@@ -374,3 +374,59 @@ class RobotWatch:
             return np.array(self._trace + [list(self.last.tool_position)], float).reshape(-1, 3)
 
 
+
+
+def plan(bus: Bus, request: messages.PlanRequest,
+         timeout_s: float) -> tuple[messages.PlanReply, messages.Trajectory]:
+    """Ask the planner for a plan, and get its trajectory: the reply names it (``plan_id``), the
+    trajectory itself is published once, on ``planner/trajectory``.
+
+    Parameters
+    ----------
+    bus : Bus
+        An open session.
+    request : messages.PlanRequest
+        The task and image to plan for.
+    timeout_s : float
+        s to wait for the reply, and then for its trajectory.
+
+    Returns
+    -------
+    (messages.PlanReply, messages.Trajectory)
+        The reply and the trajectory whose ``plan_id`` is the reply's.
+
+    Raises
+    ------
+    BusError
+        If the planner answers with an error, or nothing or no trajectory comes in time.
+    """
+    payloads: list[bytes] = []         # decoded here, not on Zenoh's thread (~1 MB each)
+    changed = threading.Condition()
+
+    def on_sample(sample) -> None:
+        with changed:
+            payloads.append(sample.payload)
+            changed.notify_all()
+
+    def mine() -> messages.Trajectory | None:
+        while payloads:
+            trajectory = messages.decode(payloads.pop(0), messages.Trajectory)
+            if trajectory.plan_id == reply.plan_id:
+                return trajectory
+        return None
+
+    # subscribed before the query: the router knows it before the planner publishes
+    subscriber = bus.subscribe(bus.keys.planner_trajectory(), on_sample)
+    try:
+        reply = bus.query(bus.keys.plan(), request, messages.PlanReply, timeout_s=timeout_s)
+        if reply.trajectory is not None:        # a planner of an earlier round: inline
+            return reply, reply.trajectory
+        deadline = time.monotonic() + timeout_s
+        with changed:
+            while (trajectory := mine()) is None:
+                if not changed.wait(max(0.0, deadline - time.monotonic())):
+                    raise BusError(f"plan {reply.plan_id} answered, but its trajectory did not come on "
+                                   f"{bus.keys.planner_trajectory()} within {timeout_s} s")
+            return reply, trajectory
+    finally:
+        subscriber.undeclare()

@@ -21,7 +21,7 @@ def trajectory(n: int = 4) -> m.Trajectory:
     s = np.linspace(0.0, 1.0, n)
     q = np.asarray(HOME_Q) + 0.1 * s[:, None]
     return m.Trajectory(t=2.0 * s, q=q, qd=np.full((n, 6), 0.05), g=(s > 0.5).astype(float),
-                        duration=2.0, limits={"max_velocity": [3.14] * 6})
+                        duration=2.0, limits={"max_velocity": [3.14] * 6}, plan_id="3f2a9c")
 
 
 def robot_state(t: float = 0.0) -> m.RobotState:
@@ -52,12 +52,12 @@ def example_messages() -> list[m.Message]:
                      n_demonstrations=3, summary={"relevant_frames": [0, 2]}),
         m.Model(task="pick_place", model={"frames": [0, 2], "gmm": {"K": 5}}, stamp=2.0),
         m.Progress(service="learner", task="pick_place", stage="relevance", step=3, total=40),
-        m.LocaliseRequest(image_id="img-0002", models={"0": {"descriptor": [0.1, 0.2]}}),
+        m.LocaliseRequest(image_id="img-0002", model_digest=m.model_digest({"0": {"descriptor": [0.1, 0.2]}})),
         m.LocaliseReply(image_id="img-0002", frames=[frame]),
         path,
         trajectory(),
         m.PlanRequest(task="pick_place", image_id="img-0002", start=[0.4, 0.1, 0.3]),
-        m.PlanReply(task="pick_place", image_id="img-0002", path=path, trajectory=trajectory(),
+        m.PlanReply(task="pick_place", image_id="img-0002", path=path, plan_id="3f2a9c", duration=2.0,
                     frames=[frame], executed=True),
         robot_state(),
         m.RobotCommand(command="execute", trajectory=trajectory()),

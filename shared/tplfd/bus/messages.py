@@ -27,6 +27,7 @@ name, a wrong version and invalid fields as an InputError that names the problem
 
 from __future__ import annotations
 
+import hashlib
 import re
 from typing import Any, Literal, TypeVar, Union
 
@@ -41,6 +42,7 @@ IMAGE_ENCODINGS = ("image/png", "image/jpeg")
 PATH_COLUMNS = ("t", "x", "y", "z", "g")
 N_JOINTS = 6
 
+_DIGEST = re.compile(r"[0-9a-f]{64}")
 _SCHEMA = re.compile(r"(?P<name>tplfd\.[A-Za-z]+)/(?P<version>\d+)")
 
 
@@ -303,11 +305,19 @@ class Progress(Message, tag="tplfd.Progress/1"):
 
 
 class LocaliseRequest(Message, tag="tplfd.LocaliseRequest/1"):
-    """Localise the objects of ``models`` (opaque, from the model) in image ``image_id``, which is
-    taken from ``image`` if given inline, else from the last ``camera/image`` with that id."""
+    """Localise the objects of a model in image ``image_id``, which is taken from ``image`` if
+    given inline, else from the last ``camera/image`` with that id.
+
+    models : the model (opaque, from the model), or None: the model vision was last sent under
+        ``model_digest`` (vision keeps the last few models it was given; one it does not hold is
+        answered with an error naming UnknownModelError, and the model is then sent again in full)
+    model_digest : :func:`model_digest` of the model, or None (then ``models`` is required);
+        with ``models`` both must agree
+    """
 
     image_id: str
-    models: dict[str, Any]
+    models: dict[str, Any] | None = None
+    model_digest: str | None = None
     image: bytes | None = None
     image_encoding: Literal["image/png", "image/jpeg"] | None = None
     camera: dict[str, Any] | None = None
@@ -315,6 +325,27 @@ class LocaliseRequest(Message, tag="tplfd.LocaliseRequest/1"):
     def __post_init__(self) -> None:
         if self.image is not None:
             limits.check_count("LocaliseRequest.image", len(self.image), limits.MAX_IMAGE_BYTES, "bytes")
+        if self.models is None and self.model_digest is None:
+            raise InputError("LocaliseRequest: give the model (models), its model_digest, or both")
+        if self.model_digest is not None and not _DIGEST.fullmatch(self.model_digest):
+            raise InputError(f"LocaliseRequest.model_digest must be 64 lower-case hex digits (SHA-256 of "
+                             f"the model's JSON, tplfd.bus.messages.model_digest), got {self.model_digest[:80]!r}")
+
+
+def model_digest(model: dict[str, Any]) -> str:
+    """The digest that names a model on the bus: the SHA-256 of its JSON with sorted keys.
+
+    Parameters
+    ----------
+    model : dict
+        A TaskModel's dict (``TaskModel.to_dict()``, a Model message's ``model``).
+
+    Returns
+    -------
+    str
+        64 lower-case hex digits.
+    """
+    return hashlib.sha256(msgspec.json.encode(model, order="sorted")).hexdigest()
 
 
 class LocaliseReply(Message, tag="tplfd.LocaliseReply/1"):
@@ -371,6 +402,7 @@ class Trajectory(Message, tag="tplfd.Trajectory/1"):
     qd : array, shape (N, 6)     joint velocities, rad/s
     g : array, shape (N,)        gripper command, 0 open .. 1 closed
     limits : dict                the limits it was generated with, e.g. {"max_velocity": [...], ...}
+    plan_id : str                the plan it is of (``PlanReply.plan_id``), "" if of none
     """
 
     t: list[float]
@@ -379,6 +411,7 @@ class Trajectory(Message, tag="tplfd.Trajectory/1"):
     g: list[float]
     duration: float
     limits: dict[str, Any] = {}
+    plan_id: str = ""
 
     def __post_init__(self) -> None:
         rows = limits.MAX_TRAJECTORY_POINTS
@@ -407,6 +440,10 @@ class PlanRequest(Message, tag="tplfd.PlanRequest/1"):
 class PlanReply(Message, tag="tplfd.PlanReply/1"):
     """The planned path and trajectory, and whether the trajectory was sent to the robot.
 
+    plan_id : the plan's id; its trajectory is published once, on ``planner/trajectory``, with
+        this ``Trajectory.plan_id`` (``tplfd.bus.client.plan`` gets both), not inside the reply
+    duration : s, the trajectory's
+    trajectory : None (the planner of an earlier round sent it inline here; still read)
     executed : True if the planner sent the trajectory to the robot (``robot/command`` execute;
         a refusal by the robot then comes on ``robot/error``); False if it did not
     not_executed_reason : why it was not sent ("" when it was), e.g. the robot is moving
@@ -418,7 +455,9 @@ class PlanReply(Message, tag="tplfd.PlanReply/1"):
     task: str
     image_id: str
     path: Path
-    trajectory: Trajectory
+    plan_id: str = ""
+    duration: float = 0.0
+    trajectory: Trajectory | None = None
     frames: list[FramePose] = []
     executed: bool = False
     not_executed_reason: str = ""
@@ -631,6 +670,24 @@ def encode(message: Message) -> bytes:
         UTF-8 JSON.
     """
     return _ENCODER.encode(message)
+
+
+def execute_command(trajectory: bytes) -> bytes:
+    """The JSON bytes of a RobotCommand "execute" of an encoded Trajectory, which is embedded as it
+    is (a 9 s trajectory is ~1 MB of JSON: encoded once for both messages).
+
+    Parameters
+    ----------
+    trajectory : bytes
+        ``encode(Trajectory(...))``.
+
+    Returns
+    -------
+    bytes
+        UTF-8 JSON of a RobotCommand, as ``encode(RobotCommand(command="execute", trajectory=...))``.
+    """
+    return _ENCODER.encode({"schema": RobotCommand.schema_name(), "command": "execute",
+                            "trajectory": msgspec.Raw(trajectory), "gripper": None})
 
 
 def encoding_of(message: Message | type[Message]) -> str:

@@ -20,6 +20,7 @@ import numpy as np
 from tplfd.bus import messages
 from tplfd.bus.client import (TEACH_PERIOD, ErrorWatch, FeatureWatch, RobotWatch, capture, go_home,
                               publish_image, say, teach_demonstration, teach_waypoints)
+from tplfd.bus.client import plan as plan_over_bus
 from tplfd.bus.session import Bus, wait_for_services
 
 SERVICES = ("recorder", "robot", "vision", "learner", "planner")   # what every feed needs
@@ -184,7 +185,6 @@ def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
     from tplfd.sim import make_task, simulate_scene
     from tplfd.sim.outcome import held_yaw_period
 
-    keys = bus.keys
     timings: dict[str, float] = {}
     wait_for_services(bus, SERVICES + feed.services, timeout_s=30.0)
     errors = ErrorWatch(bus)
@@ -201,21 +201,20 @@ def run_demo(bus: Bus, task: str, n_demos: int, seed: int, teach_config: dict,
     image_id = feed.show_scene(bus, task, seed, 0, camera.to_dict(), timeout_s)
     features.wait_for([image_id], timeout_s)   # vision has the scene before the planner asks for it
     robot.wait_for_state(timeout_s=10.0)
-    plan = bus.query(keys.plan(), messages.PlanRequest(task=task, image_id=image_id),
-                     messages.PlanReply, timeout_s=timeout_s)
+    plan, trajectory = plan_over_bus(bus, messages.PlanRequest(task=task, image_id=image_id), timeout_s)
     timings["plan"] = time.perf_counter() - clock
     say(f"planned ({timings['plan']:.1f} s): {len(plan.path.points)} path points, "
-        f"trajectory {plan.trajectory.duration:.1f} s; executing on the simulated UR5 ...")
+        f"trajectory {trajectory.duration:.1f} s; executing on the simulated UR5 ...")
     clock = time.perf_counter()
-    executed = robot.wait_for_motion(timeout_s=plan.trajectory.duration + 30.0)
+    executed = robot.wait_for_motion(timeout_s=trajectory.duration + 30.0)
     timings["execute"] = time.perf_counter() - clock
     path = plan.path.array()
     end_error = float(np.linalg.norm(executed[-1] - path[-1, 1:4])) if len(executed) else float("nan")
-    outcome, after = task_after(task, seed, scene_poses, plan.trajectory, feed.sim_cell)
+    outcome, after = task_after(task, seed, scene_poses, trajectory, feed.sim_cell)
     return DemoResult(task=task, train_summary=reply.summary, path=path, truth=truth, outcome=outcome, after=after,
                       errors=compare_to_truth(path, truth, camera.table_z,
                                               yaw_period=held_yaw_period(make_task(task))), executed=executed,
-                      end_error=end_error, duration=float(plan.trajectory.duration), timings=timings,
+                      end_error=end_error, duration=float(trajectory.duration), timings=timings,
                       scene=scene, camera=camera,
                       frames_xy=np.array([f.position for f in plan.frames], float).reshape(-1, 2),
                       rejected=list(errors.errors))
