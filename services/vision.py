@@ -22,7 +22,9 @@ features are ready, and a localisation of an image whose whole-image features ar
 detects features only where the model's objects are
 (:func:`tplfd.reproduce_flow.scene_observation`: a coarse pass, then windows at full resolution).
 A localisation goes first: the features lane starts decoding an image, and then detecting in
-it, only when no localisation is under way (or after ``YIELD_S``); an arriving image is decoded
+it, only when no localisation is under way (or after ``YIELD_S``), and a detection it is in the
+midst of runs at the SCHED_IDLE policy while one is (if the process may raise it again:
+:func:`can_yield`; a priority, not a pause); an arriving image is decoded
 once for both lanes (:meth:`VisionState.pixels`: whichever lane comes first decodes it, the other
 takes its pixels, waiting for them if the decoding is under way).
 """
@@ -34,6 +36,7 @@ import collections
 import contextlib
 import dataclasses
 import logging
+import os
 import pathlib
 import threading
 import time
@@ -85,18 +88,39 @@ class VisionState:
     model_capacity: int = MODEL_CAPACITY
     localising: int = 0              # localisations under way, which the features lane lets go first
     turn: threading.Condition = dataclasses.field(default_factory=threading.Condition)
+    features_thread: int | None = None     # the features lane's native thread id, once it ran
+    yielding: bool = False                 # whether that thread can be set to SCHED_IDLE and back
 
     @contextlib.contextmanager
     def localisation(self) -> Iterator[None]:
-        """A localisation under way (the features lane waits for it before its next detection)."""
+        """A localisation under way: the features lane waits for it before its next decoding or
+        detection, and one it is in the midst of runs at SCHED_IDLE meanwhile (the kernel then
+        runs it only when the localisation's thread, and any other of vision's, is not runnable)."""
         with self.turn:
             self.localising += 1
+            if self.localising == 1:
+                self._features_policy(os.SCHED_IDLE)
         try:
             yield
         finally:
             with self.turn:
                 self.localising -= 1
+                if self.localising == 0:
+                    self._features_policy(os.SCHED_OTHER)
                 self.turn.notify_all()
+
+    def features_lane(self) -> None:
+        """Called on the features lane: its thread is the one a localisation lowers."""
+        with self.turn:
+            if self.features_thread is None:
+                self.features_thread = threading.get_native_id()
+                if self.localising:
+                    self._features_policy(os.SCHED_IDLE)
+
+    def _features_policy(self, policy: int) -> None:
+        """Set the features lane's thread's scheduling policy (under ``turn``), if it can be."""
+        if self.yielding and self.features_thread not in (None, threading.get_native_id()):
+            os.sched_setscheduler(self.features_thread, policy, os.sched_param(0))
 
     def after_localisations(self, timeout_s: float = YIELD_S) -> None:
         """Wait until no localisation is under way, at most ``timeout_s`` (localisations without
@@ -245,6 +269,7 @@ def _put(cache: collections.OrderedDict, key: str, value, capacity: int) -> None
 
 def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:
     """A camera image: features + hands, remembered, published on vision/features."""
+    state.features_lane()
     meta, data = image_sample(sample)
     # a localisation under way goes first, before the decoding and before the detection: the
     # whole image's detection beside it took a localisation from ~370 to ~600 ms wall (vision's
@@ -322,6 +347,26 @@ def _localise(request: messages.LocaliseRequest, state: VisionState) -> Answer:
                                          stages=stages.as_dict()))
 
 
+def can_yield() -> bool:
+    """Whether a thread of this process can be set to SCHED_IDLE and back to SCHED_OTHER (back
+    needs CAP_SYS_NICE or an RLIMIT_NICE of 20: ``LimitNICE=20`` in a systemd unit); tried on a
+    thread of its own, which ends either way."""
+    result: list[bool] = []
+
+    def probe() -> None:
+        tid = threading.get_native_id()
+        try:
+            os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
+            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+            result.append(True)
+        except (OSError, AttributeError):
+            result.append(False)
+    thread = threading.Thread(target=probe, name="vision-probe")
+    thread.start()
+    thread.join()
+    return result[0]
+
+
 def warm_up(vision: VisionConfig, hands: bool) -> None:
     """Load the hand detector (a missing model fails here, not per image) and detect once, so that
     the first camera image pays for neither."""
@@ -351,8 +396,13 @@ def main(bus_config: BusConfig, vision: VisionConfig, hands: bool = True, store:
     # the localisation's stages then count all of its CPU (tplfd.bus.stages: the calling thread's)
     cv2.setNumThreads(1)
     warm_up(vision, hands)
-    state = VisionState(vision, hands, store=None if store is None else VisionStore(pathlib.Path(store)))
+    state = VisionState(vision, hands, store=None if store is None else VisionStore(pathlib.Path(store)),
+                        yielding=can_yield())
     log.info("vision: %s", state.restore())
+    if not state.yielding:
+        log.warning("vision: the features lane cannot be lowered to SCHED_IDLE and raised again (no "
+                    "CAP_SYS_NICE, RLIMIT_NICE below 20): a localisation shares vision's CPU with a "
+                    "detection already under way")
     with Service("vision", bus_config, state) as service:
         keys = service.keys
         # latest image wins: under a camera faster than detection, older waiting images are shed

@@ -2,6 +2,7 @@
 features are not computed yet is localised in features detected where the model's objects are,
 at the poses the whole image's features give (issue 13; the model from ``taught_session``)."""
 
+import os
 import threading
 
 import cv2
@@ -16,7 +17,7 @@ from tplfd.model import TaskModel
 from tplfd.observation import image_observation
 from tplfd.sim import simulate_scene
 from tplfd.vision import VisionConfig
-from tplfd_services.vision import VisionState, on_image, on_localise
+from tplfd_services.vision import VisionState, can_yield, on_image, on_localise
 
 from service_cells import SEED, TASK
 
@@ -73,6 +74,35 @@ def test_the_features_lane_lets_a_localisation_under_way_go_first(taught_session
         assert isinstance(state.arriving["new"][0], bytes)
     lane.join(60.0)
     assert len(published) == 1 and state.recall("new") is not None
+
+
+@pytest.mark.skipif(not can_yield(), reason="this process may not raise a thread from SCHED_IDLE again")
+def test_a_detection_under_way_runs_at_idle_priority_while_localisations_are():
+    """The features lane's thread (a real one, here held in its handler) is at SCHED_IDLE from the
+    first localisation that starts to the last that ends, and back at SCHED_OTHER after; a lane
+    that first runs during a localisation is lowered at once."""
+    state = VisionState(VisionConfig(), hands=False, yielding=True)
+    registered, release = threading.Event(), threading.Event()
+
+    def features_lane() -> None:
+        state.features_lane()
+        registered.set()
+        release.wait(30.0)
+    lane = threading.Thread(target=features_lane)
+    with state.localisation():
+        lane.start()
+        assert registered.wait(30.0)
+        tid = state.features_thread
+        assert tid == lane.native_id and os.sched_getscheduler(tid) == os.SCHED_IDLE
+        with state.localisation():
+            assert os.sched_getscheduler(tid) == os.SCHED_IDLE
+        assert os.sched_getscheduler(tid) == os.SCHED_IDLE      # one localisation is still under way
+    assert os.sched_getscheduler(tid) == os.SCHED_OTHER
+    with state.localisation():
+        assert os.sched_getscheduler(tid) == os.SCHED_IDLE
+    assert os.sched_getscheduler(tid) == os.SCHED_OTHER
+    release.set()
+    lane.join(30.0)
 
 
 @pytest.mark.parametrize("localisation_first", [False, True])

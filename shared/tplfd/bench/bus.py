@@ -227,6 +227,12 @@ def image_to_trajectory(runs: int, teach_config: dict) -> None:
     for key, what in HOPS:
         print(f"  image published -> {what} ({key}): {_spread(hop_s[key])}")
     print(f"  image published -> its whole-image features from vision (meanwhile): {_spread(to_features)}")
+    starts = np.asarray(hop_s["planner/plan/request"])
+    print(f"  the planner starts -> vision starts (the LocaliseRequest's way): "
+          f"{_spread(list(np.asarray(hop_s['vision/localise/request']) - starts))}")
+    planner_s = [sum(wall for name, (wall, _) in run.items() if not name.startswith("vision.")) for run in stages]
+    print(f"  the planner's last stage -> the trajectory arrives (publishing it): "
+          f"{_spread(list(np.asarray(hop_s['planner/trajectory']) - starts - planner_s))}")
     print("  inside the services (PlanReply.stages; wall and the handling thread's CPU, median ms):")
     for name in stages[0]:
         wall, cpu = (np.median([run[name][i] for run in stages if name in run]) * 1e3 for i in (0, 1))
