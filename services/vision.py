@@ -119,7 +119,7 @@ class VisionState:
 
     def _features_policy(self, policy: int) -> None:
         """Set the features lane's thread's scheduling policy (under ``turn``), if it can be."""
-        if self.yielding and self.features_thread not in (None, threading.get_native_id()):
+        if self.yielding and self.features_thread is not None:
             os.sched_setscheduler(self.features_thread, policy, os.sched_param(0))
 
     def after_localisations(self, timeout_s: float = YIELD_S) -> None:

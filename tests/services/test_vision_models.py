@@ -43,10 +43,11 @@ class Requests:
             self.seen.append(m.decode(sample.payload, m.LocaliseRequest))
             self.changed.notify_all()
 
-    def after(self, n: int) -> list[bool]:
-        """Whether each request after the first ``n`` carried the model in full."""
+    def after(self, n: int, k: int) -> list[bool]:
+        """Whether each of the ``k`` requests after the first ``n`` carried the model in full (waits
+        for their echoes)."""
         with self.changed:
-            assert self.changed.wait_for(lambda: len(self.seen) > n, 10.0)
+            assert self.changed.wait_for(lambda: len(self.seen) >= n + k, 10.0), self.seen[n:]
             return [r.models is not None for r in self.seen[n:]]
 
 
@@ -90,16 +91,16 @@ def test_vision_localises_by_digest_once_sent_the_model_and_asks_for_it_again_af
             before = len(requests.seen)
             assert ask_vision(TASK, "kept-scene", state, bus, 60.0).frames == full.frames
             assert ask_vision(TASK, "kept-scene", state, bus, 60.0).frames == full.frames
-            assert requests.after(before) == [True, False] and digest in state.vision_holds
+            assert requests.after(before, 2) == [True, False] and digest in state.vision_holds
             os.kill(vision.pid, signal.SIGKILL)
             assert vision.wait(10) == -signal.SIGKILL
             vision = start_vision(bus_config, tmp_path / "vision")
             wait_for_services(bus, ["vision"], timeout_s=60)
             before = len(requests.seen)
             assert ask_vision(TASK, "kept-scene", state, bus, 60.0).frames == full.frames
-            assert requests.after(before)[:2] == [False, True]       # by digest, refused; then in full
+            assert requests.after(before, 2) == [False, True]       # by digest, refused; then in full
             assert ask_vision(TASK, "kept-scene", state, bus, 60.0).frames == full.frames
-            assert requests.after(before) == [False, True, False]
+            assert requests.after(before, 3) == [False, True, False]
         finally:
             vision.kill()
             vision.wait(10)
@@ -125,7 +126,7 @@ def test_the_planner_raises_vision_s_other_errors_as_they_are(taught_session, tm
                     raise AssertionError("an image vision never saw was localised")
                 except BusError as error:
                     assert "is not among the last" in str(error) and "UnknownModelError" not in str(error)
-            assert requests.after(0) == [False, True, True]
+            assert requests.after(0, 3) == [False, True, True]
         finally:
             vision.kill()
             vision.wait(10)
