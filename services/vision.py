@@ -22,8 +22,9 @@ features are ready, and a localisation of an image whose whole-image features ar
 detects features only where the model's objects are
 (:func:`tplfd.reproduce_flow.scene_observation`: a coarse pass, then windows at full resolution).
 A localisation goes first: the features lane starts decoding an image, and then detecting in
-it, only when no localisation is under way (or after ``YIELD_S``), and a detection it is in the
-midst of runs at the SCHED_IDLE policy while one is (if the process may raise it again:
+it, only when no localisation is under way (or after ``YIELD_S``), and a detection (not a
+decoding, which a localisation may wait for) it is in the midst of runs at the SCHED_IDLE policy
+while one is (if the process may raise it again:
 :func:`can_yield`; a priority, not a pause); an arriving image is decoded
 once for both lanes (:meth:`VisionState.pixels`: whichever lane comes first decodes it, the other
 takes its pixels, waiting for them if the decoding is under way).
@@ -90,37 +91,48 @@ class VisionState:
     turn: threading.Condition = dataclasses.field(default_factory=threading.Condition)
     features_thread: int | None = None     # the features lane's native thread id, once it ran
     yielding: bool = False                 # whether that thread can be set to SCHED_IDLE and back
+    detecting: bool = False                # the features lane is detecting (not decoding)
+    lowered: bool = False                  # ... and is at SCHED_IDLE for a localisation under way
 
     @contextlib.contextmanager
     def localisation(self) -> Iterator[None]:
         """A localisation under way: the features lane waits for it before its next decoding or
-        detection, and one it is in the midst of runs at SCHED_IDLE meanwhile (the kernel then
-        runs it only when the localisation's thread, and any other of vision's, is not runnable)."""
+        detection, and a detection it is in the midst of runs at SCHED_IDLE meanwhile (the kernel
+        then runs it only when the localisation's thread, and any other of vision's, is not
+        runnable; not its decoding, whose pixels the localisation may be waiting for)."""
         with self.turn:
             self.localising += 1
-            if self.localising == 1:
-                self._features_policy(os.SCHED_IDLE)
+            self._features_priority()
         try:
             yield
         finally:
             with self.turn:
                 self.localising -= 1
-                if self.localising == 0:
-                    self._features_policy(os.SCHED_OTHER)
+                self._features_priority()
                 self.turn.notify_all()
 
-    def features_lane(self) -> None:
-        """Called on the features lane: its thread is the one a localisation lowers."""
+    @contextlib.contextmanager
+    def detection(self) -> Iterator[None]:
+        """The features lane detecting in a whole image (on its own thread)."""
         with self.turn:
-            if self.features_thread is None:
-                self.features_thread = threading.get_native_id()
-                if self.localising:
-                    self._features_policy(os.SCHED_IDLE)
+            self.features_thread = threading.get_native_id()
+            self.detecting = True
+            self._features_priority()
+        try:
+            yield
+        finally:
+            with self.turn:
+                self.detecting = False
+                self._features_priority()
 
-    def _features_policy(self, policy: int) -> None:
-        """Set the features lane's thread's scheduling policy (under ``turn``), if it can be."""
-        if self.yielding and self.features_thread is not None:
-            os.sched_setscheduler(self.features_thread, policy, os.sched_param(0))
+    def _features_priority(self) -> None:
+        """The features lane's thread at SCHED_IDLE while it detects during a localisation, at
+        SCHED_OTHER otherwise (under ``turn``), if the process can set it back."""
+        lower = self.yielding and self.detecting and self.localising > 0
+        if lower != self.lowered:
+            os.sched_setscheduler(self.features_thread, os.SCHED_IDLE if lower else os.SCHED_OTHER,
+                                  os.sched_param(0))
+            self.lowered = lower
 
     def after_localisations(self, timeout_s: float = YIELD_S) -> None:
         """Wait until no localisation is under way, at most ``timeout_s`` (localisations without
@@ -269,7 +281,6 @@ def _put(cache: collections.OrderedDict, key: str, value, capacity: int) -> None
 
 def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:
     """A camera image: features + hands, remembered, published on vision/features."""
-    state.features_lane()
     meta, data = image_sample(sample)
     # a localisation under way goes first, before the decoding and before the detection: the
     # whole image's detection beside it took a localisation from ~370 to ~600 ms wall (vision's
@@ -278,7 +289,8 @@ def on_image(sample: RawSample, state: VisionState, keys) -> list[Publication]:
     image = state.pixels(meta.image_id, data)
     camera = camera_of(meta)
     state.after_localisations()
-    observation = image_observation(image, state.config, f"image {meta.image_id}", with_hands=state.hands)
+    with state.detection():
+        observation = image_observation(image, state.config, f"image {meta.image_id}", with_hands=state.hands)
     state.remember(meta.image_id, camera, observation, keep=meta.keep)
     features = features_message(meta.image_id, observation)
     published = [Publication(keys.vision_features(), features)]

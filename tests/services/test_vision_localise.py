@@ -78,31 +78,34 @@ def test_the_features_lane_lets_a_localisation_under_way_go_first(taught_session
 
 @pytest.mark.skipif(not can_yield(), reason="this process may not raise a thread from SCHED_IDLE again")
 def test_a_detection_under_way_runs_at_idle_priority_while_localisations_are():
-    """The features lane's thread (a real one, here held in its handler) is at SCHED_IDLE from the
-    first localisation that starts to the last that ends, and back at SCHED_OTHER after; a lane
-    that first runs during a localisation is lowered at once."""
+    """The features lane's thread (a real one, here held in its detection) is at SCHED_IDLE from
+    the first localisation that starts to the last that ends, and back at SCHED_OTHER after; a
+    detection that starts during a localisation is lowered at once, and one that ends is raised."""
     state = VisionState(VisionConfig(), hands=False, yielding=True)
-    registered, release = threading.Event(), threading.Event()
+    detecting, release = threading.Event(), threading.Event()
+
+    after: list[int] = []
 
     def features_lane() -> None:
-        state.features_lane()
-        registered.set()
-        release.wait(30.0)
+        with state.detection():
+            detecting.set()
+            release.wait(30.0)
+        after.append(os.sched_getscheduler(0))       # its decoding of the next image: not lowered
     lane = threading.Thread(target=features_lane)
     with state.localisation():
         lane.start()
-        assert registered.wait(30.0)
-        tid = state.features_thread
-        assert tid == lane.native_id and os.sched_getscheduler(tid) == os.SCHED_IDLE
+        assert detecting.wait(30.0)
+        tid = lane.native_id
+        assert state.features_thread == tid and os.sched_getscheduler(tid) == os.SCHED_IDLE
         with state.localisation():
             assert os.sched_getscheduler(tid) == os.SCHED_IDLE
         assert os.sched_getscheduler(tid) == os.SCHED_IDLE      # one localisation is still under way
     assert os.sched_getscheduler(tid) == os.SCHED_OTHER
     with state.localisation():
         assert os.sched_getscheduler(tid) == os.SCHED_IDLE
-    assert os.sched_getscheduler(tid) == os.SCHED_OTHER
-    release.set()
-    lane.join(30.0)
+        release.set()
+        lane.join(30.0)
+        assert after == [os.SCHED_OTHER] and not state.lowered
 
 
 @pytest.mark.parametrize("localisation_first", [False, True])
