@@ -124,7 +124,7 @@ def test_what_a_service_publishes_and_asks_in_its_code_is_in_the_cell_file(spec)
 def admin_space(router: zenoh.Session, kind: str) -> dict[str, set[str]]:
     """{key suffix: the sessions (zids) of clients that declared it} of one kind of entity."""
     entries = {}
-    for reply in router.get(f"@/*/router/{kind}/{PREFIX}**"):
+    for reply in router.get(f"@/*/router/{kind}/{PREFIX}**", timeout=5.0):   # never wait for ever
         if reply.ok is not None:
             key = str(reply.ok.key_expr).split(f"/router/{kind}/", 1)[1]
             entries[suffix(key)] = set(json.loads(reply.ok.payload.to_string())["clients"])
