@@ -9,6 +9,7 @@ from scipy.ndimage import binary_dilation
 
 from tplfd.bench.outline import RIGID, frames_on_parts
 from tplfd.errors import FrameNotFoundError, InputError
+from tplfd.evaluate import frame_parts
 from tplfd.sim import CellConfig, Task, make_task, render_scene, simulate_demos, simulate_scene
 from tplfd.sim.objects import part
 from tplfd.vision.edge_fit import fit_outline
@@ -321,6 +322,21 @@ def test_a_plain_bolt_s_frame_is_never_a_half_turn_off_in_a_demonstration():
     _, spread, _, turn = _part_of(model.lifted(camera, part("bolt").height), poses)
     assert np.abs(np.angle(np.exp(1j * (turn - turn[0])))).max() < np.radians(5)
     assert spread < 0.5e-3
+
+
+def test_a_box_heavier_at_one_end_only_by_its_walls_keeps_one_turn_over_the_demonstrations():
+    # sort_boards seed 3, textured, default pinhole: each box's region holds its walls at one end
+    # (skew 0.3: "heavier-ended"), but its moved outline is within 1.1 px of its half turn; the
+    # half-turn refit took the half turn by one outline point of 240 in 2 of 5 demonstrations, the
+    # frame 11 mm apart in the box's coordinates: on no part (tplfd.evaluate.frame_parts: '?').
+    camera, images, _, poses = simulate_demos("sort_boards", 5, 3, CellConfig())
+    kinds = make_task("sort_boards").kinds
+    boxes = [m.lifted(camera, part(kinds["green_box"]).height)
+             for m in outline_frames(images, camera).models if m.length > 0.1]
+    footprints = {name: (part(kind).length, part(kind).width) for name, kind in kinds.items()}
+    on = frame_parts(np.stack([m.demo_poses[:, :2] for m in boxes], axis=1), poses, footprints)
+    assert sorted(on) == ["green_box", "red_box"]
+    assert all(_part_of(m, poses)[1] < 1e-3 for m in boxes)
 
 
 @pytest.fixture(scope="module")

@@ -28,6 +28,7 @@ from tplfd.vision.camera import Camera
 from tplfd.vision.table_look import LitImage
 
 SEARCH_PX = (4.0, 2.0, 1.5, 1.5)
+SEEN_PX = 1.5              # an outline point whose edge is found within this many pixels sees it (EdgeFit.seen)
 MIN_STEP = 12.0            # least colour-distance rise (grey levels per pixel) that counts as the edge
 CHROMA_SCALE = 100.0       # chromaticity distance (log units) in grey levels: wood to steel grey ~40
 
@@ -37,7 +38,7 @@ class EdgeFit:
     """A fitted pose and how well the outline found its edge.
 
     pose : array, shape (3,)   x, y, theta on the table
-    seen : float               fraction of the outline points that found an edge within 1.5 px
+    seen : float               fraction of the outline points that found an edge within SEEN_PX (1.5 px)
     across : float             how well those points hold the pose in its least held direction: the
                                smaller eigenvalue of sum(n n^T) over their normals n / N (a rectangle
                                seen all round 0.4-0.5; seen along two parallel sides only, about 0)
@@ -77,7 +78,7 @@ def _place(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 
 def fit_outline(lit: LitImage, colour: np.ndarray, points: np.ndarray, pose: np.ndarray, camera: Camera,
-                oriented: bool = True, measure_px: float = 1.5, chroma: bool = False, walls: float = 0.0) -> EdgeFit:
+                oriented: bool = True, measure_px: float = SEEN_PX, chroma: bool = False, walls: float = 0.0) -> EdgeFit:
     """Align an outline to its part's edge.
 
     lit : the image at the table's light
@@ -108,11 +109,11 @@ def fit_outline(lit: LitImage, colour: np.ndarray, points: np.ndarray, pose: np.
         Jw = J * tukey[:, None]
         delta = np.linalg.solve(Jw.T @ J + 1e-12 * np.eye(J.shape[1]), Jw.T @ residual)
         pose[:len(delta)] += delta
-    _, n_world, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, 1.5, walls)
-    seen = ok & (np.abs(residual) <= 1.5 * metres_px)
+    _, n_world, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, SEEN_PX, walls)
+    seen = ok & (np.abs(residual) <= SEEN_PX * metres_px)
     across = float(np.linalg.eigvalsh(n_world[seen].T @ n_world[seen])[0]) / len(points) if seen.any() else 0.0
     rms = float(np.sqrt(np.mean((residual[seen] / metres_px) ** 2))) if seen.any() else np.inf
-    if measure_px != 1.5:
+    if measure_px != SEEN_PX:
         _, _, residual, ok = _measure(distance, origin, points, normals, pose, camera, metres_px, measure_px, walls)
     offsets = np.where(ok & (np.abs(residual) <= measure_px * metres_px), residual, np.nan)
     return EdgeFit(pose, float(np.mean(seen)), across, rms, offsets)

@@ -37,7 +37,7 @@ from scipy.optimize import linear_sum_assignment
 
 from tplfd.errors import FrameNotFoundError, InputError
 from tplfd.vision.camera import Camera
-from tplfd.vision.edge_fit import SEARCH_PX, EdgeFit, fit_outline, outline_normals, wall_offsets
+from tplfd.vision.edge_fit import SEARCH_PX, SEEN_PX, EdgeFit, fit_outline, outline_normals, wall_offsets
 from tplfd.vision.heights import poses_at_height
 from tplfd.vision.separate import AMBIGUOUS, MIN_ON_BOUNDARY, places_in_region
 from tplfd.vision.table_look import LitImage, fit_light, learn_table, regions
@@ -60,6 +60,7 @@ WALL_RISE = 1.25           # ... until the demonstrations' disagreement with one
 MAX_WALLS = 0.1            # m, or reaches this height (the tallest wall tplfd.vision.faces drops)
 END_SHIFTS = 4             # a fit from a region also starts 1 to this many search widths along its axis each way,
 ELONGATED = 2.0            # if the outline is this many times longer than wide
+ENDS_TOLD = 0.05           # an outline tells its ends apart if its half turn leaves this fraction of it beyond SEEN_PX
 
 
 @dataclasses.dataclass(frozen=True)
@@ -375,7 +376,7 @@ def _model(name: str, seen: list[Shape], scenes: list[Scene], table: np.ndarray,
         poses = np.array([f.pose for f in fitted])
     fitted = [fit_outline(sc.lit, s.colour, outline, pose, camera, period != 0, chroma=textured, walls=walls)
               for sc, s, pose in zip(scenes, seen, poses)]
-    if period > math.pi:       # a demonstration a half turn off: the moved template tells its ends apart
+    if period > math.pi and _ends_told(outline, camera):     # a demonstration a half turn off: the moved
         fitted = [_either_way(f, sc.lit, s.colour, outline, camera, chroma=textured, walls=walls)
                   for f, sc, s in zip(fitted, scenes, seen)]
     poses = np.array([f.pose for f in fitted])
@@ -513,7 +514,7 @@ def locate_outline(model: OutlineModel, scene: Scene, camera: Camera) -> tuple[n
         start = np.r_[best.centre, nearest_angle(best.angle(model.period), model.period, model.reference)]
     fit = _fit_from_region(scene.lit, best.colour, model.outline, start, camera, model.oriented,
                            chroma=model.textured, walls=model.walls)
-    if model.period > math.pi:
+    if model.period > math.pi and _ends_told(model.outline, camera):
         fit = _either_way(fit, scene.lit, best.colour, model.outline, camera, chroma=model.textured, walls=model.walls)
     if not _holds(fit, model.textured):
         raise FrameNotFoundError(f"{model.name} not found: its edge is seen along {fit.seen:.0%} of its outline "
@@ -565,6 +566,19 @@ def _either_way(fit: EdgeFit, lit, colour, outline: np.ndarray, camera: Camera, 
     centre = fit.pose[:2] + 2 * np.array([[c, -s], [s, c]]) @ _area_centroid(outline)
     turned = fit_outline(lit, colour, outline, np.r_[centre, fit.pose[2] + math.pi], camera, True, **options)
     return turned if turned.seen > fit.seen and turned.held > fit.held else fit
+
+
+def _ends_told(outline: np.ndarray, camera: Camera) -> bool:
+    """Whether an outline (N, 2) differs from its half turn about its centroid where an edge fit sees
+    it: at least ENDS_TOLD of the turned points lie farther than SEEN_PX from the outline. A box whose
+    region is heavier at one end only by the walls it holds through a pinhole has a moved outline
+    within 1.1 px of its half turn all round (sort_boards seed 3, textured: the half turn "won" by
+    one point of 240 in 2 of 5 demonstrations, its frame on no part); a bolt's head leaves 12-45 %
+    of it beyond."""
+    turned = 2 * _area_centroid(outline) - outline
+    contour = outline.astype(np.float32).reshape(-1, 1, 2)
+    off = np.array([abs(cv2.pointPolygonTest(contour, (float(x), float(y)), True)) for x, y in turned])
+    return bool(np.mean(off > SEEN_PX * camera.metres_per_pixel()) >= ENDS_TOLD)
 
 
 def _area_centroid(points: np.ndarray) -> np.ndarray:
