@@ -56,7 +56,12 @@ def test_a_plan_while_the_robot_moves_is_answered_not_executed_with_the_reason(t
                                                m.RobotState).status == "idle", timeout_s=60.0)
         time.sleep(0.05)   # a state or two more, at rest
         third = plan()     # at rest again: sent
-        assert third.executed and len(tap.on(f"{KEY}/robot/command")) == 2
+        assert third.executed
+        # the command (~1 MB) and the small reply travel on different keys: either may arrive first
+        commands = f"{KEY}/robot/command"
+        assert tap.wait_for(lambda _: len(tap.on(commands)) >= 2, timeout_s=10.0)
+        time.sleep(0.2)
+        assert len(tap.on(commands)) == 2          # the refused second plan sent nothing
         tap.close()
 
 
