@@ -8,7 +8,6 @@ import time
 import numpy as np
 
 from tplfd.bus import messages as m
-from tplfd.bus.client import publish_image
 from tplfd.bus.images import encode_image
 from tplfd.bus.session import Bus, RawSample
 from tplfd.sim import simulate_scene
@@ -28,9 +27,12 @@ def test_vision_under_a_30_hz_camera_sheds_older_images_reports_it_and_keeps_the
         tap = BusTap(bus, f"{KEY}/vision/**")
         bus.wait_for_subscribers(bus.keys.camera_image())
         pid = cell.launcher.pid("vision")
+        data = encode_image(scene, "image/png")  # once: its ~40 ms would slow the stream below 30 Hz
         start = time.monotonic()
         for i in range(n):                       # 2 s at 30 Hz, a stream, and one image to keep in it
-            publish_image(bus, f"frame-{i}", scene, CAMERA, keep=i == 20)
+            bus.publish_image(data, m.CameraImage(image_id=f"frame-{i}", width=scene.shape[1],
+                                                  height=scene.shape[0], encoding="image/png",
+                                                  stamp=time.time(), camera=CAMERA, keep=i == 20))
             time.sleep(max(0.0, start + (i + 1) / 30.0 - time.monotonic()))
 
         def seen() -> list[str]:
