@@ -4,6 +4,7 @@ that is not its model's is answered with an error naming the problem, and vision
 planner's side (:func:`tplfd_services.planner.ask_vision`) sends the model again when vision asks
 for it (a real vision process over a loopback router; the model from ``taught_session``)."""
 
+import contextlib
 import os
 import signal
 import threading
@@ -20,6 +21,34 @@ from tplfd_services.planner import PlannerState, add_model, ask_vision
 
 from service_cells import CELL, TASK, free_endpoint
 from test_vision_restart import start_vision
+
+
+class VisionCell:
+    """A real vision process on a loopback router, and a client session to it."""
+
+    def __init__(self, bus: Bus, config: BusConfig, folder) -> None:
+        self.bus, self.config, self.folder = bus, config, folder
+        self.process = None
+
+    def start(self) -> None:
+        self.process = start_vision(self.config, self.folder)
+        wait_for_services(self.bus, ["vision"], timeout_s=60)
+
+
+@contextlib.contextmanager
+def vision_cell(tmp_path):
+    """A :class:`VisionCell`, vision started and up; killed at the end."""
+    endpoint = free_endpoint()
+    config = BusConfig(endpoint=endpoint, cell=CELL)
+    with open_session(BusConfig(endpoint=endpoint, mode="router")), Bus(config) as bus:
+        cell = VisionCell(bus, config, tmp_path / "vision")
+        try:
+            cell.start()
+            yield cell
+        finally:
+            if cell.process is not None:
+                cell.process.kill()
+                cell.process.wait(10)
 
 
 def localise(bus: Bus, **fields) -> m.LocaliseReply | str:
@@ -56,77 +85,62 @@ def test_vision_localises_by_digest_once_sent_the_model_and_asks_for_it_again_af
     model = TaskModel.load(taught_session.models / f"{TASK}.model.json")
     wire = model.to_dict()
     digest = m.model_digest(wire)
-    endpoint = free_endpoint()
-    bus_config = BusConfig(endpoint=endpoint, cell=CELL)
-    with open_session(BusConfig(endpoint=endpoint, mode="router")), Bus(bus_config) as bus:
-        vision = start_vision(bus_config, tmp_path / "vision")
-        try:
-            wait_for_services(bus, ["vision"], timeout_s=60)
-            requests = Requests(bus)
-            seen = threading.Event()
-            bus.subscribe(bus.keys.vision_features(), lambda s: seen.set())
-            bus.wait_for_subscribers(bus.keys.camera_image())
-            publish_image(bus, "kept-scene", simulate_scene(TASK, 0, 1)[0], CellConfig().camera.to_dict(), keep=True)
-            assert seen.wait(60), "no features of kept-scene"
+    with vision_cell(tmp_path) as cell:
+        bus = cell.bus
+        requests = Requests(bus)
+        seen = threading.Event()
+        bus.subscribe(bus.keys.vision_features(), lambda s: seen.set())
+        bus.wait_for_subscribers(bus.keys.camera_image())
+        publish_image(bus, "kept-scene", simulate_scene(TASK, 0, 1)[0], CellConfig().camera.to_dict(), keep=True)
+        assert seen.wait(60), "no features of kept-scene"
 
-            unknown = localise(bus, model_digest=digest)
-            assert "UnknownModelError" in unknown and digest in unknown and "send the model in full" in unknown
-            full = localise(bus, models=wire, model_digest=digest)
-            assert isinstance(full, m.LocaliseReply) and full.frames, full
-            by_digest = localise(bus, model_digest=digest)
-            assert isinstance(by_digest, m.LocaliseReply) and by_digest.frames == full.frames
-            assert "model" in by_digest.stages
+        unknown = localise(bus, model_digest=digest)
+        assert "UnknownModelError" in unknown and digest in unknown and "send the model in full" in unknown
+        full = localise(bus, models=wire, model_digest=digest)
+        assert isinstance(full, m.LocaliseReply) and full.frames, full
+        by_digest = localise(bus, model_digest=digest)
+        assert isinstance(by_digest, m.LocaliseReply) and by_digest.frames == full.frames
+        assert "model" in by_digest.stages
 
-            # malformed or mismatched: a clear error each, and vision goes on
-            assert "model_digest must be 64 lower-case hex digits" in localise(bus, model_digest="not-a-digest")
-            assert "give the model (models), its model_digest, or both" in localise(bus)
-            wrong = "0" * 64
-            assert f"model_digest {wrong} is not the digest of its models" in localise(bus, models=wire,
-                                                                                      model_digest=wrong)
-            assert localise(bus, model_digest=digest).frames == full.frames
+        # malformed or mismatched: a clear error each, and vision goes on
+        assert "model_digest must be 64 lower-case hex digits" in localise(bus, model_digest="not-a-digest")
+        assert "give the model (models), its model_digest, or both" in localise(bus)
+        wrong = "0" * 64
+        assert f"model_digest {wrong} is not the digest of its models" in localise(bus, models=wire,
+                                                                                  model_digest=wrong)
+        assert localise(bus, model_digest=digest).frames == full.frames
 
-            # the planner's side: in full the first time, then by digest; again in full after a restart
-            state = PlannerState(MotionConfig())
-            add_model(state, TASK, model, wire)
-            before = len(requests.seen)
-            assert ask_vision(TASK, "kept-scene", state, bus, 60.0).frames == full.frames
-            assert ask_vision(TASK, "kept-scene", state, bus, 60.0).frames == full.frames
-            assert requests.after(before, 2) == [True, False] and digest in state.vision_holds
-            os.kill(vision.pid, signal.SIGKILL)
-            assert vision.wait(10) == -signal.SIGKILL
-            vision = start_vision(bus_config, tmp_path / "vision")
-            wait_for_services(bus, ["vision"], timeout_s=60)
-            before = len(requests.seen)
-            assert ask_vision(TASK, "kept-scene", state, bus, 60.0).frames == full.frames
-            assert requests.after(before, 2) == [False, True]       # by digest, refused; then in full
-            assert ask_vision(TASK, "kept-scene", state, bus, 60.0).frames == full.frames
-            assert requests.after(before, 3) == [False, True, False]
-        finally:
-            vision.kill()
-            vision.wait(10)
+        # the planner's side: in full the first time, then by digest; again in full after a restart
+        state = PlannerState(MotionConfig())
+        add_model(state, TASK, model, wire)
+        before = len(requests.seen)
+        assert ask_vision(TASK, "kept-scene", state, bus, 60.0).frames == full.frames
+        assert ask_vision(TASK, "kept-scene", state, bus, 60.0).frames == full.frames
+        assert requests.after(before, 2) == [True, False] and digest in state.vision_holds
+        os.kill(cell.process.pid, signal.SIGKILL)
+        assert cell.process.wait(10) == -signal.SIGKILL
+        cell.start()
+        before = len(requests.seen)
+        assert ask_vision(TASK, "kept-scene", state, bus, 60.0).frames == full.frames
+        assert requests.after(before, 2) == [False, True]       # by digest, refused; then in full
+        assert ask_vision(TASK, "kept-scene", state, bus, 60.0).frames == full.frames
+        assert requests.after(before, 3) == [False, True, False]
 
 
 def test_the_planner_raises_vision_s_other_errors_as_they_are(taught_session, tmp_path):
     """An error other than an unknown model (here: an image vision never saw) is raised to the
     plan as it is, the model sent in full at most once per localisation."""
     model = TaskModel.load(taught_session.models / f"{TASK}.model.json")
-    endpoint = free_endpoint()
-    bus_config = BusConfig(endpoint=endpoint, cell=CELL)
-    with open_session(BusConfig(endpoint=endpoint, mode="router")), Bus(bus_config) as bus:
-        vision = start_vision(bus_config, tmp_path / "vision")
-        try:
-            wait_for_services(bus, ["vision"], timeout_s=60)
-            requests = Requests(bus)
-            state = PlannerState(MotionConfig())
-            add_model(state, TASK, model, model.to_dict())
-            state.vision_holds.add(state.digests[TASK])     # as if sent to a vision since restarted
-            for _ in range(2):
-                try:
-                    ask_vision(TASK, "never-seen", state, bus, 60.0)
-                    raise AssertionError("an image vision never saw was localised")
-                except BusError as error:
-                    assert "is not among the last" in str(error) and "UnknownModelError" not in str(error)
-            assert requests.after(0, 3) == [False, True, True]
-        finally:
-            vision.kill()
-            vision.wait(10)
+    with vision_cell(tmp_path) as cell:
+        bus = cell.bus
+        requests = Requests(bus)
+        state = PlannerState(MotionConfig())
+        add_model(state, TASK, model, model.to_dict())
+        state.vision_holds.add(state.digests[TASK])     # as if sent to a vision since restarted
+        for _ in range(2):
+            try:
+                ask_vision(TASK, "never-seen", state, bus, 60.0)
+                raise AssertionError("an image vision never saw was localised")
+            except BusError as error:
+                assert "is not among the last" in str(error) and "UnknownModelError" not in str(error)
+        assert requests.after(0, 3) == [False, True, True]
